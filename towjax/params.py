@@ -1,0 +1,290 @@
+"""Parameter pytrees of the towing system (frozen ``equinox.Module`` dataclasses).
+
+Every physical number is an array leaf, so a batch of cases is one pytree whose leaves carry a
+leading batch axis and ``jax.vmap`` / ``jax.grad`` see every number. Only structure is static:
+the towline node count, the propeller and rudder counts, and the ``hydrodynamics`` switch.
+
+Units are SI and angles radians everywhere in this module. Primed MMG derivatives are
+non-dimensional as in Table 4 of Fitriadhy & Yasukawa (2011): forces by (1/2) rho L d U^2,
+moments by (1/2) rho L^2 d U^2, added masses by (1/2) rho L^2 d, added yaw inertia by
+(1/2) rho L^4 d, v' = v / U, r' = r L / U.
+
+Axes (ITTC/MMG): earth-fixed X north, Y east; ship-fixed x forward, y starboard; heading psi
+from X towards Y (clockwise seen from above); drift angle beta = -atan(v / u); r = dpsi/dt.
+Subscript 1 is the tug, 2 the towed ship.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from typing import Any
+
+import equinox as eqx
+import jax.numpy as jnp
+from jax import Array
+
+Scalar = Array | float
+
+DERIVATIVE_NAMES: tuple[str, ...] = (
+    "Xuu", "Xvv", "Xvr", "Xrr",
+    "Yv", "Yr", "Yvvv", "Yvvr", "Yvrr", "Yrrr",
+    "Nv", "Nr", "Nvvv", "Nvvr", "Nvrr", "Nrrr",
+    "mx", "my", "Jz",
+)  # fmt: skip
+
+
+def _f(x: Scalar) -> Array:
+    return jnp.asarray(x, dtype=float)
+
+
+class Hull(eqx.Module):
+    """One ship's hull: principal dimensions (Table 1) and MMG derivatives (Table 2).
+
+    Attributes are SI (m, m^3); derivatives are primed (non-dimensional, Table 4).
+    ``mx, my, Jz`` are the primed added mass in surge and sway and added yaw inertia.
+    """
+
+    length: Array
+    breadth: Array
+    draft: Array
+    volume: Array
+    kzz_over_L: Array
+    Xuu: Array
+    Xvv: Array
+    Xvr: Array
+    Xrr: Array
+    Yv: Array
+    Yr: Array
+    Yvvv: Array
+    Yvvr: Array
+    Yvrr: Array
+    Yrrr: Array
+    Nv: Array
+    Nr: Array
+    Nvvv: Array
+    Nvvr: Array
+    Nvrr: Array
+    Nrrr: Array
+    mx: Array
+    my: Array
+    Jz: Array
+
+    def mass(self, rho: Array) -> Array:
+        """Displacement mass rho * volume [kg]."""
+        return rho * self.volume
+
+    def virtual_masses(self, rho: Array) -> tuple[Array, Array, Array]:
+        """(m + m_x, m + m_y, I_zz + J_zz) [kg, kg, kg m^2], Table 4 dimensionalisation."""
+        m = self.mass(rho)
+        half_ld = 0.5 * rho * self.length**2 * self.draft
+        inertia = m * (self.kzz_over_L * self.length) ** 2
+        return (
+            m + self.mx * half_ld,
+            m + self.my * half_ld,
+            inertia + self.Jz * 0.5 * rho * self.length**4 * self.draft,
+        )
+
+    def course_stability_index(self) -> Array:
+        """C = N'r / (Y'r - m' - m'x) - N'v / Y'v, m' = volume / ((1/2) L^2 d).
+
+        Positive means stable on course (Table 2 of Fitriadhy & Yasukawa 2011).
+        """
+        m_prime = self.volume / (0.5 * self.length**2 * self.draft)
+        return self.Nr / (self.Yr - m_prime - self.mx) - self.Nv / self.Yv
+
+
+class Propeller(eqx.Module):
+    """Twin controllable-pitch propellers of the tug (section 2.4.2, eq. (18)).
+
+    KT(J) = kt0 + kt1 (J/p) + kt2 (J/p)^2 with p = ``pitch_factor`` (the CPP pitch setting,
+    calibrated so the tug alone holds the design speed), J = u1 (1 - wp) / (n D).
+    """
+
+    diameter: Array
+    rpm: Array
+    kt0: Array
+    kt1: Array
+    kt2: Array
+    pitch_factor: Array
+    wake_fraction: Array
+    thrust_deduction: Array
+    count: int = eqx.field(static=True, default=2)
+
+    def revolutions_per_second(self) -> Array:
+        return self.rpm / 60.0
+
+
+class Rudder(eqx.Module):
+    """Twin rudders of the tug with the steering machine (Table 3, eqs. (19)-(24)).
+
+    ``area`` [m^2] of one rudder; ``max_angle`` [rad]; ``max_rate`` [rad/s] (2 deg/s in the
+    paper); ``time_constant`` [s] of the first-order steering machine before the rate limit.
+    ``kappa`` is the propeller-flow correction of eq. (24) (0.6 / epsilon).
+    """
+
+    area: Array
+    f_alpha: Array
+    tR: Array
+    aH: Array
+    xH_prime: Array
+    xR_prime: Array
+    epsilon: Array
+    gammaR: Array
+    lR_prime: Array
+    eta: Array
+    kappa: Array
+    max_angle: Array
+    max_rate: Array
+    time_constant: Array
+    count: int = eqx.field(static=True, default=2)
+
+
+class Autopilot(eqx.Module):
+    """Autopilot of eq. (25): delta_cmd = -G1 (psi1 - psi_target) - G2 r1.
+
+    ``G1`` [-] (rad of rudder per rad of heading error), ``G2`` [s]. ``engaged`` is 1.0 (on)
+    or 0.0 (rudder held amidships); a leaf, so cases with and without autopilot batch together.
+    """
+
+    G1: Array
+    G2: Array
+    psi_target: Array
+    engaged: Array
+
+
+class Towline(eqx.Module):
+    """2-D lumped-mass towline of section 2.2 (eqs. (1), (4), (5)).
+
+    ``n_nodes`` = N lumped masses joined by N + 1 rigid, equal segments of ``length`` / (N + 1).
+    Each node carries ``mass_per_length * length / N`` and the drag area
+    ``diameter * length / N`` (so the whole line's mass and profile area are kept exactly).
+    ``CD`` normal and ``CF`` axial drag coefficients, ``kF`` added-mass coefficient (normal to
+    the segment).
+    """
+
+    length: Array
+    mass_per_length: Array
+    diameter: Array
+    CD: Array
+    CF: Array
+    kF: Array
+    n_nodes: int = eqx.field(static=True, default=30)
+
+
+class TowingSystem(eqx.Module):
+    """Tug + towline + towed ship of Fitriadhy & Yasukawa (2011).
+
+    ``tow_point_tug`` = l_T [m] (x1 of the tow point, negative aft of the tug's CG),
+    ``tow_point_barge`` = l_B [m] (x2 of the tow point, positive forward of the barge's CG).
+    ``hydrodynamics=False`` switches off every fluid force (hull, propeller, rudder, line drag
+    and the Munk-moment correction); it is a static flag used for the energy invariant.
+    """
+
+    rho: Array
+    tug: Hull
+    barge: Hull
+    propeller: Propeller
+    rudder: Rudder
+    autopilot: Autopilot
+    towline: Towline
+    tow_point_tug: Array
+    tow_point_barge: Array
+    hydrodynamics: bool = eqx.field(static=True, default=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# Validation: done on concrete Python / NumPy values, before anything is traced or compiled.
+# ---------------------------------------------------------------------------------------------
+
+POSITIVE_FIELDS: frozenset[str] = frozenset(
+    {
+        "rho",
+        "tug.length", "tug.breadth", "tug.draft", "tug.volume", "tug.kzz_over_L",
+        "barge.length", "barge.breadth", "barge.draft", "barge.volume", "barge.kzz_over_L",
+        "propeller.diameter", "propeller.rpm", "propeller.pitch_factor",
+        "rudder.area", "rudder.f_alpha", "rudder.epsilon", "rudder.max_angle",
+        "rudder.max_rate", "rudder.time_constant",
+        "towline.length", "towline.mass_per_length", "towline.diameter",
+    }
+)  # fmt: skip
+NON_NEGATIVE_FIELDS: frozenset[str] = frozenset(
+    {"towline.CD", "towline.CF", "towline.kF", "autopilot.G2", "propeller.thrust_deduction"}
+)
+
+
+def iter_leaves(module: eqx.Module, prefix: str = "") -> Iterator[tuple[str, Any]]:
+    """Yield (dotted path, value) for every array leaf and static int of a parameter pytree."""
+    for name in module.__dataclass_fields__:
+        value = getattr(module, name)
+        path = f"{prefix}{name}"
+        if isinstance(value, eqx.Module):
+            yield from iter_leaves(value, path + ".")
+        else:
+            yield path, value
+
+
+class ParameterError(ValueError):
+    """Invalid parameters; ``errors`` lists every (path, message) found."""
+
+    def __init__(self, errors: list[tuple[str, str]]):
+        self.errors = errors
+        super().__init__("invalid parameters:\n" + "\n".join(f"  {p}: {m}" for p, m in errors))
+
+
+def validate(system: TowingSystem) -> TowingSystem:
+    """Check every leaf of ``system`` is finite and physical; raise ParameterError naming them.
+
+    Works on concrete values only (call it before ``jit``); a batched pytree is checked
+    element-wise. Returns ``system`` unchanged so it can be chained.
+    """
+    import numpy as np
+
+    errors: list[tuple[str, str]] = []
+    for path, value in iter_leaves(system):
+        if isinstance(value, bool):
+            continue
+        if isinstance(value, int):
+            if path.endswith("n_nodes") and value < 1:
+                errors.append((path, f"must be an integer >= 1, got {value}"))
+            if path.endswith("count") and value < 1:
+                errors.append((path, f"must be an integer >= 1, got {value}"))
+            continue
+        arr = np.asarray(value, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            errors.append((path, f"must be finite, got {_show(arr)}"))
+            continue
+        if path in POSITIVE_FIELDS and np.any(arr <= 0):
+            errors.append((path, f"must be > 0, got {_show(arr)}"))
+        if path in NON_NEGATIVE_FIELDS and np.any(arr < 0):
+            errors.append((path, f"must be >= 0, got {_show(arr)}"))
+    if not errors:
+        wf = np.asarray(system.propeller.wake_fraction)
+        if np.any(wf >= 1) or np.any(wf < 0):
+            errors.append(("propeller.wake_fraction", f"must be in [0, 1), got {_show(wf)}"))
+        td = np.asarray(system.propeller.thrust_deduction)
+        if np.any(td >= 1):
+            errors.append(("propeller.thrust_deduction", f"must be < 1, got {_show(td)}"))
+    if errors:
+        raise ParameterError(errors)
+    return system
+
+
+def _show(arr: Any) -> str:
+    import numpy as np
+
+    a = np.asarray(arr)
+    if a.ndim == 0:
+        return repr(float(a))
+    bad = a[~np.isfinite(a)] if not np.all(np.isfinite(a)) else a.min(keepdims=True)
+    return f"{bad.ravel()[0]!r} (in an array of shape {a.shape})"
+
+
+def knots(value_knots: float) -> float:
+    """Knots to m/s (1 kn = 1852 m / 3600 s)."""
+    return value_knots * 1852.0 / 3600.0
+
+
+def deg(value_deg: float) -> float:
+    """Degrees to radians."""
+    return math.radians(value_deg)

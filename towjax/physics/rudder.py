@@ -1,0 +1,64 @@
+"""Twin rudders of the tug, eqs. (19)-(24) of Fitriadhy & Yasukawa (2011).
+
+X_R = -(1 - t_R) sum F_N sin(delta),  Y_R = -(1 + a_H) sum F_N cos(delta),
+N_R = -(x_R + a_H x_H) sum F_N cos(delta),  F_N = (1/2) rho A_R U_R^2 f_alpha sin(alpha_R),
+U_R = sqrt(u_R^2 + v_R^2),  alpha_R = delta - atan(v_R / u_R),  v_R = U gamma_R beta_R,
+beta_R = beta - l'_R r',  u_R from Yoshimura & Nomoto (1978), eq. (24):
+u_R = eps u (1 - w_p) sqrt(1 - 2 (1 - eta kappa) s + (1 - eta kappa (2 - kappa)) s^2) / (1 - s).
+
+Positive delta turns the ship to starboard (Y_R < 0, N_R > 0). With s = 1 - J / J0 the factor
+u (1 - w_p) / (1 - s) equals n D J0, which is how it is evaluated here (finite at bollard pull).
+Both rudders see the same inflow (the paper's twin-rudder sums are taken as twice one rudder).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+from jax import Array
+
+from towjax.params import Propeller, Rudder
+from towjax.physics.propeller import (
+    advance_ratio,
+    slip_ratio,
+    zero_thrust_advance_ratio,
+)
+
+
+def rudder_inflow(
+    rudder: Rudder, prop: Propeller, ship_length: Array, u: Array, v: Array, r: Array
+) -> tuple[Array, Array]:
+    """(u_R, v_R) [m/s], the longitudinal and lateral inflow to the rudder, eqs. (23)-(24)."""
+    J = advance_ratio(prop, u)
+    s = slip_ratio(prop, J)
+    ek = rudder.eta * rudder.kappa
+    root = jnp.sqrt(1.0 - 2.0 * (1.0 - ek) * s + (1.0 - ek * (2.0 - rudder.kappa)) * s * s)
+    n = prop.revolutions_per_second()
+    u_R = rudder.epsilon * n * prop.diameter * zero_thrust_advance_ratio(prop) * root
+    U = jnp.sqrt(u * u + v * v + 1e-12)
+    beta = jnp.arctan2(-v, u)
+    # v_R = U gamma_R (beta - l'_R r'), with U r' = r L
+    v_R = rudder.gammaR * (U * beta - rudder.lR_prime * r * ship_length)
+    return u_R, v_R
+
+
+def rudder_forces(
+    rudder: Rudder,
+    prop: Propeller,
+    rho: Array,
+    ship_length: Array,
+    u: Array,
+    v: Array,
+    r: Array,
+    delta: Array,
+) -> tuple[Array, Array, Array]:
+    """(X_R, Y_R, N_R) [N, N, N m] of all rudders in the tug frame, rudder angle ``delta`` [rad]."""
+    u_R, v_R = rudder_inflow(rudder, prop, ship_length, u, v, r)
+    alpha_R = delta - jnp.arctan2(v_R, u_R)
+    F_N = rudder.count * 0.5 * rho * rudder.area * (u_R * u_R + v_R * v_R) * rudder.f_alpha * jnp.sin(alpha_R)
+    x_R = rudder.xR_prime * ship_length
+    x_H = rudder.xH_prime * ship_length
+    return (
+        -(1.0 - rudder.tR) * F_N * jnp.sin(delta),
+        -(1.0 + rudder.aH) * F_N * jnp.cos(delta),
+        -(x_R + rudder.aH * x_H) * F_N * jnp.cos(delta),
+    )

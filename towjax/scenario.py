@@ -1,0 +1,351 @@
+"""Scenarios: presets plus overrides, validated, turned into parameter pytrees.
+
+A scenario is a nested table (read from TOML by the CLI) with these sections and keys. Units
+are in the key names where they are not SI; ratios are to ship lengths as in the paper.
+
+    [tug]        preset = "SL_0_66" | "SL_1_0" | "SL_0_5", then any Hull field to override
+                 (length, breadth, draft, volume, kzz_over_L, Xuu, ..., Jz)
+    [barge]      preset = "2B" | "2Bs", then any Hull field to override
+    [propeller]  diameter, rpm, kt0, kt1, kt2, wake_fraction, thrust_deduction,
+                 design_speed_knots (pitch calibrated to it) or pitch_factor (fixes the pitch)
+    [rudder]     area, f_alpha, tR, aH, xH_prime, xR_prime, epsilon, gammaR, lR_prime, eta,
+                 kappa, max_angle_deg, max_rate_deg_per_s, time_constant_s
+    [towline]    length_over_L2, nodes, CD, CF, kF, diameter, mass_per_length
+    [tow_points] tug_over_L1 (l'_T, negative aft of the tug's CG), barge_over_L2 (l'_B)
+    [autopilot]  engaged (bool), G1, G2_s, psi_target_deg
+    [water]      rho
+    [initial]    line_angle_deg, speed_mps (a number or "equilibrium"), psi1_deg, psi2_deg
+    [simulation] t_end_s, save_dt_s, solver, adaptive, dt0_s, rtol, atol, max_steps
+    [metrics]    window_start_s
+
+Everything is checked here, before anything is traced: unknown sections or keys, wrong types,
+NaN or infinite values, non-positive lengths, masses and node counts; all errors are reported
+together, each with its dotted path and value (``ScenarioError``).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass
+from typing import Any
+
+import equinox as eqx
+import jax.numpy as jnp
+
+from towjax import presets
+from towjax.params import (
+    DERIVATIVE_NAMES,
+    Autopilot,
+    ParameterError,
+    Propeller,
+    Rudder,
+    TowingSystem,
+    Towline,
+    knots,
+    validate,
+)
+from towjax.physics.propeller import calibrate_pitch
+from towjax.systems import tug_towline_barge as ttb
+
+HULL_KEYS = ("length", "breadth", "draft", "volume", "kzz_over_L", *DERIVATIVE_NAMES)
+
+# The default case of section 5: 2B, SL = 0.66, l' = 2.0, l'B = 0.5, l'T = -0.44,
+# G1 = 5, G2 = 10 s, N = 30, 650 s, line initially at 10 deg.
+DEFAULT_SCENARIO: dict[str, dict[str, Any]] = {
+    "tug": {"preset": "SL_0_66"},
+    "barge": {"preset": "2B"},
+    "propeller": {},
+    "rudder": {},
+    "towline": {"length_over_L2": 2.0},
+    "tow_points": {"tug_over_L1": -0.44, "barge_over_L2": 0.5},
+    "autopilot": {"engaged": True},
+    "water": {},
+    "initial": {"line_angle_deg": 10.0, "speed_mps": "equilibrium", "psi1_deg": 0.0, "psi2_deg": 0.0},
+    "simulation": {
+        "t_end_s": 650.0, "save_dt_s": 1.0, "solver": "tsit5", "adaptive": True,
+        "dt0_s": 0.05, "rtol": 1e-6, "atol": 1e-6, "max_steps": 100_000,
+    },
+    "metrics": {"window_start_s": 100.0},
+}  # fmt: skip
+
+_NUMBER = (int, float)
+# key -> (type check, constraint); constraint one of "pos", "nonneg", "any", "int>=1", "bool", "str"
+_SCHEMA: dict[str, dict[str, str]] = {
+    "tug": {"preset": "str", **{k: "any" for k in HULL_KEYS}},
+    "barge": {"preset": "str", **{k: "any" for k in HULL_KEYS}},
+    "propeller": {
+        "diameter": "pos", "rpm": "pos", "kt0": "any", "kt1": "any", "kt2": "any",
+        "wake_fraction": "any", "thrust_deduction": "any", "design_speed_knots": "pos",
+        "pitch_factor": "pos",
+    },
+    "rudder": {
+        "area": "pos", "f_alpha": "pos", "tR": "any", "aH": "any", "xH_prime": "any",
+        "xR_prime": "any", "epsilon": "pos", "gammaR": "any", "lR_prime": "any", "eta": "pos",
+        "kappa": "any", "max_angle_deg": "pos", "max_rate_deg_per_s": "pos", "time_constant_s": "pos",
+    },
+    "towline": {
+        "length_over_L2": "pos", "nodes": "int>=1", "CD": "nonneg", "CF": "nonneg", "kF": "nonneg",
+        "diameter": "pos", "mass_per_length": "pos",
+    },
+    "tow_points": {"tug_over_L1": "any", "barge_over_L2": "any"},
+    "autopilot": {"engaged": "bool", "G1": "any", "G2_s": "nonneg", "psi_target_deg": "any"},
+    "water": {"rho": "pos"},
+    "initial": {"line_angle_deg": "any", "speed_mps": "speed", "psi1_deg": "any", "psi2_deg": "any"},
+    "simulation": {
+        "t_end_s": "pos", "save_dt_s": "pos", "solver": "str", "adaptive": "bool", "dt0_s": "pos",
+        "rtol": "pos", "atol": "pos", "max_steps": "int>=1",
+    },
+    "metrics": {"window_start_s": "nonneg"},
+}  # fmt: skip
+
+# hull fields that must be positive
+_HULL_POSITIVE = {"length", "breadth", "draft", "volume", "kzz_over_L"}
+
+
+class ScenarioError(ValueError):
+    """An invalid scenario; ``errors`` is the list of (dotted path, message), all of them."""
+
+    def __init__(self, errors: list[tuple[str, str]]):
+        self.errors = errors
+        super().__init__("invalid scenario:\n" + "\n".join(f"  {p}: {m}" for p, m in errors))
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """Static options of one run (they fix shapes and code paths, so they are not leaves)."""
+
+    t_end: float = 650.0
+    save_dt: float = 1.0
+    solver: str = "tsit5"
+    adaptive: bool = True
+    dt0: float = 0.05
+    rtol: float = 1e-6
+    atol: float = 1e-6
+    max_steps: int = 100_000
+
+    def kwargs(self) -> dict[str, Any]:
+        return dict(
+            t_end=self.t_end, save_dt=self.save_dt, solver=self.solver, adaptive=self.adaptive,
+            dt0=self.dt0, rtol=self.rtol, atol=self.atol, max_steps=self.max_steps,
+        )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Case:
+    """A resolved scenario: the parameter pytree, the initial state and the run options."""
+
+    system: TowingSystem
+    initial_state: ttb.TowState
+    options: SimulationOptions
+    window_start: float
+    config: dict[str, dict[str, Any]]
+
+
+def merge(base: dict[str, dict[str, Any]], override: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Section-wise merge of ``override`` into a deep copy of ``base`` (unknown keys kept for
+    ``check`` to report)."""
+    out = copy.deepcopy(base)
+    for section, table in override.items():
+        if isinstance(table, dict) and isinstance(out.get(section), dict):
+            out[section].update(copy.deepcopy(table))
+        else:
+            out[section] = copy.deepcopy(table)
+    return out
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """``PATH=VALUE`` of ``--set``: VALUE read as a TOML value, else taken as a bare string."""
+    if "=" not in text:
+        raise ScenarioError([(text, "expected PATH=VALUE, e.g. towline.length_over_L2=3.0")])
+    path, raw = text.split("=", 1)
+    path, raw = path.strip(), raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return path, value
+
+
+def set_path(config: dict[str, Any], path: str, value: Any) -> dict[str, Any]:
+    """Return a copy of ``config`` with ``section.key`` set to ``value``."""
+    parts = path.split(".")
+    if len(parts) != 2:
+        raise ScenarioError([(path, "a path is SECTION.KEY, e.g. towline.nodes")])
+    out = copy.deepcopy(config)
+    section = out.setdefault(parts[0], {})
+    if not isinstance(section, dict):
+        raise ScenarioError([(parts[0], f"is not a table, got {section!r}")])
+    section[parts[1]] = value
+    return out
+
+
+def check(config: dict[str, Any]) -> list[tuple[str, str]]:
+    """Every problem of ``config`` as (dotted path, message); empty when valid."""
+    errors: list[tuple[str, str]] = []
+    for section, table in config.items():
+        if section not in _SCHEMA:
+            errors.append((section, f"unknown section; expected one of {sorted(_SCHEMA)}"))
+            continue
+        if not isinstance(table, dict):
+            errors.append((section, f"must be a table, got {table!r}"))
+            continue
+        for key, value in table.items():
+            path = f"{section}.{key}"
+            rule = _SCHEMA[section].get(key)
+            if rule is None:
+                errors.append((path, f"unknown key; expected one of {sorted(_SCHEMA[section])}"))
+                continue
+            if section in ("tug", "barge") and key in _HULL_POSITIVE:
+                rule = "pos"
+            msg = _check_value(rule, value)
+            if msg:
+                errors.append((path, msg))
+    for section, kind in (("tug", "tug"), ("barge", "barge")):
+        name = config.get(section, {}).get("preset") if isinstance(config.get(section), dict) else None
+        names = presets.tug_names() if kind == "tug" else presets.barge_names()
+        if isinstance(name, str) and name not in names:
+            errors.append((f"{section}.preset", f"unknown preset {name!r}; choose one of {names}"))
+    sim = config.get("simulation", {})
+    if isinstance(sim, dict):
+        from towjax.analysis.simulate import SOLVERS
+
+        solver = sim.get("solver")
+        if isinstance(solver, str) and solver not in SOLVERS:
+            errors.append(("simulation.solver", f"unknown solver {solver!r}; choose one of {sorted(SOLVERS)}"))
+        t_end, dt = sim.get("t_end_s"), sim.get("save_dt_s")
+        if _is_pos_number(t_end) and _is_pos_number(dt):
+            n = t_end / dt
+            if abs(n - round(n)) > 1e-9 * max(1.0, n):
+                errors.append(("simulation.save_dt_s", f"must divide t_end_s = {t_end}, got {dt}"))
+    return errors
+
+
+def _is_pos_number(x: Any) -> bool:
+    return isinstance(x, _NUMBER) and not isinstance(x, bool) and math.isfinite(x) and x > 0
+
+
+def _check_value(rule: str, value: Any) -> str | None:
+    if rule == "str":
+        return None if isinstance(value, str) else f"must be a string, got {value!r}"
+    if rule == "bool":
+        return None if isinstance(value, bool) else f"must be true or false, got {value!r}"
+    if rule == "speed" and value == "equilibrium":
+        return None
+    if isinstance(value, bool) or not isinstance(value, _NUMBER):
+        return f"must be a number, got {value!r}"
+    if not math.isfinite(value):
+        return f"must be finite, got {value!r}"
+    if rule == "int>=1":
+        if not isinstance(value, int) or value < 1:
+            return f"must be an integer >= 1, got {value!r}"
+    elif rule in ("pos", "speed") and value <= 0:
+        return f"must be > 0, got {value!r}"
+    elif rule == "nonneg" and value < 0:
+        return f"must be >= 0, got {value!r}"
+    return None
+
+
+def resolve(config: dict[str, Any] | None = None, overrides: list[str] | None = None) -> dict[str, dict[str, Any]]:
+    """Default scenario merged with ``config`` and ``--set`` style ``overrides``; validated."""
+    merged = merge(DEFAULT_SCENARIO, config or {})
+    for text in overrides or []:
+        path, value = parse_assignment(text)
+        merged = set_path(merged, path, value)
+    errors = check(merged)
+    if errors:
+        raise ScenarioError(errors)
+    return merged
+
+
+def load_toml(text: str) -> dict[str, Any]:
+    """Parse scenario TOML text; a syntax error becomes a ScenarioError."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError([("<file>", f"not valid TOML: {exc}")]) from None
+
+
+def _a(x: float) -> jnp.ndarray:
+    return jnp.asarray(x, dtype=float)
+
+
+def build_system(config: dict[str, dict[str, Any]]) -> TowingSystem:
+    """Parameter pytree (SI, radians) of a resolved scenario; the propeller pitch is calibrated
+    to ``propeller.design_speed_knots`` unless ``propeller.pitch_factor`` is given."""
+    tug_fields = presets.hull_fields("tug", config["tug"]["preset"])
+    tug_fields.update({k: float(v) for k, v in config["tug"].items() if k != "preset"})
+    barge_fields = presets.hull_fields("barge", config["barge"]["preset"])
+    barge_fields.update({k: float(v) for k, v in config["barge"].items() if k != "preset"})
+    tug, barge = presets.make_hull(tug_fields), presets.make_hull(barge_fields)
+    rho = _a(config["water"].get("rho", presets.water_density()))
+
+    pf = presets.propeller_fields()
+    pf.update(config["propeller"])
+    prop = Propeller(
+        diameter=_a(pf["diameter"]), rpm=_a(pf["rpm"]), kt0=_a(pf["kt0"]), kt1=_a(pf["kt1"]),
+        kt2=_a(pf["kt2"]), pitch_factor=_a(1.0), wake_fraction=_a(pf["wake_fraction"]),
+        thrust_deduction=_a(pf["thrust_deduction"]), count=int(pf["count"]),
+    )  # fmt: skip
+    if "pitch_factor" in config["propeller"]:
+        pitch = _a(config["propeller"]["pitch_factor"])
+    else:
+        pitch = calibrate_pitch(prop, tug, rho, _a(knots(pf["design_speed_knots"])))
+    prop = eqx.tree_at(lambda p: p.pitch_factor, prop, pitch)
+
+    rf = presets.rudder_fields()
+    rf.update(config["rudder"])
+    rudder = Rudder(
+        area=_a(rf["area"]), f_alpha=_a(rf["f_alpha"]), tR=_a(rf["tR"]), aH=_a(rf["aH"]),
+        xH_prime=_a(rf["xH_prime"]), xR_prime=_a(rf["xR_prime"]), epsilon=_a(rf["epsilon"]),
+        gammaR=_a(rf["gammaR"]), lR_prime=_a(rf["lR_prime"]), eta=_a(rf["eta"]),
+        kappa=_a(rf["kappa"]), max_angle=_a(math.radians(rf["max_angle_deg"])),
+        max_rate=_a(math.radians(rf["max_rate_deg_per_s"])),
+        time_constant=_a(rf["time_constant_s"]), count=int(rf["count"]),
+    )  # fmt: skip
+
+    af = presets.autopilot_fields()
+    af.update(config["autopilot"])
+    autopilot = Autopilot(
+        G1=_a(af["G1"]), G2=_a(af["G2_s"]),
+        psi_target=_a(math.radians(af.get("psi_target_deg", 0.0))),
+        engaged=_a(1.0 if af.get("engaged", True) else 0.0),
+    )  # fmt: skip
+
+    tf = presets.towline_fields()
+    tf.update(config["towline"])
+    towline = Towline(
+        length=_a(tf["length_over_L2"] * barge_fields["length"]),
+        mass_per_length=_a(tf["mass_per_length"]), diameter=_a(tf["diameter"]),
+        CD=_a(tf["CD"]), CF=_a(tf["CF"]), kF=_a(tf["kF"]), n_nodes=int(tf["nodes"]),
+    )  # fmt: skip
+    tp = config["tow_points"]
+    system = TowingSystem(
+        rho=rho, tug=tug, barge=barge, propeller=prop, rudder=rudder, autopilot=autopilot,
+        towline=towline, tow_point_tug=_a(tp["tug_over_L1"] * tug_fields["length"]),
+        tow_point_barge=_a(tp["barge_over_L2"] * barge_fields["length"]),
+    )  # fmt: skip
+    try:
+        return validate(system)
+    except ParameterError as exc:
+        raise ScenarioError(exc.errors) from None
+
+
+def build_case(config: dict[str, Any] | None = None, overrides: list[str] | None = None) -> Case:
+    """Resolve, validate and build one case: system, initial state, options, metric window."""
+    cfg = resolve(config, overrides)
+    system = build_system(cfg)
+    ini = cfg["initial"]
+    speed = ttb.straight_towing_speed(system) if ini["speed_mps"] == "equilibrium" else _a(ini["speed_mps"])
+    y0 = ttb.initial_state(
+        system, speed, math.radians(ini["line_angle_deg"]), math.radians(ini["psi1_deg"]),
+        math.radians(ini["psi2_deg"]),
+    )  # fmt: skip
+    s = cfg["simulation"]
+    options = SimulationOptions(
+        t_end=float(s["t_end_s"]), save_dt=float(s["save_dt_s"]), solver=s["solver"],
+        adaptive=bool(s["adaptive"]), dt0=float(s["dt0_s"]), rtol=float(s["rtol"]),
+        atol=float(s["atol"]), max_steps=int(s["max_steps"]),
+    )  # fmt: skip
+    return Case(system, y0, options, float(cfg["metrics"]["window_start_s"]), cfg)
