@@ -177,8 +177,9 @@ class TowingSystem(eqx.Module):
 
     ``tow_point_tug`` = l_T [m] (x1 of the tow point, negative aft of the tug's CG),
     ``tow_point_barge`` = l_B [m] (x2 of the tow point, positive forward of the barge's CG).
-    ``hydrodynamics=False`` switches off every fluid force (hull, propeller, rudder, line drag
-    and the Munk-moment correction); it is a static flag used for the energy invariant.
+    ``hydrodynamics=False`` leaves an ideal fluid: the added masses stay (with Kirchhoff's Munk
+    moment, which the MMG derivatives otherwise carry), every hull, propeller, rudder and drag
+    force is off. A static flag, used for the energy invariant.
     """
 
     rho: Array
@@ -271,13 +272,15 @@ def validate(system: TowingSystem) -> TowingSystem:
 
 
 def _show(arr: Any) -> str:
+    """The offending value of ``arr`` (its first non-finite or smallest element), for messages."""
     import numpy as np
 
-    a = np.asarray(arr)
+    a = np.asarray(arr, dtype=float)
     if a.ndim == 0:
         return repr(float(a))
-    bad = a[~np.isfinite(a)] if not np.all(np.isfinite(a)) else a.min(keepdims=True)
-    return f"{bad.ravel()[0]!r} (in an array of shape {a.shape})"
+    flat = a.ravel()
+    bad = flat[~np.isfinite(flat)] if not np.all(np.isfinite(flat)) else flat[[np.argmin(flat)]]
+    return f"{float(bad[0])!r} (in an array of shape {a.shape})"
 
 
 def knots(value_knots: float) -> float:

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 
 from towjax import presets
@@ -48,6 +49,8 @@ from towjax.params import (
 )
 from towjax.physics.propeller import calibrate_pitch
 from towjax.systems import tug_towline_barge as ttb
+
+_straight_towing_speed = jax.jit(ttb.straight_towing_speed)
 
 HULL_KEYS = ("length", "breadth", "draft", "volume", "kzz_over_L", *DERIVATIVE_NAMES)
 
@@ -67,7 +70,7 @@ DEFAULT_SCENARIO: dict[str, dict[str, Any]] = {
         "t_end_s": 650.0, "save_dt_s": 1.0, "solver": "tsit5", "adaptive": True,
         "dt0_s": 0.05, "rtol": 1e-6, "atol": 1e-6, "max_steps": 100_000,
     },
-    "metrics": {"window_start_s": 100.0},
+    "metrics": {"window_start_s": 1.0},
 }  # fmt: skip
 
 _NUMBER = (int, float)
@@ -219,6 +222,9 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
             n = t_end / dt
             if abs(n - round(n)) > 1e-9 * max(1.0, n):
                 errors.append(("simulation.save_dt_s", f"must divide t_end_s = {t_end}, got {dt}"))
+        window = config.get("metrics", {}).get("window_start_s") if isinstance(config.get("metrics"), dict) else None
+        if _is_pos_number(t_end) and isinstance(window, _NUMBER) and window >= t_end:
+            errors.append(("metrics.window_start_s", f"must be < simulation.t_end_s = {t_end}, got {window}"))
     return errors
 
 
@@ -337,7 +343,7 @@ def build_case(config: dict[str, Any] | None = None, overrides: list[str] | None
     cfg = resolve(config, overrides)
     system = build_system(cfg)
     ini = cfg["initial"]
-    speed = ttb.straight_towing_speed(system) if ini["speed_mps"] == "equilibrium" else _a(ini["speed_mps"])
+    speed = _straight_towing_speed(system) if ini["speed_mps"] == "equilibrium" else _a(ini["speed_mps"])
     y0 = ttb.initial_state(
         system, speed, math.radians(ini["line_angle_deg"]), math.radians(ini["psi1_deg"]),
         math.radians(ini["psi2_deg"]),

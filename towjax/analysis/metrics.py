@@ -1,8 +1,8 @@
 """Metrics of a simulated tow, with the definitions used for Table 5 of Fitriadhy & Yasukawa (2011).
 
-All metrics are computed over the analysis window ``t >= window_start`` (default 100 s, which
-drops the release transient of the initially inclined line; the paper does not state its
-window). Definitions, on the saved samples (uniform spacing):
+All metrics are computed over the analysis window ``t >= window_start``. The scenario default is
+1 s, the paper's: "snapshots of towing motions trajectories were taken from t = 1 s until
+t = 650 s" (section 5). Definitions, on the saved samples (uniform spacing):
 
 - ``u1_mean`` [m/s]: mean of the tug's surge velocity u1.
 - amplitudes ``psi1_amplitude``, ``psi2_amplitude``, ``delta1_amplitude`` [rad] and lateral
@@ -66,7 +66,7 @@ def mean_crossing_period(ts: Array, x: Array, mask: Array) -> Array:
     return jnp.where(n >= 3, period, jnp.nan)
 
 
-def towing_metrics(ts: Array, channels: dict[str, Array], window_start: Array | float = 100.0) -> dict[str, Array]:
+def towing_metrics(ts: Array, channels: dict[str, Array], window_start: Array | float = 1.0) -> dict[str, Array]:
     """Table 5 metrics of one run (see module docstring); ``channels`` as saved by ``simulate``."""
     m = window_mask(ts, window_start)
     return {

@@ -113,7 +113,8 @@ def simulate(
     )
     channels: dict[str, Array] = sol.ys
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v)) for v in channels.values()]))
-    speed = jnp.max(jnp.abs(jnp.stack([channels["u1"], channels["u2"]])))
+    speed_keys = [k for k in ("u1", "v1", "u2", "v2") if k in channels]
+    speed = jnp.max(jnp.abs(jnp.stack([channels[k] for k in speed_keys]))) if speed_keys else jnp.zeros(())
     ok = sol.result == diffrax.RESULTS.successful
     status = jnp.where(
         ok,

@@ -1,0 +1,44 @@
+"""Shared helpers of the test-suite. Reference numbers are copied here from the papers (the
+tests never read ../shared)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import numpy as np
+import pytest
+
+from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch
+from towjax.scenario import Case, build_case
+
+
+def case(*overrides: str, **option_changes) -> Case:
+    """The default scenario with ``--set`` style overrides and SimulationOptions changes."""
+    c = build_case(overrides=list(overrides))
+    if option_changes:
+        c = dataclasses.replace(c, options=dataclasses.replace(c.options, **option_changes))
+    return c
+
+
+def run(c: Case):
+    traj, metrics = simulate_and_measure(c.system, c.initial_state, c.window_start, c.options)
+    return jax.tree.map(np.asarray, traj), {k: float(v) for k, v in metrics.items()}
+
+
+def stack(cases: list[Case]):
+    """Stack the leaves of several cases (same structure) along a new batch axis."""
+    systems = jax.tree.map(lambda *x: np.stack(x), *[c.system for c in cases])
+    y0s = jax.tree.map(lambda *x: np.stack(x), *[c.initial_state for c in cases])
+    return systems, y0s
+
+
+def run_batch(cases: list[Case]):
+    systems, y0s = stack(cases)
+    traj, metrics = simulate_and_measure_batch(systems, y0s, cases[0].window_start, cases[0].options)
+    return jax.tree.map(np.asarray, traj), {k: np.asarray(v) for k, v in metrics.items()}
+
+
+@pytest.fixture(scope="session")
+def default_case() -> Case:
+    return case()

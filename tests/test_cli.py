@@ -1,0 +1,214 @@
+"""The ``towjax`` command line: outputs of a short run, rejection of invalid scenarios."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+
+import pyarrow.parquet as pq
+import pytest
+
+from towjax import __version__
+from towjax.cli import COLUMNS, DISPLAY_METRICS, display_metrics, main
+
+SHORT = ["--set", "simulation.t_end_s=20", "--set", "metrics.window_start_s=0"]
+EXPECTED_COLUMNS = [
+    "t_s", "X1_m", "Y1_m", "psi1_deg", "u1_mps", "v1_mps", "r1_degps", "delta1_deg", "X2_m", "Y2_m",
+    "psi2_deg", "u2_mps", "v2_mps", "r2_degps", "tension_tug_kN", "tension_barge_kN",
+]  # fmt: skip
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """One successful 20 s run (the only compilation of the ok path), into a directory that
+    does not exist yet; stdout captured by hand since capsys is function-scoped."""
+    out = tmp_path_factory.mktemp("run") / "sub" / "dir"
+    parquet, png = out / "run.parquet", out / "run.png"
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        code = main(["simulate", *SHORT, "-o", str(parquet), "--plot", str(png), "--json"])
+    return {"code": code, "parquet": parquet, "png": png, "stdout": stdout.getvalue(), "dir": out}
+
+
+def test_simulate_exit_code_and_files(short_run):
+    assert short_run["code"] == 0
+    assert sorted(p.name for p in short_run["dir"].iterdir()) == ["run.parquet", "run.png"]  # no temp files left
+    assert short_run["parquet"].stat().st_mode & 0o044  # readable by others (as umask allows), not mkstemp's 0600
+
+
+def test_parquet_columns_rows_and_units(short_run):
+    df = pq.read_table(short_run["parquet"]).to_pandas()
+    assert list(df.columns) == EXPECTED_COLUMNS
+    assert len(df) == 21
+    assert df["t_s"].iloc[0] == 0.0 and df["t_s"].iloc[-1] == pytest.approx(20.0)
+    assert df.notna().all().all()
+    # the default case starts at the equilibrium towing speed (~2.7 m/s), line at 10 deg, tension tens of kN
+    assert 1.0 < df["u1_mps"].iloc[0] < 5.0
+    assert df["X1_m"].iloc[-1] > df["X1_m"].iloc[0] + 20.0
+    assert 1.0 < df["tension_tug_kN"].median() < 1000.0  # kN, not N
+    assert (df["X2_m"] < df["X1_m"]).all()  # the towed ship is behind the tug
+    assert df["psi1_deg"].abs().max() < 45.0
+
+
+def test_parquet_metadata(short_run):
+    meta = json.loads(pq.read_schema(short_run["parquet"]).metadata[b"towjax"])
+    assert meta["towjax_version"] == __version__
+    assert meta["scenario"]["simulation"]["t_end_s"] == 20
+    assert meta["scenario"]["metrics"]["window_start_s"] == 0
+    assert meta["scenario"]["tug"]["preset"] == "SL_0_66"
+    assert meta["status"] == "ok"
+    assert set(DISPLAY_METRICS) <= set(meta["metrics"])
+    assert meta["conventions"]["subscripts"] == "1 tug, 2 towed ship"
+    assert "Y east" in meta["conventions"]["axes"]
+    assert set(meta["columns"]) == set(EXPECTED_COLUMNS)
+
+
+def test_png(short_run):
+    data = short_run["png"].read_bytes()
+    assert data.startswith(PNG_MAGIC) and len(data) > 10_000
+
+
+def test_stdout_is_one_json_object(short_run):
+    obj = json.loads(short_run["stdout"])  # fails on anything else printed to stdout
+    assert isinstance(obj, dict)
+    assert obj["status"] == "ok"
+    for key in ("u1_mean_mps", "psi2_amplitude_deg", "Y2_over_L2", "psi2_period_s", "tension_tug_peak_kN"):
+        assert key in obj
+    assert obj["psi2_period_s"] is None  # no full period in 20 s: strict-JSON null, not NaN
+    assert 1.0 < obj["u1_mean_mps"] < 5.0
+    assert obj["num_steps"] > 0
+    df = pq.read_table(short_run["parquet"]).to_pandas()
+    assert obj["tension_tug_peak_kN"] == pytest.approx(df["tension_tug_kN"].max())
+    assert obj["psi2_amplitude_deg"] == pytest.approx((df["psi2_deg"].max() - df["psi2_deg"].min()) / 2)
+
+
+def test_display_metrics_units():
+    si = {
+        "u1_mean": 2.5, "psi1_amplitude": math.pi / 180, "psi2_amplitude": math.pi / 18,
+        "delta1_amplitude": math.pi / 6, "Y1_amplitude": 8.0, "Y2_amplitude": 30.0, "psi2_period": 60.0,
+        "tension_tug_peak": 5.0e4, "tension_tug_mean": 4.0e4, "tension_barge_peak": 4.5e4,
+        "tension_barge_mean": 3.5e4,
+    }  # fmt: skip
+    d = display_metrics(si, tug_length=40.0, barge_length=60.0)
+    assert set(d) == set(DISPLAY_METRICS)
+    assert d["u1_mean_mps"] == 2.5
+    assert d["psi1_amplitude_deg"] == pytest.approx(1.0)
+    assert d["psi2_amplitude_deg"] == pytest.approx(10.0)
+    assert d["delta1_amplitude_deg"] == pytest.approx(30.0)
+    assert d["Y1_over_L1"] == pytest.approx(0.2)
+    assert d["Y2_over_L2"] == pytest.approx(0.5)
+    assert d["psi2_period_s"] == 60.0
+    assert d["tension_tug_peak_kN"] == pytest.approx(50.0)
+    assert d["tension_barge_mean_kN"] == pytest.approx(35.0)
+    assert math.isnan(display_metrics({**si, "psi2_period": float("nan")}, 40.0, 60.0)["psi2_period_s"])
+
+
+def test_columns_cover_all_channels():
+    from towjax.analysis.metrics import METRIC_UNITS
+
+    assert ["t_s", *COLUMNS] == EXPECTED_COLUMNS
+    assert set(METRIC_UNITS) == {
+        "u1_mean", "psi1_amplitude", "psi2_amplitude", "delta1_amplitude", "Y1_amplitude", "Y2_amplitude",
+        "psi2_period", "tension_tug_peak", "tension_tug_mean", "tension_barge_peak", "tension_barge_mean",
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "assignment, path, value",
+    [
+        ("towline.colour=3", "towline.colour", "unknown key"),
+        ("towline.length_over_L2=-1", "towline.length_over_L2", "-1"),
+        ("tug.length=nan", "tug.length", "nan"),
+        ("towline.nodes=0", "towline.nodes", "0"),
+        ('barge.preset="3X"', "barge.preset", "3X"),
+        ("barge.preset=3X", "barge.preset", "3X"),  # as the shell passes it, quotes removed
+        ("simulation.t_end_s", "simulation.t_end_s", "PATH=VALUE"),
+    ],
+)
+def test_invalid_override_rejected_before_writing(tmp_path, capsys, assignment, path, value):
+    parquet, png = tmp_path / "out" / "run.parquet", tmp_path / "out" / "run.png"
+    code = main(["simulate", *SHORT, "--set", assignment, "-o", str(parquet), "--plot", str(png), "--json"])
+    captured = capsys.readouterr()
+    assert code == 2
+    assert path in captured.err and value in captured.err
+    assert captured.out == ""
+    assert not (tmp_path / "out").exists()  # neither files nor their directory
+
+
+def test_all_errors_reported_together(tmp_path, capsys):
+    code = main(["simulate", "--set", "tug.length=-3", "--set", "towline.nodes=0", "-o", str(tmp_path / "r.parquet")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "tug.length" in err and "-3" in err and "towline.nodes" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_scenario_file_unknown_section(tmp_path, capsys):
+    path = tmp_path / "case.toml"
+    path.write_text('[towline]\nlength_over_L2 = 3.0\n\n[hulls]\npreset = "2B"\n')
+    out = tmp_path / "run.parquet"
+    code = main(["simulate", str(path), "-o", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "hulls" in err and "unknown section" in err
+    assert not out.exists()
+
+
+def test_scenario_file_bad_toml_and_missing(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[towline\nnodes = 3\n")
+    out = tmp_path / "run.parquet"
+    assert main(["simulate", str(bad), "-o", str(out)]) == 2
+    assert "not valid TOML" in capsys.readouterr().err
+    missing = tmp_path / "nope.toml"
+    assert main(["simulate", str(missing), "-o", str(out)]) == 2
+    assert "nope.toml" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_existing_output_untouched_when_rejected(tmp_path):
+    parquet, png = tmp_path / "run.parquet", tmp_path / "run.png"
+    parquet.write_bytes(b"previous parquet bytes")
+    png.write_bytes(b"previous png bytes")
+    code = main(["simulate", "--set", "towline.length_over_L2=-1", "-o", str(parquet), "--plot", str(png)])
+    assert code == 2
+    assert parquet.read_bytes() == b"previous parquet bytes"
+    assert png.read_bytes() == b"previous png bytes"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.parquet", "run.png"]
+
+
+def test_output_is_a_directory(tmp_path, capsys):
+    assert main(["simulate", *SHORT, "-o", str(tmp_path)]) == 2
+    assert "directory" in capsys.readouterr().err
+
+
+def test_help_and_presets(capsys):
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert "simulate" in out and "presets" in out
+    assert main(["simulate", "--help"]) == 0
+    out = capsys.readouterr().out
+    for word in ("--set", "PATH=VALUE", "--plot", "--json", "Exit codes", "towline"):
+        assert word in out
+    assert main(["presets"]) == 0
+    out = capsys.readouterr().out
+    for name in ("SL_0_66", "SL_1_0", "SL_0_5", "2B", "2Bs"):
+        assert name in out
+    assert main([]) == 2
+    assert main(["simulate"]) == 2  # -o is required
+    capsys.readouterr()
+
+
+def test_failed_integration_still_writes_and_exits_3(tmp_path, capsys):
+    """max_steps too small for 20 s: status max_steps, outputs written, warning, exit code 3."""
+    parquet = tmp_path / "run.parquet"
+    code = main(["simulate", *SHORT, "--set", "simulation.max_steps=5", "-o", str(parquet)])
+    captured = capsys.readouterr()
+    assert code == 3
+    assert "max_steps" in captured.err and "warning" in captured.err
+    assert "status" in captured.out and "max_steps" in captured.out  # the table is still printed
+    assert json.loads(pq.read_schema(parquet).metadata[b"towjax"])["status"] == "max_steps"
+    assert len(pq.read_table(parquet)) == 21

@@ -1,0 +1,105 @@
+"""simulate under vmap and grad, failure statuses, and compile caching."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from conftest import case, run, run_batch
+
+from towjax.analysis.metrics import towing_metrics
+from towjax.analysis.run import simulate_and_measure
+from towjax.analysis.simulate import STATUS_DIVERGED, STATUS_MAX_STEPS, STATUS_OK, simulate
+
+SHORT = {"t_end": 100.0, "save_dt": 2.0}
+COARSE = "towline.nodes=10"  # these tests are about the machinery, not the line's resolution
+
+
+def eight_cases():
+    variants = [
+        ("towline.length_over_L2=1.0",),
+        ("towline.length_over_L2=2.5",),
+        ('barge.preset="2Bs"',),
+        ("tow_points.barge_over_L2=0.3",),
+        ("tow_points.tug_over_L1=-0.2",),
+        ("autopilot.G1=2.0", "autopilot.G2_s=4.0"),
+        ("initial.line_angle_deg=-5.0",),
+        ('tug.preset="SL_1_0"',),
+    ]
+    return [case(COARSE, *v, **SHORT) for v in variants]
+
+
+def test_vmap_equals_single_runs():
+    """Batched and single runs agree to 1e-7 relative: XLA's batched kernels sum in another
+    order (1e-16 differences), which the adaptive step controller carries forward."""
+    cases = eight_cases()
+    batch_traj, batch_metrics = run_batch(cases)
+    for i, c in enumerate(cases):
+        traj, metrics = run(c)
+        for k, v in traj.channels.items():
+            np.testing.assert_allclose(batch_traj.channels[k][i], v, rtol=1e-7, atol=1e-9, err_msg=k)
+        for k, v in metrics.items():
+            np.testing.assert_allclose(batch_metrics[k][i], v, rtol=1e-7, atol=1e-12, err_msg=k)
+    # the cases really differ
+    assert np.ptp(batch_metrics["tension_tug_mean"]) > 1e3
+
+
+def test_no_retrace_on_second_call():
+    c = case(COARSE, **SHORT)
+    run(c)
+    before = simulate_and_measure._cache_size()
+    c2 = case(COARSE, "towline.length_over_L2=1.7", "autopilot.G1=3.0", **SHORT)
+    run(c2)
+    assert simulate_and_measure._cache_size() == before
+
+
+@pytest.mark.parametrize(("metric", "lp"), [("tension_tug_mean", 2.0), ("psi1_amplitude", 3.0)])
+def test_grad_wrt_G1_matches_finite_differences(metric, lp):
+    """d(metric)/dG1 by reverse mode through diffrax against central differences.
+
+    Fixed-step Tsit5 (dt = 0.25 s), so both differentiate the same discrete map; h = 1e-4 G1,
+    tolerance 1e-4 relative (truncation error of the central difference ~ h^2)."""
+    c = case(COARSE, f"towline.length_over_L2={lp}")
+
+    def f(G1):
+        system = eqx.tree_at(lambda s: s.autopilot.G1, c.system, G1)
+        traj = simulate(system, c.initial_state, t_end=80.0, save_dt=1.0, adaptive=False, dt0=0.25)
+        return towing_metrics(traj.ts, traj.channels, 1.0)[metric]
+
+    g = jax.jit(jax.grad(f))(jnp.asarray(5.0))
+    h = 5e-4
+    fj = jax.jit(f)
+    fd = (fj(5.0 + h) - fj(5.0 - h)) / (2 * h)
+    assert abs(float(fd)) > 0
+    assert float(g) == pytest.approx(float(fd), rel=1e-4)
+
+
+def test_divergent_case_flagged_without_poisoning_the_batch():
+    """An absurd propeller speed (30,000 rpm) drives the tow past 50 m/s: that case alone gets
+    status 'diverged'; its neighbours equal runs made without it."""
+    normal = [case(COARSE, **SHORT), case(COARSE, "towline.length_over_L2=1.0", **SHORT)]
+    absurd = case(COARSE, "propeller.rpm=30000", "propeller.pitch_factor=0.45", **SHORT)
+    traj, metrics = run_batch([normal[0], absurd, normal[1]])
+    assert list(traj.status) == [STATUS_OK, STATUS_DIVERGED, STATUS_OK]
+    alone, alone_metrics = run_batch(normal)
+    for j, i in ((0, 0), (1, 2)):
+        for k in metrics:
+            np.testing.assert_allclose(metrics[k][i], alone_metrics[k][j], rtol=1e-7, err_msg=k)
+
+
+def test_max_steps_reported_as_status():
+    c = case(COARSE, **SHORT, max_steps=10)
+    traj, _ = run(c)
+    assert int(traj.status) == STATUS_MAX_STEPS
+
+
+@pytest.mark.slow
+def test_fixed_and_adaptive_steps_agree():
+    """Tsit5 at a constant 0.25 s against the adaptive default (rtol 1e-6): the 650 s default
+    case's metrics agree to 1 % (the slewing limit cycle is reached by both)."""
+    _, adaptive = run(case())
+    _, fixed = run(case(adaptive=False, dt0=0.25))
+    for k in ("u1_mean", "psi2_amplitude", "psi2_period", "tension_tug_mean"):
+        assert fixed[k] == pytest.approx(adaptive[k], rel=0.01), k
