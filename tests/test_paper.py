@@ -25,15 +25,19 @@ TOL = {"period": 0.10, "psi2": 0.15, "u1_mean": 0.10, "Y2": 0.20}
 
 @pytest.fixture(scope="module")
 def paper_runs():
-    """One vmapped batch: Table 5's three lengths, then section 4.3's autopilot cases."""
+    """One vmapped batch: Table 5's three lengths (0-2), section 4.3's autopilot cases (3-5:
+    2Bs without, 2Bs with, 2B without), and the gain study G1 = 1 and 10 with G2 = 2 G1 (6, 7;
+    G1 = 5 is case 1)."""
     cases = [case(f"towline.length_over_L2={lp}") for lp in LENGTHS]
     cases += [
         case('barge.preset="2Bs"', "autopilot.engaged=false"),
         case('barge.preset="2Bs"'),
         case("autopilot.engaged=false"),
+        case("autopilot.G1=1.0", "autopilot.G2_s=2.0"),
+        case("autopilot.G1=10.0", "autopilot.G2_s=20.0"),
     ]
     traj, metrics = run_batch(cases)
-    assert list(traj.status) == [0] * 6
+    assert list(traj.status) == [0] * 8
     return cases, traj, metrics
 
 
@@ -138,3 +142,16 @@ def test_section_4_4_tension_converges_in_node_count():
         assert np.sqrt(np.mean(diff**2)) < 0.005 * ref.mean(), N
         assert np.max(np.abs(diff)) < 0.02 * ref.mean(), N
     assert np.ptp(ref) > 0.2 * ref.mean()  # the tension really varies (the check is not vacuous)
+
+
+def test_section_4_3_gain_study(paper_runs):
+    """G1 = 1, 5, 10 with G2 : G1 = 2 : 1: raising G1 from 1 to 5 increases the rudder
+    deflection and reduces the tug's heading fluctuation significantly (here: by more than
+    half); from 5 to 10 u1, psi2 and delta1 stay essentially the same (within 3 %, 5 %, 10 %)."""
+    _, _, m = paper_runs
+    g1, g5, g10 = 6, 1, 7
+    assert m["psi1_amplitude"][g5] < 0.5 * m["psi1_amplitude"][g1]
+    assert m["delta1_amplitude"][g5] > m["delta1_amplitude"][g1]
+    assert m["u1_mean"][g10] == pytest.approx(m["u1_mean"][g5], rel=0.03)
+    assert m["psi2_amplitude"][g10] == pytest.approx(m["psi2_amplitude"][g5], rel=0.05)
+    assert m["delta1_amplitude"][g10] == pytest.approx(m["delta1_amplitude"][g5], rel=0.10)
