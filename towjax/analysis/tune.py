@@ -18,8 +18,9 @@ Gains are kept in their valid range by a logistic parametrisation, G = lo + (hi 
 sigmoid(theta), defaults G1 in [0.05, 30] and G2 in [0, 60] s. The optimiser is optax's Adam
 behind ``optax.apply_if_finite`` (a NaN or infinite gradient skips the step and leaves the state
 unchanged); gradients flow through diffrax with its recursive-checkpoint adjoint (memory bounded
-by O(sqrt(steps)) checkpoints). Stopping rule: ``max_iterations`` or no relative improvement of
-the best objective by more than ``rtol`` for ``patience`` iterations.
+by the number of stored checkpoints, ``TuneOptions.checkpoints``). Stopping rule:
+``max_iterations``, or no relative improvement of the best objective by more than ``rtol`` for
+``patience`` iterations.
 
 Two modes: ``tune_per_case`` vmaps the whole optimiser over a batch (each case its own gains,
 its own Adam state, its own NaN guard; a case that diverges is reported and the others go on);
@@ -102,6 +103,7 @@ class TuneOptions:
     patience: int = 8
     rtol: float = 1e-3
     max_consecutive_nonfinite: int = 5
+    checkpoints: int = 1000  # stored states of diffrax's recursive-checkpoint adjoint
 
 
 def objective_terms(system: Any, traj: Any, window_start: Array | float, weights: ObjectiveWeights) -> dict[str, Array]:
@@ -152,10 +154,9 @@ def objective(
     return J, traj.status
 
 
-def _loss_theta(theta, system, y0, window_start, sim_options, weights, bounds):
+def _loss_theta(theta, system, y0, window_start, sim_options, weights, bounds, checkpoints=1000):
     G1, G2 = gains_from_theta(theta, bounds)
-    J, status = objective(G1, G2, system, y0, window_start, sim_options, weights)
-    return J, status
+    return objective(G1, G2, system, y0, window_start, sim_options, weights, checkpoints)
 
 
 def make_optimizer(options: TuneOptions) -> optax.GradientTransformation:
@@ -247,23 +248,39 @@ def tune_per_case(
                               jnp.asarray(G2_initial, dtype=float), weights, bounds, options)  # fmt: skip
 
 
+def tune_case(
+    system: Any,
+    y0: Any,
+    window_start: Array | float,
+    sim_options: Any,
+    G1_initial: Array,
+    G2_initial: Array,
+    weights: ObjectiveWeights,
+    bounds: GainBounds,
+    options: TuneOptions,
+) -> TuneResult:
+    """Tune one case (traceable, not jitted; vmap it for a batch). See ``tune_per_case``."""
+    theta0 = theta_from_gains(G1_initial, G2_initial, bounds)
+
+    def loss(theta: Array) -> tuple[Array, Array]:
+        return _loss_theta(theta, system, y0, window_start, sim_options, weights, bounds, options.checkpoints)
+
+    best_theta, _, history, n_sim, n_bad = _tune_one(
+        theta0, system, y0, window_start, sim_options, weights, bounds, options, loss
+    )
+    G1, G2 = gains_from_theta(best_theta, bounds)
+    J_best, status = objective(G1, G2, system, y0, window_start, sim_options, weights, options.checkpoints)
+    return TuneResult(
+        G1=G1, G2=G2, G1_initial=jnp.asarray(G1_initial, dtype=float), G2_initial=jnp.asarray(G2_initial, dtype=float),
+        objective_initial=history[0], objective_best=J_best, history=history, status=status,
+        n_simulations=n_sim + 1, n_nonfinite=n_bad,
+    )  # fmt: skip
+
+
 @eqx.filter_jit
 def _tune_per_case_jit(systems, y0s, window_start, sim_options, G1_0, G2_0, weights, bounds, options):
     def one(system, y0, g1, g2):
-        theta0 = theta_from_gains(g1, g2, bounds)
-
-        def loss(theta):
-            return _loss_theta(theta, system, y0, window_start, sim_options, weights, bounds)
-
-        best_theta, best_J, history, n_sim, n_bad = _tune_one(
-            theta0, system, y0, window_start, sim_options, weights, bounds, options, loss
-        )
-        G1, G2 = gains_from_theta(best_theta, bounds)
-        J_best, status = objective(G1, G2, system, y0, window_start, sim_options, weights)
-        return TuneResult(
-            G1=G1, G2=G2, G1_initial=g1, G2_initial=g2, objective_initial=history[0],
-            objective_best=J_best, history=history, status=status, n_simulations=n_sim + 1, n_nonfinite=n_bad,
-        )  # fmt: skip
+        return tune_case(system, y0, window_start, sim_options, g1, g2, weights, bounds, options)
 
     return jax.vmap(one)(systems, y0s, G1_0, G2_0)
 
@@ -332,5 +349,5 @@ def _evaluate_jit(G1, G2, system, y0, window_start, sim_options, weights):
 
 __all__ = [
     "GainBounds", "ObjectiveWeights", "TuneOptions", "TuneResult", "evaluate", "gains_from_theta",
-    "objective", "objective_terms", "theta_from_gains", "tune_per_case", "tune_robust", "with_gains",
+    "objective", "objective_terms", "theta_from_gains", "tune_case", "tune_per_case", "tune_robust", "with_gains",
 ]  # fmt: skip
