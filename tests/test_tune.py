@@ -109,3 +109,40 @@ def test_gain_parametrisation_keeps_range():
         G1, G2 = T.gains_from_theta(theta, b)
         assert b.G1_min <= float(G1) <= b.G1_max and b.G2_min <= float(G2) <= b.G2_max
     np.testing.assert_allclose(T.gains_from_theta(T.theta_from_gains(5.0, 10.0, b), b), (5.0, 10.0), rtol=1e-9)
+
+
+TUNE_SPEC = """
+name = "tune_cli"
+[base]
+towline.nodes = 6
+simulation.t_end_s = 30.0
+[[axes]]
+path = "towline.length_over_L2"
+values = [1.5, 2.5]
+[analysis]
+kind = "tune"
+max_iterations = 2
+"""
+
+
+def test_tune_cli_writes_gains_history_and_plot(tmp_path, capsys):
+    import pandas as pd
+
+    from towjax.cli import main
+
+    spec = tmp_path / "tune.toml"
+    spec.write_text(TUNE_SPEC)
+    out = tmp_path / "tuned"
+    assert main(["tune", str(spec), "-o", str(out)]) == 0
+    tuned = pd.read_parquet(out / "tuned.parquet")
+    assert len(tuned) == 2 and set(tuned["status"]) == {"ok"}
+    assert np.all(tuned["objective_tuned"] <= tuned["objective_initial"])
+    history = pd.read_parquet(out / "history.parquet")
+    assert list(history.columns) == ["case_id", "iteration", "objective"] and len(history) == 4
+    assert (out / "history.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # a sweep file whose analysis is not "tune" is refused, and nothing is written
+    bad = tmp_path / "bad.toml"
+    bad.write_text(TUNE_SPEC.replace('kind = "tune"\nmax_iterations = 2', 'kind = "simulate"'))
+    assert main(["tune", str(bad), "-o", str(tmp_path / "nothing")]) == 2
+    assert not (tmp_path / "nothing").exists()
+    assert "analysis.kind" in capsys.readouterr().err

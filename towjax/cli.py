@@ -213,11 +213,428 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--json", action="store_true", help="print the metrics as one JSON object instead of a table")
     sim.set_defaults(func=cmd_simulate)
 
+    swp = sub.add_parser(
+        "sweep",
+        help="run a sweep file's cases in batches; write a parquet results directory (resumable)",
+        description="Run every case of SWEEP.toml (a base scenario plus axes: lists, ranges, log ranges, "
+        "zipped groups, Sobol or Latin hypercube designs; see towjax.sweep.spec and sweeps/*.toml) as "
+        "batched, jitted, vmapped chunks, and write RESULTS_DIR: cases/part-*.parquet (one row per case: "
+        "inputs, metrics and status, units in the column names), timeseries/part-*.parquet if the file asks "
+        "for them, and the sweep file, package version and conventions in the parquet metadata. The file is "
+        "validated in full first; an invalid file writes nothing. Each chunk is written atomically, so a "
+        "killed run leaves only complete files, and rerunning the same command resumes it.",
+        epilog="Exit codes: 0 every case ok; 1 a file could not be written or the Dask cluster could not be started "
+        "or reached; 2 invalid sweep file or arguments, "
+        "or RESULTS_DIR belongs to another sweep (nothing written); 3 the run finished but some cases did not end "
+        "ok (see the status column). On a Slurm or PBS cluster start Dask workers with dask-jobqueue (spawn, one "
+        "thread each) and pass --scheduler tcp://HOST:PORT; see towjax.sweep.execute. "
+        "Example: towjax sweep sweeps/table5.toml -o results/table5",
+    )
+    swp.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file")
+    swp.add_argument("-o", "--output", required=True, metavar="RESULTS_DIR", help="results directory (created)")
+    swp.add_argument(
+        "--resume",
+        action="store_true",
+        help="require RESULTS_DIR to hold an unfinished run of this sweep file and finish it (rerunning "
+        "without --resume also resumes)",
+    )
+    swp.add_argument("--chunk-size", type=int, metavar="N", help="cases per jit(vmap) call (default: [run] chunk_size)")
+    where = swp.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the chunks on this Dask cluster")
+    where.add_argument("--workers", type=int, metavar="N", help="run the chunks on a local Dask cluster of N processes")
+    swp.add_argument("--quiet", action="store_true", help="no progress bar")
+    swp.add_argument("--json", action="store_true", help="print the run summary as one JSON object")
+    swp.set_defaults(func=cmd_sweep)
+
+    tun = sub.add_parser(
+        "tune",
+        help="tune the autopilot gains G1, G2 by gradient descent through the simulation",
+        description="Tune the tug's autopilot gains for the cases of SPEC.toml, a sweep file with "
+        '[analysis] kind = "tune" (settings: mode = "per_case" | "robust", learning_rate, max_iterations, '
+        "patience, rtol, checkpoints, weights, references, bounds; see towjax.sweep.analysis_tune). Each case "
+        "starts from its own autopilot.G1 and G2_s. Writes OUT_DIR/tuned.parquet (gains and objective before "
+        "and after, simulations used, status), OUT_DIR/history.parquet (objective per iteration) and "
+        "OUT_DIR/history.png.",
+        epilog="Exit codes: 0 every case ok; 2 invalid file; 3 some case failed (reported in status). "
+        "Example: towjax tune sweeps/tune_gain_study.toml -o results/tune_gain_study",
+    )
+    tun.add_argument("spec", metavar="SPEC.toml", help='sweep file with [analysis] kind = "tune"')
+    tun.add_argument("-o", "--output", required=True, metavar="OUT_DIR", help="results directory (created)")
+    tun.set_defaults(func=cmd_tune)
+
+    plo = sub.add_parser(
+        "plot",
+        help="plot a sweep's results: a metric against an input, or a heat map over two inputs",
+        description="Line plot: --x INPUT [--y METRIC | --metric METRIC] [--color INPUT] draws the metric "
+        "(default psi2_amplitude_deg) against one input, one line per value of --color. Heat map: --x INPUT "
+        "--y INPUT --color METRIC (or --metric METRIC) colours the (x, y) plane by the metric. Columns are "
+        "named as in cases/*.parquet (e.g. towline_length_over_L2, autopilot_G1, psi2_amplitude_deg); scenario "
+        "paths such as towline.length_over_L2 work too. Points shared by several cases show their mean; cases "
+        "that did not end ok have no metric and are left out (grey cells).",
+        epilog="Exit codes: 0 ok; 1 the figure could not be written; 2 unknown column or bad arguments (nothing "
+        "written). Example: towjax plot results/grid --x tow_points_barge_over_L2 --y autopilot_G1 --color "
+        "psi2_amplitude_deg -o grid.png",
+    )
+    plo.add_argument("results", metavar="RESULTS_DIR", help="a directory written by towjax sweep")
+    plo.add_argument("--x", required=True, metavar="COL", help="input on the horizontal axis")
+    plo.add_argument("--y", metavar="COL", help="a metric (line plot) or a second input (heat map)")
+    plo.add_argument("--color", metavar="COL", help="line plot: input, one line per value; heat map: the metric")
+    plo.add_argument("--metric", metavar="COL", help="the metric to plot (instead of --y or --color)")
+    plo.add_argument(
+        "--where",
+        action="append",
+        default=[],
+        metavar="COL=VALUE",
+        help="keep only rows with COL equal to VALUE (repeatable), e.g. --where barge_preset=2Bs",
+    )
+    plo.add_argument("-o", "--output", required=True, metavar="FIG.png", help="the figure (PNG)")
+    plo.set_defaults(func=cmd_plot)
+
     pre = sub.add_parser(
         "presets", help="list the tug and barge presets", description="List the ship presets (Table 1 of the paper)."
     )
     pre.set_defaults(func=cmd_presets)
+
+    stab = sub.add_parser(
+        "stability",
+        help="linear course-stability diagram (eq. (50)) over a plane of tow parameters",
+        description="Stability diagram after Figs. 11 and 12 of Fitriadhy & Yasukawa (2011): the margin "
+        "(largest real part of the eigenvalues of eq. (50)) over an N x N grid of (l', l'B) at l'T = -0.44 "
+        "(--plane lprime-lB) or of (l'T, l'B) at l' = 2.0 (--plane lT-lB), tug SL_0_66, with and/or without "
+        "the autopilot (G1 = 5, G2 = 10 s). See towjax.analysis.stability and docs/stability.md.",
+        epilog="Exit codes: 0 ok; 1 a file could not be written; 2 invalid arguments (nothing written). "
+        "Example: towjax stability --barge 2Bs --plane lT-lB --n 200 -o stab.parquet --plot stab.png",
+    )
+    stab.add_argument("--barge", choices=["2B", "2Bs"], default="2B", help="towed ship preset (default 2B)")
+    stab.add_argument("--autopilot", choices=["on", "off", "both"], default="both", help="default both")
+    stab.add_argument("--plane", choices=["lprime-lB", "lT-lB"], default="lprime-lB", help="default lprime-lB")
+    stab.add_argument("--n", type=int, default=200, help="grid points per axis (default 200)")
+    stab.add_argument("--x-range", type=float, nargs=2, metavar=("MIN", "MAX"), help="x axis range (ratio)")
+    stab.add_argument("--y-range", type=float, nargs=2, metavar=("MIN", "MAX"), help="l'B range (ratio)")
+    stab.add_argument(
+        "--rudder-derivatives",
+        choices=["model", "table2"],
+        default="model",
+        help="tug rudder derivatives: from the rudder model (default) or Table 2 (Y'd = -0.05, N'd = 0.025)",
+    )
+    stab.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="STABILITY.parquet",
+        help="one row per grid point and autopilot setting: inputs and margins, units in the column names",
+    )
+    stab.add_argument("--plot", metavar="STABILITY.png", help="also save the margin map(s) as PNG")
+    stab.set_defaults(func=cmd_stability)
     return parser
+
+
+def cmd_stability(args: argparse.Namespace) -> int:
+    """``towjax stability``: grid, vmapped eq. (50) metrics, parquet (+ PNG), all written atomically."""
+    output = Path(args.output)
+    plot = Path(args.plot) if args.plot else None
+    for p in (output, plot):
+        if p is not None and p.is_dir():
+            _error(f"output path {str(p)!r} is a directory")
+            return EXIT_USAGE
+    if args.n < 2:
+        _error(f"--n: must be an integer >= 2, got {args.n}")
+        return EXIT_USAGE
+    for name, r in (("--x-range", args.x_range), ("--y-range", args.y_range)):
+        if r is not None and not (math.isfinite(r[0]) and math.isfinite(r[1]) and r[0] < r[1]):
+            _error(f"{name}: expected MIN < MAX (finite), got {r[0]} {r[1]}")
+            return EXIT_USAGE
+    import time
+
+    import jax
+    import numpy as np
+    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from towjax import __version__, scenario
+    from towjax.analysis import stability
+
+    settings = {"on": [True], "off": [False], "both": [False, True]}[args.autopilot]
+    xname, yname = (stability.PLANES[args.plane][k][0] for k in ("x", "y"))
+    frames, maps, timings, config = [], {}, {}, None
+    for engaged in settings:
+        overrides = [f"barge.preset={args.barge}", f"autopilot.engaged={'true' if engaged else 'false'}"]
+        case = scenario.build_case(overrides=overrides)
+        config = case.config
+        systems, coords = stability.plane_grid(case.system, args.plane, args.n, args.x_range, args.y_range)
+        t0 = time.perf_counter()
+        batch = stability.stability_batch(systems, rudder_derivatives=args.rudder_derivatives)
+        metrics = jax.tree.map(np.asarray, batch)
+        timings["autopilot_" + ("on" if engaged else "off")] = time.perf_counter() - t0
+        L1, L2 = float(case.system.tug.length), float(case.system.barge.length)
+        df = pd.DataFrame(
+            {
+                "barge": args.barge,
+                "autopilot_engaged": engaged,
+                "towline_length_over_L2": np.asarray(systems.towline.length) / L2,
+                "tow_point_tug_over_L1": np.asarray(systems.tow_point_tug) / L1,
+                "tow_point_barge_over_L2": np.asarray(systems.tow_point_barge) / L2,
+                "towline_length_m": np.asarray(systems.towline.length),
+                "tow_point_tug_m": np.asarray(systems.tow_point_tug),
+                "tow_point_barge_m": np.asarray(systems.tow_point_barge),
+                "speed_mps": metrics["speed"],
+                "margin_eq50_per_s": metrics["margin_eq50"],
+                "stable_eq50": metrics["stable_eq50"],
+                "margin_eq50_steering_per_s": metrics["margin_eq50_steering"],
+                **{k: metrics[k] for k in ("D0", "D1", "D2", "D3", "D4", "D_hurwitz")},
+                "stable_towed_alone": metrics["stable_towed_alone"],
+            }
+        )
+        frames.append(df)
+        label = "autopilot on (G1 = 5, G2 = 10 s)" if engaged else "autopilot off"
+        maps[label] = metrics["margin_eq50"].reshape(args.n, args.n)
+    df = pd.concat(frames, ignore_index=True)
+    units = {c: u for c, u in (("towline_length_m", "m"), ("tow_point_tug_m", "m"), ("tow_point_barge_m", "m"),
+                               ("speed_mps", "m/s"), ("margin_eq50_per_s", "1/s"),
+                               ("margin_eq50_steering_per_s", "1/s"))}  # fmt: skip
+    metadata = {
+        "towjax_version": __version__,
+        "analysis": "linear course stability, eq. (50) of Fitriadhy & Yasukawa (2011); D0..D4, D_hurwitz of "
+        "eqs. (32)-(38) for the towed ship alone (X0'' = 0); stable = margin < 0",
+        "plane": args.plane,
+        "x": xname,
+        "y": yname,
+        "n": args.n,
+        "rudder_derivatives": args.rudder_derivatives,
+        "scenario": config,
+        "units": {**units, "ratios and D0..D4": "-"},
+        "compute_seconds": timings,
+        "conventions": CONVENTIONS,
+    }
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    meta = dict(table.schema.metadata or {})
+    meta[b"towjax"] = json.dumps(_json_safe(metadata), default=str).encode()
+    table = table.replace_schema_metadata(meta)
+
+    png: bytes | None = None
+    if plot is not None:
+        from towjax.plots_stability import close, figure_stability_maps
+
+        axis = {
+            "towline_length_over_L2": "l' = towline length / L2",
+            "tow_point_tug_over_L1": "l'_T = tug tow point / L1 (negative aft of CG)",
+            "tow_point_barge_over_L2": "l'_B = barge tow point / L2",
+        }
+        fixed = "l'_T = {:g}".format(config["tow_points"]["tug_over_L1"]) if args.plane == "lprime-lB" else (
+            "l' = {:g}".format(config["towline"]["length_over_L2"]))  # fmt: skip
+        hull = case.system.barge
+        fig = figure_stability_maps(
+            coords["x"], coords["y"], maps, x_label=axis[xname], y_label=axis[yname],
+            title=f"Course stability, eq. (50): tug {config['tug']['preset']}, towed ship {args.barge}, {fixed}, "
+            f"rudder derivatives: {args.rudder_derivatives}",
+            hlines=[(0.5, "bow (l'_B = 0.5)"), (float(hull.Nv / hull.Yv), "l'_B = N'v/Y'v")],
+        )  # fmt: skip
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=90)
+        close(fig)
+        png = buf.getvalue()
+
+    try:
+        _write_atomic(output, lambda tmp: pq.write_table(table, tmp))
+        if plot is not None and png is not None:
+            _write_atomic(plot, _write_bytes(png))
+    except OSError as exc:
+        _error(f"cannot write output: {exc}")
+        return EXIT_IO
+    for label, m in maps.items():
+        print(f"{args.barge} {args.plane} {label}: {100 * float(np.mean(m < 0)):.1f} % stable, "
+              f"margin {float(np.min(m)):.3g} .. {float(np.max(m)):.3g} 1/s")  # fmt: skip
+    print("compute time [s] (first includes compilation): " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
+    return EXIT_OK
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``towjax sweep``: validate, run (in-process or Dask), write the results directory, summarise."""
+    from towjax.sweep import spec as sweep_spec
+    from towjax.sweep.store import StoreError
+
+    if args.workers is not None and args.workers < 1:
+        _error(f"--workers: must be an integer >= 1, got {args.workers}")
+        return EXIT_USAGE
+    try:
+        spec = sweep_spec.load(args.sweep, chunk_size=args.chunk_size)
+    except sweep_spec.SweepError as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    if args.scheduler or args.workers:
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            _error("--scheduler and --workers need Dask: pip install 'towjax[dask]'")
+            return EXIT_USAGE
+    from towjax.sweep.execute import BackendError, run_sweep
+
+    print(
+        f"towjax sweep: {spec.name!r}, {spec.n_cases} cases ({spec.design_summary()}), chunk size "
+        f"{spec.chunk_size} -> {args.output}",
+        file=sys.stderr,
+    )
+    try:
+        summary = run_sweep(
+            spec,
+            args.output,
+            resume=args.resume,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            progress=not args.quiet,
+        )
+    except StoreError as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    except BackendError as exc:
+        _error(str(exc))
+        return EXIT_IO
+    except OSError as exc:
+        _error(f"cannot write results: {exc}")
+        return EXIT_IO
+    if args.json:
+        print(json.dumps(_json_safe(summary.as_dict())))
+    else:
+        print(format_sweep_summary(summary))
+    return EXIT_OK if summary.all_ok else EXIT_NOT_OK
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    """``towjax tune``: validate the file, tune, write OUT_DIR, print gains before and after."""
+    from towjax.sweep import spec as sweep_spec
+    from towjax.sweep.tune_run import TuneRunError, run_tune
+
+    try:
+        spec = sweep_spec.load(args.spec)
+        if spec.analysis != "tune":
+            raise TuneRunError(f'analysis.kind: towjax tune needs kind = "tune", got {spec.analysis!r}')
+    except (sweep_spec.SweepError, TuneRunError) as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    print(f"towjax tune: {spec.name!r}, {spec.n_cases} cases -> {args.output}", file=sys.stderr)
+    try:
+        result = run_tune(spec, args.output)
+    except TuneRunError as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    except OSError as exc:
+        _error(f"cannot write results: {exc}")
+        return EXIT_IO
+    tuned = result["tuned"]
+    cols = ["G1_initial", "G2_initial_s", "objective_initial", "G1_tuned", "G2_tuned_s", "objective_tuned"]
+    cols.append("simulations")
+    print(tuned[[c for c in ("case_id", *cols, "status") if c in tuned.columns]].to_string(index=False))
+    print(f"wall {result['wall_s']:.1f} s ({result['mode']}, {result['cases']} cases); results in {result['out']}")
+    statuses = tuned["status"] if "status" in tuned.columns else []
+    return EXIT_OK if all(s == "ok" for s in statuses) else EXIT_NOT_OK
+
+
+def format_sweep_summary(summary: Any) -> str:
+    """The run summary of ``towjax sweep`` as text: chunks, counts per status, compile and run times."""
+    lines = [
+        f"results: {summary.results_dir} ({summary.n_cases} cases in {summary.n_chunks} chunks; "
+        f"{summary.chunks_run} run now, {summary.chunks_skipped} already complete; {summary.backend})"
+    ]
+    total = sum(summary.status_counts.values())
+    lines.append(f"cases by status ({total} of {summary.n_cases} written):")
+    for status, n in summary.status_counts.items():
+        lines.append(f"  {status:<10} {n:>8}")
+    for group, times in summary.compile_s.items():
+        lines.append(f"compile {group}: " + ", ".join(f"{t:.1f} s" for t in times))
+    if summary.cases_run:
+        lines.append(
+            f"wall {summary.wall_s:.1f} s for {summary.cases_run} cases, {summary.cases_per_s:.3g} cases/s "
+            f"(building cases {summary.build_s:.1f} s, running chunks {summary.run_s:.1f} s, writing "
+            f"{summary.write_s:.1f} s)"
+        )
+    else:
+        lines.append("nothing to run: every chunk was already complete")
+    not_ok = total - summary.status_counts.get("ok", 0)
+    if not_ok:
+        lines.append(f"warning: {not_ok} case(s) did not end ok; their metrics are NaN (see the status column)")
+    return "\n".join(lines)
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    """``towjax plot``: a line plot or heat map of a sweep's cases table, saved as PNG."""
+    from towjax import scenario
+    from towjax.sweep import store as sweep_store
+
+    output = Path(args.output)
+    if output.is_dir():
+        _error(f"output path {str(output)!r} is a directory")
+        return EXIT_USAGE
+    try:
+        df = sweep_store.read_cases(args.results)
+        meta = sweep_store.read_metadata(args.results)
+    except (FileNotFoundError, OSError, ValueError, KeyError) as exc:
+        _error(f"cannot read sweep results in {args.results!r}: {exc}")
+        return EXIT_USAGE
+    units: dict[str, str] = meta.get("columns", {})
+    by_path = {p: c for c, p in meta.get("input_paths", {}).items()}
+    inputs = set(meta.get("input_paths", {})) | set(meta.get("derived_columns", {})) | {"seed"}
+    outputs = [c for c in df.columns if c not in inputs and c not in ("case_index", "case_id", "group", "status")]
+
+    def column(name: str | None, flag: str) -> str | None:
+        if name is None:
+            return None
+        col = by_path.get(name, name)
+        if col not in df.columns:
+            raise ValueError(f"{flag}: no column {name!r}; inputs: {sorted(c for c in inputs if c in df.columns)}; "
+                             f"metrics: {outputs}")  # fmt: skip
+        return col
+
+    try:
+        x, y, color, metric = (column(getattr(args, k), f"--{k}") for k in ("x", "y", "color", "metric"))
+        for text in args.where:
+            key, value = scenario.parse_assignment(text)
+            col = column(key, "--where")
+            df = df[df[col].astype(str) == str(value)] if not isinstance(value, int | float) else df[df[col] == value]
+        if df.empty:
+            raise ValueError("no rows left after --where")
+        heat = y is not None and y in inputs
+        if heat:
+            if metric is not None and color is not None:
+                raise ValueError("a heat map takes the metric once: --color METRIC or --metric METRIC")
+            metric = metric or color
+            if metric is None:
+                raise ValueError(f"a heat map over {x} and {y} needs its metric: --color METRIC (one of {outputs})")
+        else:
+            if y is not None and metric is not None:
+                raise ValueError("give the metric once: --y METRIC or --metric METRIC")
+            metric = y or metric or "psi2_amplitude_deg"
+            if color is not None and color not in inputs:
+                raise ValueError(f"--color {color!r}: in a line plot --color names an input (one line per value)")
+        if metric not in outputs:
+            raise ValueError(f"{metric!r} is not a metric; metrics: {outputs}")
+        if x not in inputs:
+            raise ValueError(f"--x {x!r} is not an input column")
+    except (ValueError, scenario.ScenarioError) as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+
+    import matplotlib.pyplot as plt
+
+    from towjax.plots_sweep import figure_sweep_heatmap, figure_sweep_line
+
+    sweep = meta.get("sweep", {})
+    title = f"sweep {sweep.get('name', '')!r}: {sweep.get('design', '')}"
+    fig = (
+        figure_sweep_heatmap(df, x, y, metric, units=units, title=title)
+        if heat
+        else figure_sweep_line(df, x, metric, color=color, units=units, title=title)
+    )
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    plt.close(fig)
+    try:
+        _write_atomic(output, _write_bytes(buf.getvalue()))
+    except OSError as exc:
+        _error(f"cannot write {str(output)!r}: {exc}")
+        return EXIT_IO
+    print(f"wrote {output} ({'heat map' if heat else 'line plot'} of {metric})")
+    return EXIT_OK
 
 
 def cmd_presets(args: argparse.Namespace) -> int:

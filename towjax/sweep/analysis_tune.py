@@ -13,8 +13,8 @@ of ``[analysis]`` (all optional):
 
 Columns: G1_initial, G2_initial_s, G1_tuned, G2_tuned_s, objective_initial, objective_tuned,
 simulations (gradient evaluations), nonfinite_iterations, and status (of the run at the tuned
-gains). The loss history goes to the timeseries table (when ``[output] timeseries`` is on)
-with ``t_s`` holding the iteration number and column ``objective``.
+gains). ``mode = "robust"`` (one gain pair for all cases) and the loss history are served by
+``towjax tune`` (``towjax.sweep.tune_run``), which runs the whole design in one batch.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ import numpy as np
 from towjax.sweep.analyses import Analysis, AnalysisOutput, register
 
 _NUMBER = (int, float)
+_MODES = ("per_case", "robust")
 _SCALARS = {"learning_rate": "pos", "max_iterations": "int", "patience": "int", "rtol": "pos", "checkpoints": "int"}
 _TABLES = {
     "weights": {"psi1", "Y1", "delta1", "psi2", "Y2", "tension"},
@@ -50,7 +51,10 @@ OUTPUTS: dict[str, str] = {
 def check_settings(settings: Mapping[str, Any]) -> list[tuple[str, str]]:
     errors: list[tuple[str, str]] = []
     for key, value in settings.items():
-        if key in _SCALARS:
+        if key == "mode":
+            if value not in _MODES:
+                errors.append((key, f"must be one of {list(_MODES)}, got {value!r}"))
+        elif key in _SCALARS:
             ok = isinstance(value, _NUMBER) and not isinstance(value, bool) and math.isfinite(value) and value > 0
             if _SCALARS[key] == "int":
                 ok = ok and isinstance(value, int)
@@ -71,7 +75,7 @@ def check_settings(settings: Mapping[str, Any]) -> list[tuple[str, str]]:
                 if lo in b and hi in b and isinstance(b[lo], _NUMBER) and isinstance(b[hi], _NUMBER) and b[lo] >= b[hi]:
                     errors.append((f"bounds.{hi}", f"must be > {lo} = {b[lo]}, got {b[hi]}"))
         else:
-            errors.append((key, f"unknown key; expected one of {sorted([*_SCALARS, *_TABLES])}"))
+            errors.append((key, f"unknown key; expected one of {sorted(['mode', *_SCALARS, *_TABLES])}"))
     return errors
 
 
@@ -132,8 +136,7 @@ def _finish(raw: dict[str, np.ndarray], systems: Any) -> AnalysisOutput:
     for col in OUTPUTS:
         dtype = np.int64 if col in ("simulations", "nonfinite_iterations") else float
         columns[col] = np.asarray(raw[col], dtype=dtype)
-    hist = np.asarray(raw["history"], dtype=float)
-    return AnalysisOutput(columns, (np.arange(hist.shape[1], dtype=float), {"objective": hist}))
+    return AnalysisOutput(columns, None)
 
 
 def _bytes(config: Mapping[str, Any], timeseries: Any) -> int:

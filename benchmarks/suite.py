@@ -1,0 +1,1145 @@
+"""Benchmark suite of towjax (issue 6): throughput, scaling, baselines, arithmetic bound, gradient
+cost and two host devices, measured in one run on this machine, reported as ratios.
+
+    python benchmarks/suite.py [--quick] [--sizes 1,10,100,1000,10000] [--out DIR]
+
+Writes DIR/suite.json and DIR/suite.md (default DIR = benchmarks/results), every result stamped
+with the machine, the versions and the command. Sections, in this order:
+
+1. agreement (before any timing): the NumPy baseline (``baseline_numpy.py``, written from the
+   paper independently of towjax) integrated by SciPy's solve_ivp against towjax's diffrax run of
+   the default case; the NumPy RK4 batch against solve_ivp; the hand-written JAX RK4 scan against
+   diffrax (l' = 1, 2, 3); float32 against float64 (towjax under ``jax.enable_x64(False)``);
+   the RK4 step against the line's fastest mode (eigenvalues along the stiffest case).
+2. throughput for each batch size: wall time per simulated case-second, case-seconds per wall
+   second and wall time per 650 s case, for per-case solve_ivp, the vectorised NumPy RK4 batch,
+   towjax's vmapped adaptive diffrax (simulate_and_measure_batch), a loop of single diffrax runs,
+   and the vmapped lax.scan RK4 over towjax's vector field; float64 and float32; compile time
+   apart; peak memory (XLA buffers, ru_maxrss, tracemalloc for NumPy).
+3. cost against the towline node count N.
+4. the arithmetic bound: operations of one right-hand side and one RK4 step, this machine's rate
+   for each class, the achieved fraction.
+5. the gradient's cost: jax.grad of the mean tug-end tension w.r.t. the autopilot gain G1,
+   against one forward run.
+6. two host devices (a subprocess with --xla_force_host_platform_device_count=2), the batch
+   sharded over them, and one pinned core, against the default single device.
+
+Cases: a batch of B cases is the default scenario (2B, SL 0.66, N 30, 650 s) with l' spread
+evenly over [1, 3]; B = 1 is the default case (l' = 2). Where a measurement would exceed
+--budget-s it is shortened (fixed-step paths: a shorter simulated window, exact per step) or
+extrapolated from a smaller batch (adaptive paths); the result says so in ``extrapolated``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+WORKER_ENV = "TOWJAX_SUITE_WORKER"
+if __name__ == "__main__" and os.environ.get(WORKER_ENV) == "one-core":
+    os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # before jax starts its threads
+
+import baseline_numpy as bn  # noqa: E402
+import equinox as eqx  # noqa: E402
+import jax  # noqa: E402
+import jax_paths as jp  # noqa: E402
+import numpy as np  # noqa: E402
+
+import towjax  # noqa: E402
+from towjax.analysis.metrics import towing_metrics  # noqa: E402
+from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch  # noqa: E402
+from towjax.analysis.simulate import simulate  # noqa: E402
+from towjax.scenario import build_case  # noqa: E402
+from towjax.systems import tug_towline_barge as ttb  # noqa: E402
+
+L2 = 60.96  # barge length [m] (Table 1); l = l' L2
+
+
+def VF(y: Any, system: Any) -> Any:
+    """towjax's vector field at t = 0 (it does not depend on t)."""
+    return ttb.vector_field(0.0, y, system)
+
+
+PAPER_T_END = 650.0
+DT_CANDIDATES = tuple(1.0 / k for k in range(1, 201))  # steps that divide the 1 s save interval
+
+# Tolerances of the agreement checks, each with its reason (also written into the results).
+TOL = {
+    "ivp_vs_towjax_trace": (
+        1e-4,
+        "both integrate the same ODE with 5th-order adaptive RK at rtol = atol = 1e-6; "
+        "max |difference| over the first 100 s of psi1, psi2, Y2, delta1, u1 relative to the "
+        "signal's max |value| (observed ~1e-6)",
+    ),
+    "ivp_vs_towjax_tension": (
+        1e-3,
+        "the tension carries the line's fast (~1.4 Hz) mode, resolved only to the "
+        "integrators' tolerance (observed ~1e-4)",
+    ),
+    "ivp_vs_towjax_metrics": (
+        1e-3,
+        "650 s Table 5 metrics, relative; the slewing limit cycle is sensitive to "
+        "phase, so errors grow along the run (observed <= 2e-5)",
+    ),
+    "rk4_vs_adaptive_metrics": (
+        2e-3,
+        "fixed-step RK4 at the chosen dt against rtol 1e-6 adaptive: the slow "
+        "slewing dynamics are resolved to ~1e-5; the tension peak carries the "
+        "fast line mode",
+    ),
+    "float32_metrics": (
+        2e-2,
+        "float32 (eps 1.2e-7) over ~6,500 steps: roundoff accumulates along the "
+        "phase-sensitive limit cycle; Y1 amplitude is the most sensitive (observed ~0.7 %)",
+    ),
+    "rhs_initial_state": (1e-9, "same equations, same state: rounding only"),
+}
+TOL_METRICS = ("u1_mean", "psi1_amplitude", "psi2_amplitude", "delta1_amplitude", "Y1_amplitude",
+               "Y2_amplitude", "psi2_period", "tension_tug_mean", "tension_barge_mean")  # fmt: skip
+
+
+# ------------------------------------------------------------------------------------------
+# Small helpers
+# ------------------------------------------------------------------------------------------
+
+
+def log(*a: Any) -> None:
+    print(*a, file=sys.stderr, flush=True)
+
+
+def block(x: Any) -> Any:
+    return jax.block_until_ready(x)
+
+
+_COMPILED: dict[tuple, tuple[Any, float]] = {}
+
+
+def compiled(key: tuple, lower) -> tuple[Any, float]:
+    """(executable, seconds to trace + compile it), compiled once per key in this process.
+
+    XLA compiles take seconds each here, so the agreement checks and the measurements share the
+    executables of identical shapes (the compile time reported is that of the first compile).
+    """
+    if key not in _COMPILED:
+        t0 = time.perf_counter()
+        exe = lower().compile()
+        _COMPILED[key] = (exe, time.perf_counter() - t0)
+    return _COMPILED[key]
+
+
+def diffrax_single(t_end: float, dtype=np.float64, n_nodes: int = 30):
+    """(case, executable of simulate_and_measure, compile s) for one case, reused across l'."""
+    c = build_case(overrides=[f"towline.nodes={n_nodes}", f"simulation.t_end_s={t_end}"])
+    s, y = jp.cast_tree(c.system, dtype), jp.cast_tree(c.initial_state, dtype)
+    ws = np.asarray(c.window_start, dtype=dtype)
+    exe, tc = compiled(("diffrax_single", np.dtype(dtype).name, n_nodes, t_end),
+                       lambda: simulate_and_measure.lower(s, y, ws, c.options))  # fmt: skip
+    return c, exe, tc
+
+
+def scan_batch_exe(S, Y, ws, t_end: float, dt: float, dtype, chunk: int | None = None) -> tuple[Any, float]:
+    B = int(np.shape(jax.tree.leaves(Y)[0])[0])
+    N = int(np.shape(Y.q)[1]) - 5
+    if chunk:
+        return compiled(("scan_chunked", np.dtype(dtype).name, B, N, t_end, dt, chunk),
+                        lambda: jp.rk4_batch_chunked.lower(S, Y, ws, t_end=t_end, dt=dt, chunk=chunk))  # fmt: skip
+    return compiled(("scan", np.dtype(dtype).name, B, N, t_end, dt),
+                    lambda: jp.rk4_batch.lower(S, Y, ws, t_end=t_end, dt=dt))  # fmt: skip
+
+
+def rss_mb() -> float:
+    """Peak resident memory of this process so far [MiB] (ru_maxrss is in KiB on Linux)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def lengths(batch: int) -> np.ndarray:
+    """l' of the cases of a batch: the default 2.0 alone, else spread evenly over [1, 3]."""
+    return np.array([2.0]) if batch == 1 else np.linspace(1.0, 3.0, batch)
+
+
+def timed(fn, *args, min_total: float = 1.0, max_repeats: int = 3) -> tuple[float, Any]:
+    """Best wall time [s] of fn(*args) (blocked); repeated while the total stays under min_total."""
+    best, out, total, k = math.inf, None, 0.0, 0
+    while k < max_repeats and (k == 0 or total < min_total):
+        t0 = time.perf_counter()
+        out = block(fn(*args))
+        dt = time.perf_counter() - t0
+        best, total, k = min(best, dt), total + dt, k + 1
+    return best, out
+
+
+def rel_metric_errors(a: dict, b: dict, keys=TOL_METRICS) -> dict[str, float]:
+    """|a / b - 1| for each metric (b the reference); 0 where both are NaN (e.g. no period in a
+    short run), inf where only one is."""
+    out = {}
+    for k in keys:
+        x, y = float(a[k]), float(b[k])
+        out[k] = 0.0 if (math.isnan(x) and math.isnan(y)) else (abs(x / y - 1.0) if y else abs(x - y))
+        if math.isnan(out[k]):
+            out[k] = math.inf
+    return out
+
+
+def trace_errors(a: dict, b: dict, n: int, keys) -> dict[str, float]:
+    """max |a - b| / max |b| over the first n samples of each channel."""
+    return {k: float(np.max(np.abs(np.asarray(a[k])[:n] - np.asarray(b[k])[:n])) /
+                     max(np.max(np.abs(np.asarray(b[k])[:n])), 1e-300)) for k in keys}  # fmt: skip
+
+
+def check(name: str, errors: dict[str, float], tol_key: str) -> dict[str, Any]:
+    tol, why = TOL[tol_key]
+    worst = max(errors.values()) if errors else 0.0
+    return {"check": name, "ok": bool(worst <= tol), "worst": worst, "tolerance": tol, "reason": why, "errors": errors}
+
+
+def stamp(args: argparse.Namespace) -> dict[str, Any]:
+    import diffrax
+    import jaxlib
+    import scipy
+
+    model = ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {
+        "command": "python benchmarks/suite.py " + " ".join(args.argv),
+        "date_utc": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "machine": {
+            "platform": platform.platform(), "cpu": model or platform.processor(), "cpus": os.cpu_count(),
+            "cpus_usable": len(os.sched_getaffinity(0)), "load_average_start": list(os.getloadavg()),
+            "devices": [str(d) for d in jax.devices()], "XLA_FLAGS": os.environ.get("XLA_FLAGS", ""),
+        },
+        "versions": {
+            "python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__,
+            "jax": jax.__version__, "jaxlib": jaxlib.__version__, "diffrax": diffrax.__version__,
+            "equinox": eqx.__version__, "towjax": towjax.__version__,
+        },
+    }  # fmt: skip
+
+
+# ------------------------------------------------------------------------------------------
+# Cases
+# ------------------------------------------------------------------------------------------
+
+
+def towjax_batch(lps: np.ndarray, n_nodes: int = 30, t_end: float = PAPER_T_END):
+    """(base case, stacked systems, stacked initial states) for the l' values ``lps``.
+
+    Built once from the default case with the towline length leaf replaced, and the initial
+    states (straight-towing speed, line at 10 deg) computed vmapped, because build_case costs
+    ~20 ms per case; checked equal to build_case at both ends of the batch.
+    """
+    base = build_case(overrides=[f"towline.nodes={n_nodes}", f"simulation.t_end_s={t_end}"])
+    B = len(lps)
+    systems = jax.tree.map(lambda x: np.repeat(np.asarray(x)[None], B, axis=0), base.system)
+    systems = eqx.tree_at(lambda s: s.towline.length, systems, np.asarray(lps, dtype=float) * L2)
+    angle = math.radians(float(base.config["initial"]["line_angle_deg"]))
+    y0s = _initial_states(systems, angle)
+    y0s = jax.tree.map(np.asarray, y0s)
+    for i in sorted({0, B - 1}):
+        ref = build_case(overrides=[f"towline.nodes={n_nodes}", f"towline.length_over_L2={lps[i]}"])
+        for a, b in zip(jax.tree.leaves((ref.system, ref.initial_state)),
+                        jax.tree.leaves(jax.tree.map(lambda x, i=i: x[i], (systems, y0s))), strict=True):  # fmt: skip
+            if not np.allclose(np.asarray(a), np.asarray(b), rtol=1e-12, atol=1e-12):
+                raise AssertionError(f"batched case {i} differs from build_case")
+    return base, systems, y0s
+
+
+@jax.jit
+def _initial_states(systems: Any, angle: float) -> Any:
+    """Straight-towing speed and initial state of every case of a stacked batch."""
+    speeds = jax.vmap(ttb.straight_towing_speed)(systems)
+    return jax.vmap(lambda s, U: ttb.initial_state(s, U, angle))(systems, speeds)
+
+
+def numpy_batch(lps: np.ndarray, n_nodes: int = 30) -> tuple[dict, np.ndarray]:
+    """(parameter batch, initial states (B, 2n+1)) of the NumPy baseline for the l' values."""
+    pb = bn.stack_params([bn.make_params(length_over_L2=float(lp), n_nodes=n_nodes) for lp in lps])
+    return pb, bn.initial_state_batch(pb)
+
+
+def take(tree: Any, i: int) -> Any:
+    return jax.tree.map(lambda x: np.asarray(x)[i], tree)
+
+
+# ------------------------------------------------------------------------------------------
+# 1. Agreement
+# ------------------------------------------------------------------------------------------
+
+
+def jacobian_fd(y: np.ndarray, p: dict) -> np.ndarray:
+    """Central-difference Jacobian of the NumPy right-hand side (for the step-size analysis)."""
+    n = y.size
+    J = np.empty((n, n))
+    for k in range(n):
+        h = 1e-6 * max(1.0, abs(y[k]))
+        e = np.zeros(n)
+        e[k] = h
+        J[:, k] = (bn.rhs(0.0, y + e, p) - bn.rhs(0.0, y - e, p)) / (2 * h)
+    return J
+
+
+def step_limit(states: np.ndarray, p: dict, every: int) -> dict[str, Any]:
+    """Classical RK4's stable step [s] at states (2n+1, n_save) sampled every ``every`` samples."""
+    limits, lam_max = [], 0.0
+    for k in range(0, states.shape[1], every):
+        ev = np.linalg.eigvals(jacobian_fd(states[:, k], p))
+        lam_max = max(lam_max, float(np.max(np.abs(ev))))
+        limits.append(jp.rk4_stability_limit(ev))
+    return {"dt_stable_s": float(min(limits)), "max_abs_eigenvalue_per_s": lam_max,
+            "dt_stable_at_start_s": float(limits[0]), "states_sampled": len(limits)}  # fmt: skip
+
+
+def choose_dt(dt_stable: float, safety: float) -> float:
+    """Largest candidate step (a divisor of the 1 s save interval) <= safety * dt_stable."""
+    for dt in DT_CANDIDATES:
+        if dt <= safety * dt_stable:
+            return dt
+    return DT_CANDIDATES[-1]
+
+
+def agreement(cfg: dict, R: dict) -> dict[str, Any]:
+    t_end = cfg["t_end"]
+    T0 = time.perf_counter()
+    out: dict[str, Any] = {"checks": []}
+    n_trace = int(min(100.0, t_end)) + 1
+
+    # (a) NumPy right-hand side against towjax's vector field at the initial state
+    base = build_case(overrides=[f"simulation.t_end_s={t_end}"])
+    p = bn.make_params()
+    y0_np = bn.initial_state(p)
+    y0_tj = jp.flatten_state(base.initial_state)
+    d_np = bn.rhs(0.0, y0_np, p)
+    vf_exe, _ = compiled(("vf_single", 30), lambda: jax.jit(VF).lower(base.initial_state, base.system))
+    d_tj = jp.flatten_state(vf_exe(base.initial_state, base.system))
+    scale = np.max(np.abs(d_tj))
+    out["checks"].append(check("NumPy rhs vs towjax vector_field at the initial state (max |diff| / max |f|)",
+                               {"initial_state": float(np.max(np.abs(y0_np - y0_tj))),
+                                "rhs": float(np.max(np.abs(d_np - d_tj)) / scale)}, "rhs_initial_state"))  # fmt: skip
+
+    log(f"    (a) rhs check  {time.perf_counter() - T0:.1f} s")
+    # (b) solve_ivp (NumPy, RK45) against towjax (diffrax Tsit5), default case
+    t0 = time.perf_counter()
+    ivp = bn.simulate_solve_ivp(p, t_end, 1.0)
+    t_ivp = time.perf_counter() - t0
+    _, single, t_tj_compile = diffrax_single(t_end)
+    t0 = time.perf_counter()
+    traj, m_tj = block(single(base.system, base.initial_state, base.window_start))
+    t_tj_run = time.perf_counter() - t0
+    ch_tj = {k: np.asarray(v) for k, v in traj.channels.items()}
+    m_tj = {k: float(v) for k, v in m_tj.items()}
+    m_ivp = bn.metrics(ivp["t"], ivp["channels"])
+    R["single"] = {"ivp_wall_s": t_ivp, "ivp_nfev": ivp["nfev"], "towjax_compile_s": t_tj_compile,
+                   "towjax_run_s": t_tj_run, "towjax_steps": int(traj.num_steps)}  # fmt: skip
+    keys = ("psi1", "psi2", "Y2", "delta1", "u1")
+    out["checks"].append(
+        check(
+            f"solve_ivp vs towjax, first {n_trace - 1} s traces",
+            trace_errors(ivp["channels"], ch_tj, n_trace, keys),
+            "ivp_vs_towjax_trace",
+        )
+    )
+    out["checks"].append(check(f"solve_ivp vs towjax, first {n_trace - 1} s tension",
+                               trace_errors(ivp["channels"], ch_tj, n_trace, ("tension_tug", "tension_barge")),
+                               "ivp_vs_towjax_tension"))  # fmt: skip
+    out["checks"].append(
+        check(f"solve_ivp vs towjax, {t_end:g} s metrics", rel_metric_errors(m_ivp, m_tj), "ivp_vs_towjax_metrics")
+    )
+    out["default_case_metrics"] = {"towjax": m_tj, "solve_ivp": m_ivp}
+
+    log(f"    (b) solve_ivp vs towjax  {time.perf_counter() - T0:.1f} s")
+    # (c) step size of the fixed-step paths: eigenvalues along the stiffest case (l' = 1)
+    p1 = bn.make_params(length_over_L2=1.0)
+    t0 = time.perf_counter()
+    ivp1 = bn.simulate_solve_ivp(p1, t_end, 1.0)
+    R["ivp_sample"] = [(2.0, t_ivp, ivp["nfev"]), (1.0, time.perf_counter() - t0, ivp1["nfev"])]
+    lim = step_limit(ivp1["states"], p1, every=max(1, int(t_end // cfg["eig_samples"])))
+    dt = choose_dt(lim["dt_stable_s"], cfg["dt_safety"])
+    lim.update({"case": "l' = 1 (stiffest), N = 30, along its solve_ivp trajectory", "safety": cfg["dt_safety"],
+                "dt_chosen_s": dt})  # fmt: skip
+    out["step_size"] = lim
+    R["dt"] = dt
+    R["dt_ratio_traj_to_start"] = lim["dt_stable_s"] / lim["dt_stable_at_start_s"]
+
+    log(f"    (c) step size  {time.perf_counter() - T0:.1f} s")
+    # (d) NumPy RK4 batch (float64 and float32) against solve_ivp, default case
+    rk = bn.simulate_rk4_batch(bn.stack_params([p]), y0_np[None], t_end, dt, 1.0)
+    m_rk = bn.metrics(rk["t"], {k: v[:, 0] for k, v in rk["channels"].items()})
+    out["checks"].append(check(f"NumPy RK4 (dt {dt:.4g} s, float64) vs solve_ivp, metrics",
+                               rel_metric_errors(m_rk, m_ivp), "rk4_vs_adaptive_metrics"))  # fmt: skip
+    rk32 = bn.simulate_rk4_batch(bn.stack_params([p]), y0_np[None], t_end, dt, 1.0, dtype=np.float32)
+    m_rk32 = bn.metrics(rk32["t"], {k: v[:, 0].astype(float) for k, v in rk32["channels"].items()})
+    out["checks"].append(check("NumPy RK4 float32 vs float64, metrics", rel_metric_errors(m_rk32, m_rk),
+                               "float32_metrics"))  # fmt: skip
+
+    log(f"    (d) NumPy RK4  {time.perf_counter() - T0:.1f} s")
+    # (e) JAX scan RK4 (one vmapped batch) against single diffrax runs, l' = 1, 2, 3; float32
+    # (towjax traced under jax.enable_x64(False)) against float64 for both
+    lps = np.array([1.0, 2.0, 3.0])
+    b3, S3, Y3 = towjax_batch(lps, t_end=t_end)
+    md = [block(single(take(S3, i), take(Y3, i), b3.window_start))[1] for i in range(len(lps))]
+    log(f"    (e) diffrax single runs  {time.perf_counter() - T0:.1f} s")
+    exe, _ = scan_batch_exe(S3, Y3, b3.window_start, t_end, dt, np.float64)
+    _, ms = block(exe(S3, Y3, b3.window_start))
+    log(f"    (e) scan float64  {time.perf_counter() - T0:.1f} s")
+    for i, lp in enumerate(lps):
+        out["checks"].append(
+            check(
+                f"JAX scan RK4 (dt {dt:.4g} s) vs diffrax, l' = {lp:g}, metrics",
+                rel_metric_errors(take(ms, i), md[i]),
+                "rk4_vs_adaptive_metrics",
+            )
+        )
+    if cfg["jax_f32"]:
+        with jax.enable_x64(False):
+            S32, Y32 = jp.cast_tree(S3, np.float32), jp.cast_tree(Y3, np.float32)
+            ws32 = np.float32(b3.window_start)
+            exe32, _ = scan_batch_exe(S32, Y32, ws32, t_end, dt, np.float32)
+            ch32, ms32 = block(exe32(S32, Y32, ws32))
+            out["float32_channel_dtypes"] = sorted({str(v.dtype) for v in jax.tree.leaves(ch32)})
+            for i, lp in enumerate(lps):
+                out["checks"].append(
+                    check(
+                        f"JAX scan RK4 float32 vs float64, l' = {lp:g}, metrics",
+                        rel_metric_errors(take(ms32, i), take(ms, i)),
+                        "float32_metrics",
+                    )
+                )
+            if cfg["diffrax_f32"]:
+                _, single32, _ = diffrax_single(t_end, np.float32)
+                statuses = []
+                for i, lp in enumerate(lps):
+                    tr32, md32 = block(single32(take(S32, i), take(Y32, i), ws32))
+                    statuses.append(int(tr32.status))
+                    out["checks"].append(
+                        check(
+                            f"towjax diffrax float32 vs float64, l' = {lp:g}, metrics",
+                            rel_metric_errors(md32, md[i]),
+                            "float32_metrics",
+                        )
+                    )
+                out["float32_diffrax_statuses"] = statuses
+    out["all_ok"] = all(c["ok"] for c in out["checks"])
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# 2. Throughput
+# ------------------------------------------------------------------------------------------
+
+
+def result(path: str, dtype: str, batch: int, run_s: float, sim_s: float, t_end: float, **extra) -> dict[str, Any]:
+    """One throughput row: run_s wall seconds for ``batch`` cases of ``sim_s`` simulated seconds."""
+    case_seconds = batch * sim_s
+    row = {
+        "path": path, "dtype": dtype, "batch": batch, "run_s": run_s, "simulated_s_per_case": sim_s,
+        "us_per_case_second": 1e6 * run_s / case_seconds,
+        "case_seconds_per_wall_second": case_seconds / run_s,
+        "wall_per_case_s": run_s / batch * (t_end / sim_s),
+        "batch_wall_s": run_s * (t_end / sim_s),
+        "peak_rss_mib": rss_mb(),
+    }  # fmt: skip
+    row.update(extra)
+    return row
+
+
+def measure_solve_ivp(cfg: dict, R: dict) -> list[dict]:
+    """Per-case solve_ivp: the cases timed in the agreement section (l' = 2 and 1) plus l' = 3."""
+    t_end = cfg["t_end"]
+    samples = list(R["ivp_sample"])
+    if not cfg["quick"]:
+        p3 = bn.make_params(length_over_L2=3.0)
+        t0 = time.perf_counter()
+        r = bn.simulate_solve_ivp(p3, t_end, 1.0)
+        samples.append((3.0, time.perf_counter() - t0, r["nfev"]))
+    per_case = float(np.mean([s[1] for s in samples]))
+    tracemalloc.start()
+    bn.simulate_solve_ivp(bn.make_params(), min(t_end, 5.0), 1.0)
+    peak = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    rows = []
+    for B in cfg["sizes"]:
+        rows.append(result("solve_ivp (NumPy, RK45, per case)", "float64", B, per_case * B, t_end, t_end,
+                           compile_s=0.0, tracemalloc_peak_mib=peak,
+                           extrapolated=f"mean of {len(samples)} timed cases (l' = "
+                           f"{', '.join(f'{s[0]:g}' for s in samples)}) times {B}",
+                           nfev=[s[2] for s in samples]))  # fmt: skip
+    return rows
+
+
+def measure_numpy_rk4(cfg: dict, R: dict, B: int, dtype) -> dict:
+    t_end, dt, budget = cfg["t_end"], R["dt"], cfg["budget_s"]
+    pb, y0 = numpy_batch(lengths(B))
+    probe = 2.0
+    t0 = time.perf_counter()
+    bn.simulate_rk4_batch(pb, y0, probe, dt, 1.0, dtype=dtype)
+    est = (time.perf_counter() - t0) / probe  # wall per simulated second
+    window = float(min(t_end, max(probe, math.floor(min(budget, cfg["numpy_window_s"] * est) / est))))
+    t0 = time.perf_counter()
+    out = bn.simulate_rk4_batch(pb, y0, window, dt, 1.0, dtype=dtype)
+    run = time.perf_counter() - t0
+    tracemalloc.start()
+    bn.simulate_rk4_batch(pb, y0, 1.0, dt, 1.0, dtype=dtype)
+    peak = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    finite = bool(all(np.all(np.isfinite(v)) for v in out["channels"].values()))
+    return result(
+        "NumPy RK4 batch (vectorised)",
+        np.dtype(dtype).name,
+        B,
+        run,
+        window,
+        t_end,
+        compile_s=0.0,
+        dt_s=dt,
+        tracemalloc_peak_mib=peak,
+        all_finite=finite,
+        extrapolated=None if window >= t_end else f"fixed step: {window:g} s of {t_end:g} s simulated",
+    )
+
+
+def estimate(rows: list[dict], path: str, dtype: str) -> float | None:
+    """Wall per case of the largest batch already measured for this path and dtype."""
+    done = [r for r in rows if r["path"] == path and r["dtype"] == dtype and not r.get("extrapolated")]
+    return max(done, key=lambda r: r["batch"])["wall_per_case_s"] if done else None
+
+
+def measure_diffrax(cfg: dict, B: int, dtype, rows: list[dict]) -> dict:
+    """towjax's vmapped adaptive Tsit5 (simulate_and_measure_batch), full t_end."""
+    t_end, name = cfg["t_end"], "towjax diffrax Tsit5 adaptive (vmapped)"
+    dname = np.dtype(dtype).name
+    prev = estimate(rows, name, dname)
+    if prev is not None and prev * B > cfg["budget_s"]:
+        src = max((r for r in rows if r["path"] == name and r["dtype"] == dname and not r.get("extrapolated")),
+                  key=lambda r: r["batch"])  # fmt: skip
+        row = dict(src)
+        row.update(batch=B, run_s=src["wall_per_case_s"] * B, batch_wall_s=src["wall_per_case_s"] * B,
+                   extrapolated=f"per-case cost of batch {src['batch']} times {B} (over the {cfg['budget_s']:g} s "
+                   "budget)")  # fmt: skip
+        return row
+    base, S, Y = towjax_batch(lengths(B), t_end=t_end)
+    with jax.enable_x64(dtype == np.float64):
+        S, Y = jp.cast_tree(S, dtype), jp.cast_tree(Y, dtype)
+        ws = np.asarray(base.window_start, dtype=dtype)
+        comp, tc = compiled(("diffrax_batch", dname, B, t_end),
+                            lambda: simulate_and_measure_batch.lower(S, Y, ws, base.options))  # fmt: skip
+        run, (traj, _) = timed(comp, S, Y, ws)
+    return result(name, dname, B, run, t_end, t_end, compile_s=tc, xla_buffers_mib=_mib(jp.memory_bytes(comp)),
+                  max_steps=int(np.max(traj.num_steps)), statuses_ok=int(np.sum(np.asarray(traj.status) == 0)),
+                  extrapolated=None)  # fmt: skip
+
+
+def _mib(b: int | None) -> float | None:
+    return None if b is None else b / 2**20
+
+
+def measure_diffrax_loop(cfg: dict, R: dict) -> list[dict]:
+    """A Python loop of single jitted diffrax runs (no vmap), timed on l' = 1, 2, 3."""
+    t_end, rows = cfg["t_end"], []
+    _, comp, tc = diffrax_single(t_end)
+    times, steps = [], []
+    for lp in (1.0, 2.0, 3.0):
+        c = build_case(overrides=[f"simulation.t_end_s={t_end}", f"towline.length_over_L2={lp}"])
+        t, (traj, _) = timed(comp, c.system, c.initial_state, c.window_start)
+        times.append(t)
+        steps.append(int(traj.num_steps))
+    per_case = float(np.mean(times))
+    for B in cfg["sizes"]:
+        rows.append(result("towjax diffrax Tsit5 adaptive (loop of single cases)", "float64", B, per_case * B, t_end,
+                           t_end, compile_s=tc, steps=steps,
+                           extrapolated=f"mean of 3 timed cases (l' = 1, 2, 3) times {B}"))  # fmt: skip
+    return rows
+
+
+def measure_scan(cfg: dict, R: dict, B: int, dtype, n_nodes: int = 30, dt: float | None = None,
+                 window: float | None = None, chunk: int | None = None) -> dict:  # fmt: skip
+    """The vmapped lax.scan RK4 over towjax's vector field (with ``chunk``: a lax.map over chunks
+    of that many cases, vmapped within); a shorter simulated window if over budget."""
+    t_end, dt = cfg["t_end"], dt or R["dt"]
+    dname = np.dtype(dtype).name
+    base, S, Y = towjax_batch(lengths(B), n_nodes=n_nodes, t_end=t_end)
+    key = f"{dname}/N{n_nodes}/{chunk}"
+    per = R.setdefault("scan_rate", {}).get(key)  # wall per case-second of an earlier measurement
+    with jax.enable_x64(dtype == np.float64):
+        S, Y = jp.cast_tree(S, dtype), jp.cast_tree(Y, dtype)
+        ws = np.asarray(base.window_start, dtype=dtype)
+        unknown = per is None and B >= 100
+        grows = per is not None and B >= 1000 and per * B * t_end > 0.1 * cfg["budget_s"]
+        if window is None and (unknown or grows):
+            probe_exe, _ = scan_batch_exe(S, Y, ws, 2.0, dt, dtype, chunk)  # the per-case cost grows with B
+            probe, _ = timed(probe_exe, S, Y, ws)
+            per = probe / (2.0 * B)
+        if window is None:
+            window = t_end
+            if per is not None and per * B * t_end > cfg["budget_s"]:
+                window = max(1.0, float(math.floor(cfg["budget_s"] / (per * B))))
+        comp, tc = scan_batch_exe(S, Y, ws, window, dt, dtype, chunk)
+        run, (ch, _) = timed(comp, S, Y, ws)
+    R["scan_rate"][key] = run / (B * window)
+    finite = bool(all(np.all(np.isfinite(np.asarray(v))) for v in ch.values()))
+    name = "JAX lax.scan RK4 over towjax vector_field (vmapped" + (
+        f", lax.map over chunks of {chunk})" if chunk else ")"
+    )
+    return result(
+        name,
+        dname,
+        B,
+        run,
+        window,
+        t_end,
+        compile_s=tc,
+        dt_s=dt,
+        xla_buffers_mib=_mib(jp.memory_bytes(comp)),
+        all_finite=finite,
+        steps=int(round(window / dt)),
+        n_nodes=n_nodes,
+        extrapolated=None if window >= t_end else f"fixed step: {window:g} s of {t_end:g} s simulated",
+    )
+
+
+def throughput(cfg: dict, R: dict) -> list[dict]:
+    rows = measure_solve_ivp(cfg, R)
+    log("  solve_ivp done")
+    rows += measure_diffrax_loop(cfg, R)
+    log("  diffrax loop done")
+    for B in cfg["sizes"]:
+        for dtype in (np.float64, np.float32):
+            rows.append(measure_numpy_rk4(cfg, R, B, dtype))
+            if dtype == np.float64 or cfg["jax_f32"]:
+                rows.append(measure_scan(cfg, R, B, dtype))
+                for chunk in cfg["chunks"]:
+                    if B >= 4 * chunk:
+                        rows.append(measure_scan(cfg, R, B, dtype, chunk=chunk))
+            if cfg["diffrax_vmapped"] and (dtype == np.float64 or cfg["diffrax_f32"]):
+                rows.append(measure_diffrax(cfg, B, dtype, rows))
+            log(f"  batch {B} {np.dtype(dtype).name} done")
+    return rows
+
+
+# ------------------------------------------------------------------------------------------
+# 3. Node count
+# ------------------------------------------------------------------------------------------
+
+
+def nodes_section(cfg: dict, R: dict) -> dict[str, Any]:
+    rows = []
+    B = cfg["nodes_batch"]
+    for N in cfg["nodes"]:
+        log(f"  N = {N}")
+        # fastest mode at the initial state of l' = 1 (NumPy Jacobian), scaled by the trajectory's ratio at N = 30
+        p1 = bn.make_params(length_over_L2=1.0, n_nodes=N)
+        ev = np.linalg.eigvals(jacobian_fd(bn.initial_state(p1), p1))
+        dt_start = jp.rk4_stability_limit(ev)
+        dt_stable = dt_start * R["dt_ratio_traj_to_start"]
+        dt = choose_dt(dt_stable, cfg["dt_safety"])
+        row: dict[str, Any] = {"n_nodes": N, "max_abs_eigenvalue_start_per_s": float(np.max(np.abs(ev))),
+                               "dt_stable_s": dt_stable, "dt_s": dt}  # fmt: skip
+        # one right-hand side: counted and timed vmapped over the batch
+        base, S, Y = towjax_batch(lengths(B), n_nodes=N, t_end=cfg["t_end"])
+        c0 = build_case(overrides=[f"towline.nodes={N}"])
+        counts = jp.count_ops(VF, c0.initial_state, c0.system)
+        row["rhs_ops"] = {k: counts.get(k, 0) for k in ("addmul", "div", "sqrt", "transcendental", "compare")}
+        vf = jax.jit(jax.vmap(VF))
+        single, _ = compiled(("vf_single", N), lambda c0=c0: jax.jit(VF).lower(c0.initial_state, c0.system))
+        row["rhs_xla_cost"] = jp.xla_cost(single)
+        block(vf(Y, S))
+        t, _ = timed(vf, Y, S, min_total=0.5, max_repeats=20)
+        row["rhs_us_per_case"] = 1e6 * t / B
+        # the scan RK4 batch over a window, and a single diffrax run of the default case (l' = 2)
+        sc = measure_scan(cfg, R, B, np.float64, n_nodes=N, dt=dt, window=cfg["nodes_window_s"])
+        row["scan_us_per_case_second"] = sc["us_per_case_second"]
+        row["scan_all_finite"] = sc["all_finite"]
+        row["scan_compile_s"] = sc["compile_s"]
+        if cfg["nodes_diffrax"]:
+            c, comp, row["diffrax_compile_s"] = diffrax_single(cfg["t_end"], n_nodes=N)
+            t, (traj, m) = timed(comp, c.system, c.initial_state, c.window_start)
+            row["diffrax_single_us_per_case_second"] = 1e6 * t / cfg["t_end"]
+            row["diffrax_single_steps"] = int(traj.num_steps)
+            row["diffrax_status"] = int(traj.status)
+            _, ms = block(jp.rk4_batch(jax.tree.map(lambda x: np.asarray(x)[None], c.system),
+                                       jax.tree.map(lambda x: np.asarray(x)[None], c.initial_state),
+                                       c.window_start, t_end=cfg["t_end"], dt=dt))  # fmt: skip
+            row["scan_vs_diffrax_metrics_worst"] = max(rel_metric_errors(take(ms, 0), m).values())
+        rows.append(row)
+    out: dict[str, Any] = {"batch": B, "window_s": cfg["nodes_window_s"], "rows": rows}
+    Ns = np.array([r["n_nodes"] for r in rows], dtype=float)
+    for key in ("rhs_us_per_case", "scan_us_per_case_second", "diffrax_single_us_per_case_second"):
+        vals = [r.get(key) for r in rows]
+        if len(Ns) >= 2 and all(v is not None and v > 0 for v in vals):
+            out[f"growth_exponent_{key}"] = float(np.polyfit(np.log(Ns), np.log(vals), 1)[0])
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# 4. Arithmetic bound
+# ------------------------------------------------------------------------------------------
+
+
+def arithmetic(cfg: dict, R: dict, rows: list[dict]) -> dict[str, Any]:
+    c = build_case()
+    dt = R["dt"]
+    vf_counts = jp.count_ops(VF, c.initial_state, c.system)
+    step_counts = jp.count_ops(lambda y, s: jp.rk4_step(s, y, dt), c.initial_state, c.system)
+    vf_c, _ = compiled(("vf_single", 30), lambda: jax.jit(VF).lower(c.initial_state, c.system))
+    st_cost = None
+    if not cfg["quick"]:
+        st_c = jax.jit(lambda y, s: jp.rk4_step(s, y, dt)).lower(c.initial_state, c.system).compile()
+        st_cost = jp.xla_cost(st_c)
+    out: dict[str, Any] = {
+        "rhs_counts_jaxpr": vf_counts, "rk4_step_counts_jaxpr": step_counts,
+        "rhs_xla_cost": jp.xla_cost(vf_c), "rk4_step_xla_cost": st_cost,
+        "rates_note": "tight jitted loops: a chain of dependent ops on each element of an array of "
+                      f"{cfg['rate_elements']} numbers, fused into one loop (default device, default threading)",
+        "dtypes": {},
+    }  # fmt: skip
+    for dtype in (np.float64, np.float32):
+        dname = np.dtype(dtype).name
+        with jax.enable_x64(dtype == np.float64):
+            rates = jp.machine_rates(dtype, n_elements=cfg["rate_elements"], repeats=cfg["rate_repeats"])
+        bound = jp.bound_seconds(step_counts, rates)
+        scan = [r for r in rows if r["path"].startswith("JAX lax.scan") and r["dtype"] == dname]
+        best = min(scan, key=lambda r: r["us_per_case_second"]) if scan else None
+        entry: dict[str, Any] = {"rates_per_s": rates, "bound_s_per_rk4_step": bound,
+                                 "bound_us_per_case_second": 1e6 * bound["total"] / dt}  # fmt: skip
+        if best is not None:
+            achieved = best["us_per_case_second"] * 1e-6 * dt  # s per RK4 step per case
+            entry.update({"achieved_s_per_rk4_step": achieved, "achieved_at_batch": best["batch"],
+                          "fraction_of_bound": bound["total"] / achieved})  # fmt: skip
+        out["dtypes"][dname] = entry
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# 5. Gradient
+# ------------------------------------------------------------------------------------------
+
+
+def gradient(cfg: dict, R: dict) -> dict[str, Any]:
+    t_end = cfg["t_end"]
+    c = build_case(overrides=[f"simulation.t_end_s={t_end}"])
+    kw = c.options.kwargs()
+    ws = c.window_start
+
+    def objective(G1, system, y0):
+        s = eqx.tree_at(lambda s: s.autopilot.G1, system, G1)
+        traj = simulate(s, y0, **kw)
+        return towing_metrics(traj.ts, traj.channels, ws)["tension_tug_mean"]
+
+    def objective_scan(G1, system, y0):
+        s = eqx.tree_at(lambda s: s.autopilot.G1, system, G1)
+        ch, _ = jp.simulate_rk4(s, y0, t_end=t_end, dt=R["dt"])
+        ts = np.linspace(0.0, t_end, int(round(t_end)) + 1)
+        return towing_metrics(ts, ch, ws)["tension_tug_mean"]
+
+    G1 = c.system.autopilot.G1
+    out: dict[str, Any] = {"objective": "towing_metrics(...)['tension_tug_mean'] [N] w.r.t. autopilot.G1",
+                           "t_end_s": t_end}  # fmt: skip
+    for name, fn in (("diffrax (RecursiveCheckpointAdjoint)", objective), ("lax.scan RK4", objective_scan)):
+        t0 = time.perf_counter()
+        fwd = jax.jit(fn).lower(G1, c.system, c.initial_state).compile()
+        tcf = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        grd = jax.jit(jax.grad(fn)).lower(G1, c.system, c.initial_state).compile()
+        tcg = time.perf_counter() - t0
+        tf, val = timed(fwd, G1, c.system, c.initial_state)
+        tg, g = timed(grd, G1, c.system, c.initial_state)
+        h = 1e-3
+        fd = (float(fwd(G1 + h, c.system, c.initial_state)) - float(fwd(G1 - h, c.system, c.initial_state))) / (2 * h)
+        out[name] = {"forward_s": tf, "grad_s": tg, "ratio": tg / tf, "forward_compile_s": tcf,
+                     "grad_compile_s": tcg, "value": float(val), "grad": float(g), "grad_central_difference": fd,
+                     "grad_rel_error_vs_fd": abs(float(g) / fd - 1.0) if fd else None,
+                     "peak_rss_mib": rss_mb()}  # fmt: skip
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# 6. Two host devices (subprocess workers)
+# ------------------------------------------------------------------------------------------
+
+
+def worker_main(args: argparse.Namespace) -> int:
+    """Run inside a subprocess: the scan batch (and optionally diffrax) on this process's devices."""
+    from jax.sharding import NamedSharding
+    from jax.sharding import PartitionSpec as P
+
+    mode = os.environ.get(WORKER_ENV, "")
+    B, t_end, dt, window = args.batch, args.t_end, args.dt, args.window
+    dtype = np.dtype(args.dtype).type
+    base, S, Y = towjax_batch(lengths(B), t_end=t_end)
+    devices = jax.devices()
+    out: dict[str, Any] = {"mode": mode, "devices": [str(d) for d in devices], "batch": B, "dtype": args.dtype,
+                           "cpus_usable": len(os.sched_getaffinity(0)), "runs": []}  # fmt: skip
+    configs = [] if args.sharded_only else [("one device", None)]
+    if len(devices) > 1:
+        mesh = jax.sharding.Mesh(np.array(devices), ("cases",))
+        configs.append((f"sharded over {len(devices)} devices", NamedSharding(mesh, P("cases"))))
+    with jax.enable_x64(dtype == np.float64):
+        S, Y = jp.cast_tree(S, dtype), jp.cast_tree(Y, dtype)
+        ws = np.asarray(base.window_start, dtype=dtype)
+        for label, sh in configs:
+            Sd, Yd = (S, Y) if sh is None else (jax.device_put(S, sh), jax.device_put(Y, sh))
+            paths = [("scan", lambda s, y: jp.rk4_batch(s, y, ws, t_end=window, dt=dt), window)]
+            if args.with_diffrax:
+                paths.append(("diffrax", lambda s, y: simulate_and_measure_batch(s, y, ws, base.options), t_end))
+            for pname, fn, sim in paths:
+                t0 = time.perf_counter()
+                comp = jax.jit(fn).lower(Sd, Yd).compile()
+                tc = time.perf_counter() - t0
+                run, res = timed(comp, Sd, Yd)
+                out["runs"].append({"path": pname, "config": label, "compile_s": tc, "run_s": run,
+                                    "us_per_case_second": 1e6 * run / (B * sim), "simulated_s": sim,
+                                    "output_sharding": str(jax.tree.leaves(res)[0].sharding)})  # fmt: skip
+        rate_sh = configs[-1][1]
+        out["rates_per_s"] = jp.machine_rates(dtype, n_elements=args.rate_elements, repeats=args.rate_repeats,
+                                              sharding=rate_sh, classes=("addmul", "sin", "div"))  # fmt: skip
+    print(json.dumps(out))
+    return 0
+
+
+def run_worker(mode: str, cfg: dict, R: dict, B: int, dtype: str, window: float) -> dict[str, Any]:
+    env = dict(os.environ)
+    env[WORKER_ENV] = mode
+    if mode == "two-devices":
+        env["XLA_FLAGS"] = (env.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip()
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", "--batch", str(B), "--t-end", str(cfg["t_end"]),
+           "--dt", str(R["dt"]), "--window", str(window), "--dtype", dtype,
+           "--rate-elements", str(cfg["rate_elements"]), "--rate-repeats", str(cfg["rate_repeats"])]  # fmt: skip
+    if cfg["workers_diffrax"]:
+        cmd.append("--with-diffrax")
+    if cfg["quick"]:
+        cmd.append("--sharded-only")
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=cfg["worker_timeout_s"])
+    if proc.returncode != 0:
+        return {"mode": mode, "error": proc.stderr[-2000:]}
+    res = json.loads(proc.stdout.strip().splitlines()[-1])
+    res["wall_s"] = time.perf_counter() - t0
+    return res
+
+
+def devices_section(cfg: dict, R: dict) -> dict[str, Any]:
+    B = cfg["devices_batch"]
+    out: dict[str, Any] = {"batch": B, "dtypes": {}}
+    for dtype in ("float64", "float32") if cfg["jax_f32"] else ("float64",):
+        window = cfg["devices_window_s"]
+        if cfg["quick"]:  # smoke run: the main process's throughput row stands in (no extra compile)
+            main = next(r for r in R["throughput"] if r["path"].startswith("JAX lax.scan") and r["dtype"] == dtype)
+        else:
+            main = measure_scan(cfg, R, B, np.dtype(dtype).type, window=window)
+        entry: dict[str, Any] = {
+            "main_process_default_device_us_per_case_second": main["us_per_case_second"],
+            "main_process_batch": main["batch"],
+        }
+        for mode in ("two-devices",) if cfg["quick"] else ("two-devices", "one-core"):
+            res = run_worker(mode, cfg, R, B, dtype, window)
+            entry[mode] = res
+            for run in res.get("runs", []):
+                if run["path"] == "scan":
+                    run["speedup_vs_main_default"] = main["us_per_case_second"] / run["us_per_case_second"]
+        out["dtypes"][dtype] = entry
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# Report
+# ------------------------------------------------------------------------------------------
+
+
+def summary(R: dict) -> dict[str, Any]:
+    """Ratios and the issue's targets, from the throughput rows of this run."""
+    rows = R["throughput"]
+    sizes = sorted({r["batch"] for r in rows})
+    Bt = 1000 if 1000 in sizes else sizes[-1]
+
+    def best(pred, B):
+        c = [r for r in rows if pred(r) and r["batch"] == B]
+        return min(c, key=lambda r: r["us_per_case_second"]) if c else None
+
+    towjax_paths = lambda r: r["path"].startswith(("JAX", "towjax"))  # noqa: E731
+    fastest = best(towjax_paths, Bt)
+    ivp = best(lambda r: r["path"].startswith("solve_ivp"), Bt)
+    npb = best(lambda r: r["path"].startswith("NumPy") and r["dtype"] == fastest["dtype"], Bt)
+    out: dict[str, Any] = {"at_batch": Bt, "fastest_towjax_path": f"{fastest['path']}, {fastest['dtype']}",
+                           "fastest_us_per_case_second": fastest["us_per_case_second"]}  # fmt: skip
+    out["speedup_vs_solve_ivp"] = ivp["us_per_case_second"] / fastest["us_per_case_second"]
+    out["speedup_vs_numpy_batch"] = npb["us_per_case_second"] / fastest["us_per_case_second"]
+    Bmax = max(sizes)
+    f10k = best(towjax_paths, Bmax)
+    out["largest_batch"] = {"batch": Bmax, "path": f"{f10k['path']}, {f10k['dtype']}",
+                            "wall_s_for_10000_cases_of_650_s": f10k["wall_per_case_s"] * 10000 * PAPER_T_END /
+                            R["config"]["t_end"], "extrapolated": f10k.get("extrapolated") or
+                            (None if Bmax == 10000 else f"per-case cost at batch {Bmax} times 10000")}  # fmt: skip
+    ar = R.get("arithmetic", {}).get("dtypes", {}).get(fastest["dtype"], {})
+    grad = R.get("gradient", {}).get("diffrax (RecursiveCheckpointAdjoint)", {})
+    out["targets"] = [
+        {"target": f">= 500 x per-case SciPy throughput at batch {Bt}", "value": out["speedup_vs_solve_ivp"],
+         "met": out["speedup_vs_solve_ivp"] >= 500},
+        {"target": f">= 5 x the vectorised NumPy batch at batch {Bt}", "value": out["speedup_vs_numpy_batch"],
+         "met": out["speedup_vs_numpy_batch"] >= 5},
+        {"target": ">= 40 % of the arithmetic bound", "value": ar.get("fraction_of_bound"),
+         "met": (ar.get("fraction_of_bound") or 0) >= 0.4},
+        {"target": "10,000 default cases (650 s) in < 300 s",
+         "value": out["largest_batch"]["wall_s_for_10000_cases_of_650_s"],
+         "met": out["largest_batch"]["wall_s_for_10000_cases_of_650_s"] < 300},
+        {"target": "gradient <= 4 forward runs (diffrax)", "value": grad.get("ratio"),
+         "met": (grad.get("ratio") or math.inf) <= 4},
+    ]  # fmt: skip
+    return out
+
+
+def fmt(x: Any, digits: int = 3) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, int):
+        return f"{x:,}"
+    if isinstance(x, float):
+        if not math.isfinite(x):
+            return str(x)
+        if abs(x) >= 1000:
+            return f"{x:,.0f}"
+        return f"{x:.{digits}g}"
+    return str(x)
+
+
+def markdown(R: dict) -> str:
+    m = R["meta"]
+    L = [f"Measured with `{m['command'].strip()}` on {m['machine']['cpus']} CPU cores ({m['machine']['cpu']}), "
+         f"{m['date_utc']}, load average at start {', '.join(f'{x:.1f}' for x in m['machine']['load_average_start'])}; "
+         f"jax {m['versions']['jax']}, numpy {m['versions']['numpy']}, scipy {m['versions']['scipy']}, "
+         f"diffrax {m['versions']['diffrax']}, towjax {m['versions']['towjax']}. Simulated time per case "
+         f"{R['config']['t_end']:g} s; fixed-step paths at dt = {R['dt']:.4g} s.", ""]  # fmt: skip
+    s = R.get("summary")
+    if s:
+        L += ["| target (ratios measured in this run) | value | met |", "|---|---|---|"]
+        for t in s["targets"]:
+            L.append(f"| {t['target']} | {fmt(t['value'])} | {fmt(t['met'])} |")
+        L += [
+            "",
+            f"Fastest towjax path at batch {s['at_batch']}: {s['fastest_towjax_path']}. "
+            f"10,000 cases: {s['largest_batch']['path']}, "
+            f"{fmt(s['largest_batch']['wall_s_for_10000_cases_of_650_s'])} s"
+            + (f" ({s['largest_batch']['extrapolated']})" if s["largest_batch"]["extrapolated"] else ""),
+            "",
+        ]
+    rows = R.get("throughput", [])
+    if rows:
+        sizes = sorted({r["batch"] for r in rows})
+        L += ["Wall time per simulated case-second [us] (lower is better); * = extrapolated (see suite.json):", "",
+              "| path | dtype | " + " | ".join(f"B = {b:,}" for b in sizes) + " |",
+              "|---|---|" + "---|" * len(sizes)]  # fmt: skip
+        seen = []
+        for r in rows:
+            if (r["path"], r["dtype"]) not in seen:
+                seen.append((r["path"], r["dtype"]))
+        for path, dtype in seen:
+            cells = []
+            for b in sizes:
+                r = next((x for x in rows if x["path"] == path and x["dtype"] == dtype and x["batch"] == b), None)
+                cells.append(
+                    "-" if r is None else fmt(r["us_per_case_second"]) + ("*" if r.get("extrapolated") else "")
+                )
+            L.append(f"| {path} | {dtype} | " + " | ".join(cells) + " |")
+        L += ["", "Wall time per 650 s case [s] and compile time [s], at the largest batch:", "",
+              "| path | dtype | batch | wall per case | case-s per wall-s | compile | XLA buffers [MiB] "
+              "| peak RSS [MiB] |",
+              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+        for path, dtype in seen:
+            r = max((x for x in rows if x["path"] == path and x["dtype"] == dtype), key=lambda x: x["batch"])
+            wall = r["wall_per_case_s"] * PAPER_T_END / R["config"]["t_end"]
+            L.append(f"| {path} | {dtype} | {r['batch']:,} | {fmt(wall)}"
+                     f" | {fmt(r['case_seconds_per_wall_second'])} | {fmt(r.get('compile_s'))} | "
+                     f"{fmt(r.get('xla_buffers_mib'))} | {fmt(r['peak_rss_mib'])} |")  # fmt: skip
+    ag = R.get("agreement")
+    if ag:
+        L += ["", "Agreement (checked before timing):", "", "| check | worst | tolerance | ok |", "|---|---|---|---|"]
+        for c in ag["checks"]:
+            L.append(f"| {c['check']} | {c['worst']:.2e} | {c['tolerance']:.0e} | {fmt(c['ok'])} |")
+        st = ag["step_size"]
+        L += ["", f"RK4 step: fastest mode |lambda| up to {st['max_abs_eigenvalue_per_s']:.3g} 1/s along the l' = 1 "
+              f"trajectory, stable step {st['dt_stable_s']:.3g} s, chosen {st['dt_chosen_s']:.4g} s "
+              f"(safety {st['safety']})."]  # fmt: skip
+    nd = R.get("nodes")
+    if nd:
+        L += ["", f"Cost against node count (batch {nd['batch']} for the vmapped paths):", "",
+              "| N | RK4 dt [s] | RHS ops add/mul, div, sqrt, transc. | RHS [us/case] | scan RK4 [us/case-s] | "
+              "diffrax single [us/case-s] | diffrax steps | scan vs diffrax |",
+              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+        for r in nd["rows"]:
+            o = r["rhs_ops"]
+            ops = f"{o['addmul']}, {o['div']}, {o['sqrt']}, {o['transcendental']}"
+            L.append(f"| {r['n_nodes']} | {r['dt_s']:.4g} | {ops} | "
+                     f"{fmt(r['rhs_us_per_case'])} | {fmt(r['scan_us_per_case_second'])} | "
+                     f"{fmt(r.get('diffrax_single_us_per_case_second'))} | {fmt(r.get('diffrax_single_steps'))} | "
+                     f"{fmt(r.get('scan_vs_diffrax_metrics_worst'))} |")  # fmt: skip
+        g = {k: v for k, v in nd.items() if k.startswith("growth")}
+        if g:
+            parts = [f"{k.removeprefix('growth_exponent_')} k = {v:.2f}" for k, v in g.items()]
+            L += ["", "Growth exponents (cost ~ N^k): " + ", ".join(parts)]
+    ar = R.get("arithmetic")
+    if ar:
+        c, x = ar["rk4_step_counts_jaxpr"], ar["rk4_step_xla_cost"]
+        cv = ar["rhs_counts_jaxpr"]
+        L += ["", f"Arithmetic of one right-hand side (N = 30, jaxpr after CSE): {cv.get('addmul', 0):,} add/mul, "
+              f"{cv.get('div', 0):,} div, {cv.get('sqrt', 0)} sqrt, {cv.get('transcendental', 0)} transcendental "
+              f"(sin {cv.get('sin', 0)}, cos {cv.get('cos', 0)}, atan2 {cv.get('atan2', 0)}), {cv.get('compare', 0)} "
+              f"compare/select; XLA cost analysis: {fmt(ar['rhs_xla_cost']['flops'])} flops, "
+              f"{fmt(ar['rhs_xla_cost']['transcendentals'])} transcendentals. One RK4 step: {c.get('addmul', 0):,} "
+              f"add/mul, {c.get('div', 0):,} div, {c.get('transcendental', 0)} transcendental "
+              f"(XLA: {fmt(x['flops']) if x else '-'} flops).", "",
+              "| dtype | add/mul [G/s] | div | sqrt | sin | cos | atan2 | bound [us/case-s] | achieved | fraction |",
+              "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+        for d, e in ar["dtypes"].items():
+            r = e["rates_per_s"]
+            ach = e.get("achieved_s_per_rk4_step")
+            L.append(f"| {d} | " + " | ".join(fmt(r[k] / 1e9) for k in ("addmul", "div", "sqrt", "sin", "cos", "atan2"))
+                     + f" | {fmt(e['bound_us_per_case_second'])} | "
+                     + (f"{fmt(ach * 1e6 / R['dt'])} (B = {e['achieved_at_batch']:,})" if ach else "-")
+                     + f" | {fmt(e.get('fraction_of_bound'))} |")  # fmt: skip
+    gr = R.get("gradient")
+    if gr and "skipped" not in gr:
+        L += [
+            "",
+            f"Gradient of {gr['objective']} ({gr['t_end_s']:g} s):",
+            "",
+            "| path | forward [s] | grad [s] | grad / forward | grad vs central difference |",
+            "|---|---|---|---|---|",
+        ]
+        for k, v in gr.items():
+            if isinstance(v, dict):
+                L.append(
+                    f"| {k} | {fmt(v['forward_s'])} | {fmt(v['grad_s'])} | {fmt(v['ratio'])} | "
+                    f"{fmt(v['grad_rel_error_vs_fd'])} |"
+                )
+    dv = R.get("devices")
+    if dv:
+        L += ["", f"Devices (scan RK4 batch of {dv['batch']}, us per case-second; speed-up against the main "
+              "process's default single device):", "",
+              "| dtype | main, default | worker | config | us/case-s | speed-up |",
+              "|---|---|---|---|---|---|"]  # fmt: skip
+        for d, e in dv["dtypes"].items():
+            for mode in ("two-devices", "one-core"):
+                if mode not in e:
+                    continue
+                for run in e[mode].get("runs", []):
+                    if run["path"] == "scan":
+                        L.append(
+                            f"| {d} | {fmt(e['main_process_default_device_us_per_case_second'])} | {mode} | "
+                            f"{run['config']} | {fmt(run['us_per_case_second'])} | "
+                            f"{fmt(run.get('speedup_vs_main_default'))} |"
+                        )
+                if "error" in e[mode]:
+                    L.append(f"| {d} | - | {mode} | failed | - | - |")
+    return "\n".join(L) + "\n"
+
+
+# ------------------------------------------------------------------------------------------
+# Main
+# ------------------------------------------------------------------------------------------
+
+
+def config(args: argparse.Namespace) -> dict[str, Any]:
+    quick = args.quick
+    # --quick checks that every section runs, not how fast: batches of 3 (the shapes of the
+    # agreement checks, so their executables are reused), 10 s cases, and it leaves out what
+    # only adds compiles (float32 JAX runs, vmapped diffrax, other node counts, the gradient, extra
+    # workers).
+    sizes = [int(s) for s in args.sizes.split(",")] if args.sizes else ([3] if quick else [1, 10, 100])
+    t_end = args.t_end or (10.0 if quick else PAPER_T_END)
+    return {
+        "quick": quick, "sizes": sizes, "t_end": t_end, "budget_s": args.budget_s, "dt_safety": 0.7,
+        "eig_samples": 4 if quick else 40, "numpy_window_s": 30.0, "diffrax_f32": not quick, "jax_f32": not quick,
+        "diffrax_vmapped": not quick, "gradient": not quick,
+        "nodes": [30] if quick else [10, 20, 30, 40, 80], "nodes_batch": 3 if quick else 100,
+        "nodes_window_s": t_end if quick else 50.0, "nodes_diffrax": not quick,
+        "rate_elements": 1 << (12 if quick else 16), "rate_repeats": 20 if quick else 200,
+        "devices_batch": 4 if quick else max(2, min(1000, max(sizes))), "devices_window_s": 2.0 if quick else 50.0,
+        "chunks": [] if quick else [16, 64, 256], "workers_diffrax": False, "worker_timeout_s": 900,
+    }  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="smoke run: tiny batches and 10 s cases (< 1 min)")
+    ap.add_argument("--sizes", default=None, help="batch sizes, comma-separated (default 1,10,100)")
+    ap.add_argument("--out", default=str(HERE / "results"), help="folder for suite.json and suite.md")
+    ap.add_argument("--t-end", type=float, default=None, help="simulated seconds per case (default 650)")
+    ap.add_argument(
+        "--budget-s",
+        type=float,
+        default=300.0,
+        help="longest single measurement [s]; longer ones are shortened or extrapolated (default 300)",
+    )
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--batch", type=int, default=2, help=argparse.SUPPRESS)
+    ap.add_argument("--dt", type=float, default=0.1, help=argparse.SUPPRESS)
+    ap.add_argument("--window", type=float, default=10.0, help=argparse.SUPPRESS)
+    ap.add_argument("--dtype", default="float64", help=argparse.SUPPRESS)
+    ap.add_argument("--rate-elements", type=int, default=1 << 16, help=argparse.SUPPRESS)
+    ap.add_argument("--rate-repeats", type=int, default=200, help=argparse.SUPPRESS)
+    ap.add_argument("--with-diffrax", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--sharded-only", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    args.argv = argv
+    if args.worker:
+        if args.t_end is None:
+            args.t_end = PAPER_T_END
+        return worker_main(args)
+    cfg = config(args)
+    out_dir = Path(args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    R: dict[str, Any] = {"meta": stamp(args), "config": cfg}
+    t_start = time.perf_counter()
+    partial = out_dir / "suite.partial.json"
+
+    def save():
+        partial.write_text(json.dumps(R, indent=1, default=str) + "\n")
+
+    sections = [("agreement", lambda: agreement(cfg, R)), ("throughput", lambda: throughput(cfg, R)),
+                ("nodes", lambda: nodes_section(cfg, R)),
+                ("arithmetic", lambda: arithmetic(cfg, R, R["throughput"])),
+                ("gradient", lambda: gradient(cfg, R) if cfg["gradient"] else
+                 {"skipped": "--quick: the reverse-mode compile alone takes ~40 s here"}),
+                ("devices", lambda: devices_section(cfg, R))]  # fmt: skip
+    for name, fn in sections:
+        t0 = time.perf_counter()
+        log(f"[suite] {name} ...")
+        R[name] = fn()
+        R.setdefault("section_wall_s", {})[name] = time.perf_counter() - t0
+        log(f"[suite] {name} done in {time.perf_counter() - t0:.1f} s")
+        save()
+    R["summary"] = summary(R)
+    R["meta"]["wall_s"] = time.perf_counter() - t_start
+    R["meta"]["load_average_end"] = list(os.getloadavg())
+    R["meta"]["peak_rss_mib"] = rss_mb()
+    R.pop("scan_rate", None)
+    R.pop("ivp_sample", None)
+    (out_dir / "suite.json").write_text(json.dumps(R, indent=1, default=str) + "\n")
+    (out_dir / "suite.md").write_text(markdown(R))
+    partial.unlink(missing_ok=True)
+    print(markdown(R))
+    return 0 if R["agreement"]["all_ok"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,94 @@
+"""Smoke checks of the benchmark suite (benchmarks/suite.py): it runs and writes its results, and
+its independent NumPy baseline has the same right-hand side as towjax. Not a timing test."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from towjax.scenario import build_case
+from towjax.systems import tug_towline_barge as ttb
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def _baseline():
+    spec = importlib.util.spec_from_file_location("baseline_numpy", BENCHMARKS / "baseline_numpy.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _flat(state) -> np.ndarray:
+    return np.concatenate([np.asarray(state.q), np.asarray(state.q_dot), np.asarray(state.rudder_angle)[None]])
+
+
+def _bent_state(y0: np.ndarray, n_nodes: int) -> np.ndarray:
+    """The initial state with a bent line, yawing and swaying ships and the rudder over."""
+    rng = np.random.default_rng(7)
+    n = n_nodes + 5
+    y = y0.copy()
+    y[3 : 4 + n_nodes] += np.cumsum(rng.normal(0.0, 0.05, n_nodes + 1))
+    y[2], y[n - 1] = 0.05, 0.3  # psi1, psi2
+    y[n : 2 * n] += rng.normal(0.0, 0.1, n)
+    y[2 * n] = 0.1  # rudder angle
+    return y
+
+
+@pytest.mark.parametrize("state", ["initial", "bent"])
+def test_numpy_baseline_rhs_matches_towjax_vector_field(state):
+    """Accelerations of the NumPy baseline (written from the paper, its own numbers inline) equal
+    towjax's vector field. Tolerance 1e-9 of the largest component: the same equations at the
+    same state differ by rounding only (observed ~1e-17 at the initial state, ~1e-14 bent)."""
+    bn = _baseline()
+    case = build_case()
+    p = bn.make_params()
+    y0 = bn.initial_state(p)
+    np.testing.assert_allclose(y0, _flat(case.initial_state), rtol=1e-13, atol=1e-13)
+    y = y0 if state == "initial" else _bent_state(y0, p["n_nodes"])
+    n = p["n_nodes"] + 5
+    tj_state = ttb.TowState(q=jnp.asarray(y[:n]), q_dot=jnp.asarray(y[n : 2 * n]), rudder_angle=jnp.asarray(y[2 * n]))
+    expected = _flat(ttb.vector_field(0.0, tj_state, case.system))
+    got = bn.rhs(0.0, y, p)
+    scale = np.max(np.abs(expected[n:]))
+    assert np.max(np.abs(got - expected)) <= 1e-9 * scale
+    # the line tensions at both ends, against towjax's outputs
+    ch = ttb.outputs(case.system, tj_state)
+    T = bn.evaluate(y, p)["tension"]
+    assert T[0] == pytest.approx(float(ch["tension_tug"]), rel=1e-9)
+    assert T[-1] == pytest.approx(float(ch["tension_barge"]), rel=1e-9)
+
+
+def test_suite_quick_runs_and_writes_results(tmp_path):
+    """`python benchmarks/suite.py --quick --out DIR` exits 0 and writes suite.json and suite.md."""
+    proc = subprocess.run(
+        [sys.executable, str(BENCHMARKS / "suite.py"), "--quick", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    result = json.loads((tmp_path / "suite.json").read_text())
+    assert (tmp_path / "suite.md").read_text().startswith("Measured with `python benchmarks/suite.py --quick")
+    meta = result["meta"]
+    assert meta["command"].startswith("python benchmarks/suite.py --quick")
+    assert meta["machine"]["cpus"] >= 1 and meta["versions"]["jax"] and meta["versions"]["towjax"]
+    assert result["agreement"]["all_ok"], [c for c in result["agreement"]["checks"] if not c["ok"]]
+    paths = {r["path"] for r in result["throughput"]}
+    assert any(p.startswith("solve_ivp") for p in paths) and any(p.startswith("JAX lax.scan") for p in paths)
+    assert all(r["us_per_case_second"] > 0 and math_finite(r["us_per_case_second"]) for r in result["throughput"])
+    assert result["arithmetic"]["rhs_counts_jaxpr"]["addmul"] > 0
+    assert result["nodes"]["rows"] and result["summary"]["targets"]
+    runs = result["devices"]["dtypes"]["float64"]["two-devices"]["runs"]
+    assert any(r["config"].startswith("sharded over 2") for r in runs)
+
+
+def math_finite(x: float) -> bool:
+    return bool(np.isfinite(x))

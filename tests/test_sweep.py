@@ -1,0 +1,551 @@
+"""The sweep engine: sweep files, case tables, chunked batched runs, the parquet store, resume,
+divergent cases, Dask, and the CLI's ``sweep`` and ``plot``.
+
+Short cases (40 s, 8 towline nodes) everywhere except the Table 5 comparison, which runs the
+paper's three 650 s cases once. Tolerances, where results are compared across differently
+compiled programs, are stated next to each comparison with the reason.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from towjax import cli
+from towjax.sweep import SweepError, parse, read_cases, read_metadata, read_timeseries, run_sweep
+from towjax.sweep.analyses import CHANNEL_COLUMNS, METRIC_COLUMNS
+from towjax.sweep.cases import build_table, case_id, plan_chunks
+
+REPO = Path(__file__).resolve().parents[1]
+
+# 20 short cases: l' (5 values) x G1 (4 values), decimated time series every 10 s
+QUICK = """
+name = "quick-test"
+[base]
+towline.nodes = 8
+simulation.t_end_s = 40.0
+
+[[axes]]
+path = "towline.length_over_L2"
+values = [1.0, 1.5, 2.0, 2.5, 3.0]
+
+[[axes]]
+path = "autopilot.G1"
+values = [2.0, 5.0, 8.0, 11.0]
+
+[output]
+timeseries = { every_s = 10.0 }
+
+[run]
+chunk_size = 7
+"""
+N_QUICK = 20
+
+# Different chunk sizes compile different programs (a batch of 1, 7 or 20 cases): XLA vectorises
+# them differently, so the last bits of the roundoff differ, and that can flip an adaptive
+# step's accept/reject decision; the solutions then agree to the integrator's tolerance
+# (rtol = atol = 1e-6 in the scenario), not bitwise. Observed here: up to 6e-13 relative on
+# these 40 s cases and 2e-7 on the 650 s l' = 1 case (whose step count changed by 16 of 5292).
+# Runs of the same program (same chunk size: resume, Dask, reordering) are compared bitwise.
+RTOL_ACROSS_PROGRAMS = 1e-5
+ATOL_ACROSS_PROGRAMS = 1e-8
+
+FLOAT_OUTPUTS = list(METRIC_COLUMNS)
+INT_OUTPUTS = ["num_steps", "num_accepted_steps", "num_rejected_steps"]
+
+
+def write_sweep(tmp_path: Path, text: str, name: str = "sweep.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def assert_frames_equal(a: pd.DataFrame, b: pd.DataFrame) -> None:
+    """Bitwise equality of two tables (NaN equal to NaN)."""
+    assert list(a.columns) == list(b.columns)
+    pd.testing.assert_frame_equal(a.reset_index(drop=True), b.reset_index(drop=True), check_exact=True)
+
+
+@pytest.fixture(scope="module")
+def quick_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[int, Path]:
+    """The QUICK sweep run in-process with chunk sizes 1, 7 and 64: results directories."""
+    root = tmp_path_factory.mktemp("quick")
+    out = {}
+    for chunk in (1, 7, 64):
+        spec = parse(QUICK, source="quick.toml", chunk_size=chunk)
+        summary = run_sweep(spec, root / f"chunk{chunk}", progress=False)
+        assert summary.status_counts == {"ok": N_QUICK}
+        # every group compiles once, however many chunks it has
+        assert [len(v) for v in summary.compile_s.values()] == [1]
+        out[chunk] = root / f"chunk{chunk}"
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# the paper's Table 5 through the sweep engine
+# ---------------------------------------------------------------------------------------------
+
+
+def test_table5_sweep_matches_single_runs(tmp_path: Path) -> None:
+    """sweeps/table5.toml (l' = 1, 2, 3, 650 s) gives the metrics of three `towjax simulate` runs
+    (simulate_and_measure of the same resolved scenarios, display units as the CLI prints)."""
+    from towjax.analysis.run import simulate_and_measure
+    from towjax.scenario import build_case
+
+    spec = parse((REPO / "sweeps" / "table5.toml").read_text(), source="table5.toml")
+    assert spec.n_cases == 3
+    summary = run_sweep(spec, tmp_path / "t5", progress=False)
+    assert summary.status_counts == {"ok": 3}
+    df = read_cases(tmp_path / "t5")
+    assert df["towline_length_over_L2"].tolist() == [1.0, 2.0, 3.0]
+    for i, cfg in enumerate(spec.case_configs):
+        c = build_case(cfg)
+        traj, metrics = simulate_and_measure(c.system, c.initial_state, c.window_start, c.options)
+        assert int(traj.status) == 0
+        single = cli.display_metrics(metrics, float(c.system.tug.length), float(c.system.barge.length))
+        assert set(single) == set(METRIC_COLUMNS)
+        row = df.iloc[i]
+        for key, value in single.items():
+            # batched vs single program: see RTOL_ACROSS_PROGRAMS
+            np.testing.assert_allclose(row[key], value, rtol=RTOL_ACROSS_PROGRAMS, atol=ATOL_ACROSS_PROGRAMS,
+                                       err_msg=f"l' = {cfg['towline']['length_over_L2']}: {key}")  # fmt: skip
+        assert row["L1_m"] == pytest.approx(float(c.system.tug.length))
+    # the trend of Table 5: a longer line calms the tug (Y1/L1 and delta1 fall from l' = 1 to 3)
+    assert df["Y1_over_L1"].iloc[2] < df["Y1_over_L1"].iloc[0]
+    assert df["delta1_amplitude_deg"].iloc[2] < df["delta1_amplitude_deg"].iloc[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# chunking, ordering, the table and its metadata
+# ---------------------------------------------------------------------------------------------
+
+
+def test_chunk_sizes_give_the_same_cases_table(quick_runs: dict[int, Path]) -> None:
+    tables = {k: read_cases(d) for k, d in quick_runs.items()}
+    ref = tables[7]
+    assert len(ref) == N_QUICK and ref["case_id"].is_unique
+    for k, df in tables.items():
+        assert df["case_id"].tolist() == ref["case_id"].tolist(), k
+        assert df["status"].tolist() == ref["status"].tolist(), k
+        inputs = [c for c in df.columns if c not in FLOAT_OUTPUTS + INT_OUTPUTS]
+        assert_frames_equal(df[inputs], ref[inputs])
+        # different programs per chunk size: see RTOL_ACROSS_PROGRAMS
+        np.testing.assert_allclose(
+            df[FLOAT_OUTPUTS].to_numpy(float),
+            ref[FLOAT_OUTPUTS].to_numpy(float),
+            rtol=RTOL_ACROSS_PROGRAMS,
+            atol=ATOL_ACROSS_PROGRAMS,
+            err_msg=f"chunk {k}",
+        )
+        np.testing.assert_allclose(df[INT_OUTPUTS].to_numpy(float), ref[INT_OUTPUTS].to_numpy(float), rtol=0.02)
+    ts = {k: read_timeseries(d) for k, d in quick_runs.items()}
+    for t in ts.values():
+        assert t["case_id"].tolist() == ts[7]["case_id"].tolist()
+        cols = [c for c, _, _ in CHANNEL_COLUMNS.values()]
+        np.testing.assert_allclose(t[cols].to_numpy(), ts[7][cols].to_numpy(), rtol=RTOL_ACROSS_PROGRAMS, atol=1e-6)
+
+
+def test_case_order_does_not_change_results(quick_runs: dict[int, Path], tmp_path: Path) -> None:
+    """The same cases listed in reverse order (same chunk size, so the same program): same ids,
+    bitwise the same values."""
+    reversed_text = QUICK.replace("[1.0, 1.5, 2.0, 2.5, 3.0]", "[3.0, 2.5, 2.0, 1.5, 1.0]").replace(
+        "[2.0, 5.0, 8.0, 11.0]", "[11.0, 8.0, 5.0, 2.0]"
+    )
+    spec = parse(reversed_text, source="reversed.toml")
+    run_sweep(spec, tmp_path / "rev", progress=False)
+    rev = read_cases(tmp_path / "rev").set_index("case_id")
+    ref = read_cases(quick_runs[7]).set_index("case_id")
+    assert rev["case_index"].tolist() == list(range(N_QUICK))
+    rev = rev.loc[ref.index]
+    assert_frames_equal(rev[FLOAT_OUTPUTS + INT_OUTPUTS + ["status"]], ref[FLOAT_OUTPUTS + INT_OUTPUTS + ["status"]])
+
+
+def test_cases_table_columns_and_metadata(quick_runs: dict[int, Path]) -> None:
+    from towjax import __version__
+
+    d = quick_runs[7]
+    df = read_cases(d)
+    for col in ["case_index", "case_id", "group", "seed", "towline_length_over_L2", "autopilot_G1",
+                "towline_nodes", "tug_preset", "simulation_t_end_s", "status", "psi2_amplitude_deg",
+                "tension_tug_peak_kN", "Y2_over_L2", "num_steps", "L1_m", "towline_length_m"]:  # fmt: skip
+        assert col in df.columns, col
+    assert df["seed"].eq(0).all() and df["group"].nunique() == 1
+    # the ids are the hash of the resolved inputs
+    spec = parse(QUICK, source="quick.toml")
+    assert df["case_id"].tolist() == [case_id(c, 0) for c in spec.case_configs]
+    # towline length [m] = l' * L2
+    np.testing.assert_allclose(df["towline_length_m"], df["towline_length_over_L2"] * df["L2_m"], rtol=1e-12)
+    meta = read_metadata(d)
+    assert meta["towjax_version"] == __version__
+    assert meta["sweep"]["text"] == QUICK
+    assert "wave_direction" in meta["conventions"] and "axes" in meta["conventions"]
+    assert meta["columns"]["psi2_amplitude_deg"] == "deg"
+    assert meta["columns"]["tension_tug_peak_kN"] == "kN"
+    assert meta["input_paths"]["towline_length_over_L2"] == "towline.length_over_L2"
+    assert meta["axis_columns"] == ["towline_length_over_L2", "autopilot_G1"]
+    ts_meta = read_metadata(d, "timeseries")
+    assert ts_meta["columns"]["psi2_deg"] == "deg"
+    ts = read_timeseries(d)
+    assert sorted(ts["t_s"].unique().tolist()) == [0.0, 10.0, 20.0, 30.0, 40.0]
+    assert len(ts) == N_QUICK * 5
+    # the CLI's time-series columns and these are the same
+    assert {c: (ch, f, u) for ch, (c, f, u) in CHANNEL_COLUMNS.items()} == cli.COLUMNS
+
+
+# ---------------------------------------------------------------------------------------------
+# kill and resume
+# ---------------------------------------------------------------------------------------------
+
+
+def _all_parquet_readable(root: Path) -> int:
+    n = 0
+    for p in root.rglob("*.parquet"):
+        pq.read_table(p)  # raises on a truncated or partial file
+        n += 1
+    return n
+
+
+def test_sigkill_then_resume_equals_uninterrupted_run(quick_runs: dict[int, Path], tmp_path: Path) -> None:
+    sweep = write_sweep(tmp_path, QUICK)
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "towjax.cli", "sweep", str(sweep), "-o", str(out), "--chunk-size", "1", "--quiet"]
+    env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    looks = 0
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if out.exists():
+                _all_parquet_readable(out)
+                looks += 1
+            markers = list((out / "_chunks").glob("part-*.json")) if out.exists() else []
+            if len(markers) >= 3:
+                break
+            if proc.poll() is not None:
+                pytest.fail(f"sweep ended before it could be killed: {proc.stderr.read().decode()[-2000:]}")
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.stderr.close()
+    assert proc.returncode == -signal.SIGKILL
+    assert looks > 0
+    done = len(list((out / "_chunks").glob("part-*.json")))
+    assert 3 <= done < N_QUICK, "the kill came too late to test resuming"
+    assert _all_parquet_readable(out) >= done
+    assert not (out / "summary.json").exists()
+
+    # rerunning the same command resumes (in this process, so the compiled program is reused)
+    rc = cli.main(["sweep", str(sweep), "-o", str(out), "--chunk-size", "1", "--quiet"])
+    assert rc == cli.EXIT_OK
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["chunks_skipped"] == done and summary["chunks_run"] == N_QUICK - done
+    assert summary["complete"] and summary["status_counts"] == {"ok": N_QUICK}
+    assert not list(out.rglob(".*.tmp"))
+    # same chunk size as the uninterrupted run: the same program, so bitwise the same dataset
+    assert_frames_equal(read_cases(out), read_cases(quick_runs[1]))
+    assert_frames_equal(read_timeseries(out), read_timeseries(quick_runs[1]))
+    # same file names, one per chunk
+    names = sorted(p.name for p in (out / "cases").iterdir())
+    assert names == sorted(p.name for p in (quick_runs[1] / "cases").iterdir())
+
+
+def test_resume_refuses_another_sweep_file(quick_runs: dict[int, Path], tmp_path: Path, capsys) -> None:
+    other = write_sweep(tmp_path, QUICK.replace('name = "quick-test"', 'name = "other"'))
+    target = quick_runs[7]
+    before = sorted((p.relative_to(target), p.stat().st_mtime_ns) for p in target.rglob("*"))
+    rc = cli.main(["sweep", str(other), "-o", str(target), "--quiet"])
+    assert rc == cli.EXIT_USAGE
+    err = capsys.readouterr().err
+    assert "different sweep file" in err
+    assert sorted((p.relative_to(target), p.stat().st_mtime_ns) for p in target.rglob("*")) == before
+    # a chunk size other than the one the directory was started with is refused too
+    same = write_sweep(tmp_path, QUICK, "same.toml")
+    assert cli.main(["sweep", str(same), "-o", str(target), "--chunk-size", "5", "--quiet"]) == cli.EXIT_USAGE
+    assert "chunk size 7" in capsys.readouterr().err
+    # --resume with nothing to resume
+    assert cli.main(["sweep", str(same), "-o", str(tmp_path / "none"), "--resume"]) == cli.EXIT_USAGE
+    assert not (tmp_path / "none").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# divergent cases
+# ---------------------------------------------------------------------------------------------
+
+DIVERGENT = """
+[base]
+towline.nodes = 8
+simulation.t_end_s = 40.0
+propeller.pitch_factor = 0.45
+
+[[axes]]
+zip = [
+  { path = "towline.length_over_L2", values = [1.0, 1.5, 2.0, 2.5, 3.0, 1.2, 1.8] },
+  { path = "propeller.rpm", values = RPM },
+]
+
+[run]
+chunk_size = 7
+"""
+
+
+def test_divergent_cases_are_flagged_and_do_not_touch_the_others(tmp_path: Path) -> None:
+    """rpm = 30000 at a fixed pitch drives the tow past 50 m/s: status "diverged", NaN metrics;
+    the other cases of the same chunk equal a run of the chunk without them."""
+    mixed = DIVERGENT.replace("RPM", "[300.0, 300.0, 30000.0, 300.0, 300.0, 30000.0, 300.0]")
+    clean = DIVERGENT.replace("RPM", "[300.0, 300.0, 300.0, 300.0, 300.0, 300.0, 300.0]")
+    s_mixed = run_sweep(parse(mixed, source="mixed.toml"), tmp_path / "mixed", progress=False)
+    run_sweep(parse(clean, source="clean.toml"), tmp_path / "clean", progress=False)
+    assert s_mixed.n_chunks == 1 and s_mixed.status_counts == {"diverged": 2, "ok": 5}
+    a, b = read_cases(tmp_path / "mixed"), read_cases(tmp_path / "clean")
+    bad = a["propeller_rpm"] == 30000.0
+    assert a.loc[bad, "status"].tolist() == ["diverged", "diverged"]
+    assert a.loc[~bad, "status"].eq("ok").all() and b["status"].eq("ok").all()
+    assert a.loc[bad, FLOAT_OUTPUTS].isna().all().all()
+    assert (a.loc[bad, "num_steps"] > 0).all()
+    # the same program (chunk of 7) and per-case independent lanes: bitwise equal
+    assert a.loc[~bad, "case_id"].tolist() == b.loc[~bad, "case_id"].tolist()
+    assert_frames_equal(a.loc[~bad, FLOAT_OUTPUTS + INT_OUTPUTS], b.loc[~bad, FLOAT_OUTPUTS + INT_OUTPUTS])
+
+
+def test_case_failing_its_checks_when_built_is_flagged_invalid(quick_runs: dict[int, Path]) -> None:
+    """A case whose parameters fail the checks only when built (validation missed a combination)
+    becomes a row with status "invalid"; the rest of its chunk runs normally."""
+    from towjax.scenario import set_path
+    from towjax.sweep.execute import ChunkTask, run_chunk
+
+    spec = parse(QUICK, source="quick.toml")
+    configs = list(spec.case_configs[:7])
+    configs[3] = set_path(configs[3], "propeller.wake_fraction", 1.5)
+    ts = spec.timeseries
+    task = ChunkTask(0, "g", 7, tuple(configs), "simulate", {}, ts.every_s, ts.channels)
+    res = run_chunk(task)  # the chunk-7 program of the fixture: no compilation
+    assert res.compile_s == 0.0
+    status = res.output.columns["status"].tolist()
+    assert status == ["ok", "ok", "ok", "invalid", "ok", "ok", "ok"]
+    assert np.isnan(res.output.columns["psi2_amplitude_deg"][3]) and res.output.columns["num_steps"][3] == -1
+    ref = read_cases(quick_runs[7]).iloc[:7]
+    keep = [0, 1, 2, 4, 5, 6]
+    np.testing.assert_array_equal(res.output.columns["psi2_amplitude_deg"][keep], ref["psi2_amplitude_deg"].iloc[keep])
+
+
+# ---------------------------------------------------------------------------------------------
+# invalid sweep files: every class rejected with its path, nothing written
+# ---------------------------------------------------------------------------------------------
+
+OK_AXIS = '[[axes]]\npath = "towline.length_over_L2"\nvalues = [1.0, 2.0]\n'
+
+INVALID = [
+    ("unknown top-level key", "colour = 3\n" + OK_AXIS, "colour"),
+    ("unknown scenario key in base", "[base]\ntowline.nodez = 8\n" + OK_AXIS, "base.towline.nodez"),
+    ("unknown axis path", '[[axes]]\npath = "towline.lenght"\nvalues = [1.0]\n', "axes[0].path"),
+    ("unknown key in an axis", '[[axes]]\npath = "autopilot.G1"\nvalues = [1.0]\nstep = 1\n', "axes[0].step"),
+    ("unknown run key", OK_AXIS + "[run]\nchunksize = 4\n", "run.chunksize"),
+    ("values not a list", '[[axes]]\npath = "autopilot.G1"\nvalues = 2.0\n', "axes[0].values"),
+    ("wrong value type", '[[axes]]\npath = "towline.nodes"\nvalues = [8, "ten"]\n', "axes[0].values[1]"),
+    ("range num not an integer", '[[axes]]\npath = "autopilot.G1"\nrange = {start = 1, stop = 2, num = 2.5}\n',
+     "axes[0].range.num"),
+    ("chunk size not an integer", OK_AXIS + "[run]\nchunk_size = 1.5\n", "run.chunk_size"),
+    ("NaN value", '[[axes]]\npath = "autopilot.G1"\nvalues = [1.0, nan]\n', "axes[0].values[1]"),
+    ("infinite range end", '[[axes]]\npath = "autopilot.G1"\nrange = {start = 1, stop = inf, num = 3}\n',
+     "axes[0].range.stop"),
+    ("NaN in base", "[base]\ntowline.CD = nan\n" + OK_AXIS, "base.towline.CD"),
+    ("negative length", '[[axes]]\npath = "towline.length_over_L2"\nrange = {start = -1.0, stop = 2.0, num = 4}\n',
+     "axes[0].range.start"),
+    ("zero nodes", '[[axes]]\npath = "towline.nodes"\nvalues = [0, 8]\n', "axes[0].values[0]"),
+    ("negative mass", '[[axes]]\npath = "towline.mass_per_length"\nvalues = [-225.0]\n', "axes[0].values[0]"),
+    ("non-positive random range", '[[axes]]\nsample = "sobol"\nn = 8\nranges = [{path = "tug.length", start = -5.0, '
+     "stop = 40.0}]\n", "axes[0].ranges[0]"),
+    ("empty values", '[[axes]]\npath = "autopilot.G1"\nvalues = []\n', "axes[0].values"),
+    ("empty range", '[[axes]]\npath = "autopilot.G1"\nrange = {start = 1, stop = 2, num = 0}\n', "axes[0].range.num"),
+    ("empty random design", '[[axes]]\nsample = "lhs"\nn = 0\n'
+     'ranges = [{path = "autopilot.G1", start = 1, stop = 2}]\n', "axes[0].n"),
+    ("zip of unequal lengths", '[[axes]]\nzip = [{path = "autopilot.G1", values = [1.0, 2.0]}, '
+     '{path = "autopilot.G2_s", values = [2.0]}]\n', "axes[0].zip"),
+    ("bad combination", '[[axes]]\npath = "simulation.t_end_s"\nvalues = [10.0, 40.0]\n[[axes]]\n'
+     'path = "metrics.window_start_s"\nvalues = [5.0, 20.0]\n', "axes (case 1"),
+    ("design too large for the memory", "[base]\nsimulation.save_dt_s = 0.01\n"
+     '[[axes]]\npath = "autopilot.G1"\nrange = {start = 1, stop = 10, num = 1000}\n'
+     "[run]\nchunk_size = 1000\nmemory_limit_gb = 2\n", "run.chunk_size"),
+    ("too many cases for the memory", '[[axes]]\nsample = "sobol"\nn = 100000000\n'
+     'ranges = [{path = "autopilot.G1", start = 1, stop = 2}]\n[run]\nmemory_limit_gb = 4\n', "axes[0].n"),
+    ("repeated value", '[[axes]]\npath = "autopilot.G1"\nvalues = [1.0, 1]\n', "axes[0].values[1]"),
+    ("path set by two axes", OK_AXIS + OK_AXIS, "axes[1].path"),
+    ("unknown analysis", OK_AXIS + '[analysis]\nkind = "stabilty"\n', "analysis.kind"),
+    ("time series not a multiple of save_dt", OK_AXIS + "[output]\ntimeseries = {every_s = 2.5}\n",
+     "output.timeseries.every_s"),
+    ("missing base file", 'base = "no_such_scenario.toml"\n' + OK_AXIS, "base"),
+    ("not TOML", "[[axes]\npath = 1\n", "<file>"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("what", "text", "path"), INVALID, ids=[w for w, _, _ in INVALID])
+def test_invalid_sweep_file_is_rejected_with_its_path(what: str, text: str, path: str, tmp_path: Path, capsys) -> None:
+    sweep = write_sweep(tmp_path, text)
+    out = tmp_path / "results"
+    with pytest.raises(SweepError) as info:
+        parse(text, source=str(sweep), base_dir=tmp_path)
+    assert any(p.startswith(path) for p, _ in info.value.errors), info.value.errors
+    rc = cli.main(["sweep", str(sweep), "-o", str(out)])
+    assert rc == cli.EXIT_USAGE
+    assert path in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_every_error_is_reported_at_once(tmp_path: Path) -> None:
+    text = (
+        "colour = 1\n[base]\ntowline.nodes = 0\n"
+        '[[axes]]\npath = "autopilot.G1"\nvalues = [1.0, inf]\n'
+        '[[axes]]\npath = "towline.length_over_L2"\nvalues = []\n'
+        "[run]\nchunk_size = 0\n"
+    )
+    with pytest.raises(SweepError) as info:
+        parse(text)
+    paths = [p for p, _ in info.value.errors]
+    for expected in ("colour", "base.towline.nodes", "axes[0].values[1]", "axes[1].values", "run.chunk_size"):
+        assert expected in paths, paths
+    with pytest.raises(SweepError) as info:
+        parse(OK_AXIS, chunk_size=0)
+    assert [p for p, _ in info.value.errors] == ["--chunk-size"]
+
+
+# ---------------------------------------------------------------------------------------------
+# designs (no simulation)
+# ---------------------------------------------------------------------------------------------
+
+
+def test_designs_ranges_zips_random_and_seeds() -> None:
+    spec = parse(
+        """
+seeds = {count = 2}
+[[axes]]
+path = "towline.length_over_L2"
+range = {start = 1.0, stop = 3.0, num = 5}
+[[axes]]
+path = "autopilot.G1"
+logrange = {start = 1.0, stop = 100.0, num = 3}
+[[axes]]
+zip = [{path = "barge.preset", values = ["2B", "2Bs"]}, {path = "tow_points.barge_over_L2", values = [0.5, 0.25]}]
+"""
+    )
+    assert spec.n_cases == 5 * 3 * 2 * 2
+    table = build_table(spec)
+    df = table.frame
+    assert sorted(df["towline_length_over_L2"].unique()) == [1.0, 1.5, 2.0, 2.5, 3.0]
+    np.testing.assert_allclose(sorted(df["autopilot_G1"].unique()), [1.0, 10.0, 100.0], rtol=1e-12)
+    zipped = set(zip(df["barge_preset"], df["tow_points_barge_over_L2"], strict=True))
+    assert zipped == {("2B", 0.5), ("2Bs", 0.25)}
+    assert df["seed"].tolist()[:4] == [0, 1, 0, 1] and df["case_id"].is_unique
+    # the last factor varies fastest, seeds innermost
+    assert df["barge_preset"].tolist()[:4] == ["2B", "2B", "2Bs", "2Bs"]
+
+    sobol = """
+[[axes]]
+sample = "SAMPLER"
+n = 64
+seed = 7
+ranges = [{path = "towline.length_over_L2", start = 1.0, stop = 3.0},
+          {path = "autopilot.G1", start = 1.0, stop = 10.0, scale = "log"},
+          {path = "towline.nodes", start = 6, stop = 12}]
+"""
+    for sampler in ("sobol", "lhs"):
+        a = build_table(parse(sobol.replace("SAMPLER", sampler))).frame
+        b = build_table(parse(sobol.replace("SAMPLER", sampler))).frame
+        assert a["case_id"].tolist() == b["case_id"].tolist()  # reproducible from its seed
+        assert a["towline_length_over_L2"].between(1.0, 3.0).all() and a["autopilot_G1"].between(1.0, 10.0).all()
+        assert a["towline_nodes"].map(type).eq(int).all() and a["towline_nodes"].between(6, 12).all()
+        assert len(a) == 64
+    lhs = build_table(parse(sobol.replace("SAMPLER", "lhs"))).frame
+    # Latin hypercube: one point in each of the 64 strata of every (linear) range
+    strata = np.floor((lhs["towline_length_over_L2"] - 1.0) / 2.0 * 64).astype(int)
+    assert sorted(strata) == list(range(64))
+    other_seed = build_table(parse(sobol.replace("SAMPLER", "sobol").replace("seed = 7", "seed = 8"))).frame
+    first_seed = build_table(parse(sobol.replace("SAMPLER", "sobol"))).frame
+    assert other_seed["case_id"].tolist() != first_seed["case_id"].tolist()
+
+    # table form of [axes]
+    t = parse('[axes]\n"towline.length_over_L2" = [1.0, 2.0]\n"autopilot.G1" = {start = 1, stop = 4, num = 2}\n')
+    assert t.n_cases == 4 and t.axis_paths == ("towline.length_over_L2", "autopilot.G1")
+
+
+def test_ids_are_stable_and_groups_follow_structure() -> None:
+    a = parse('[[axes]]\npath = "towline.length_over_L2"\nvalues = [2, 3.0]\n')
+    b = parse('[base]\ntowline.length_over_L2 = 2.0\n[[axes]]\npath = "autopilot.engaged"\nvalues = [true]\n')
+    # integer 2 and float 2.0 are the same input, and the default scenario has the autopilot
+    # engaged: the same resolved scenario, the same id
+    assert build_table(a).frame["case_id"][0] == build_table(b).frame["case_id"][0]
+    grouped = parse('[[axes]]\npath = "towline.nodes"\nvalues = [6, 8]\n[[axes]]\npath = "autopilot.G1"\n'
+                    "values = [1.0, 2.0, 3.0]\n[run]\nchunk_size = 2\n")  # fmt: skip
+    table = build_table(grouped)
+    assert len(table.groups) == 2 and {g["towline_nodes"] for g in table.groups.values()} == {6, 8}
+    chunks = plan_chunks(table, grouped.chunk_size)
+    # per group: 3 cases in chunks of 2 (the last padded to the group's shape 2)
+    assert [(len(c.case_indices), c.shape) for c in chunks] == [(2, 2), (1, 2), (2, 2), (1, 2)]
+    for c in chunks:
+        assert len({table.frame["group"][i] for i in c.case_indices}) == 1
+
+
+# ---------------------------------------------------------------------------------------------
+# Dask
+# ---------------------------------------------------------------------------------------------
+
+
+def test_local_dask_cluster_gives_the_in_process_result(quick_runs: dict[int, Path], tmp_path: Path) -> None:
+    pytest.importorskip("dask.distributed")
+    sweep = write_sweep(tmp_path, QUICK)
+    out = tmp_path / "dask"
+    rc = cli.main(["sweep", str(sweep), "-o", str(out), "--workers", "2", "--quiet", "--json"])
+    assert rc == cli.EXIT_OK
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["backend"].startswith("dask") and summary["chunks_run"] == 3
+    # the same program (chunk size 7) on other processes: bitwise the same
+    assert_frames_equal(read_cases(out), read_cases(quick_runs[7]))
+    assert_frames_equal(read_timeseries(out), read_timeseries(quick_runs[7]))
+
+
+# ---------------------------------------------------------------------------------------------
+# plots
+# ---------------------------------------------------------------------------------------------
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def test_plot_writes_a_line_plot_and_a_heat_map(quick_runs: dict[int, Path], tmp_path: Path, capsys) -> None:
+    d = str(quick_runs[7])
+    line, heat = tmp_path / "line.png", tmp_path / "heat.png"
+    assert cli.main(["plot", d, "--x", "towline.length_over_L2", "--y", "psi2_amplitude_deg", "--color",
+                     "autopilot_G1", "-o", str(line)]) == cli.EXIT_OK  # fmt: skip
+    assert cli.main(["plot", d, "--x", "towline_length_over_L2", "--y", "autopilot_G1", "--color",
+                     "delta1_amplitude_deg", "-o", str(heat)]) == cli.EXIT_OK  # fmt: skip
+    for p in (line, heat):
+        data = p.read_bytes()
+        assert data.startswith(PNG_MAGIC) and len(data) > 10_000
+    assert "heat map of delta1_amplitude_deg" in capsys.readouterr().out
+    bad = tmp_path / "bad.png"
+    assert cli.main(["plot", d, "--x", "no_such_column", "-o", str(bad)]) == cli.EXIT_USAGE
+    assert cli.main(["plot", d, "--x", "towline_length_over_L2", "--y", "autopilot_G1", "-o", str(bad)]) == 2
+    assert not bad.exists()
+
+
+def test_figure_functions_return_figures_for_random_designs() -> None:
+    from towjax.plots_sweep import close, figure_sweep_heatmap, figure_sweep_line
+
+    rng = np.random.default_rng(0)
+    df = pd.DataFrame({"a": rng.uniform(1, 3, 200), "b": rng.uniform(0, 1, 200), "m": rng.normal(size=200)})
+    df.loc[::17, "m"] = math.nan
+    for fig in (figure_sweep_line(df, "a", "m", color="b"), figure_sweep_heatmap(df, "a", "b", "m")):
+        assert fig.axes and fig.axes[0].get_xlabel() == "a"
+        close(fig)

@@ -1,0 +1,195 @@
+"""The case table of a sweep: one row per case, a stable id per case, structural groups, chunks.
+
+- ``case_id``: the first 16 hex digits of the sha256 of the canonical JSON of the case's resolved
+  inputs (the full scenario after defaults, base and axes, numbers as floats except integer
+  paths, keys sorted) and its seed. The same inputs give the same id in any sweep, any order and
+  any chunking. "Resolved" is as ``towjax.scenario.resolve`` has it: values that come from a
+  preset (a hull's derivatives, the propeller's diameter, the default G1) are not expanded, so
+  stating a preset's own value explicitly makes a different id for the same physics.
+- Input columns: every key of the resolved scenario, named ``SECTION_KEY`` with the unit
+  appended where the key does not already end with one (``tug_length_m``,
+  ``towline_length_over_L2``, ``autopilot_G2_s``); units in ``input_units``.
+- Groups: cases that share their static structure (towline node count, simulation options,
+  analysis and saved time series), so one compiled program serves the whole group. Named
+  ``N<nodes>-<hash>``.
+- Chunks: each group's cases in design order, ``chunk_size`` at a time; every chunk of a group
+  has the same shape ``min(chunk_size, group size)`` (the last one is padded by the engine).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from typing import Any
+
+import pandas as pd
+
+from towjax import presets, scenario
+from towjax.sweep.spec import INTEGER_PATHS, SweepSpec, canonical_value
+
+ID_HEX_DIGITS = 16
+
+# key -> (unit, suffix to append to the column name); keys whose names already carry their unit
+# (``_deg``, ``_s``, ``_mps``, ``_knots``, ``_over_L2``) or are text/flags are handled below
+_KEY_UNITS: dict[str, tuple[str, str]] = {
+    "length": ("m", "_m"),
+    "breadth": ("m", "_m"),
+    "draft": ("m", "_m"),
+    "diameter": ("m", "_m"),
+    "volume": ("m^3", "_m3"),
+    "area": ("m^2", "_m2"),
+    "mass_per_length": ("kg/m", "_kgpm"),
+    "rho": ("kg/m^3", "_kgpm3"),
+    "rpm": ("1/min", ""),
+}
+_SUFFIX_UNITS = (
+    ("_deg_per_s", "deg/s"),
+    ("_deg", "deg"),
+    ("_mps", "m/s"),
+    ("_knots", "kn"),
+    ("_s", "s"),
+)
+
+
+def input_column(path: str) -> str:
+    """Column name of scenario ``path`` (``tug.length`` -> ``tug_length_m``)."""
+    section, key = path.split(".")
+    return f"{section}_{key}{_KEY_UNITS.get(key, ('', ''))[1]}"
+
+
+def input_units(path: str, value: Any = None) -> str:
+    """Unit of scenario ``path``: SI or as its name says; '-' for ratios and coefficients,
+    'text', 'bool' or 'count' for presets and solver names, flags and integers."""
+    key = path.split(".")[1]
+    if key in _KEY_UNITS:
+        return _KEY_UNITS[key][0]
+    if path in INTEGER_PATHS:
+        return "count"
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, str):
+        return "text"
+    for suffix, unit in _SUFFIX_UNITS:
+        if key.endswith(suffix):
+            return unit
+    return "-"
+
+
+def canonical_config(config: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """``config`` with numbers normalised as ``canonical_value`` (what ids are hashed from)."""
+    return {s: {k: canonical_value(f"{s}.{k}", v) for k, v in t.items()} for s, t in config.items()}
+
+
+def canonical_json(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False, ensure_ascii=True)
+
+
+def case_id(config: dict[str, dict[str, Any]], seed: int) -> str:
+    """Stable id of a case: hash of its resolved inputs and seed (see module docstring)."""
+    text = canonical_json({"scenario": canonical_config(config), "seed": int(seed)})
+    return hashlib.sha256(text.encode()).hexdigest()[:ID_HEX_DIGITS]
+
+
+def structure(config: dict[str, dict[str, Any]], spec: SweepSpec) -> dict[str, Any]:
+    """What fixes the compiled program of a case: node count, simulation options, analysis and
+    saved time series."""
+    nodes = config["towline"].get("nodes", presets.towline_fields()["nodes"])
+    ts = spec.timeseries
+    return {
+        "towline_nodes": int(nodes),
+        "simulation": canonical_config({"simulation": config["simulation"]})["simulation"],
+        "analysis": spec.analysis,
+        "analysis_settings": spec.analysis_settings,
+        "timeseries": None if ts is None else {"every_s": ts.every_s, "channels": list(ts.channels)},
+    }
+
+
+def group_name(struct: dict[str, Any]) -> str:
+    digest = hashlib.sha256(canonical_json(struct).encode()).hexdigest()[:8]
+    return f"N{struct['towline_nodes']}-{digest}"
+
+
+@dataclass(frozen=True)
+class CaseTable:
+    """``frame``: one row per case in design order (``case_index``, ``case_id``, ``group``,
+    ``seed``, then the input columns); ``configs`` the resolved scenario of each case;
+    ``groups`` group name -> structure; ``units`` column -> unit of the input columns."""
+
+    frame: pd.DataFrame
+    configs: tuple[dict[str, dict[str, Any]], ...]
+    groups: dict[str, dict[str, Any]]
+    units: dict[str, str]
+    paths: dict[str, str]  # column -> scenario path
+
+
+def build_table(spec: SweepSpec) -> CaseTable:
+    """The case table of a validated sweep."""
+    configs = spec.case_configs
+    seeds = spec.case_seeds
+    ids = [case_id(c, s) for c, s in zip(configs, seeds, strict=True)]
+    if len(set(ids)) != len(ids):
+        seen: dict[str, int] = {}
+        for i, cid in enumerate(ids):
+            if cid in seen:
+                raise ValueError(f"cases {seen[cid]} and {i} have the same inputs (id {cid})")
+            seen[cid] = i
+    groups: dict[str, dict[str, Any]] = {}
+    group_of: list[str] = []
+    cache: dict[str, str] = {}
+    for c in configs:
+        key = canonical_json([c["simulation"], c["towline"].get("nodes")])
+        if key not in cache:
+            struct = structure(c, spec)
+            cache[key] = group_name(struct)
+            groups.setdefault(cache[key], struct)
+        group_of.append(cache[key])
+
+    # input columns: every key of the resolved scenario, sections in scenario order
+    first = configs[0] if configs else spec.base
+    order = list(scenario.DEFAULT_SCENARIO) + [s for s in first if s not in scenario.DEFAULT_SCENARIO]
+    paths: list[str] = [f"{s}.{k}" for s in order if s in first for k in first[s]]
+    data: dict[str, Any] = {
+        "case_index": pd.array(range(len(configs)), dtype="int64"),
+        "case_id": ids,
+        "group": group_of,
+        "seed": pd.array(seeds, dtype="int64"),
+    }
+    units: dict[str, str] = {"case_index": "-", "case_id": "text", "group": "text", "seed": "count"}
+    colpaths: dict[str, str] = {}
+    for path in paths:
+        section, key = path.split(".")
+        values = [canonical_value(path, c[section].get(key)) for c in configs]
+        kinds = {type(v) for v in values}
+        if len(kinds) > 1:  # e.g. initial.speed_mps mixing "equilibrium" and numbers
+            values = [str(v) for v in values]
+        col = input_column(path)
+        data[col] = values
+        units[col] = input_units(path, values[0] if values else None)
+        colpaths[col] = path
+    frame = pd.DataFrame(data)
+    return CaseTable(frame, tuple(configs), groups, units, colpaths)
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """``index``: chunk number (file ``part-<index>``); ``case_indices``: its cases in design
+    order; ``shape``: the batch size it is compiled for (>= len(case_indices))."""
+
+    index: int
+    group: str
+    case_indices: tuple[int, ...]
+    shape: int
+
+
+def plan_chunks(table: CaseTable, chunk_size: int) -> list[Chunk]:
+    """Chunks of every group, groups in order of first appearance."""
+    members: dict[str, list[int]] = {}
+    for i, g in enumerate(table.frame["group"]):
+        members.setdefault(g, []).append(i)
+    chunks: list[Chunk] = []
+    for g, idx in members.items():
+        shape = min(chunk_size, len(idx))
+        for start in range(0, len(idx), chunk_size):
+            chunks.append(Chunk(len(chunks), g, tuple(idx[start : start + chunk_size]), shape))
+    return chunks

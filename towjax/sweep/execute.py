@@ -1,0 +1,552 @@
+"""Running a sweep: chunks of cases as single jit(vmap) calls, in-process or on a Dask cluster.
+
+``run_sweep(spec, results_dir)`` builds the case table, plans the chunks (per structural group,
+``chunk_size`` cases each, every chunk of a group the same shape so the group compiles once;
+the last chunk is padded by repeating its last case and the padding is dropped), skips chunks
+already complete in ``results_dir`` (resume), runs the rest and writes each one as it finishes.
+A case's results do not depend on the chunk it runs in, on the other cases there, or on the
+order of the chunks; with the same chunk size they are bitwise equal in-process and on Dask.
+
+Execution backends:
+
+- in-process (default, no Dask needed): chunks one after another; the next chunk's cases are
+  built and stacked in a helper thread while the current one runs;
+- ``scheduler="tcp://HOST:PORT"``: a ``dask.distributed.Client`` on an existing cluster; each
+  chunk is one task (``run_chunk``), retried if it raises, and rescheduled by Dask if its worker
+  is lost; results come back to this process, which alone writes files. The workers need
+  towjax installed (same version) and should be started with the spawn method, e.g.
+  ``DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD=spawn dask worker tcp://HOST:PORT
+  --nthreads 1 --nworkers 4``;
+- ``workers=N``: a ``LocalCluster`` of N worker processes (spawn, 1 thread each).
+
+On a Slurm or PBS cluster, start the workers with dask-jobqueue and pass the scheduler's
+address, for example (Slurm)::
+
+    from dask_jobqueue import SLURMCluster          # or PBSCluster
+    import dask
+    dask.config.set({"distributed.worker.multiprocessing-method": "spawn"})
+    cluster = SLURMCluster(cores=1, processes=1, memory="4GB", walltime="02:00:00",
+                           job_extra_directives=["--cpus-per-task=1"])
+    cluster.scale(jobs=32)
+    print(cluster.scheduler_address)    # then: towjax sweep SWEEP.toml -o OUT --scheduler tcp://...
+
+(or ``Client(cluster)`` and ``run_sweep(..., client=client)`` from Python). Each worker compiles
+each structural group once (about 10 s per group on a CPU core), so give workers many chunks.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import sys
+import threading
+import time
+import uuid
+from collections import Counter
+from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any, TextIO
+
+import numpy as np
+
+from towjax.sweep.analyses import (
+    ANALYSES,
+    DERIVED_COLUMNS,
+    METRIC_COLUMNS,
+    SOLVER_COLUMNS,
+    STATUS_INVALID,
+    AnalysisOutput,
+    derived_inputs,
+)
+from towjax.sweep.cases import CaseTable, Chunk, build_table, plan_chunks
+from towjax.sweep.spec import SweepSpec
+from towjax.sweep.store import Store
+
+# ---------------------------------------------------------------------------------------------
+# one chunk (runs in this process or on a Dask worker)
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ChunkTask:
+    """Everything a worker needs to run one chunk (picklable, no arrays)."""
+
+    chunk: int
+    group: str
+    shape: int
+    configs: tuple[dict[str, dict[str, Any]], ...]
+    analysis: str
+    settings: dict[str, Any]
+    timeseries_every_s: float | None
+    timeseries_channels: tuple[str, ...] | None
+    seeds: tuple[int, ...] = ()  # per case; unused by "simulate" (its physics has no randomness)
+
+
+@dataclass
+class PreparedChunk:
+    task: ChunkTask
+    systems: Any
+    y0s: Any
+    window_starts: np.ndarray
+    options: Any
+    valid: np.ndarray  # (n,) bool: the case was built; invalid ones ran as a copy of a valid one
+    errors: list[str]
+    build_s: float
+
+
+@dataclass
+class ChunkResult:
+    """What a chunk returns: per-case ``output`` and ``derived`` columns for its real cases,
+    timings [s] and where it ran."""
+
+    chunk: int
+    output: AnalysisOutput
+    derived: dict[str, np.ndarray]
+    valid: np.ndarray
+    build_s: float
+    compile_s: float
+    run_s: float
+    compiled: bool
+    worker: str
+
+
+def prepare_chunk(task: ChunkTask) -> PreparedChunk:
+    """Build every case of the chunk (``scenario.build_case``), stack them along a leading axis
+    and pad to ``task.shape`` by repeating the last valid case."""
+    import jax
+
+    from towjax import scenario
+
+    t0 = time.perf_counter()
+    built: list[Any] = []
+    errors: list[str] = []
+    for cfg in task.configs:
+        try:
+            built.append(scenario.build_case(cfg))
+            errors.append("")
+        except scenario.ScenarioError as exc:
+            built.append(None)
+            errors.append("; ".join(f"{p}: {m}" for p, m in exc.errors))
+    valid = np.array([b is not None for b in built])
+    if not valid.any():
+        return PreparedChunk(task, None, None, np.zeros(0), None, valid, errors, time.perf_counter() - t0)
+    fill = next(b for b in reversed(built) if b is not None)
+    cases = [b if b is not None else fill for b in built]
+    cases += [cases[-1]] * (task.shape - len(cases))
+    options = cases[0].options
+    treedef = jax.tree.structure(cases[0].system)
+    for c in cases:
+        if c.options != options or jax.tree.structure(c.system) != treedef:
+            raise RuntimeError(f"chunk {task.chunk}: cases of group {task.group} differ in static structure")
+    systems = jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *[c.system for c in cases])
+    y0s = jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *[c.initial_state for c in cases])
+    window = np.array([c.window_start for c in cases], dtype=float)
+    return PreparedChunk(task, systems, y0s, window, options, valid, errors, time.perf_counter() - t0)
+
+
+# compiled programs of this process: (analysis, static options, settings, timeseries, structure) -> executable
+_COMPILED: dict[Any, Any] = {}
+_COMPILE_LOCK = threading.Lock()
+
+
+def _compiled(prep: PreparedChunk) -> tuple[Any, float, bool]:
+    import jax
+
+    from towjax.sweep.cases import canonical_json
+
+    task = prep.task
+    analysis = ANALYSES[task.analysis]
+    ts = None
+    if task.timeseries_channels is not None:
+        every = task.timeseries_every_s
+        stride = 1 if every is None else int(round(every / prep.options.save_dt))
+        ts = (stride, tuple(task.timeseries_channels))
+    leaves = jax.tree.leaves((prep.systems, prep.y0s, prep.window_starts))
+    key = (
+        task.analysis,
+        prep.options,
+        canonical_json(task.settings),
+        ts,
+        jax.tree.structure((prep.systems, prep.y0s)),
+        tuple((x.shape, x.dtype.str) for x in leaves),
+    )
+    with _COMPILE_LOCK:
+        if key in _COMPILED:
+            return _COMPILED[key], 0.0, False
+        t0 = time.perf_counter()
+        fn = jax.jit(analysis.batched(prep.options, task.settings, ts))
+        exe = fn.lower(prep.systems, prep.y0s, prep.window_starts).compile()
+        _COMPILED[key] = exe
+        return exe, time.perf_counter() - t0, True
+
+
+def compute_chunk(prep: PreparedChunk) -> ChunkResult:
+    """Run a prepared chunk with its group's compiled program; drop the padding; turn invalid
+    cases into rows with status "invalid" and NaN results."""
+    import jax
+
+    task = prep.task
+    n = len(task.configs)
+    analysis = ANALYSES[task.analysis]
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    if prep.systems is None:
+        columns: dict[str, np.ndarray] = {"status": np.array([STATUS_INVALID] * n, dtype=object)}
+        columns.update(_nan_outputs(analysis.outputs, n))
+        derived = {c: np.full(n, np.nan) for c in DERIVED_COLUMNS}
+        return ChunkResult(task.chunk, AnalysisOutput(columns, None), derived, prep.valid, prep.build_s, 0.0, 0.0,
+                           False, worker)  # fmt: skip
+    exe, compile_s, compiled = _compiled(prep)
+    t0 = time.perf_counter()
+    out = exe(prep.systems, prep.y0s, prep.window_starts)
+    raw = {k: np.asarray(v)[:n] for k, v in jax.device_get(out).items()}
+    run_s = time.perf_counter() - t0
+    if "ts" in raw:
+        raw["ts"] = raw["ts"][0]
+    systems = jax.tree.map(lambda x: x[:n], prep.systems)
+    y0s = jax.tree.map(lambda x: x[:n], prep.y0s)
+    output = analysis.finish(raw, systems)
+    derived = derived_inputs(systems, y0s)
+    if not prep.valid.all():
+        bad = ~prep.valid
+        output.columns["status"] = np.where(bad, STATUS_INVALID, output.columns["status"]).astype(object)
+        for col in analysis.outputs:
+            v = output.columns[col]
+            output.columns[col] = np.where(bad, -1, v) if v.dtype.kind == "i" else np.where(bad, np.nan, v)
+        for col in derived:
+            derived[col] = np.where(bad, np.nan, derived[col])
+    return ChunkResult(task.chunk, output, derived, prep.valid, prep.build_s, compile_s, run_s, compiled, worker)
+
+
+def _nan_outputs(outputs: dict[str, str], n: int) -> dict[str, np.ndarray]:
+    return {c: (np.full(n, -1, dtype=np.int64) if c in SOLVER_COLUMNS else np.full(n, np.nan)) for c in outputs}
+
+
+def run_chunk(task: ChunkTask) -> ChunkResult:
+    """Prepare and compute one chunk: the unit of work of every backend (a Dask task)."""
+    return compute_chunk(prepare_chunk(task))
+
+
+# ---------------------------------------------------------------------------------------------
+# progress
+# ---------------------------------------------------------------------------------------------
+
+
+class Progress:
+    """A one-line progress bar on ``stream`` (stderr): cases done, cases/s, time left, statuses.
+
+    Redrawn in place on a terminal (at most 10 times a second); elsewhere (logs, pipes) a line
+    at most every ``log_interval_s`` seconds and at the end. The rate counts from the end of the
+    first chunk of this run, so compile time does not distort the estimate of the time left.
+    """
+
+    def __init__(self, total: int, done: int, stream: TextIO | None = None, log_interval_s: float = 10.0):
+        self.total, self.done, self.start_done = total, done, done
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.log_interval_s = log_interval_s
+        self.t0 = time.perf_counter()
+        self.t_first: float | None = None
+        self.done_at_first = done
+        self.last_draw = -math.inf
+        self.counts: Counter[str] = Counter()
+
+    def rate(self) -> float:
+        now = time.perf_counter()
+        if self.t_first is not None and now > self.t_first and self.done > self.done_at_first:
+            return (self.done - self.done_at_first) / (now - self.t_first)
+        return (self.done - self.start_done) / max(now - self.t0, 1e-9)
+
+    def update(self, n: int, statuses: Counter[str]) -> None:
+        self.done += n
+        self.counts.update(statuses)
+        if self.t_first is None:
+            self.t_first, self.done_at_first = time.perf_counter(), self.done
+        self.draw()
+
+    def line(self) -> str:
+        rate = self.rate()
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        frac = self.done / self.total if self.total else 1.0
+        eta = _hms(left) if math.isfinite(left) else "?"
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items()))
+        bar = ""
+        if self.tty:
+            w = 24
+            filled = int(round(frac * w))
+            bar = "[" + "#" * filled + "." * (w - filled) + "] "
+        return (f"sweep {bar}{self.done}/{self.total} cases ({100 * frac:.0f}%) | {rate:.3g} cases/s | "
+                f"{eta} left | {counts or 'starting'}")  # fmt: skip
+
+    def draw(self, final: bool = False) -> None:
+        now = time.perf_counter()
+        if self.tty:
+            if final or now - self.last_draw >= 0.1:
+                self.stream.write("\r" + self.line() + ("\n" if final else "\x1b[K"))
+                self.stream.flush()
+                self.last_draw = now
+        elif final or now - self.last_draw >= self.log_interval_s:
+            self.stream.write(self.line() + "\n")
+            self.stream.flush()
+            self.last_draw = now
+
+    def close(self) -> None:
+        self.draw(final=True)
+
+
+def _hms(seconds: float) -> str:
+    s = int(round(seconds))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+# ---------------------------------------------------------------------------------------------
+# backends
+# ---------------------------------------------------------------------------------------------
+
+
+def _run_local(tasks: list[ChunkTask]) -> Iterator[ChunkResult]:
+    """In order, in this process; the next chunk is prepared in a helper thread meanwhile."""
+    if not tasks:
+        return
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="towjax-prepare") as pool:
+        pending = pool.submit(prepare_chunk, tasks[0])
+        for i in range(len(tasks)):
+            prep = pending.result()
+            if i + 1 < len(tasks):
+                pending = pool.submit(prepare_chunk, tasks[i + 1])
+            yield compute_chunk(prep)
+
+
+def local_cluster_client(workers: int) -> Any:
+    """A ``dask.distributed.Client`` on a new ``LocalCluster`` of ``workers`` processes started
+    with spawn, one thread each (close it with ``client.close(); client.cluster.close()``)."""
+    import logging
+
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    dask.config.set({"distributed.worker.multiprocessing-method": "spawn"})
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=":0",  # a free port: never collide with another cluster's 8787
+        silence_logs=logging.ERROR,
+    )
+    return Client(cluster)
+
+
+def _run_dask(client: Any, tasks: list[ChunkTask], retries: int) -> Iterator[ChunkResult]:
+    """Each chunk one task, at most ~2 per worker thread in flight; results as they finish."""
+    from dask.distributed import as_completed
+
+    if not tasks:
+        return
+    token = uuid.uuid4().hex[:8]
+    nthreads = max(1, sum(client.nthreads().values()))
+    window = max(2, 2 * nthreads)
+    queue = list(reversed(tasks))
+
+    def submit(task: ChunkTask) -> Any:
+        return client.submit(run_chunk, task, key=f"towjax-chunk-{token}-{task.chunk:05d}", retries=retries,
+                             pure=False)  # fmt: skip
+
+    futures = as_completed([submit(queue.pop()) for _ in range(min(window, len(queue)))])
+    for fut in futures:
+        result = fut.result()
+        fut.release()
+        if queue:
+            futures.add(submit(queue.pop()))
+        yield result
+
+
+# ---------------------------------------------------------------------------------------------
+# the sweep
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class RunSummary:
+    """Outcome of ``run_sweep``. ``status_counts`` counts the whole dataset (earlier runs
+    included); ``compile_s`` lists the compile times [s] of each group (one per process that
+    compiled it)."""
+
+    results_dir: str
+    n_cases: int
+    n_chunks: int
+    chunks_run: int
+    chunks_skipped: int
+    cases_run: int
+    resumed: bool
+    status_counts: dict[str, int]
+    wall_s: float
+    compile_s: dict[str, list[float]] = field(default_factory=dict)
+    build_s: float = 0.0
+    run_s: float = 0.0
+    write_s: float = 0.0
+    backend: str = "in-process"
+
+    @property
+    def cases_per_s(self) -> float:
+        return self.cases_run / self.wall_s if self.wall_s > 0 else math.nan
+
+    @property
+    def all_ok(self) -> bool:
+        return set(self.status_counts) <= {"ok"}
+
+    def as_dict(self) -> dict[str, Any]:
+        d = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        d["cases_per_s"] = self.cases_per_s
+        return d
+
+
+class BackendError(Exception):
+    """The Dask backend could not be started or reached (nothing has been written)."""
+
+
+def _connect(scheduler: str | None, workers: int | None) -> Any:
+    try:
+        from dask.distributed import Client
+    except ImportError as exc:
+        raise BackendError(f"--scheduler and --workers need Dask (pip install 'towjax[dask]'): {exc}") from None
+    try:
+        return Client(scheduler, timeout="30s") if scheduler else local_cluster_client(int(workers or 1))
+    except (OSError, TimeoutError, ValueError, RuntimeError) as exc:
+        where = f"the Dask scheduler at {scheduler}" if scheduler else f"a local Dask cluster of {workers} workers"
+        raise BackendError(f"cannot start or reach {where}: {exc}") from None
+
+
+def _close(client: Any, workers: int | None) -> None:
+    if client is None:
+        return
+    cluster = getattr(client, "cluster", None)
+    client.close()
+    if workers and cluster is not None:
+        cluster.close()
+
+
+def tasks_for(spec: SweepSpec, table: CaseTable, chunks: list[Chunk]) -> list[ChunkTask]:
+    ts = spec.timeseries
+    return [
+        ChunkTask(
+            chunk=c.index,
+            group=c.group,
+            shape=c.shape,
+            configs=tuple(table.configs[i] for i in c.case_indices),
+            analysis=spec.analysis,
+            settings=dict(spec.analysis_settings),
+            timeseries_every_s=None if ts is None else ts.every_s,
+            timeseries_channels=None if ts is None else tuple(ts.channels),
+            seeds=tuple(int(table.frame["seed"].iat[i]) for i in c.case_indices),
+        )
+        for c in chunks
+    ]
+
+
+def run_sweep(
+    spec: SweepSpec,
+    results_dir: str | os.PathLike[str],
+    *,
+    resume: bool = False,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    client: Any = None,
+    progress: bool | TextIO = True,
+    retries: int = 2,
+    on_chunk: Callable[[ChunkResult], None] | None = None,
+) -> RunSummary:
+    """Run (or resume) ``spec`` into ``results_dir`` and return the summary.
+
+    An existing directory made by the same sweep file is resumed (its complete chunks are
+    skipped); ``resume=True`` insists on one. Backend: in-process unless ``client`` (a Dask
+    Client), ``scheduler`` (its address) or ``workers`` (a local cluster) is given. ``progress``
+    True draws a bar on stderr, or give a stream, or False. Raises ``store.StoreError`` when
+    the directory belongs to something else.
+    """
+    t0 = time.perf_counter()
+    table = build_table(spec)
+    chunks = plan_chunks(table, spec.chunk_size)
+    store, resumed = Store.open(results_dir, spec, table, chunks, resume=resume)
+    done = store.completed()
+    todo = [c for c in chunks if c.index not in done]
+    tasks = tasks_for(spec, table, todo)
+    by_index = {c.index: c for c in chunks}
+    n_done_cases = sum(len(by_index[i].case_indices) for i in done)
+
+    own_client = None
+    backend = "in-process"
+    if client is None and (scheduler or workers) and tasks:
+        own_client = _connect(scheduler, workers)
+        client = own_client
+    if not resumed:
+        try:
+            store.create()
+        except BaseException:
+            _close(own_client, workers)
+            raise
+    if client is not None:
+        backend = f"dask ({sum(client.nthreads().values())} worker threads)"
+        results = _run_dask(client, tasks, retries)
+    else:
+        results = _run_local(tasks)
+
+    bar = None
+    if progress and tasks:
+        bar = Progress(len(table.frame), n_done_cases, stream=None if progress is True else progress)
+    summary = RunSummary(str(results_dir), len(table.frame), len(chunks), 0, len(done), 0, resumed, {}, 0.0,
+                         backend=backend)  # fmt: skip
+    try:
+        for res in results:
+            chunk = by_index[res.chunk]
+            tw = time.perf_counter()
+            cases_tbl = store.cases_frame(chunk, res.output, res.derived)
+            ts_tbl = store.timeseries_frame(chunk, res.output, res.valid)
+            statuses = Counter(res.output.columns["status"].tolist())
+            info = {
+                "status_counts": dict(statuses),
+                "worker": res.worker,
+                "build_s": res.build_s,
+                "compile_s": res.compile_s,
+                "run_s": res.run_s,
+            }
+            store.write_chunk(chunk, cases_tbl, ts_tbl, info)
+            summary.write_s += time.perf_counter() - tw
+            summary.chunks_run += 1
+            summary.cases_run += len(chunk.case_indices)
+            summary.build_s += res.build_s
+            summary.run_s += res.run_s
+            if res.compiled:
+                summary.compile_s.setdefault(chunk.group, []).append(res.compile_s)
+            if bar is not None:
+                bar.update(len(chunk.case_indices), statuses)
+            if on_chunk is not None:
+                on_chunk(res)
+    finally:
+        if bar is not None:
+            bar.close()
+        _close(own_client, workers)
+    summary.status_counts = dict(sorted(store.status_counts().items()))
+    summary.wall_s = time.perf_counter() - t0
+    store.write_summary(
+        {
+            **summary.as_dict(),
+            "complete": sum(summary.status_counts.values()) == summary.n_cases,
+            "groups": table.groups,
+        }
+    )
+    return summary
+
+
+__all__ = [
+    "ChunkResult",
+    "ChunkTask",
+    "Progress",
+    "RunSummary",
+    "compute_chunk",
+    "local_cluster_client",
+    "prepare_chunk",
+    "run_chunk",
+    "run_sweep",
+    "METRIC_COLUMNS",
+]

@@ -1,0 +1,410 @@
+"""The results store: a directory of parquet files, written chunk by chunk, safe against a kill.
+
+Layout of ``RESULTS_DIR``::
+
+    manifest.json                 what made the directory: sweep fingerprint, package version,
+                                  chunk plan; a rerun of a different sweep file is refused
+    sweep.toml                    the sweep file's text
+    cases/part-00000.parquet      one row per case (see ``towjax.sweep.cases`` and ``analyses``)
+    timeseries/part-00000.parquet only when [output] timeseries is set: long format, one row
+                                  per case and saved time (case_index, case_id, t_s, X1_m, ...)
+    _chunks/part-00000.json       completion marker of chunk 0 (its case ids, files, timings)
+    summary.json                  counts per status, written when the run ends
+
+Every file is written to a hidden temporary file beside its final name (``.part-...tmp``),
+flushed to disk, and renamed into place, so a file under its final name is always complete
+(a kill or a full disk leaves at most a temporary file, removed on the next run; parquet
+readers skip names starting with '.' or '_'). A chunk counts as done only once its marker
+exists, and the marker is written after its parquet files, so a resumed run redoes exactly
+the chunks without one and the final dataset is the same as an uninterrupted run's.
+
+Every parquet file carries, under the schema metadata key ``towjax`` (JSON): the sweep file's
+text and fingerprint, the package version, the conventions (units, axes, wave direction), the
+unit of every column, the scenario path of every input column and the structural groups.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+from collections import Counter
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from towjax.sweep.analyses import ANALYSES, CHANNEL_COLUMNS, DERIVED_COLUMNS, AnalysisOutput
+from towjax.sweep.cases import CaseTable, Chunk, canonical_json
+from towjax.sweep.spec import SweepSpec
+
+FORMAT = "towjax-sweep-results/1"
+METADATA_KEY = b"towjax"
+
+CONVENTIONS: dict[str, str] = {
+    "units": "SI, except angles in degrees, angular rates in deg/s and tensions in kN; every column name "
+    "ends with its unit, ratios (_over_L1, _over_L2) and coefficients are dimensionless; the unit of each "
+    "column is under 'columns'",
+    "axes": "earth X north, Y east; ship x forward, y starboard; psi from X clockwise; beta=-atan(v/u)",
+    "subscripts": "1 tug, 2 towed ship",
+    "wave_direction": "calm water: no waves in this model; when waves are modelled their direction is "
+    "the direction they come from, measured like psi (from X, clockwise)",
+    "status": "ok | max_steps | nan | failed | diverged | invalid; metrics are NaN unless status is ok",
+    "case_id": "first 16 hex digits of sha256 of the canonical JSON of the resolved scenario and seed",
+}
+
+
+class StoreError(Exception):
+    """The directory cannot take this run (made by another sweep, not a results directory, ...)."""
+
+
+# ---------------------------------------------------------------------------------------------
+# atomic files
+# ---------------------------------------------------------------------------------------------
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write(path: Path, write: Callable[[str], None]) -> None:
+    """Call ``write(tmp)`` on a hidden temporary file beside ``path``, flush it to disk and
+    rename it onto ``path``; on any failure the temporary file is removed and ``path`` is left
+    as it was."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    _fsync_dir(path.parent)
+
+
+def _fsync_dir(directory: Path) -> None:
+    with contextlib.suppress(OSError):
+        fd = os.open(directory, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def _write_text(text: str) -> Callable[[str], None]:
+    def write(tmp: str) -> None:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write(text)
+
+    return write
+
+
+def _json_safe(x: Any) -> Any:
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_json_safe(v) for v in x]
+    return x
+
+
+# ---------------------------------------------------------------------------------------------
+# the store
+# ---------------------------------------------------------------------------------------------
+
+
+def _plan_digest(chunks: Iterable[Chunk], table: CaseTable) -> str:
+    import hashlib
+
+    ids = table.frame["case_id"].tolist()
+    plan = [[c.index, c.group, c.shape, [ids[i] for i in c.case_indices]] for c in chunks]
+    return hashlib.sha256(canonical_json(plan).encode()).hexdigest()
+
+
+class Store:
+    """A results directory opened for one run of one sweep (see module docstring)."""
+
+    def __init__(self, root: Path, spec: SweepSpec, table: CaseTable, chunks: list[Chunk]):
+        self.root = root
+        self.spec = spec
+        self.table = table
+        self.chunks = chunks
+        self.analysis = ANALYSES[spec.analysis]
+        self.cases_schema, self.timeseries_schema = self._schemas()
+
+    # -- opening --------------------------------------------------------------------------
+    @classmethod
+    def open(
+        cls, root: str | os.PathLike[str], spec: SweepSpec, table: CaseTable, chunks: list[Chunk], *, resume: bool
+    ) -> tuple[Store, bool]:
+        """Open ``root`` for this sweep; returns (store, resumed). An existing results directory
+        must have been made by the same sweep file (same fingerprint, package version and chunk
+        plan) and is resumed; otherwise ``root`` must be new or empty, and nothing is written
+        until ``create()``. ``resume=True`` requires an existing run."""
+        from towjax import __version__
+
+        root = Path(root)
+        manifest_path = root / "manifest.json"
+        digest = _plan_digest(chunks, table)
+        if root.exists() and not root.is_dir():
+            raise StoreError(f"{str(root)!r} exists and is not a directory")
+        if manifest_path.exists():
+            try:
+                manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+            except (OSError, ValueError) as exc:
+                raise StoreError(f"cannot read {str(manifest_path)!r}: {exc}") from None
+            if manifest.get("format") != FORMAT:
+                raise StoreError(f"{str(root)!r} is not a towjax sweep results directory (format "
+                                 f"{manifest.get('format')!r})")  # fmt: skip
+            if manifest.get("sweep_fingerprint") != spec.fingerprint:
+                raise StoreError(
+                    f"{str(root)!r} was made by a different sweep file ({manifest.get('sweep_source')!r}, "
+                    f"sha256 {str(manifest.get('sweep_fingerprint'))[:12]}...; this one is {spec.source!r}, "
+                    f"sha256 {spec.fingerprint[:12]}...); refusing to mix their results: choose another -o "
+                    "directory or remove this one"
+                )
+            if manifest.get("towjax_version") != __version__:
+                raise StoreError(f"{str(root)!r} was made by towjax {manifest.get('towjax_version')}, this is "
+                                 f"{__version__}; refusing to mix results of two versions")  # fmt: skip
+            if manifest.get("plan_digest") != digest:
+                raise StoreError(
+                    f"{str(root)!r} was started with chunk size {manifest.get('chunk_size')}, not "
+                    f"{spec.chunk_size}; resume with --chunk-size {manifest.get('chunk_size')} (results do not "
+                    "depend on it, the chunk files do)"
+                )
+            store = cls(root, spec, table, chunks)
+            store._remove_temporaries()
+            if not (root / "sweep.toml").exists():
+                atomic_write(root / "sweep.toml", _write_text(spec.text))
+            return store, True
+        if resume:
+            raise StoreError(f"nothing to resume: {str(root)!r} holds no sweep results (no manifest.json)")
+        if root.exists() and any(root.iterdir()):
+            raise StoreError(f"{str(root)!r} is not empty and holds no sweep results; choose an empty or new "
+                             "directory")  # fmt: skip
+        return cls(root, spec, table, chunks), False
+
+    def create(self) -> None:
+        """Make the directory of a new run: its manifest, then a copy of the sweep file."""
+        from towjax import __version__
+
+        root, spec, table, chunks = self.root, self.spec, self.table, self.chunks
+        root.mkdir(parents=True, exist_ok=True)
+        manifest = {
+            "format": FORMAT,
+            "towjax_version": __version__,
+            "sweep_source": spec.source,
+            "sweep_name": spec.name,
+            "sweep_fingerprint": spec.fingerprint,
+            "n_cases": len(table.frame),
+            "chunk_size": spec.chunk_size,
+            "n_chunks": len(chunks),
+            "plan_digest": _plan_digest(chunks, table),
+            "groups": table.groups,
+        }
+        atomic_write(root / "manifest.json", _write_text(json.dumps(manifest, indent=1) + "\n"))
+        atomic_write(root / "sweep.toml", _write_text(spec.text))
+
+    def _remove_temporaries(self) -> None:
+        for d in (self.root, self.root / "cases", self.root / "timeseries", self.root / "_chunks"):
+            if d.is_dir():
+                for p in d.glob(".*.tmp"):
+                    with contextlib.suppress(OSError):
+                        p.unlink()
+
+    # -- schemas and metadata -------------------------------------------------------------
+    def metadata(self, table_name: str) -> dict[str, Any]:
+        from towjax import __version__
+
+        spec = self.spec
+        columns = dict(self.table.units)
+        columns.update({c: u for c, (u, _) in DERIVED_COLUMNS.items()})
+        columns["status"] = "text"
+        columns.update(self.analysis.outputs)
+        if table_name == "timeseries":
+            columns = {"case_index": "-", "case_id": "text", "t_s": "s"}
+            columns.update({col: unit for col, _, unit in CHANNEL_COLUMNS.values()})
+        return {
+            "format": FORMAT,
+            "table": table_name,
+            "towjax_version": __version__,
+            "sweep": {
+                "name": spec.name,
+                "description": spec.description,
+                "source": Path(spec.source).name,
+                "fingerprint": spec.fingerprint,
+                "text": spec.text,
+                "base_file": spec.base_file,
+                "base_text": spec.base_text,
+                "design": spec.design_summary(),
+                "n_cases": spec.n_cases,
+            },
+            "analysis": {
+                "kind": spec.analysis,
+                "settings": spec.analysis_settings,
+                "description": self.analysis.description,
+            },
+            "conventions": CONVENTIONS,
+            "columns": columns,
+            "input_paths": self.table.paths,
+            "axis_columns": [c for c, p in self.table.paths.items() if p in spec.axis_paths],
+            "derived_columns": {c: d for c, (_, d) in DERIVED_COLUMNS.items()},
+            "groups": self.table.groups,
+        }
+
+    def _schemas(self) -> tuple[pa.Schema, pa.Schema | None]:
+        inputs = pa.Schema.from_pandas(self.table.frame, preserve_index=False)
+        fields = list(inputs)
+        fields += [pa.field(c, pa.float64()) for c in DERIVED_COLUMNS]
+        fields.append(pa.field("status", pa.string()))
+        for col in self.analysis.outputs:
+            kind = pa.int64() if col.startswith("num_") else pa.float64()
+            fields.append(pa.field(col, kind))
+        meta = {METADATA_KEY: json.dumps(_json_safe(self.metadata("cases")), default=str).encode()}
+        cases = pa.schema(fields, metadata=meta)
+        ts = None
+        if self.spec.timeseries is not None:
+            tfields = [pa.field("case_index", pa.int64()), pa.field("case_id", pa.string()),
+                       pa.field("t_s", pa.float64())]  # fmt: skip
+            tfields += [pa.field(CHANNEL_COLUMNS[c][0], pa.float64()) for c in self.spec.timeseries.channels]
+            tmeta = {METADATA_KEY: json.dumps(_json_safe(self.metadata("timeseries")), default=str).encode()}
+            ts = pa.schema(tfields, metadata=tmeta)
+        return cases, ts
+
+    # -- chunks ---------------------------------------------------------------------------
+    @staticmethod
+    def part_name(index: int) -> str:
+        return f"part-{index:05d}"
+
+    def completed(self) -> set[int]:
+        """Chunks whose marker exists, names the planned case ids and whose files are present."""
+        done: set[int] = set()
+        ids = self.table.frame["case_id"].tolist()
+        for chunk in self.chunks:
+            name = self.part_name(chunk.index)
+            marker = self.root / "_chunks" / f"{name}.json"
+            if not marker.exists():
+                continue
+            try:
+                info = json.loads(marker.read_text(encoding="utf-8"))
+            except (OSError, ValueError):
+                continue
+            if info.get("case_ids") != [ids[i] for i in chunk.case_indices]:
+                continue
+            files = [self.root / "cases" / f"{name}.parquet"]
+            if self.spec.timeseries is not None:
+                files.append(self.root / "timeseries" / f"{name}.parquet")
+            if all(f.exists() and f.stat().st_size == info.get("bytes", {}).get(f.parent.name) for f in files):
+                done.add(chunk.index)
+        return done
+
+    def cases_frame(self, chunk: Chunk, output: AnalysisOutput, derived: dict[str, np.ndarray]) -> pa.Table:
+        rows = self.table.frame.iloc[list(chunk.case_indices)].reset_index(drop=True)
+        data = {c: rows[c] for c in rows.columns}
+        data.update({c: derived[c] for c in DERIVED_COLUMNS})
+        data.update(output.columns)
+        df = pd.DataFrame(data)
+        return pa.Table.from_pandas(df, schema=self.cases_schema, preserve_index=False)
+
+    def timeseries_frame(self, chunk: Chunk, output: AnalysisOutput, keep: np.ndarray) -> pa.Table | None:
+        if self.timeseries_schema is None or output.timeseries is None:
+            return None
+        t, chans = output.timeseries
+        idx = np.asarray(chunk.case_indices)[keep]
+        ids = self.table.frame["case_id"].to_numpy()[idx]
+        n_t = len(t)
+        data: dict[str, Any] = {
+            "case_index": np.repeat(idx.astype(np.int64), n_t),
+            "case_id": np.repeat(ids.astype(object), n_t),
+            "t_s": np.tile(t, len(idx)),
+        }
+        for c in self.spec.timeseries.channels if self.spec.timeseries else ():
+            col = CHANNEL_COLUMNS[c][0]
+            data[col] = np.asarray(chans[col])[keep].reshape(-1)
+        return pa.Table.from_pandas(pd.DataFrame(data), schema=self.timeseries_schema, preserve_index=False)
+
+    def write_chunk(self, chunk: Chunk, cases: pa.Table, timeseries: pa.Table | None, info: dict[str, Any]) -> None:
+        """Write the chunk's parquet files, then its marker (each atomically)."""
+        name = self.part_name(chunk.index)
+        sizes: dict[str, int] = {}
+        targets = [("cases", cases)]
+        if self.timeseries_schema is not None:
+            if timeseries is None:
+                timeseries = self.timeseries_schema.empty_table()
+            targets.append(("timeseries", timeseries))
+        for sub, tbl in targets:
+            path = self.root / sub / f"{name}.parquet"
+            atomic_write(path, lambda tmp, tbl=tbl: pq.write_table(tbl, tmp))
+            sizes[sub] = path.stat().st_size
+        ids = self.table.frame["case_id"].tolist()
+        marker = {
+            "chunk": chunk.index,
+            "group": chunk.group,
+            "shape": chunk.shape,
+            "case_ids": [ids[i] for i in chunk.case_indices],
+            "bytes": sizes,
+            **info,
+        }
+        atomic_write(self.root / "_chunks" / f"{name}.json", _write_text(json.dumps(_json_safe(marker)) + "\n"))
+
+    def status_counts(self) -> Counter[str]:
+        d = self.root / "cases"
+        counts: Counter[str] = Counter()
+        if d.is_dir():
+            for p in sorted(d.glob("part-*.parquet")):
+                counts.update(pq.read_table(p, columns=["status"]).column("status").to_pylist())
+        return counts
+
+    def write_summary(self, summary: dict[str, Any]) -> None:
+        atomic_write(self.root / "summary.json", _write_text(json.dumps(_json_safe(summary), indent=1) + "\n"))
+
+
+# ---------------------------------------------------------------------------------------------
+# reading
+# ---------------------------------------------------------------------------------------------
+
+
+def _read_parts(directory: Path) -> pd.DataFrame | None:
+    parts = sorted(directory.glob("part-*.parquet")) if directory.is_dir() else []
+    if not parts:
+        return None
+    return pa.concat_tables([pq.read_table(p) for p in parts]).to_pandas()
+
+
+def read_cases(root: str | os.PathLike[str]) -> pd.DataFrame:
+    """The ``cases`` table of a results directory, rows sorted by ``case_index``; FileNotFoundError
+    when the directory holds no case files."""
+    df = _read_parts(Path(root) / "cases")
+    if df is None:
+        raise FileNotFoundError(f"no cases/part-*.parquet in {str(root)!r}")
+    return df.sort_values("case_index", kind="stable").reset_index(drop=True)
+
+
+def read_timeseries(root: str | os.PathLike[str]) -> pd.DataFrame:
+    """The ``timeseries`` table (long format), sorted by case then time."""
+    df = _read_parts(Path(root) / "timeseries")
+    if df is None:
+        raise FileNotFoundError(f"no timeseries/part-*.parquet in {str(root)!r}")
+    return df.sort_values(["case_index", "t_s"], kind="stable").reset_index(drop=True)
+
+
+def read_metadata(root: str | os.PathLike[str], table: str = "cases") -> dict[str, Any]:
+    """The ``towjax`` metadata of the first part of ``table``."""
+    parts = sorted((Path(root) / table).glob("part-*.parquet"))
+    if not parts:
+        raise FileNotFoundError(f"no {table}/part-*.parquet in {str(root)!r}")
+    meta = pq.read_schema(parts[0]).metadata or {}
+    return json.loads(meta[METADATA_KEY])
