@@ -230,7 +230,12 @@ def build_parser() -> argparse.ArgumentParser:
         "thread each) and pass --scheduler tcp://HOST:PORT; see towjax.sweep.execute. "
         "Example: towjax sweep sweeps/table5.toml -o results/table5",
     )
-    swp.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file")
+    swp.add_argument(
+        "sweep",
+        nargs="?",
+        metavar="SWEEP.toml",
+        help="the sweep file (default: the embedded Table 5 sweep, a copy of sweeps/table5.toml)",
+    )
     swp.add_argument("-o", "--output", required=True, metavar="RESULTS_DIR", help="results directory (created)")
     swp.add_argument(
         "--resume",
@@ -457,6 +462,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         _error(f"--workers: must be an integer >= 1, got {args.workers}")
         return EXIT_USAGE
+    if args.sweep is None:
+        from importlib import resources
+
+        args.sweep = str(resources.files("towjax.sweep").joinpath("default_sweep.toml"))
     try:
         spec = sweep_spec.load(args.sweep, chunk_size=args.chunk_size)
     except sweep_spec.SweepError as exc:
