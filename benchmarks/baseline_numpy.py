@@ -31,7 +31,7 @@ T_1..T_{N+1} are the unknowns of the rigid-link constraints, differentiated twic
 e_j . (a_{j-1} - a_j) = -l_s theta_dot_j^2, a symmetric tridiagonal system (the accelerations
 of each point are affine in the two tensions that act on it). The added mass k_F m normal to a
 turning segment brings the velocity terms of the paper's eq. (4): node i's momentum is
-M_i V_i with M_i = m (I + k_F n_i n_i^T), so m a_i... = F - dM_i/dt V_i, and the explicit
+M_i V_i with M_i = m (I + k_F n_i n_i^T), so M_i a_i = F_i - (dM_i/dt) V_i, and the explicit
 dependence of the kinetic energy on theta_i, dT/dtheta_i = -m k_F U_C V_C, is a generalised
 force on theta_i alone, i.e. a force pair +h n_i at node i and -h n_i at point i - 1 with
 h = m k_F U_C V_C / l_s (derivation in ``_line_inertial_forces``).
@@ -41,7 +41,8 @@ flattened, so the two can be compared. Batches put the case axis LAST (shape (2 
 tridiagonal sweep runs over the node axis and then reads contiguous rows of B numbers.
 
 The numbers below are copied from the paper's Tables 1-3 and sections 4.1-4.4 (nothing is read
-from outside this file at run time).
+from outside this file at run time). ``evaluate`` takes an array namespace ``xp`` (NumPy by
+default); the suite also runs it with jax.numpy to compare layouts under XLA.
 """
 
 from __future__ import annotations

@@ -23,19 +23,29 @@ def fast_case(*overrides):
     return case(*FAST, *overrides, **OPTS)
 
 
+_OPTIONS = fast_case().options  # the static simulation options shared by every fast case
+
+
+@jax.jit
+def _J(G1, G2, system, y0):
+    return T.objective(G1, G2, system, y0, 1.0, _OPTIONS)[0]
+
+
+_GRAD = jax.jit(jax.grad(_J, argnums=(0, 1)))
+
+
 @pytest.mark.parametrize(("G1", "G2", "lp"), [(5.0, 10.0, 2.0), (2.0, 8.0, 3.0)])
 def test_objective_gradient_matches_central_differences(G1, G2, lp):
     """dJ/dG1 and dJ/dG2 through diffrax (fixed steps, so both differentiate one discrete
     map) against central differences with h = 1e-4 relative; tolerance 1e-4 relative."""
     c = fast_case(f"towline.length_over_L2={lp}")
-    f = jax.jit(lambda a, b: T.objective(a, b, c.system, c.initial_state, c.window_start, c.options)[0])
-    g = jax.jit(jax.grad(f, argnums=(0, 1)))(jnp.asarray(G1), jnp.asarray(G2))
+    g = _GRAD(jnp.asarray(G1), jnp.asarray(G2), c.system, c.initial_state)
     for k, (x, h) in enumerate(((G1, 1e-4 * G1), (G2, 1e-4 * G2))):
         args_p = [G1, G2]
         args_m = [G1, G2]
         args_p[k] = x + h
         args_m[k] = x - h
-        fd = (float(f(*args_p)) - float(f(*args_m))) / (2 * h)
+        fd = (float(_J(*args_p, c.system, c.initial_state)) - float(_J(*args_m, c.system, c.initial_state))) / (2 * h)
         assert abs(fd) > 1e-6
         assert float(g[k]) == pytest.approx(fd, rel=1e-4), k
 
@@ -94,6 +104,7 @@ def test_divergent_case_reported_and_others_unaffected():
     assert float(r.G1[1]) == pytest.approx(5.0, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_robust_tuning_improves_mean_over_lengths():
     cases = [fast_case(f"towline.length_over_L2={lp}") for lp in (1.5, 2.5)]
     s, y = stack(cases)
@@ -121,6 +132,7 @@ path = "towline.length_over_L2"
 values = [1.5, 2.5]
 [analysis]
 kind = "tune"
+mode = "robust"
 max_iterations = 2
 """
 
@@ -134,15 +146,15 @@ def test_tune_cli_writes_gains_history_and_plot(tmp_path, capsys):
     spec.write_text(TUNE_SPEC)
     out = tmp_path / "tuned"
     assert main(["tune", str(spec), "-o", str(out)]) == 0
-    tuned = pd.read_parquet(out / "tuned.parquet")
-    assert len(tuned) == 2 and set(tuned["status"]) == {"ok"}
-    assert np.all(tuned["objective_tuned"] <= tuned["objective_initial"])
+    tuned = pd.read_parquet(out / "tuned.parquet")  # robust: one gain pair for both cases
+    assert len(tuned) == 1 and int(tuned["cases"][0]) == 2 and '"ok": 2' in tuned["status_counts"][0]
+    assert float(tuned["objective_tuned"][0]) <= float(tuned["objective_initial"][0])
     history = pd.read_parquet(out / "history.parquet")
-    assert list(history.columns) == ["case_id", "iteration", "objective"] and len(history) == 4
+    assert list(history.columns) == ["case_id", "iteration", "objective"] and len(history) == 2
     assert (out / "history.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # a sweep file whose analysis is not "tune" is refused, and nothing is written
     bad = tmp_path / "bad.toml"
-    bad.write_text(TUNE_SPEC.replace('kind = "tune"\nmax_iterations = 2', 'kind = "simulate"'))
+    bad.write_text(TUNE_SPEC.replace('kind = "tune"\nmode = "robust"\nmax_iterations = 2', 'kind = "simulate"'))
     assert main(["tune", str(bad), "-o", str(tmp_path / "nothing")]) == 2
     assert not (tmp_path / "nothing").exists()
     assert "analysis.kind" in capsys.readouterr().err

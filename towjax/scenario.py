@@ -33,7 +33,7 @@ from typing import Any
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
+import numpy as np
 
 from towjax import presets
 from towjax.params import (
@@ -273,8 +273,9 @@ def load_toml(text: str) -> dict[str, Any]:
         raise ScenarioError([("<file>", f"not valid TOML: {exc}")]) from None
 
 
-def _a(x: float) -> jnp.ndarray:
-    return jnp.asarray(x, dtype=float)
+def _a(x: float) -> np.ndarray:
+    """A float64 leaf (NumPy: building thousands of cases stays cheap; JAX converts at jit)."""
+    return np.asarray(x, dtype=float)
 
 
 def build_system(config: dict[str, dict[str, Any]]) -> TowingSystem:

@@ -13,7 +13,7 @@ from functools import cache
 from importlib import resources
 from typing import Any
 
-import jax.numpy as jnp
+import numpy as np
 
 from towjax.params import (
     DERIVATIVE_NAMES,
@@ -61,7 +61,7 @@ def hull_fields(kind: str, name: str) -> dict[str, float]:
 
 
 def make_hull(fields: dict[str, float]) -> Hull:
-    return Hull(**{k: jnp.asarray(v, dtype=float) for k, v in fields.items()})
+    return Hull(**{k: np.asarray(v, dtype=float) for k, v in fields.items()})
 
 
 def propeller_fields() -> dict[str, float]:

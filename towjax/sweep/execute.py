@@ -50,19 +50,19 @@ from dataclasses import dataclass, field
 from typing import Any, TextIO
 
 import numpy as np
+import pyarrow as pa
 
 from towjax.sweep.analyses import (
     ANALYSES,
     DERIVED_COLUMNS,
     METRIC_COLUMNS,
-    SOLVER_COLUMNS,
     STATUS_INVALID,
     AnalysisOutput,
     derived_inputs,
 )
 from towjax.sweep.cases import CaseTable, Chunk, build_table, plan_chunks
 from towjax.sweep.spec import SweepSpec
-from towjax.sweep.store import Store
+from towjax.sweep.store import Store, arrow_type
 
 # ---------------------------------------------------------------------------------------------
 # one chunk (runs in this process or on a Dask worker)
@@ -193,7 +193,7 @@ def compute_chunk(prep: PreparedChunk) -> ChunkResult:
     worker = f"{socket.gethostname()}:{os.getpid()}"
     if prep.systems is None:
         columns: dict[str, np.ndarray] = {"status": np.array([STATUS_INVALID] * n, dtype=object)}
-        columns.update(_nan_outputs(analysis.outputs, n))
+        columns.update({c: _no_value(c, u, np.zeros(n), np.ones(n, bool)) for c, u in analysis.outputs.items()})
         derived = {c: np.full(n, np.nan) for c in DERIVED_COLUMNS}
         return ChunkResult(task.chunk, AnalysisOutput(columns, None), derived, prep.valid, prep.build_s, 0.0, 0.0,
                            False, worker)  # fmt: skip
@@ -211,16 +211,26 @@ def compute_chunk(prep: PreparedChunk) -> ChunkResult:
     if not prep.valid.all():
         bad = ~prep.valid
         output.columns["status"] = np.where(bad, STATUS_INVALID, output.columns["status"]).astype(object)
-        for col in analysis.outputs:
-            v = output.columns[col]
-            output.columns[col] = np.where(bad, -1, v) if v.dtype.kind == "i" else np.where(bad, np.nan, v)
+        for col, unit in analysis.outputs.items():
+            if col in output.columns:
+                output.columns[col] = _no_value(col, unit, output.columns[col], bad)
         for col in derived:
             derived[col] = np.where(bad, np.nan, derived[col])
     return ChunkResult(task.chunk, output, derived, prep.valid, prep.build_s, compile_s, run_s, compiled, worker)
 
 
-def _nan_outputs(outputs: dict[str, str], n: int) -> dict[str, np.ndarray]:
-    return {c: (np.full(n, -1, dtype=np.int64) if c in SOLVER_COLUMNS else np.full(n, np.nan)) for c in outputs}
+def _no_value(column: str, unit: str, values: np.ndarray, bad: np.ndarray) -> np.ndarray:
+    """``values`` with the ``bad`` cases blanked: NaN for numbers, -1 for counts, None (null)
+    for booleans and text (the column types of ``store.arrow_type``)."""
+    kind = arrow_type(column, unit)
+    values = np.asarray(values)
+    if kind == pa.int64():
+        return np.where(bad, -1, values).astype(np.int64)
+    if kind in (pa.bool_(), pa.string()):
+        out = values.astype(object)
+        out[bad] = None
+        return out
+    return np.where(bad, np.nan, values.astype(float))
 
 
 def run_chunk(task: ChunkTask) -> ChunkResult:

@@ -59,6 +59,18 @@ CONVENTIONS: dict[str, str] = {
 }
 
 
+def arrow_type(column: str, unit: str) -> pa.DataType:
+    """Parquet type of an analysis output column from its unit: 'bool' -> boolean (null where a
+    case has no value), 'count' and solver step counts -> int64, 'text' -> string, else float64."""
+    if unit == "bool":
+        return pa.bool_()
+    if unit == "count" or column.startswith("num_"):
+        return pa.int64()
+    if unit == "text":
+        return pa.string()
+    return pa.float64()
+
+
 class StoreError(Exception):
     """The directory cannot take this run (made by another sweep, not a results directory, ...)."""
 
@@ -270,9 +282,8 @@ class Store:
         fields = list(inputs)
         fields += [pa.field(c, pa.float64()) for c in DERIVED_COLUMNS]
         fields.append(pa.field("status", pa.string()))
-        for col in self.analysis.outputs:
-            kind = pa.int64() if col.startswith("num_") else pa.float64()
-            fields.append(pa.field(col, kind))
+        for col, unit in self.analysis.outputs.items():
+            fields.append(pa.field(col, arrow_type(col, unit)))
         meta = {METADATA_KEY: json.dumps(_json_safe(self.metadata("cases")), default=str).encode()}
         cases = pa.schema(fields, metadata=meta)
         ts = None
