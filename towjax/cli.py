@@ -20,29 +20,17 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from towjax.sweep.analyses import CHANNEL_COLUMNS
+from towjax.sweep.store import _json_safe
+
 EXIT_OK = 0
 EXIT_IO = 1
 EXIT_USAGE = 2
 EXIT_NOT_OK = 3
 
-# parquet column -> (channel, factor from SI/radians, unit); the column name ends with its unit
-COLUMNS: dict[str, tuple[str, float, str]] = {
-    "X1_m": ("X1", 1.0, "m"),
-    "Y1_m": ("Y1", 1.0, "m"),
-    "psi1_deg": ("psi1", 180.0 / math.pi, "deg"),
-    "u1_mps": ("u1", 1.0, "m/s"),
-    "v1_mps": ("v1", 1.0, "m/s"),
-    "r1_degps": ("r1", 180.0 / math.pi, "deg/s"),
-    "delta1_deg": ("delta1", 180.0 / math.pi, "deg"),
-    "X2_m": ("X2", 1.0, "m"),
-    "Y2_m": ("Y2", 1.0, "m"),
-    "psi2_deg": ("psi2", 180.0 / math.pi, "deg"),
-    "u2_mps": ("u2", 1.0, "m/s"),
-    "v2_mps": ("v2", 1.0, "m/s"),
-    "r2_degps": ("r2", 180.0 / math.pi, "deg/s"),
-    "tension_tug_kN": ("tension_tug", 1e-3, "kN"),
-    "tension_barge_kN": ("tension_barge", 1e-3, "kN"),
-}
+# parquet column -> (channel, factor from SI/radians, unit); the column name ends with its unit.
+# One table for the simulate files and the sweep time series (towjax.sweep.analyses).
+COLUMNS: dict[str, tuple[str, float, str]] = {col: (ch, f, u) for ch, (col, f, u) in CHANNEL_COLUMNS.items()}
 
 # display key -> (unit, label) in table order; see ``display_metrics``
 DISPLAY_METRICS: dict[str, tuple[str, str]] = {
@@ -93,17 +81,6 @@ def display_metrics(metrics: Mapping[str, Any], tug_length: float, barge_length:
         "tension_barge_peak_kN": m["tension_barge_peak"] * 1e-3,
         "tension_barge_mean_kN": m["tension_barge_mean"] * 1e-3,
     }
-
-
-def _json_safe(x: Any) -> Any:
-    """NaN and infinities -> None (strict JSON has no NaN), recursively."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _json_safe(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_json_safe(v) for v in x]
-    return x
 
 
 def format_table(display: Mapping[str, float], extra: Mapping[str, Any]) -> str:

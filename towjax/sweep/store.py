@@ -124,6 +124,7 @@ def _write_text(text: str) -> Callable[[str], None]:
 
 
 def _json_safe(x: Any) -> Any:
+    """NaN and infinities -> None (strict JSON has no NaN), recursively; shared with cli.py."""
     if isinstance(x, float) and not np.isfinite(x):
         return None
     if isinstance(x, dict):
