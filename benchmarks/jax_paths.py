@@ -1,9 +1,9 @@
 """JAX paths and measuring tools of the benchmark suite (``benchmarks/suite.py``).
 
-- ``simulate_rk4`` / ``rk4_batch``: a hand-written fixed-step classical RK4 loop (``jax.lax.scan``)
-  over towjax's own vector field ``towjax.systems.tug_towline_barge.vector_field``, saving
-  ``tug_towline_barge.outputs`` every ``save_dt`` like ``towjax.analysis.simulate.simulate``, and
-  vmapped over a batch of cases; the alternative to diffrax's adaptive Tsit5 for sweeps.
+- ``rk4_batch``: the sweep engine's fixed-step path (``towjax.analysis.fixed_step``, RK4 in a
+  ``lax.scan`` with the case axis last), the alternative to diffrax's adaptive Tsit5 for sweeps;
+- ``simulate_rk4`` / ``rk4_batch_chunked``: the same RK4 written per case and vmapped (case axis
+  first), over towjax's vector field or the pre-issue-6 one (``legacy_rhs``): the "before" rows.
 - ``cast_tree``: a parameter pytree or state with its floating leaves as float32/float64. towjax
   turns on ``jax_enable_x64``; float32 runs are traced inside ``jax.enable_x64(False)`` so that
   every default-dtype constant inside towjax is float32 too (casting the leaves alone fails:
@@ -24,9 +24,12 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import legacy_rhs
 import numpy as np
 
+from towjax.analysis.fixed_step import simulate_fixed_and_measure_batch
 from towjax.analysis.metrics import towing_metrics
+from towjax.scenario import SimulationOptions
 from towjax.systems import tug_towline_barge as ttb
 
 
@@ -46,11 +49,13 @@ def stack_trees(trees: list) -> Any:
     return jax.tree.map(lambda *x: np.stack([np.asarray(a) for a in x]), *trees)
 
 
-def rk4_step(system: Any, y: Any, dt: float) -> Any:
-    """One classical RK4 step of ``ttb.vector_field`` (dt [s], a Python float: dtype of y kept)."""
+def rk4_step(system: Any, y: Any, dt: float, legacy: bool = False) -> Any:
+    """One classical RK4 step of ``ttb.vector_field`` (dt [s], a Python float: dtype of y kept);
+    ``legacy``: of ``legacy_rhs.vector_field``."""
+    vf = legacy_rhs.vector_field if legacy else ttb.vector_field
 
     def f(state):
-        return ttb.vector_field(0.0, state, system)
+        return vf(0.0, state, system)
 
     def axpy(a, x, b):
         return jax.tree.map(lambda u, v: u + b * v, a, x)
@@ -63,7 +68,15 @@ def rk4_step(system: Any, y: Any, dt: float) -> Any:
 
 
 def simulate_rk4(
-    system: Any, y0: Any, *, t_end: float, dt: float, save_dt: float = 1.0, unroll: int = 1, save_states: bool = False
+    system: Any,
+    y0: Any,
+    *,
+    t_end: float,
+    dt: float,
+    save_dt: float = 1.0,
+    unroll: int = 1,
+    save_states: bool = False,
+    legacy: bool = False,
 ) -> tuple[dict, Any]:
     """Fixed-step RK4 from t = 0 to ``t_end`` [s]; channels (n_save,) as ``simulate`` saves them.
 
@@ -76,7 +89,9 @@ def simulate_rk4(
     n_save = int(round(t_end / save_dt)) + 1
 
     def interval(y, _):
-        y = jax.lax.scan(lambda s, _: (rk4_step(system, s, dt), None), y, None, length=per_save, unroll=unroll)[0]
+        y = jax.lax.scan(lambda s, _: (rk4_step(system, s, dt, legacy), None), y, None, length=per_save, unroll=unroll)[
+            0
+        ]
         return y, (ttb.outputs(system, y), y if save_states else None)
 
     first = ttb.outputs(system, y0)
@@ -87,33 +102,41 @@ def simulate_rk4(
     return channels, states
 
 
-@partial(jax.jit, static_argnames=("t_end", "dt", "save_dt", "unroll"))
-def rk4_batch(systems: Any, y0s: Any, window_start: float, *, t_end: float, dt: float, save_dt: float = 1.0,
-              unroll: int = 1) -> tuple[dict, dict]:  # fmt: skip
-    """``simulate_rk4`` + towing metrics, vmapped over the leading axis of systems and y0s."""
-    n_save = int(round(t_end / save_dt)) + 1
-
-    def one(system, y0):
-        ch, _ = simulate_rk4(system, y0, t_end=t_end, dt=dt, save_dt=save_dt, unroll=unroll)
-        ts = jnp.linspace(0.0, t_end, n_save).astype(ch["psi2"].dtype)
-        return ch, towing_metrics(ts, ch, window_start)
-
-    return jax.vmap(one)(systems, y0s)
+ENGINE_CHUNK = 1000  # cases per call of the sweep engine's fixed-step program (sweeps/random_10000.toml)
 
 
-@partial(jax.jit, static_argnames=("t_end", "dt", "save_dt", "chunk"))
+@partial(jax.jit, static_argnames=("t_end", "dt", "save_dt"))
+def rk4_batch(systems: Any, y0s: Any, window_start: float, *, t_end: float, dt: float, save_dt: float = 1.0
+              ) -> tuple[dict, dict]:  # fmt: skip
+    """The sweep engine's fixed-step path: ``towjax.analysis.fixed_step.simulate_fixed_and_measure_batch``
+    (RK4 ``lax.scan`` over the batch with the case axis last), as ``towjax sweep`` runs it with
+    ``solver = "rk4"``; a batch over ``ENGINE_CHUNK`` cases runs as a ``lax.map`` over chunks of
+    that many (the engine's chunks). Returns (channels (B, n_save), metrics (B,))."""
+    opts = SimulationOptions(t_end=t_end, save_dt=save_dt, solver="rk4", adaptive=False, dt0=dt)
+    B = int(jax.tree.leaves(y0s)[0].shape[0])
+
+    def run(sy):
+        traj, metrics = simulate_fixed_and_measure_batch(sy[0], sy[1], window_start, opts)
+        return traj.channels, metrics
+
+    if B > ENGINE_CHUNK and B % ENGINE_CHUNK == 0:
+        split = jax.tree.map(lambda x: x.reshape((B // ENGINE_CHUNK, ENGINE_CHUNK) + x.shape[1:]), (systems, y0s))
+        out = jax.lax.map(run, split)
+        return jax.tree.map(lambda x: x.reshape((B,) + x.shape[2:]), out)
+    return run((systems, y0s))
+
+
+@partial(jax.jit, static_argnames=("t_end", "dt", "chunk", "save_dt", "legacy"))
 def rk4_batch_chunked(systems: Any, y0s: Any, window_start: float, *, t_end: float, dt: float, chunk: int,
-                      save_dt: float = 1.0) -> tuple[dict, dict]:  # fmt: skip
-    """``rk4_batch`` run as a sequential ``lax.map`` over chunks of ``chunk`` cases, vmapped within.
-
-    Same results; it keeps each chunk's working set small (the arrays of a 10,000-case vmap do
-    not fit in this CPU's caches).
-    """
+                      save_dt: float = 1.0, legacy: bool = False) -> tuple[dict, dict]:  # fmt: skip
+    """``simulate_rk4`` + towing metrics, vmapped (case axis first) within chunks of ``chunk``
+    cases, a sequential ``lax.map`` over the chunks: the fastest JAX path before issue 6's engine
+    changes. ``legacy`` uses the right-hand side of that time (``legacy_rhs.vector_field``)."""
     n_save = int(round(t_end / save_dt)) + 1
 
     def one(sy):
         system, y0 = sy
-        ch, _ = simulate_rk4(system, y0, t_end=t_end, dt=dt, save_dt=save_dt)
+        ch, _ = simulate_rk4(system, y0, t_end=t_end, dt=dt, save_dt=save_dt, legacy=legacy)
         ts = jnp.linspace(0.0, t_end, n_save).astype(ch["psi2"].dtype)
         return ch, towing_metrics(ts, ch, window_start)
 
@@ -183,6 +206,15 @@ def _size(v) -> int:
     return int(np.prod(v.aval.shape)) if hasattr(v.aval, "shape") else 1
 
 
+def _fresh(env: dict, body: Any, eqn: Any) -> dict:
+    """env for a loop body whose inputs are this equation's own (JAX may share one traced body
+    between identical loops; without this its second use would look like a repeat)."""
+    inner = dict(env)
+    for i, v in enumerate(body.invars):
+        inner[id(v)] = ("loop", id(eqn), i)
+    return inner
+
+
 def count_ops(fn: Callable, *args) -> dict[str, Any]:
     """Arithmetic of ``fn(*args)``, counted element by element on its jaxpr.
 
@@ -191,8 +223,9 @@ def count_ops(fn: Callable, *args) -> dict[str, Any]:
     of length K as 2K - 1, a sum of n as n - 1, x^k as its multiplications), ``div``,
     ``sqrt``, each transcendental by name, ``compare`` (abs, max, min, select, ...), ``moves``
     (slices, concatenations: no arithmetic). ``tridiagonal_solve`` of n rows counts as
-    Thomas' algorithm, 6n add/mul and 2n div. Loops (while/scan) are counted once per body and
-    listed in ``loops``; unknown primitives are listed in ``unknown``.
+    Thomas' algorithm, 6n add/mul and 2n div. A scan's body counts once per trip (its length),
+    a while loop's once (towjax's are one-trip fusion barriers, ``numerics.materialize``); loops
+    are listed in ``loops``, unknown primitives in ``unknown``.
     """
     closed = jax.make_jaxpr(fn)(*args)
     counts: Counter = Counter()
@@ -263,11 +296,16 @@ def count_ops(fn: Callable, *args) -> dict[str, Any]:
                 counts["div"] += 2 * rows * cols
             elif name in ("while", "scan", "cond"):
                 loops.append(name)
+                trips = int(e.params.get("length", 1)) if name == "scan" else 1
+                before = Counter(counts)
                 for k in ("body_jaxpr", "jaxpr", "cond_jaxpr"):
                     if k in e.params:
-                        walk(e.params[k].jaxpr, dict(env))
+                        walk(e.params[k].jaxpr, _fresh(env, e.params[k].jaxpr, e))
                 for br in e.params.get("branches", ()):
-                    walk(br.jaxpr, dict(env))
+                    walk(br.jaxpr, _fresh(env, br.jaxpr, e))
+                if trips > 1:  # a scan's body runs once per row
+                    for k in list(counts):
+                        counts[k] = before.get(k, 0) + trips * (counts[k] - before.get(k, 0))
             else:
                 unknown[name] += out
 

@@ -158,12 +158,14 @@ def diffrax_single(t_end: float, dtype=np.float64, n_nodes: int = 30):
     return c, exe, tc
 
 
-def scan_batch_exe(S, Y, ws, t_end: float, dt: float, dtype, chunk: int | None = None) -> tuple[Any, float]:
+def scan_batch_exe(S, Y, ws, t_end: float, dt: float, dtype, chunk: int | None = None,
+                   legacy: bool = False) -> tuple[Any, float]:  # fmt: skip
     B = int(np.shape(jax.tree.leaves(Y)[0])[0])
     N = int(np.shape(Y.q)[1]) - 5
     if chunk:
-        return compiled(("scan_chunked", np.dtype(dtype).name, B, N, t_end, dt, chunk),
-                        lambda: jp.rk4_batch_chunked.lower(S, Y, ws, t_end=t_end, dt=dt, chunk=chunk))  # fmt: skip
+        return compiled(("scan_chunked", np.dtype(dtype).name, B, N, t_end, dt, chunk, legacy),
+                        lambda: jp.rk4_batch_chunked.lower(S, Y, ws, t_end=t_end, dt=dt, chunk=chunk,
+                                                           legacy=legacy))  # fmt: skip
     return compiled(("scan", np.dtype(dtype).name, B, N, t_end, dt),
                     lambda: jp.rk4_batch.lower(S, Y, ws, t_end=t_end, dt=dt))  # fmt: skip
 
@@ -578,14 +580,20 @@ def measure_diffrax_loop(cfg: dict, R: dict) -> list[dict]:
     return rows
 
 
+ENGINE_PATH = "JAX lax.scan RK4: towjax engine (fixed_step, case axis last)"
+VMAPPED_PATH = "JAX lax.scan RK4 vmapped, lax.map over chunks of {chunk}"
+LEGACY_SUFFIX = " (before: pre-issue-6 right-hand side)"
+
+
 def measure_scan(cfg: dict, R: dict, B: int, dtype, n_nodes: int = 30, dt: float | None = None,
-                 window: float | None = None, chunk: int | None = None) -> dict:  # fmt: skip
-    """The vmapped lax.scan RK4 over towjax's vector field (with ``chunk``: a lax.map over chunks
-    of that many cases, vmapped within); a shorter simulated window if over budget."""
+                 window: float | None = None, chunk: int | None = None, legacy: bool = False) -> dict:  # fmt: skip
+    """The engine's fixed-step RK4 (``chunk`` None) or the per-case RK4 vmapped within chunks of
+    ``chunk`` cases (``legacy``: with the pre-issue-6 right-hand side); a shorter simulated window
+    if over budget."""
     t_end, dt = cfg["t_end"], dt or R["dt"]
     dname = np.dtype(dtype).name
     base, S, Y = towjax_batch(lengths(B), n_nodes=n_nodes, t_end=t_end)
-    key = f"{dname}/N{n_nodes}/{chunk}"
+    key = f"{dname}/N{n_nodes}/{chunk}/{legacy}"
     per = R.setdefault("scan_rate", {}).get(key)  # wall per case-second of an earlier measurement
     with jax.enable_x64(dtype == np.float64):
         S, Y = jp.cast_tree(S, dtype), jp.cast_tree(Y, dtype)
@@ -593,20 +601,18 @@ def measure_scan(cfg: dict, R: dict, B: int, dtype, n_nodes: int = 30, dt: float
         unknown = per is None and B >= 100
         grows = per is not None and B >= 1000 and per * B * t_end > 0.1 * cfg["budget_s"]
         if window is None and (unknown or grows):
-            probe_exe, _ = scan_batch_exe(S, Y, ws, 2.0, dt, dtype, chunk)  # the per-case cost grows with B
+            probe_exe, _ = scan_batch_exe(S, Y, ws, 2.0, dt, dtype, chunk, legacy)  # per-case cost grows with B
             probe, _ = timed(probe_exe, S, Y, ws)
             per = probe / (2.0 * B)
         if window is None:
             window = t_end
             if per is not None and per * B * t_end > cfg["budget_s"]:
                 window = max(1.0, float(math.floor(cfg["budget_s"] / (per * B))))
-        comp, tc = scan_batch_exe(S, Y, ws, window, dt, dtype, chunk)
+        comp, tc = scan_batch_exe(S, Y, ws, window, dt, dtype, chunk, legacy)
         run, (ch, _) = timed(comp, S, Y, ws)
     R["scan_rate"][key] = run / (B * window)
     finite = bool(all(np.all(np.isfinite(np.asarray(v))) for v in ch.values()))
-    name = "JAX lax.scan RK4 over towjax vector_field (vmapped" + (
-        f", lax.map over chunks of {chunk})" if chunk else ")"
-    )
+    name = VMAPPED_PATH.format(chunk=chunk) + (LEGACY_SUFFIX if legacy else "") if chunk else ENGINE_PATH
     return result(
         name,
         dname,
@@ -639,7 +645,7 @@ def chunk_sizes(B: int, targets) -> list[int]:
 def best_chunk(R: dict, B: int, dtype: str) -> int | None:
     """The chunk size of the fastest chunked scan row of batch B (None if none was faster)."""
     rows = [r for r in R.get("throughput", []) if r["path"].startswith("JAX lax.scan") and r["dtype"] == dtype
-            and r["batch"] == B]  # fmt: skip
+            and r["batch"] == B and LEGACY_SUFFIX not in r["path"]]  # fmt: skip
     if not rows:
         return None
     best = min(rows, key=lambda r: r["us_per_case_second"])
@@ -656,7 +662,9 @@ def throughput(cfg: dict, R: dict) -> list[dict]:
             rows.append(measure_numpy_rk4(cfg, R, B, dtype))
             if dtype == np.float64 or cfg["jax_f32"]:
                 rows.append(measure_scan(cfg, R, B, dtype))
-                for chunk in chunk_sizes(B, cfg["chunk_targets"]):
+            if dtype == np.float64:  # before / after the right-hand side's rewrite, same layout
+                for chunk in chunk_sizes(B, cfg["chunk_targets"]) if B >= 100 else []:
+                    rows.append(measure_scan(cfg, R, B, dtype, chunk=chunk, legacy=True))
                     rows.append(measure_scan(cfg, R, B, dtype, chunk=chunk))
             if cfg["diffrax_vmapped"] and (dtype == np.float64 or cfg["diffrax_f32"]):
                 rows.append(measure_diffrax(cfg, B, dtype, rows))
@@ -775,7 +783,7 @@ def arithmetic(cfg: dict, R: dict, rows: list[dict]) -> dict[str, Any]:
         with jax.enable_x64(dtype == np.float64):
             rates = jp.machine_rates(dtype, n_elements=cfg["rate_elements"], repeats=cfg["rate_repeats"])
         bound = jp.bound_seconds(step_counts, rates)
-        scan = [r for r in rows if r["path"].startswith("JAX lax.scan") and r["dtype"] == dname]
+        scan = [r for r in rows if r["path"] == ENGINE_PATH and r["dtype"] == dname]
         best = min(scan, key=lambda r: r["us_per_case_second"]) if scan else None
         entry: dict[str, Any] = {"rates_per_s": rates, "bound_s_per_rk4_step": bound,
                                  "bound_us_per_case_second": 1e6 * bound["total"] / dt}  # fmt: skip
@@ -803,16 +811,19 @@ def gradient(cfg: dict, R: dict) -> dict[str, Any]:
         traj = simulate(s, y0, **kw)
         return towing_metrics(traj.ts, traj.channels, ws)["tension_tug_mean"]
 
+    kw_rk4 = dict(kw, solver="rk4", adaptive=False, dt0=R["dt"])
+
     def objective_scan(G1, system, y0):
         s = eqx.tree_at(lambda s: s.autopilot.G1, system, G1)
-        ch, _ = jp.simulate_rk4(s, y0, t_end=t_end, dt=R["dt"])
-        ts = np.linspace(0.0, t_end, int(round(t_end)) + 1)
-        return towing_metrics(ts, ch, ws)["tension_tug_mean"]
+        traj = simulate(s, y0, **kw_rk4)
+        return towing_metrics(traj.ts, traj.channels, ws)["tension_tug_mean"]
 
     G1 = c.system.autopilot.G1
     out: dict[str, Any] = {"objective": "towing_metrics(...)['tension_tug_mean'] [N] w.r.t. autopilot.G1",
                            "t_end_s": t_end}  # fmt: skip
-    for name, fn in (("diffrax (RecursiveCheckpointAdjoint)", objective), ("lax.scan RK4", objective_scan)):
+    paths = (("diffrax (RecursiveCheckpointAdjoint)", objective),
+             ("fixed-step RK4 (lax.scan, checkpointed per save)", objective_scan))  # fmt: skip
+    for name, fn in paths:
         t0 = time.perf_counter()
         fwd = jax.jit(fn).lower(G1, c.system, c.initial_state).compile()
         tcf = time.perf_counter() - t0
@@ -921,7 +932,7 @@ def devices_section(cfg: dict, R: dict) -> dict[str, Any]:
     for dtype in ("float64", "float32") if cfg["jax_f32"] else ("float64",):
         window = cfg["devices_window_s"]
         if cfg["quick"]:  # smoke run: the main process's throughput row stands in (no extra compile)
-            main = next(r for r in R["throughput"] if r["path"].startswith("JAX lax.scan") and r["dtype"] == dtype)
+            main = next(r for r in R["throughput"] if r["path"] == ENGINE_PATH and r["dtype"] == dtype)
         else:
             main = measure_scan(cfg, R, B, np.dtype(dtype).type, window=window)
         c = best_chunk(R, B, dtype) or 32
@@ -945,6 +956,47 @@ def devices_section(cfg: dict, R: dict) -> dict[str, Any]:
 # ------------------------------------------------------------------------------------------
 # Report
 # ------------------------------------------------------------------------------------------
+
+
+def engine_changes(R: dict) -> list[dict[str, Any]]:
+    """What each change of the engine gained, float64, from rows of this run at the largest batch
+    that has the "before" rows: the sweep engine's path before (vmapped adaptive diffrax), the
+    fastest JAX path before (per-case RK4 vmapped in chunks, pre-issue-6 right-hand side), the
+    same with the rewritten right-hand side, the case axis last (the engine's fixed_step), and
+    the batch split over two CPU devices (section "devices", its worker process)."""
+    rows = [r for r in R.get("throughput", []) if r["dtype"] == "float64"]
+    legacy = [r for r in rows if LEGACY_SUFFIX in r["path"]]
+    if not legacy:
+        return []
+    B = max(r["batch"] for r in legacy)
+
+    def at(pred):
+        c = [r for r in rows if r["batch"] == B and pred(r["path"])]
+        return c[0]["us_per_case_second"] if c else None
+
+    steps = [
+        ("engine before: diffrax Tsit5 adaptive, vmapped",
+         at(lambda p: p.startswith("towjax diffrax Tsit5 adaptive (vmapped"))),
+        ("fastest JAX path before: RK4 vmapped in chunks, old right-hand side", at(lambda p: LEGACY_SUFFIX in p)),
+        ("right-hand side rewritten (scan recurrences, trig once, reciprocals), same layout",
+         at(lambda p: p.startswith("JAX lax.scan RK4 vmapped") and LEGACY_SUFFIX not in p)),
+        ("case axis last: the engine's fixed_step path", at(lambda p: p == ENGINE_PATH)),
+    ]  # fmt: skip
+    dev = R.get("devices", {}).get("dtypes", {}).get("float64", {}).get("two-devices", {})
+    for run in dev.get("runs", []):
+        if run["path"] == "scan" and run["config"].startswith("sharded"):
+            steps.append(
+                (f"batch split over 2 CPU devices (batch {R['devices']['batch']:,})", run["us_per_case_second"])
+            )
+    out, prev, first = [], None, None
+    for name, v in steps:
+        if v is None:
+            continue
+        out.append({"step": name, "batch": B, "us_per_case_second": v,
+                    "speedup_vs_previous": prev / v if prev else None,
+                    "speedup_vs_first": first / v if first else None})  # fmt: skip
+        prev, first = v, first or v
+    return out
 
 
 def summary(R: dict) -> dict[str, Any]:
@@ -984,8 +1036,11 @@ def summary(R: dict) -> dict[str, Any]:
                                "wall_s_for_10000_cases_of_650_s": dev_best[0] * 1e-6 * 10000 * PAPER_T_END,
                                "batch": R["devices"]["batch"]}  # fmt: skip
         t10k = min(t10k, out["devices_best"]["wall_s_for_10000_cases_of_650_s"])
+    out["engine_changes"] = engine_changes(R)
     ar = R.get("arithmetic", {}).get("dtypes", {}).get(fastest["dtype"], {})
-    grad = R.get("gradient", {}).get("diffrax (RecursiveCheckpointAdjoint)", {})
+    grads = {k: v for k, v in R.get("gradient", {}).items() if isinstance(v, dict) and v.get("ratio")}
+    grad_path = min(grads, key=lambda k: grads[k]["ratio"]) if grads else None
+    grad = grads.get(grad_path, {})
     out["targets"] = [
         {"target": f">= 500 x per-case SciPy throughput at batch {Bt}", "value": out["speedup_vs_solve_ivp"],
          "met": out["speedup_vs_solve_ivp"] >= 500},
@@ -995,7 +1050,7 @@ def summary(R: dict) -> dict[str, Any]:
          "met": (ar.get("fraction_of_bound") or 0) >= 0.4},
         {"target": "10,000 default cases (650 s) in < 300 s (best of main process and device configs)",
          "value": t10k, "met": t10k < 300},
-        {"target": "gradient <= 4 forward runs (diffrax)", "value": grad.get("ratio"),
+        {"target": f"gradient <= 4 forward runs ({grad_path or 'not measured'})", "value": grad.get("ratio"),
          "met": (grad.get("ratio") or math.inf) <= 4},
     ]  # fmt: skip
     return out
@@ -1044,6 +1099,13 @@ def markdown(R: dict) -> str:
             + ".",
             "",
         ]
+    if s and s.get("engine_changes"):
+        L += ["What each engine change gained (float64, same run; us per simulated case-second):", "",
+              "| step | batch | us/case-s | speed-up vs previous | vs first |", "|---|---|---|---|---|"]  # fmt: skip
+        for c in s["engine_changes"]:
+            L.append(f"| {c['step']} | {c['batch']:,} | {fmt(c['us_per_case_second'])} | "
+                     f"{fmt(c['speedup_vs_previous'])} | {fmt(c['speedup_vs_first'])} |")  # fmt: skip
+        L.append("")
     rows = R.get("throughput", [])
     if rows:
         sizes = sorted({r["batch"] for r in rows})
@@ -1184,7 +1246,7 @@ def config(args: argparse.Namespace) -> dict[str, Any]:
         "nodes_window_s": t_end if quick else 50.0, "nodes_diffrax": not quick,
         "rate_elements": 1 << (12 if quick else 16), "rate_repeats": 20 if quick else 200,
         "devices_batch": 4 if quick else max(2, min(1000, max(sizes))), "devices_window_s": 2.0 if quick else 50.0,
-        "chunk_targets": [] if quick else [8, 32, 128], "workers_diffrax": False, "worker_timeout_s": 900,
+        "chunk_targets": [] if quick else [16], "workers_diffrax": False, "worker_timeout_s": 900,
     }  # fmt: skip
 
 

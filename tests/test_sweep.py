@@ -220,7 +220,10 @@ def test_sigkill_then_resume_equals_uninterrupted_run(quick_runs: dict[int, Path
     sweep = write_sweep(tmp_path, QUICK)
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "towjax.cli", "sweep", str(sweep), "-o", str(out), "--chunk-size", "1", "--quiet"]
-    env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    # one CPU device, like this process, which resumes the run: results are bitwise equal for
+    # the same chunk shape on the same device count (over two devices they agree to ~1e-13)
+    env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+           "TOWJAX_CPU_DEVICES": "1"}  # fmt: skip
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     looks = 0
     try:

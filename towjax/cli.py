@@ -733,8 +733,36 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+CPU_DEVICES_ENV = "TOWJAX_CPU_DEVICES"
+
+
+def use_cpu_devices() -> int:
+    """Give XLA one CPU device per core this process may use (``TOWJAX_CPU_DEVICES`` overrides),
+    so that the sweep engine splits each chunk over them (``sweep.execute._place``). Takes effect
+    only before JAX starts its backend, and not when ``XLA_FLAGS`` already sets a device count
+    or JAX runs on an accelerator. Returns the count asked for (1: left as it is)."""
+    import jax
+    from jax._src import xla_bridge
+
+    wanted = os.environ.get(CPU_DEVICES_ENV)
+    try:
+        count = int(wanted) if wanted else len(os.sched_getaffinity(0))
+    except (ValueError, AttributeError):
+        count = os.cpu_count() or 1
+    if (
+        count < 2
+        or xla_bridge.backends_are_initialized()
+        or "xla_force_host_platform_device_count" in os.environ.get("XLA_FLAGS", "")
+        or os.environ.get("JAX_PLATFORMS", "cpu") not in ("", "cpu")
+    ):
+        return 1
+    jax.config.update("jax_num_cpu_devices", count)
+    return count
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``towjax`` command; returns the exit code."""
+    use_cpu_devices()
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

@@ -15,7 +15,9 @@ are in the key names where they are not SI; ratios are to ship lengths as in the
     [autopilot]  engaged (bool), G1, G2_s, psi_target_deg
     [water]      rho
     [initial]    line_angle_deg, speed_mps (a number or "equilibrium"), psi1_deg, psi2_deg
-    [simulation] t_end_s, save_dt_s, solver, adaptive, dt0_s, rtol, atol, max_steps
+    [simulation] t_end_s, save_dt_s, solver (diffrax "tsit5", ... or the fixed-step "rk4", the
+                 fastest for sweeps), adaptive, dt0_s (first step; the constant step of "rk4",
+                 which must divide save_dt_s), rtol, atol, max_steps
     [metrics]    window_start_s
 
 Everything is checked here, before anything is traced: unknown sections or keys, wrong types,
@@ -212,16 +214,23 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
             errors.append((f"{section}.preset", f"unknown preset {name!r}; choose one of {names}"))
     sim = config.get("simulation", {})
     if isinstance(sim, dict):
-        from towjax.analysis.simulate import SOLVERS
+        from towjax.analysis.simulate import FIXED_STEP_SOLVERS, SOLVERS
 
         solver = sim.get("solver")
-        if isinstance(solver, str) and solver not in SOLVERS:
-            errors.append(("simulation.solver", f"unknown solver {solver!r}; choose one of {sorted(SOLVERS)}"))
+        if isinstance(solver, str) and solver not in SOLVERS and solver not in FIXED_STEP_SOLVERS:
+            choices = sorted(SOLVERS) + list(FIXED_STEP_SOLVERS)
+            errors.append(("simulation.solver", f"unknown solver {solver!r}; choose one of {choices}"))
         t_end, dt = sim.get("t_end_s"), sim.get("save_dt_s")
         if _is_pos_number(t_end) and _is_pos_number(dt):
             n = t_end / dt
             if abs(n - round(n)) > 1e-9 * max(1.0, n):
                 errors.append(("simulation.save_dt_s", f"must divide t_end_s = {t_end}, got {dt}"))
+        step = sim.get("dt0_s")
+        if solver in FIXED_STEP_SOLVERS and _is_pos_number(step) and _is_pos_number(dt):
+            k = dt / step
+            if round(k) < 1 or abs(k - round(k)) > 1e-9 * max(1.0, k):
+                msg = f"the fixed step of {solver!r} must divide save_dt_s = {dt}, got {step}"
+                errors.append(("simulation.dt0_s", msg))
         window = config.get("metrics", {}).get("window_start_s") if isinstance(config.get("metrics"), dict) else None
         if _is_pos_number(t_end) and isinstance(window, _NUMBER) and window >= t_end:
             errors.append(("metrics.window_start_s", f"must be < simulation.t_end_s = {t_end}, got {window}"))

@@ -43,6 +43,10 @@ SOLVERS: dict[str, Callable[[], diffrax.AbstractSolver]] = {
     "euler": diffrax.Euler,
 }
 
+# Fixed-step solvers of ``analysis.fixed_step`` (hand-written lax.scan loops, fastest for sweeps):
+# ``simulate`` hands them the step ``dt0``; ``adaptive``, tolerances and ``max_steps`` do not apply.
+FIXED_STEP_SOLVERS: tuple[str, ...] = ("rk4",)
+
 # A saved speed above this [m/s] marks the case "diverged" (no tow reaches it physically).
 DIVERGENCE_SPEED = 50.0
 
@@ -82,14 +86,22 @@ def simulate(
 ) -> Trajectory:
     """Integrate ``vector_field`` from ``y0`` at t = 0 to ``t_end`` [s].
 
-    ``solver`` one of ``SOLVERS``; ``adaptive`` uses a PID step controller with ``rtol``,
+    ``solver`` one of ``SOLVERS`` (diffrax) or ``FIXED_STEP_SOLVERS`` (``fixed_step.simulate_fixed``
+    at the constant step ``dt0``, which must divide ``save_dt``); ``adaptive`` uses a PID step controller with ``rtol``,
     ``atol`` (else a constant step ``dt0`` [s]); ``max_steps`` bounds the work per case;
     ``adjoint`` defaults to diffrax's recursive checkpointing (memory-bounded reverse mode).
     Saves ``output_fn(system, y)`` at t = 0, save_dt, ..., t_end (``t_end`` a multiple of
     ``save_dt``). All keyword arguments are static (they fix shapes and code paths).
     """
+    if solver in FIXED_STEP_SOLVERS:
+        from towjax.analysis.fixed_step import simulate_fixed
+
+        return simulate_fixed(
+            system, y0, t_end=t_end, save_dt=save_dt, dt=dt0, vector_field=vector_field, output_fn=output_fn
+        )
     if solver not in SOLVERS:
-        raise ValueError(f"simulation.solver: unknown solver {solver!r}; choose one of {sorted(SOLVERS)}")
+        choices = sorted(SOLVERS) + list(FIXED_STEP_SOLVERS)
+        raise ValueError(f"simulation.solver: unknown solver {solver!r}; choose one of {choices}")
     n_save = int(round(t_end / save_dt)) + 1
     ts = jnp.linspace(0.0, t_end, n_save)
     controller: diffrax.AbstractStepSizeController

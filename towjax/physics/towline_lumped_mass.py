@@ -15,6 +15,11 @@ eq. (4)), and the fluid drags on it are, eq. (5),
 
 with V_Ci = -X_i' sin(theta_i) + Y_i' cos(theta_i), U_Ci = X_i' cos(theta_i) + Y_i' sin(theta_i),
 S_i = diameter * l / N.
+
+Shapes: the node axis is always axis 0 and any trailing axes are batch axes, so every function
+here takes one case (``theta`` (N + 1,), parameters scalar) or a batch with the case axis last
+(``theta`` (N + 1, B), parameters (B,)) by broadcasting alone. Sums along the line use
+``numerics.prefix_sum`` (a loop over the rows, not XLA's reduce-window).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import jax.numpy as jnp
 from jax import Array
 
 from towjax.params import Towline
+from towjax.physics.numerics import prefix_sum
 
 
 def segment_length(line: Towline) -> Array:
@@ -38,15 +44,15 @@ def node_mass(line: Towline) -> Array:
 def node_positions(line: Towline, X0: Array, Y0: Array, theta: Array) -> tuple[Array, Array]:
     """Positions (X_i, Y_i), i = 1..N+1, shape (N + 1,), of eq. (1); ``theta`` shape (N + 1,)."""
     ls = segment_length(line)
-    return X0 - ls * jnp.cumsum(jnp.cos(theta)), Y0 - ls * jnp.cumsum(jnp.sin(theta))
+    return X0 - ls * prefix_sum(jnp.cos(theta)), Y0 - ls * prefix_sum(jnp.sin(theta))
 
 
 def node_velocities(line: Towline, Xd0: Array, Yd0: Array, theta: Array, theta_dot: Array) -> tuple[Array, Array]:
     """Velocities (dX_i/dt, dY_i/dt), i = 1..N+1, shape (N + 1,), the time derivative of eq. (1)."""
     ls = segment_length(line)
     return (
-        Xd0 + ls * jnp.cumsum(jnp.sin(theta) * theta_dot),
-        Yd0 - ls * jnp.cumsum(jnp.cos(theta) * theta_dot),
+        Xd0 + ls * prefix_sum(jnp.sin(theta) * theta_dot),
+        Yd0 - ls * prefix_sum(jnp.cos(theta) * theta_dot),
     )
 
 

@@ -109,7 +109,11 @@ class Analysis:
     - ``finish(raw, systems)`` turns its outputs (numpy) into ``AnalysisOutput``;
     - ``outputs`` column -> unit of the scalar columns ``finish`` returns besides ``status``;
     - ``bytes_per_case(config, timeseries)`` an upper estimate of one case's memory in a chunk;
-    - ``check_settings(settings)`` problems of the extra ``[analysis]`` keys as (key, message).
+    - ``check_settings(settings)`` problems of the extra ``[analysis]`` keys as (key, message);
+    - ``independent_cases``: each case's result depends on that case alone, also in how far the
+      program runs (no loop that stops when the whole batch is done). Then, with several CPU
+      devices, the engine runs ``batched`` on each device's share of the chunk separately
+      (``shard_map``, no communication); otherwise it lets XLA partition the batch (GSPMD).
     """
 
     name: str
@@ -119,6 +123,7 @@ class Analysis:
     finish: Callable[[dict[str, np.ndarray], Any], AnalysisOutput]
     bytes_per_case: Callable[[Mapping[str, Any], Any], int]
     check_settings: Callable[[Mapping[str, Any]], list[tuple[str, str]]]
+    independent_cases: bool = False
 
 
 ANALYSES: dict[str, Analysis] = {}
@@ -136,12 +141,10 @@ def register(analysis: Analysis) -> Analysis:
 
 
 def _simulate_batched(options: Any, settings: Mapping[str, Any], timeseries: tuple[int, tuple[str, ...]] | None):
-    import jax
+    from towjax.analysis.run import simulate_and_measure_batch
 
-    from towjax.analysis.run import simulate_and_measure
-
-    def one(system: Any, y0: Any, window_start: Any) -> dict[str, Any]:
-        traj, metrics = simulate_and_measure(system, y0, window_start, options)
+    def batch(systems: Any, y0s: Any, window_starts: Any) -> dict[str, Any]:
+        traj, metrics = simulate_and_measure_batch(systems, y0s, window_starts, options)
         out = {
             "status": traj.status,
             "num_steps": traj.num_steps,
@@ -151,11 +154,11 @@ def _simulate_batched(options: Any, settings: Mapping[str, Any], timeseries: tup
         }
         if timeseries is not None:
             stride, channels = timeseries
-            out["ts"] = traj.ts[::stride]
-            out.update({f"channel/{c}": traj.channels[c][::stride] for c in channels})
+            out["ts"] = traj.ts[:, ::stride]
+            out.update({f"channel/{c}": traj.channels[c][:, ::stride] for c in channels})
         return out
 
-    return jax.vmap(one)
+    return batch
 
 
 def _simulate_finish(raw: dict[str, np.ndarray], systems: Any) -> AnalysisOutput:
@@ -215,5 +218,6 @@ register(
         finish=_simulate_finish,
         bytes_per_case=_simulate_bytes,
         check_settings=_no_settings,
+        independent_cases=True,  # vmapped diffrax freezes a finished case; fixed steps are per case
     )
 )

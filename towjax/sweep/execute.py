@@ -1,11 +1,18 @@
-"""Running a sweep: chunks of cases as single jit(vmap) calls, in-process or on a Dask cluster.
+"""Running a sweep: chunks of cases as single jitted batch calls, in-process or on a Dask cluster.
 
 ``run_sweep(spec, results_dir)`` builds the case table, plans the chunks (per structural group,
 ``chunk_size`` cases each, every chunk of a group the same shape so the group compiles once;
 the last chunk is padded by repeating its last case and the padding is dropped), skips chunks
 already complete in ``results_dir`` (resume), runs the rest and writes each one as it finishes.
 A case's results do not depend on the chunk it runs in, on the other cases there, or on the
-order of the chunks; with the same chunk size they are bitwise equal in-process and on Dask.
+order of the chunks; with the same chunk size and CPU device count they are bitwise equal
+in-process and on Dask (split over two devices, each device runs half a chunk, and the results
+agree with a one-device run to rounding, ~1e-13).
+
+In-process, a chunk is split over this process's CPU devices (``_place``): ``towjax``'s CLI
+asks XLA for one device per core (``cli.use_cpu_devices``; ``TOWJAX_CPU_DEVICES=1`` turns it
+off), which ran the default fixed-step sweep 1.8 times faster on 2 cores than one device with
+XLA's own threading (benchmarks/results/suite.md). Dask workers keep one device each.
 
 Execution backends:
 
@@ -151,7 +158,27 @@ _COMPILED: dict[Any, Any] = {}
 _COMPILE_LOCK = threading.Lock()
 
 
-def _compiled(prep: PreparedChunk) -> tuple[Any, float, bool]:
+def _place(systems: Any, y0s: Any, window_starts: np.ndarray) -> tuple[Any, ...]:
+    """The chunk's arrays on this process's devices: with several (``jax_num_cpu_devices``, set by
+    ``towjax``'s CLI to the number of cores), padded to a multiple of their count by repeating the
+    last case and split along the case axis, so each device runs its share of the chunk in
+    parallel (benchmarks/suite.py measures the gain); with one device, as they are."""
+    import jax
+    from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+    devices = jax.devices()
+    args = (systems, y0s, window_starts)
+    if len(devices) < 2:
+        return args
+    n = len(window_starts)
+    pad = -n % len(devices)
+    if pad:
+        args = jax.tree.map(lambda x: np.concatenate([x, np.repeat(x[-1:], pad, axis=0)]), args)
+    sharding = NamedSharding(Mesh(np.array(devices), ("cases",)), PartitionSpec("cases"))
+    return jax.device_put(args, sharding)
+
+
+def _compiled(prep: PreparedChunk, args: tuple[Any, ...]) -> tuple[Any, float, bool]:
     import jax
 
     from towjax.sweep.cases import canonical_json
@@ -163,7 +190,7 @@ def _compiled(prep: PreparedChunk) -> tuple[Any, float, bool]:
         every = task.timeseries_every_s
         stride = 1 if every is None else int(round(every / prep.options.save_dt))
         ts = (stride, tuple(task.timeseries_channels))
-    leaves = jax.tree.leaves((prep.systems, prep.y0s, prep.window_starts))
+    leaves = jax.tree.leaves(args)
     key = (
         task.analysis,
         prep.options,
@@ -171,13 +198,20 @@ def _compiled(prep: PreparedChunk) -> tuple[Any, float, bool]:
         ts,
         jax.tree.structure((prep.systems, prep.y0s)),
         tuple((x.shape, x.dtype.str) for x in leaves),
+        len(jax.devices()),
     )
     with _COMPILE_LOCK:
         if key in _COMPILED:
             return _COMPILED[key], 0.0, False
         t0 = time.perf_counter()
-        fn = jax.jit(analysis.batched(prep.options, task.settings, ts))
-        exe = fn.lower(prep.systems, prep.y0s, prep.window_starts).compile()
+        batched = analysis.batched(prep.options, task.settings, ts)
+        if len(jax.devices()) > 1 and analysis.independent_cases:
+            from jax.sharding import Mesh, PartitionSpec
+
+            cases = PartitionSpec("cases")
+            mesh = Mesh(np.array(jax.devices()), ("cases",))
+            batched = jax.shard_map(batched, mesh=mesh, in_specs=(cases, cases, cases), out_specs=cases)
+        exe = jax.jit(batched).lower(*args).compile()
         _COMPILED[key] = exe
         return exe, time.perf_counter() - t0, True
 
@@ -197,9 +231,10 @@ def compute_chunk(prep: PreparedChunk) -> ChunkResult:
         derived = {c: np.full(n, np.nan) for c in DERIVED_COLUMNS}
         return ChunkResult(task.chunk, AnalysisOutput(columns, None), derived, prep.valid, prep.build_s, 0.0, 0.0,
                            False, worker)  # fmt: skip
-    exe, compile_s, compiled = _compiled(prep)
+    args = _place(prep.systems, prep.y0s, prep.window_starts)
+    exe, compile_s, compiled = _compiled(prep, args)
     t0 = time.perf_counter()
-    out = exe(prep.systems, prep.y0s, prep.window_starts)
+    out = exe(*args)
     raw = {k: np.asarray(v)[:n] for k, v in jax.device_get(out).items()}
     run_s = time.perf_counter() - t0
     if "ts" in raw:

@@ -37,6 +37,7 @@ from jax import Array
 from towjax.params import TowingSystem
 from towjax.physics.controllers import autopilot_command, steering_rate
 from towjax.physics.hull_mmg import hull_forces, munk_correction
+from towjax.physics.numerics import materialize, prefix_sum, sincos, solve_symmetric_tridiagonal
 from towjax.physics.propeller import propeller_surge_force
 from towjax.physics.rudder import rudder_forces
 from towjax.physics.towline_lumped_mass import (
@@ -180,27 +181,16 @@ def accelerations_lagrange(system: TowingSystem, state: TowState) -> tuple[Array
     return qdd, w, F
 
 
-def _frame(psi: Array) -> tuple[Array, Array]:
-    """Earth-frame unit vectors of a ship's x (forward) and y (starboard) axes."""
-    c, s = jnp.cos(psi), jnp.sin(psi)
-    return jnp.stack([c, s]), jnp.stack([-s, c])
-
-
 def _ship_free_acceleration(
-    masses: tuple[Array, Array, Array], forces: Array, u: Array, v: Array, r: Array, arm: Array, psi: Array
-) -> tuple[Array, Array, Array, Array]:
-    """MMG eqs. (6)-(8) without the line, evaluated at a point ``arm`` [m] ahead of the CG.
-
-    Returns (a_point (2,), x_hat, y_hat, per-unit-force term helpers) where a_point is the
-    earth-frame acceleration of the point for zero line force.
-    """
+    masses: tuple[Array, Array, Array], forces: Array, u: Array, v: Array, r: Array, arm: Array,
+    cos_psi: Array, sin_psi: Array,
+) -> tuple[Array, Array]:  # fmt: skip
+    """Earth-frame acceleration (a_X, a_Y) of the point ``arm`` [m] ahead of a ship's CG for zero
+    line force: MMG eqs. (6)-(8) with the ship's own ``forces`` (X, Y, N) only."""
     Mx, My, Iz = masses
-    xh, yh = _frame(psi)
-    X, Y, N = forces[0], forces[1], forces[2]
-    ax = (X + My * v * r) / Mx - r * v  # u_dot - r v
-    ay = (Y - Mx * u * r) / My + r * u  # v_dot + r u
-    a_point = xh * ax + yh * (ay + arm * N / Iz) - xh * arm * r * r
-    return a_point, xh, yh, jnp.stack([ax, ay, N / Iz])
+    ax = (forces[0] + My * v * r) / Mx - r * v - arm * r * r  # x-frame: u_dot - r v - arm r^2
+    ay = (forces[1] - Mx * u * r) / My + r * u + arm * forces[2] / Iz  # v_dot + r u + arm r_dot
+    return cos_psi * ax - sin_psi * ay, sin_psi * ax + cos_psi * ay
 
 
 def accelerations(system: TowingSystem, state: TowState) -> tuple[Array, Array]:
@@ -218,89 +208,111 @@ def accelerations(system: TowingSystem, state: TowState) -> tuple[Array, Array]:
     the paper's eq. (4) (the Munk-like k_F m_i U_C V_C and k_F m_i theta_dot terms) enter as the
     forces described in the code. The result equals the Lagrangian form (``accelerations_lagrange``)
     to rounding, with and without k_F (tested). Returns q_ddot (N + 5,) and T (N + 1,).
+
+    Written for broadcasting: ``state.q`` may be (N + 5, B) with every parameter leaf (B,) (a
+    batch with the case axis last, the layout of ``analysis.fixed_step``); then q_ddot is
+    (N + 5, B) and T (N + 1, B). Each trigonometric function of an angle is evaluated once and
+    every division by a per-case constant is a multiplication by its reciprocal.
     """
     line = system.towline
     N = line.n_nodes
     q, qd = state.q, state.q_dot
-    _, _, psi1, theta, psi2 = _split(system, q)
-    _, _, r1, theta_dot, r2 = _split(system, qd)
-    w = quasi_velocities(system, q, qd)
-    u1, v1, u2, v2 = w[0], w[1], w[3], w[4]
+    psi1, theta, psi2 = q[2], q[3 : 4 + N], q[4 + N]
+    r1, theta_dot, r2 = qd[2], qd[3 : 4 + N], qd[4 + N]
     lT, lB = system.tow_point_tug, system.tow_point_barge
     ls = segment_length(line)
+    inv_ls = 1.0 / ls
     m = node_mass(line)
+    inv_m = 1.0 / m
     c = line.kF / (1.0 + line.kF)  # M_i^-1 = (I - c n n^T) / m
 
+    # kinematics (eq. (1) differentiated): ship-frame and segment-frame velocities
+    # e_j = (ct, st), n_j = (-st, ct); each sine and cosine is evaluated once (``materialize``:
+    # XLA would otherwise recompute them inside every fused loop that reads them)
+    (st, ct), (s1, c1), (s2, c2) = materialize(lambda *angles: tuple(sincos(a) for a in angles), theta, psi1, psi2)
+    Xd1, Yd1 = qd[0], qd[1]
+    u1, v1 = Xd1 * c1 + Yd1 * s1, -Xd1 * s1 + Yd1 * c1
+    sum_s, sum_c = prefix_sum((st * theta_dot, ct * theta_dot))
+    Xd = Xd1 - lT * s1 * r1 + ls * sum_s  # nodes 1..N+1
+    Yd = Yd1 + lT * c1 * r1 - ls * sum_c
+    ce, se = ct[:N], st[:N]  # node i's own segment
+    U_C, V_C = Xd[:N] * ce + Yd[:N] * se, -Xd[:N] * se + Yd[:N] * ce
+    Xd2, Yd2 = Xd[N] + lB * s2 * r2, Yd[N] - lB * c2 * r2
+    u2, v2 = Xd2 * c2 + Yd2 * s2, -Xd2 * s2 + Yd2 * c2
+
     if system.hydrodynamics:
-        f1 = tug_hydrodynamic_forces(system, w, state.rudder_angle)
-        f2 = barge_hydrodynamic_forces(system, w)
-        F_C, R_C = node_drag(line, system.rho, w[6 : 6 + N], w[6 + N :])
+        f1 = tug_hydrodynamic_forces(system, jnp.stack([u1, v1, r1]), state.rudder_angle)
+        f2 = barge_hydrodynamic_forces(system, jnp.stack([u1, v1, r1, u2, v2, r2]))
+        F_C, R_C = node_drag(line, system.rho, U_C, V_C)
     else:  # ideal fluid: only the added masses act, i.e. Kirchhoff's Munk moment, which the MMG
         # derivatives otherwise carry inside N'v (see hull_mmg.munk_correction)
-        zero = jnp.zeros(())
+        zero = jnp.zeros_like(u1)
         f1 = jnp.stack([zero, zero, -munk_correction(system.tug, system.rho, u1, v1)])
         f2 = jnp.stack([zero, zero, -munk_correction(system.barge, system.rho, u2, v2)])
-        F_C = R_C = jnp.zeros((N,))
+        F_C = R_C = jnp.zeros_like(U_C)
     m1 = system.tug.virtual_masses(system.rho)
     m2 = system.barge.virtual_masses(system.rho)
 
-    e = jnp.stack([jnp.cos(theta), jnp.sin(theta)], axis=-1)  # (N+1, 2)
-    n = jnp.stack([-jnp.sin(theta), jnp.cos(theta)], axis=-1)
-    F = F_C[:, None] * e[:N] + R_C[:, None] * n[:N]  # (N, 2) node drags, earth frame
-
-    # Added mass whose direction turns with segment i (the k_F terms of eq. (4)): node i's
-    # momentum is M(theta_i) P_dot_i, so it feels -dM/dt P_dot_i = m k_F theta_dot_i (V_C e + U_C n),
-    # and dT/dtheta_i = -m k_F U_C V_C acts on theta_i alone: a force pair across segment i,
-    # +g_i n_i on node i and -g_i n_i on node i - 1 (the tug's tow point for i = 1), g_i = m k_F U_C V_C / l_s.
-    U_C, V_C = w[6 : 6 + N], w[6 + N :]
+    # node forces, earth frame (N,): drag F_C e + R_C n, plus the k_F terms. The added mass
+    # whose direction turns with segment i: node i's momentum is M(theta_i) P_dot_i, so it feels
+    # -dM/dt P_dot_i = m k_F theta_dot_i (V_C e + U_C n), and dT/dtheta_i = -m k_F U_C V_C acts on
+    # theta_i alone: a force pair across segment i, +g_i n_i on node i and -g_i n_i on node i - 1
+    # (the tug's tow point for i = 1), g_i = m k_F U_C V_C / l_s.
     mk = m * line.kF
-    g = (mk * U_C * V_C / ls)[:, None] * n[:N]  # (N, 2)
-    F = F + mk * theta_dot[:N, None] * (V_C[:, None] * e[:N] + U_C[:, None] * n[:N]) + g
-    F = F.at[:-1].add(-g[1:])
-    x1_axis, y1_axis = _frame(psi1)
-    g0 = -g[0]  # on the tug, at its tow point
-    f1 = f1 + jnp.stack([g0 @ x1_axis, g0 @ y1_axis, lT * (g0 @ y1_axis)])
+    g = mk * U_C * V_C * inv_ls
+    wt = mk * theta_dot[:N]
+    Fx = F_C * ce - R_C * se + wt * (V_C * ce - U_C * se) - g * se
+    Fy = F_C * se + R_C * ce + wt * (V_C * se + U_C * ce) + g * ce
+    gx, gy = -g * se, g * ce
+    Fx = Fx - jnp.concatenate([gx[1:], jnp.zeros_like(gx[:1])])
+    Fy = Fy - jnp.concatenate([gy[1:], jnp.zeros_like(gy[:1])])
+    g0x, g0y = -gx[0], -gy[0]  # on the tug, at its tow point, in its frame:
+    g0_x1, g0_y1 = g0x * c1 + g0y * s1, -g0x * s1 + g0y * c1
+    f1 = f1 + jnp.stack([g0_x1, g0_y1, lT * g0_y1])
 
     # tow points: a = A + T B (line force -T_1 e_1 on the tug, +T_{N+1} e_{N+1} on the barge)
-    A0, x1, y1, _ = _ship_free_acceleration(m1, f1, u1, v1, r1, lT, psi1)
-    e1 = e[0]
-    B0 = -((e1 @ x1) / m1[0] * x1 + (e1 @ y1) * (1.0 / m1[1] + lT * lT / m1[2]) * y1)
-    AB, x2, y2, _ = _ship_free_acceleration(m2, f2, u2, v2, r2, lB, psi2)
-    eN = e[N]
-    BB = (eN @ x2) / m2[0] * x2 + (eN @ y2) * (1.0 / m2[1] + lB * lB / m2[2]) * y2
+    A0x, A0y = _ship_free_acceleration(m1, f1, u1, v1, r1, lT, c1, s1)
+    ABx, ABy = _ship_free_acceleration(m2, f2, u2, v2, r2, lB, c2, s2)
+    e1x1, e1y1 = ct[0] * c1 + st[0] * s1, -ct[0] * s1 + st[0] * c1  # e_1 in the tug frame
+    k1x, k1y = e1x1 / m1[0], e1y1 * (1.0 / m1[1] + lT * lT / m1[2])
+    B0x, B0y = -(k1x * c1 - k1y * s1), -(k1x * s1 + k1y * c1)
+    eNx2, eNy2 = ct[N] * c2 + st[N] * s2, -ct[N] * s2 + st[N] * c2  # e_{N+1} in the barge frame
+    k2x, k2y = eNx2 / m2[0], eNy2 * (1.0 / m2[1] + lB * lB / m2[2])
+    BBx, BBy = k2x * c2 - k2y * s2, k2x * s2 + k2y * c2
 
     # tridiagonal system, row j = 1..N+1 (index k = j - 1)
-    ee = jnp.sum(e[1:] * e[:-1], axis=-1)  # e_j . e_{j-1}, j = 2..N+1  (N,)
-    ne = jnp.sum(n[:N] * e[1:], axis=-1)  # n_{j-1} . e_j, j = 2..N+1
-    off = ee / m
-    diag_prev = jnp.concatenate([jnp.reshape(e1 @ B0, (1,)), -(1.0 - c * ne * ne) / m])
-    diag_next = jnp.concatenate([-jnp.ones((N,)) / m, jnp.reshape(-(eN @ BB), (1,))])
-    diag = diag_prev + diag_next
-    MF = (F - c * jnp.sum(n[:N] * F, axis=-1, keepdims=True) * n[:N]) / m  # M_i^-1 F_i  (N, 2)
-    const_prev = jnp.concatenate([jnp.reshape(e1 @ A0, (1,)), jnp.sum(e[1:] * MF, axis=-1)])
-    const_next = jnp.concatenate([-jnp.sum(e[:N] * F, axis=-1) / m, jnp.reshape(-(eN @ AB), (1,))])
+    ee = ct[1:] * ce + st[1:] * se  # e_j . e_{j-1}, j = 2..N+1  (N,)
+    ne = -se * ct[1:] + ce * st[1:]  # n_{j-1} . e_j
+    off = ee * inv_m
+    diag_tail = -(1.0 - c * ne * ne) * inv_m  # rows 2..N+1: node j-1's side
+    diag_tail = diag_tail - jnp.concatenate([jnp.broadcast_to(inv_m, ne[1:].shape), (ct[N] * BBx + st[N] * BBy)[None]])
+    diag = jnp.concatenate([(ct[0] * B0x + st[0] * B0y - inv_m)[None], diag_tail])
+    nF = -se * Fx + ce * Fy
+    MFx, MFy = (Fx + c * nF * se) * inv_m, (Fy - c * nF * ce) * inv_m  # M_i^-1 F_i
+    const_prev = jnp.concatenate([(ct[0] * A0x + st[0] * A0y)[None], ct[1:] * MFx + st[1:] * MFy])
+    const_next = jnp.concatenate([-(ce * Fx + se * Fy) * inv_m, -(ct[N] * ABx + st[N] * ABy)[None]])
     rhs = -(ls * theta_dot * theta_dot + const_prev + const_next)
-    zero = jnp.zeros((1,))
-    T = jax.lax.linalg.tridiagonal_solve(
-        jnp.concatenate([zero, off]), diag, jnp.concatenate([off, zero]), rhs[:, None]
-    )[:, 0]
+    T = solve_symmetric_tridiagonal(off, diag, rhs)
 
     # accelerations of every point of the chain, then the angles
-    force_nodes = T[:N, None] * e[:N] - T[1:, None] * e[1:] + F  # (N, 2)
-    a_nodes = (force_nodes - c * jnp.sum(n[:N] * force_nodes, axis=-1, keepdims=True) * n[:N]) / m
-    a0 = A0 + T[0] * B0
-    aN = AB + T[N] * BB
-    a_all = jnp.concatenate([a0[None], a_nodes, aN[None]])  # (N+2, 2)
-    theta_ddot = jnp.sum(n * (a_all[:-1] - a_all[1:]), axis=-1) / ls
+    fnx = T[:N] * ce - T[1:] * ct[1:] + Fx
+    fny = T[:N] * se - T[1:] * st[1:] + Fy
+    nf = -se * fnx + ce * fny
+    anx = (fnx + c * nf * se) * inv_m
+    any_ = (fny - c * nf * ce) * inv_m
+    ax_all = jnp.concatenate([(A0x + T[0] * B0x)[None], anx, (ABx + T[N] * BBx)[None]])  # (N+2,)
+    ay_all = jnp.concatenate([(A0y + T[0] * B0y)[None], any_, (ABy + T[N] * BBy)[None]])
+    theta_ddot = (-st * (ax_all[:-1] - ax_all[1:]) + ct * (ay_all[:-1] - ay_all[1:])) * inv_ls
 
-    # ships: CG accelerations and yaw accelerations with the line force
-    f_line_1 = -T[0] * e1
-    r1_dot = (f1[2] + lT * (f_line_1 @ y1)) / m1[2]
-    ax1 = (f1[0] + m1[1] * v1 * r1 + f_line_1 @ x1) / m1[0] - r1 * v1
-    ay1 = (f1[1] - m1[0] * u1 * r1 + f_line_1 @ y1) / m1[1] + r1 * u1
-    a_cg1 = x1 * ax1 + y1 * ay1
-    r2_dot = (f2[2] + lB * T[N] * (eN @ y2)) / m2[2]
-    qdd = jnp.concatenate([a_cg1, jnp.reshape(r1_dot, (1,)), theta_ddot, jnp.reshape(r2_dot, (1,))])
+    # ships: CG accelerations and yaw accelerations with the line force (-T_1 e_1 on the tug)
+    fl_x1, fl_y1 = -T[0] * e1x1, -T[0] * e1y1
+    r1_dot = (f1[2] + lT * fl_y1) / m1[2]
+    ax1 = (f1[0] + m1[1] * v1 * r1 + fl_x1) / m1[0] - r1 * v1
+    ay1 = (f1[1] - m1[0] * u1 * r1 + fl_y1) / m1[1] + r1 * u1
+    r2_dot = (f2[2] + lB * T[N] * eNy2) / m2[2]
+    qdd = jnp.concatenate([
+        jnp.stack([c1 * ax1 - s1 * ay1, s1 * ax1 + c1 * ay1, r1_dot]), theta_ddot, r2_dot[None],
+    ])  # fmt: skip
     return qdd, T
 
 

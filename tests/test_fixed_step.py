@@ -1,0 +1,250 @@
+"""The sweep engine's fast path: fixed-step RK4 over a batch with the case axis last, the
+broadcasting right-hand side, its array helpers, and the engine's use of several CPU devices."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from conftest import case, run, run_batch, stack
+
+from towjax.analysis.fixed_step import cases_last, simulate_fixed
+from towjax.analysis.simulate import STATUS_DIVERGED, STATUS_NAN, STATUS_OK
+from towjax.physics.numerics import materialize, prefix_sum, sincos, solve_symmetric_tridiagonal
+from towjax.scenario import ScenarioError, build_case
+from towjax.sweep import read_cases
+from towjax.systems import tug_towline_barge as ttb
+
+RK4 = dict(solver="rk4", adaptive=False, dt0=0.1)
+COARSE = "towline.nodes=8"
+
+
+def perturbed(c, seed: int) -> ttb.TowState:
+    """A generic state near the case's initial one (every angle and rate nonzero)."""
+    rng = np.random.default_rng(seed)
+    y = c.initial_state
+    n = np.asarray(y.q).size
+    return ttb.TowState(
+        q=np.asarray(y.q) + 0.1 * rng.standard_normal(n),
+        q_dot=np.asarray(y.q_dot) + 0.05 * rng.standard_normal(n),
+        rudder_angle=np.asarray(0.1 * rng.standard_normal()),
+    )
+
+
+# ----------------------------------------------------------------------------------------
+# array helpers
+# ----------------------------------------------------------------------------------------
+
+
+def test_prefix_sum_equals_cumsum_for_one_case_and_a_batch():
+    x = np.random.default_rng(0).standard_normal((31, 5))
+    np.testing.assert_allclose(prefix_sum(jnp.asarray(x)), np.cumsum(x, axis=0), rtol=1e-13, atol=1e-13)
+    a, b = prefix_sum((jnp.asarray(x), jnp.asarray(2 * x)))  # a pytree, one loop
+    np.testing.assert_allclose(b, 2 * np.cumsum(x, axis=0), rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(prefix_sum(jnp.asarray(x[:, 0])), np.cumsum(x[:, 0]), rtol=1e-13, atol=1e-13)
+
+
+def test_sincos_matches_numpy_to_one_ulp_with_exact_derivatives():
+    """Against numpy's sin and cos: within 2.3e-16 absolute (one ulp of 1) over [-20, 20] rad and
+    random angles up to 1e6 rad (the range-reduction's stated limit is 1.6e6)."""
+    rng = np.random.default_rng(2)
+    x = np.concatenate([np.linspace(-20.0, 20.0, 20001), rng.uniform(-1e6, 1e6, 20000), [0.0, np.pi / 4, -np.pi]])
+    s, c = jax.jit(sincos)(x)
+    assert np.max(np.abs(np.asarray(s) - np.sin(x))) <= 2.3e-16
+    assert np.max(np.abs(np.asarray(c) - np.cos(x))) <= 2.3e-16
+    np.testing.assert_allclose(jax.vmap(jax.grad(lambda a: sincos(a)[0]))(x[:50]), np.cos(x[:50]), rtol=1e-15)
+    np.testing.assert_allclose(jax.vmap(jax.grad(lambda a: sincos(a)[1]))(x[:50]), -np.sin(x[:50]), atol=1e-15)
+
+
+def test_tridiagonal_solver_against_a_dense_solve():
+    rng = np.random.default_rng(1)
+    n, B = 12, 4
+    off = rng.standard_normal((n - 1, B))
+    diag = 4.0 + rng.random((n, B))  # diagonally dominant, as the towline's matrix
+    rhs = rng.standard_normal((n, B))
+    x = np.asarray(solve_symmetric_tridiagonal(jnp.asarray(off), jnp.asarray(diag), jnp.asarray(rhs)))
+    for b in range(B):
+        A = np.diag(diag[:, b]) + np.diag(off[:, b], 1) + np.diag(off[:, b], -1)
+        np.testing.assert_allclose(x[:, b], np.linalg.solve(A, rhs[:, b]), rtol=1e-12, atol=1e-12)
+
+
+def test_materialize_keeps_value_and_derivative():
+    def fn(a, b):
+        return jnp.sin(a) * b, jnp.cos(a)
+
+    a, b = jnp.linspace(0.1, 1.0, 7), jnp.full((7,), 2.0)
+    for u, v in zip(materialize(fn, a, b), fn(a, b), strict=True):
+        np.testing.assert_allclose(u, v, rtol=1e-15)
+
+    def loss(f):
+        return lambda a: jnp.sum(f(a, b)[0] ** 2 + f(a, b)[1])
+
+    np.testing.assert_allclose(jax.grad(loss(lambda a, b: materialize(fn, a, b)))(a), jax.grad(loss(fn))(a), rtol=1e-13)
+    vm = jax.vmap(lambda a: materialize(fn, a, b[0]))(a)  # under vmap too
+    np.testing.assert_allclose(vm[0], np.sin(a) * 2.0, rtol=1e-15)
+
+
+# ----------------------------------------------------------------------------------------
+# the right-hand side on a batch with the case axis last
+# ----------------------------------------------------------------------------------------
+
+
+def test_accelerations_broadcast_over_a_case_last_batch():
+    """Three different cases at three generic states, evaluated as one (n, 3) batch, equal the
+    three single-case evaluations to rounding."""
+    cases = [
+        case("towline.length_over_L2=1.3"),
+        case("towline.length_over_L2=2.1"),
+        case("tow_points.barge_over_L2=0.4"),
+    ]
+    states = [perturbed(c, i) for i, c in enumerate(cases)]
+    systems, _ = stack(cases)
+    ys = jax.tree.map(lambda *x: np.stack(x), *states)
+    qdd_b, T_b = ttb.accelerations(cases_last(systems), cases_last(ys))
+    for i, (c, y) in enumerate(zip(cases, states, strict=True)):
+        qdd, T = ttb.accelerations(c.system, y)
+        np.testing.assert_allclose(np.asarray(qdd_b)[:, i], qdd, rtol=1e-11, atol=1e-11 * float(np.max(np.abs(qdd))))
+        np.testing.assert_allclose(np.asarray(T_b)[:, i], T, rtol=1e-11, atol=1e-6)
+
+
+# ----------------------------------------------------------------------------------------
+# the integrator
+# ----------------------------------------------------------------------------------------
+
+
+def test_rk4_converges_at_fourth_order():
+    """Halving the step divides the error by 2^4 = 16. Autopilot off, so that the steering
+    machine's rate limit (a kink) never acts; 20 s from the equilibrium start with the line at
+    10 deg; reference dt = 1/80 s. Observed order about 4.0; accepted 3.6 to 4.4 (the error
+    constant still drifts a little between these steps)."""
+    c = case(COARSE, "autopilot.engaged=false")
+
+    def final(dt):
+        traj = simulate_fixed(c.system, c.initial_state, t_end=20.0, save_dt=1.0, dt=dt)
+        return np.array([traj.channels[k][-1] for k in ("psi1", "psi2", "Y2", "u1")])
+
+    ref = final(1.0 / 80)
+    errors = [np.max(np.abs(final(dt) - ref)) for dt in (1.0 / 5, 1.0 / 10, 1.0 / 20)]
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all((orders > 3.6) & (orders < 4.4)), orders
+
+
+def test_rk4_metrics_agree_with_adaptive_tsit5():
+    """RK4 at 0.1 s against the adaptive default (rtol = atol = 1e-6) over 100 s of the default
+    case: the metrics agree to 1e-4 relative (observed ~1e-5 at 650 s; the tension peak carries
+    the line's fast mode, sampled at the saves)."""
+    _, adaptive = run(case(t_end=100.0))
+    _, fixed = run(case(t_end=100.0, **RK4))
+    for k, v in adaptive.items():
+        if np.isfinite(v):
+            assert fixed[k] == pytest.approx(v, rel=1e-4, abs=1e-9), k
+
+
+def test_case_last_batch_equals_single_runs_and_flags_a_divergent_case():
+    """The batch path (case axis last) against single runs of the same solver; an absurd
+    propeller speed (30,000 rpm) makes one case run away and only that case is flagged
+    ('diverged' past 50 m/s, or 'nan' if the fixed step goes unstable first)."""
+    opts = dict(t_end=30.0, **RK4)
+    normal = [case(COARSE, **opts), case(COARSE, "towline.length_over_L2=1.0", **opts)]
+    absurd = case(COARSE, "propeller.rpm=30000", "propeller.pitch_factor=0.45", **opts)
+    traj, metrics = run_batch([normal[0], absurd, normal[1]])
+    assert traj.status[0] == STATUS_OK and traj.status[2] == STATUS_OK
+    assert traj.status[1] in (STATUS_DIVERGED, STATUS_NAN)
+    for i, c in ((0, normal[0]), (2, normal[1])):
+        single_traj, single = run(c)
+        assert int(single_traj.status) == STATUS_OK
+        for k, v in single.items():
+            np.testing.assert_allclose(metrics[k][i], v, rtol=1e-10, err_msg=k)
+        np.testing.assert_allclose(traj.channels["psi2"][i], single_traj.channels["psi2"], rtol=1e-10, atol=1e-12)
+
+
+def test_a_step_above_the_stability_limit_is_flagged():
+    """dt = 1 s is far above the 30-node line's limit (about 1/7 s): the run blows up, and the
+    status says so instead of returning numbers."""
+    traj, _ = run(case(t_end=30.0, solver="rk4", adaptive=False, dt0=1.0))
+    assert int(traj.status) in (STATUS_NAN, STATUS_DIVERGED)
+
+
+def test_rk4_gradient_matches_finite_differences():
+    """jax.grad through the checkpointed fixed-step loop: d(mean tug tension)/d G1 over 40 s
+    against a central difference (h = 1e-3, truncation ~1e-6 relative)."""
+    import equinox as eqx
+
+    from towjax.analysis.metrics import towing_metrics
+    from towjax.analysis.simulate import simulate
+
+    c = case(COARSE, t_end=40.0, **RK4)
+
+    def f(G1):
+        s = eqx.tree_at(lambda s: s.autopilot.G1, c.system, G1)
+        traj = simulate(s, c.initial_state, **c.options.kwargs())
+        return towing_metrics(traj.ts, traj.channels, c.window_start)["psi2_amplitude"]
+
+    G1 = jnp.asarray(3.0)
+    g = jax.grad(f)(G1)
+    fd = (f(G1 + 1e-3) - f(G1 - 1e-3)) / 2e-3
+    assert abs(float(fd)) > 0
+    assert float(g) == pytest.approx(float(fd), rel=1e-4)
+
+
+def test_fixed_step_must_divide_the_save_interval():
+    with pytest.raises(ScenarioError) as err:
+        build_case(overrides=["simulation.solver=rk4", "simulation.dt0_s=0.3"])
+    assert any(path == "simulation.dt0_s" and "0.3" in msg for path, msg in err.value.errors)
+    with pytest.raises(ScenarioError) as err:
+        build_case(overrides=["simulation.solver=rk5"])
+    assert any(path == "simulation.solver" and "rk4" in msg for path, msg in err.value.errors)
+
+
+# ----------------------------------------------------------------------------------------
+# the engine on several CPU devices
+# ----------------------------------------------------------------------------------------
+
+SWEEP = """
+name = "devices"
+[base]
+towline.nodes = 8
+simulation.t_end_s = 30.0
+simulation.solver = "rk4"
+simulation.dt0_s = 0.1
+[[axes]]
+path = "towline.length_over_L2"
+values = [1.0, 1.5, 2.0, 2.5, 3.0]
+[run]
+chunk_size = 3
+"""
+
+
+def test_sweep_split_over_two_cpu_devices_equals_one_device(tmp_path: Path):
+    """The CLI gives XLA one device per core and the engine splits each chunk over them (a chunk
+    of 3 is padded to 4); the results equal a one-device run of the same sweep."""
+    spec = tmp_path / "devices.toml"
+    spec.write_text(SWEEP)
+    frames = {}
+    for n in (1, 2):
+        env = dict(os.environ, TOWJAX_CPU_DEVICES=str(n))
+        env.pop("XLA_FLAGS", None)
+        out = tmp_path / f"out{n}"
+        proc = subprocess.run([sys.executable, "-m", "towjax.cli", "sweep", str(spec), "-o", str(out), "--quiet"],
+                              env=env, capture_output=True, text=True, timeout=600)  # fmt: skip
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        frames[n] = read_cases(out).sort_values("case_id").reset_index(drop=True)
+    assert (frames[2]["status"] == "ok").all()
+    for col in ("psi2_amplitude_deg", "u1_mean_mps", "tension_tug_peak_kN", "Y2_amplitude_m"):
+        np.testing.assert_allclose(frames[2][col], frames[1][col], rtol=1e-12, err_msg=col)
+
+
+def test_cpu_devices_left_alone_once_jax_has_started(monkeypatch: pytest.MonkeyPatch):
+    from towjax.cli import use_cpu_devices
+
+    jnp.zeros(1).block_until_ready()  # the backend is running in this process
+    monkeypatch.setenv("TOWJAX_CPU_DEVICES", "2")
+    assert use_cpu_devices() == 1
+    assert json.dumps(len(jax.devices())) == "1"
