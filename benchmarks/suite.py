@@ -60,9 +60,7 @@ import jax_paths as jp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import towjax  # noqa: E402
-from towjax.analysis.metrics import towing_metrics  # noqa: E402
 from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch  # noqa: E402
-from towjax.analysis.simulate import simulate  # noqa: E402
 from towjax.scenario import build_case  # noqa: E402
 from towjax.systems import tug_towline_barge as ttb  # noqa: E402
 
@@ -801,43 +799,59 @@ def arithmetic(cfg: dict, R: dict, rows: list[dict]) -> dict[str, Any]:
 
 
 def gradient(cfg: dict, R: dict) -> dict[str, Any]:
+    """Cost of the tuning objective's gradient (``towjax.analysis.tune``: J of (G1, G2), the
+    logistic gain parameters theta), as the tuner computes it, against one run of the objective
+    with the same solver; checked against a central difference."""
+    from towjax.analysis import tune
+
     t_end = cfg["t_end"]
-    c = build_case(overrides=[f"simulation.t_end_s={t_end}"])
-    kw = c.options.kwargs()
-    ws = c.window_start
+    bounds, weights = tune.GainBounds(), tune.ObjectiveWeights()
+    theta = tune.theta_from_gains(5.0, 10.0, bounds)
+    B = cfg["gradient_batch"]
+    out: dict[str, Any] = {"objective": "towjax.analysis.tune objective J(G1, G2) at G1 = 5, G2 = 10 s, "
+                           "gradient w.r.t. the tuner's theta (2,)", "t_end_s": t_end}  # fmt: skip
+    solvers = {"diffrax Tsit5": [], "fixed-step RK4": ["simulation.solver=rk4", f"simulation.dt0_s={R['dt']}"]}
+    paths = [("diffrax Tsit5", "reverse", 1), ("fixed-step RK4", "forward", 1), ("fixed-step RK4", "reverse", 1),
+             ("fixed-step RK4", "forward", B)]  # fmt: skip
+    for solver, mode, batch in paths:
+        c = build_case(overrides=[f"simulation.t_end_s={t_end}"] + solvers[solver])
 
-    def objective(G1, system, y0):
-        s = eqx.tree_at(lambda s: s.autopilot.G1, system, G1)
-        traj = simulate(s, y0, **kw)
-        return towing_metrics(traj.ts, traj.channels, ws)["tension_tug_mean"]
+        def loss(t, system, y0, c=c):
+            return tune._loss_theta(t, system, y0, c.window_start, c.options, weights, bounds)
 
-    kw_rk4 = dict(kw, solver="rk4", adaptive=False, dt0=R["dt"])
+        def value(t, system, y0, loss=loss):
+            return loss(t, system, y0)[0]
 
-    def objective_scan(G1, system, y0):
-        s = eqx.tree_at(lambda s: s.autopilot.G1, system, G1)
-        traj = simulate(s, y0, **kw_rk4)
-        return towing_metrics(traj.ts, traj.channels, ws)["tension_tug_mean"]
+        def grad(t, system, y0, loss=loss, mode=mode):
+            return tune.value_and_gradient(lambda u: loss(u, system, y0), t, mode)
 
-    G1 = c.system.autopilot.G1
-    out: dict[str, Any] = {"objective": "towing_metrics(...)['tension_tug_mean'] [N] w.r.t. autopilot.G1",
-                           "t_end_s": t_end}  # fmt: skip
-    paths = (("diffrax (RecursiveCheckpointAdjoint)", objective),
-             ("fixed-step RK4 (lax.scan, checkpointed per save)", objective_scan))  # fmt: skip
-    for name, fn in paths:
+        args = (theta, c.system, c.initial_state)
+        if batch > 1:  # per-case tuning: one theta per case, vmapped as tune_per_case does
+            _, S, Y = towjax_batch(lengths(batch), t_end=t_end)
+            c_batch = build_case(overrides=[f"simulation.t_end_s={t_end}"] + solvers[solver])
+            assert c_batch.options == c.options
+            args = (np.repeat(np.asarray(theta)[None], batch, axis=0), S, Y)
+            value, grad = jax.vmap(value), jax.vmap(grad)
         t0 = time.perf_counter()
-        fwd = jax.jit(fn).lower(G1, c.system, c.initial_state).compile()
+        fwd = jax.jit(value).lower(*args).compile()
         tcf = time.perf_counter() - t0
         t0 = time.perf_counter()
-        grd = jax.jit(jax.grad(fn)).lower(G1, c.system, c.initial_state).compile()
+        grd = jax.jit(grad).lower(*args).compile()
         tcg = time.perf_counter() - t0
-        tf, val = timed(fwd, G1, c.system, c.initial_state)
-        tg, g = timed(grd, G1, c.system, c.initial_state)
-        h = 1e-3
-        fd = (float(fwd(G1 + h, c.system, c.initial_state)) - float(fwd(G1 - h, c.system, c.initial_state))) / (2 * h)
-        out[name] = {"forward_s": tf, "grad_s": tg, "ratio": tg / tf, "forward_compile_s": tcf,
-                     "grad_compile_s": tcg, "value": float(val), "grad": float(g), "grad_central_difference": fd,
-                     "grad_rel_error_vs_fd": abs(float(g) / fd - 1.0) if fd else None,
-                     "peak_rss_mib": rss_mb()}  # fmt: skip
+        tf, val = timed(fwd, *args)
+        tg, ((J, _), g) = timed(grd, *args)
+        name = f"{solver}, {mode} mode" + (f", batch of {batch} (vmapped)" if batch > 1 else ", one case")
+        row = {"forward_s": tf, "grad_s": tg, "ratio": tg / tf, "forward_compile_s": tcf, "grad_compile_s": tcg,
+               "batch": batch, "peak_rss_mib": rss_mb()}  # fmt: skip
+        if batch == 1:
+            h = 1e-4
+            e0 = np.array([h, 0.0])
+            fd = (float(fwd(theta + e0, *args[1:])) - float(fwd(theta - e0, *args[1:]))) / (2 * h)
+            row.update({"value": float(val), "grad": [float(x) for x in np.asarray(g)],
+                        "grad_theta1_central_difference": fd,
+                        "grad_rel_error_vs_fd": abs(float(np.asarray(g)[0]) / fd - 1.0) if fd else None})  # fmt: skip
+        out[name] = row
+        log(f"  {name}: ratio {tg / tf:.2f}")
     return out
 
 
@@ -1201,7 +1215,7 @@ def markdown(R: dict) -> str:
             if isinstance(v, dict):
                 L.append(
                     f"| {k} | {fmt(v['forward_s'])} | {fmt(v['grad_s'])} | {fmt(v['ratio'])} | "
-                    f"{fmt(v['grad_rel_error_vs_fd'])} |"
+                    f"{fmt(v.get('grad_rel_error_vs_fd'))} |"
                 )
     dv = R.get("devices")
     if dv:
@@ -1241,7 +1255,7 @@ def config(args: argparse.Namespace) -> dict[str, Any]:
     return {
         "quick": quick, "sizes": sizes, "t_end": t_end, "budget_s": args.budget_s, "dt_safety": 0.7,
         "eig_samples": 4 if quick else 40, "numpy_window_s": 30.0, "diffrax_f32": not quick, "jax_f32": not quick,
-        "diffrax_vmapped": not quick, "gradient": not quick,
+        "diffrax_vmapped": not quick, "gradient": not quick, "gradient_batch": 64,
         "nodes": [30] if quick else [10, 20, 30, 40, 80], "nodes_batch": 3 if quick else 100,
         "nodes_window_s": t_end if quick else 50.0, "nodes_diffrax": not quick,
         "rate_elements": 1 << (12 if quick else 16), "rate_repeats": 20 if quick else 200,

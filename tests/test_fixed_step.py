@@ -248,3 +248,25 @@ def test_cpu_devices_left_alone_once_jax_has_started(monkeypatch: pytest.MonkeyP
     monkeypatch.setenv("TOWJAX_CPU_DEVICES", "2")
     assert use_cpu_devices() == 1
     assert json.dumps(len(jax.devices())) == "1"
+
+
+def test_tuner_forward_mode_gradient_equals_reverse_mode():
+    """The tuner differentiates fixed-step runs in forward mode (two tangents); the gradient
+    equals reverse mode's to rounding (same program, 1e-9 relative)."""
+    from towjax.analysis import tune
+
+    c = case(COARSE, t_end=30.0, **RK4)
+    bounds, weights = tune.GainBounds(), tune.ObjectiveWeights()
+    assert tune.gradient_mode(tune.TuneOptions(), c.options) == "forward"
+    theta = tune.theta_from_gains(4.0, 8.0, bounds)
+
+    def loss(t):
+        return tune._loss_theta(t, c.system, c.initial_state, c.window_start, c.options, weights, bounds)
+
+    (J_f, st_f), g_f = tune.value_and_gradient(loss, theta, "forward")
+    (J_r, st_r), g_r = tune.value_and_gradient(loss, theta, "reverse")
+    assert int(st_f) == int(st_r) == STATUS_OK
+    assert float(J_f) == pytest.approx(float(J_r), rel=1e-12)
+    np.testing.assert_allclose(g_f, g_r, rtol=1e-9)
+    with pytest.raises(ValueError, match="tune.gradient"):
+        tune.gradient_mode(tune.TuneOptions(gradient="sideways"), c.options)

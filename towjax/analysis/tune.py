@@ -18,7 +18,9 @@ Gains are kept in their valid range by a logistic parametrisation, G = lo + (hi 
 sigmoid(theta), defaults G1 in [0.05, 30] and G2 in [0, 60] s. The optimiser is optax's Adam
 behind ``optax.apply_if_finite`` (a NaN or infinite gradient skips the step and leaves the state
 unchanged); gradients flow through diffrax with its recursive-checkpoint adjoint (memory bounded
-by the number of stored checkpoints, ``TuneOptions.checkpoints``). Stopping rule:
+by the number of stored checkpoints, ``TuneOptions.checkpoints``), or, with the fixed-step
+``rk4`` solver, in forward mode (two tangents, ``value_and_gradient``), which costs fewer
+forward runs here (``benchmarks/suite.py``, gradient section). Stopping rule:
 ``max_iterations``, or no relative improvement of the best objective by more than ``rtol`` for
 ``patience`` iterations.
 
@@ -41,7 +43,7 @@ import optax
 from jax import Array
 
 from towjax.analysis.metrics import window_mask
-from towjax.analysis.simulate import STATUS_OK, simulate
+from towjax.analysis.simulate import FIXED_STEP_SOLVERS, STATUS_OK, simulate
 
 
 class ObjectiveWeights(eqx.Module):
@@ -104,6 +106,33 @@ class TuneOptions:
     rtol: float = 1e-3
     max_consecutive_nonfinite: int = 5
     checkpoints: int = 1000  # stored states of diffrax's recursive-checkpoint adjoint
+    gradient: str = "auto"  # "forward", "reverse", or "auto": forward for fixed-step solvers
+
+
+def gradient_mode(options: TuneOptions, sim_options: Any) -> str:
+    """How ``_tune_one`` differentiates: ``options.gradient``, or for "auto" forward mode with a
+    fixed-step solver (two gains: two tangents through the plain scan, no stored trajectory)
+    and reverse mode with diffrax (its recursive-checkpoint adjoint; diffrax's adaptive loop has
+    no forward mode here)."""
+    if options.gradient not in ("auto", "forward", "reverse"):
+        raise ValueError(f"tune.gradient: expected 'auto', 'forward' or 'reverse', got {options.gradient!r}")
+    if options.gradient != "auto":
+        return options.gradient
+    return "forward" if sim_options.solver in FIXED_STEP_SOLVERS else "reverse"
+
+
+def value_and_gradient(loss_fn: Any, theta: Array, mode: str) -> tuple[tuple[Array, Array], Array]:
+    """((J, status), dJ/dtheta) of ``loss_fn(theta) -> (J, status)``, like
+    ``jax.value_and_grad(loss_fn, has_aux=True)``; ``mode`` "forward" takes one tangent per
+    component of ``theta`` (vmapped, the primal run shared), "reverse" one adjoint pass."""
+    if mode == "reverse":
+        return jax.value_and_grad(loss_fn, has_aux=True)(theta)
+
+    def along(v: Array) -> tuple[Array, Array, Array]:
+        return jax.jvp(loss_fn, (theta,), (v,), has_aux=True)
+
+    J, dJ, status = jax.vmap(along, out_axes=(None, 0, None))(jnp.eye(theta.shape[0], dtype=theta.dtype))
+    return (J, status), dJ
 
 
 def objective_terms(system: Any, traj: Any, window_start: Array | float, weights: ObjectiveWeights) -> dict[str, Array]:
@@ -188,7 +217,10 @@ class TuneResult(eqx.Module):
 def _tune_one(theta0, system, y0, window_start, sim_options, weights, bounds, options, loss_fn):
     """Optimise theta (2,) for the scalar loss ``loss_fn(theta) -> (J, status)`` (traced)."""
     opt = make_optimizer(options)
-    grad_fn = jax.value_and_grad(loss_fn, has_aux=True)
+    mode = gradient_mode(options, sim_options)
+
+    def grad_fn(theta: Array) -> tuple[tuple[Array, Array], Array]:
+        return value_and_gradient(loss_fn, theta, mode)
 
     def body(carry, _):
         theta, state, best_theta, best_J, since, stopped, n_sim, n_bad = carry

@@ -142,3 +142,18 @@ def _sincos_jvp(primals: tuple[Array], tangents: tuple[Array]) -> tuple[tuple[Ar
     (x,), (dx,) = primals, tangents
     sin, cos = sincos(x)
     return (sin, cos), (cos * dx, -sin * dx)
+
+
+@jax.custom_jvp
+def sincos_stored(*angles: Array) -> tuple[tuple[Array, Array], ...]:
+    """((sin a, cos a) for each of ``angles``), evaluated once and stored (``materialize``), with a
+    derivative (cos a da, -sin a da) that reads the stored values too: a generic ``materialize``
+    differentiates ``fn`` again, and XLA then recomputes the sines inside every fused loop of
+    the derivative code."""
+    return _evaluate_once(lambda *a: tuple(sincos(x) for x in a), *angles)
+
+
+@sincos_stored.defjvp
+def _sincos_stored_jvp(primals: tuple, tangents: tuple) -> tuple[Any, Any]:
+    out = sincos_stored(*primals)
+    return out, tuple((c * da, -s * da) for (s, c), da in zip(out, tangents, strict=True))

@@ -37,7 +37,7 @@ from jax import Array
 from towjax.params import TowingSystem
 from towjax.physics.controllers import autopilot_command, steering_rate
 from towjax.physics.hull_mmg import hull_forces, munk_correction
-from towjax.physics.numerics import materialize, prefix_sum, sincos, solve_symmetric_tridiagonal
+from towjax.physics.numerics import prefix_sum, sincos_stored, solve_symmetric_tridiagonal
 from towjax.physics.propeller import propeller_surge_force
 from towjax.physics.rudder import rudder_forces
 from towjax.physics.towline_lumped_mass import (
@@ -227,9 +227,9 @@ def accelerations(system: TowingSystem, state: TowState) -> tuple[Array, Array]:
     c = line.kF / (1.0 + line.kF)  # M_i^-1 = (I - c n n^T) / m
 
     # kinematics (eq. (1) differentiated): ship-frame and segment-frame velocities
-    # e_j = (ct, st), n_j = (-st, ct); each sine and cosine is evaluated once (``materialize``:
-    # XLA would otherwise recompute them inside every fused loop that reads them)
-    (st, ct), (s1, c1), (s2, c2) = materialize(lambda *angles: tuple(sincos(a) for a in angles), theta, psi1, psi2)
+    # e_j = (ct, st), n_j = (-st, ct); each sine and cosine is evaluated once and stored (XLA
+    # would otherwise recompute them inside every fused loop that reads them)
+    (st, ct), (s1, c1), (s2, c2) = sincos_stored(theta, psi1, psi2)
     Xd1, Yd1 = qd[0], qd[1]
     u1, v1 = Xd1 * c1 + Yd1 * s1, -Xd1 * s1 + Yd1 * c1
     sum_s, sum_c = prefix_sum((st * theta_dot, ct * theta_dot))
