@@ -50,6 +50,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 WORKER_ENV = "TOWJAX_SUITE_WORKER"
+SHARD_MAP_CONFIG = "sharded over {n} devices (shard_map, as the sweep engine runs a chunk)"
 if __name__ == "__main__" and os.environ.get(WORKER_ENV) == "one-core":
     os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # before jax starts its threads
 
@@ -640,16 +641,6 @@ def chunk_sizes(B: int, targets) -> list[int]:
     return sorted(out)
 
 
-def best_chunk(R: dict, B: int, dtype: str) -> int | None:
-    """The chunk size of the fastest chunked scan row of batch B (None if none was faster)."""
-    rows = [r for r in R.get("throughput", []) if r["path"].startswith("JAX lax.scan") and r["dtype"] == dtype
-            and r["batch"] == B and LEGACY_SUFFIX not in r["path"]]  # fmt: skip
-    if not rows:
-        return None
-    best = min(rows, key=lambda r: r["us_per_case_second"])
-    return best.get("chunk")
-
-
 def throughput(cfg: dict, R: dict) -> list[dict]:
     rows = measure_solve_ivp(cfg, R)
     log("  solve_ivp done")
@@ -882,7 +873,8 @@ def worker_main(args: argparse.Namespace) -> int:
     if len(devices) > 1:
         mesh = jax.sharding.Mesh(np.array(devices), ("cases",))
         sh = NamedSharding(mesh, P("cases"))
-        configs.append((f"sharded over {len(devices)} devices", sh, None))
+        configs.append((f"sharded over {len(devices)} devices (XLA partitions the jit, GSPMD)", sh, None))
+        configs.append((SHARD_MAP_CONFIG.format(n=len(devices)), sh, "shard_map"))
         if c and not args.sharded_only and (B // len(devices)) % c == 0:
             configs.append((f"sharded over {len(devices)} devices (shard_map), lax.map over chunks of {c}", sh, c))
     with jax.enable_x64(dtype == np.float64):
@@ -892,6 +884,13 @@ def worker_main(args: argparse.Namespace) -> int:
             Sd, Yd = (S, Y) if sh is None else (jax.device_put(S, sh), jax.device_put(Y, sh))
             if chunk is None:
                 paths = [("scan", lambda s, y: jp.rk4_batch(s, y, ws, t_end=window, dt=dt), window)]
+            elif chunk == "shard_map":  # what the sweep engine does (sweep.execute._compiled)
+
+                def engine(s, y):
+                    return jp.rk4_batch(s, y, ws, t_end=window, dt=dt)
+
+                fn = jax.shard_map(engine, mesh=mesh, in_specs=(P("cases"), P("cases")), out_specs=P("cases"))
+                paths = [("scan", fn, window)]
             else:
 
                 def local(s, y, chunk=chunk):
@@ -949,9 +948,7 @@ def devices_section(cfg: dict, R: dict) -> dict[str, Any]:
             main = next(r for r in R["throughput"] if r["path"] == ENGINE_PATH and r["dtype"] == dtype)
         else:
             main = measure_scan(cfg, R, B, np.dtype(dtype).type, window=window)
-        c = best_chunk(R, B, dtype) or 32
-        chunks = chunk_sizes(B // 2, [c]) if not cfg["quick"] else []
-        chunk = chunks[-1] if chunks else None  # divides each device's half of the batch
+        chunk = None  # the engine's path runs whole chunks (chunked vmapped variants were slower)
         entry: dict[str, Any] = {
             "main_process_default_device_us_per_case_second": main["us_per_case_second"],
             "main_process_batch": main["batch"],
@@ -982,7 +979,8 @@ def engine_changes(R: dict) -> list[dict[str, Any]]:
     legacy = [r for r in rows if LEGACY_SUFFIX in r["path"]]
     if not legacy:
         return []
-    B = max(r["batch"] for r in legacy)
+    dev_B = R.get("devices", {}).get("batch")
+    B = dev_B if any(r["batch"] == dev_B for r in legacy) else max(r["batch"] for r in legacy)
 
     def at(pred):
         c = [r for r in rows if r["batch"] == B and pred(r["path"])]
@@ -998,10 +996,9 @@ def engine_changes(R: dict) -> list[dict[str, Any]]:
     ]  # fmt: skip
     dev = R.get("devices", {}).get("dtypes", {}).get("float64", {}).get("two-devices", {})
     for run in dev.get("runs", []):
-        if run["path"] == "scan" and run["config"].startswith("sharded"):
-            steps.append(
-                (f"batch split over 2 CPU devices (batch {R['devices']['batch']:,})", run["us_per_case_second"])
-            )
+        if run["path"] == "scan" and run["config"] == SHARD_MAP_CONFIG.format(n=2) and dev_B == B:
+            steps.append((f"chunk split over 2 CPU devices with shard_map ({run['simulated_s']:g} s simulated)",
+                          run["us_per_case_second"]))  # fmt: skip
     out, prev, first = [], None, None
     for name, v in steps:
         if v is None:
@@ -1051,17 +1048,42 @@ def summary(R: dict) -> dict[str, Any]:
                                "batch": R["devices"]["batch"]}  # fmt: skip
         t10k = min(t10k, out["devices_best"]["wall_s_for_10000_cases_of_650_s"])
     out["engine_changes"] = engine_changes(R)
-    ar = R.get("arithmetic", {}).get("dtypes", {}).get(fastest["dtype"], {})
     grads = {k: v for k, v in R.get("gradient", {}).items() if isinstance(v, dict) and v.get("ratio")}
     grad_path = min(grads, key=lambda k: grads[k]["ratio"]) if grads else None
     grad = grads.get(grad_path, {})
-    out["targets"] = [
-        {"target": f">= 500 x per-case SciPy throughput at batch {Bt}", "value": out["speedup_vs_solve_ivp"],
-         "met": out["speedup_vs_solve_ivp"] >= 500},
-        {"target": f">= 5 x the vectorised NumPy batch at batch {Bt}", "value": out["speedup_vs_numpy_batch"],
-         "met": out["speedup_vs_numpy_batch"] >= 5},
-        {"target": ">= 40 % of the arithmetic bound", "value": ar.get("fraction_of_bound"),
-         "met": (ar.get("fraction_of_bound") or 0) >= 0.4},
+    # per dtype: the engine path in this process and, when the devices section ran at the same
+    # batch, the engine's two-device configuration (the sweep engine's own: shard_map)
+    per_dtype: list[dict[str, Any]] = []
+    for dtype in ("float64", "float32"):
+        eng = best(lambda r, d=dtype: r["path"] == ENGINE_PATH and r["dtype"] == d, Bt)
+        npd = best(lambda r, d=dtype: r["path"].startswith("NumPy") and r["dtype"] == d, Bt)
+        if eng is None or npd is None:
+            continue
+        cands = [(eng["us_per_case_second"], "one device")]
+        dev = R.get("devices", {})
+        if dev.get("batch") == Bt:
+            for run in dev.get("dtypes", {}).get(dtype, {}).get("two-devices", {}).get("runs", []):
+                if run["path"] == "scan" and run["config"] == SHARD_MAP_CONFIG.format(n=2):
+                    cands.append((run["us_per_case_second"], "2 CPU devices (shard_map)"))
+        us, where = min(cands)
+        per_dtype.append({"dtype": dtype, "us_per_case_second": us, "config": where,
+                          "speedup_vs_solve_ivp": ivp["us_per_case_second"] / us,
+                          "speedup_vs_numpy_batch": npd["us_per_case_second"] / us,
+                          "fraction_of_bound": R.get("arithmetic", {}).get("dtypes", {}).get(dtype, {})
+                          .get("bound_us_per_case_second", math.nan) / us})  # fmt: skip
+    out["engine_by_dtype"] = per_dtype
+    targets = []
+    for e in per_dtype:
+        tag = f"{e['dtype']}, {e['config']}, batch {Bt}"
+        targets += [
+            {"target": f">= 500 x per-case SciPy throughput ({tag})", "value": e["speedup_vs_solve_ivp"],
+             "met": e["speedup_vs_solve_ivp"] >= 500},
+            {"target": f">= 5 x the vectorised NumPy batch of the same dtype ({tag})",
+             "value": e["speedup_vs_numpy_batch"], "met": e["speedup_vs_numpy_batch"] >= 5},
+            {"target": f">= 40 % of the arithmetic bound ({tag}; bound at both cores' rates)",
+             "value": e["fraction_of_bound"], "met": e["fraction_of_bound"] >= 0.4},
+        ]  # fmt: skip
+    out["targets"] = targets + [
         {"target": "10,000 default cases (650 s) in < 300 s (best of main process and device configs)",
          "value": t10k, "met": t10k < 300},
         {"target": f"gradient <= 4 forward runs ({grad_path or 'not measured'})", "value": grad.get("ratio"),
@@ -1093,6 +1115,10 @@ def markdown(R: dict) -> str:
          f"jax {m['versions']['jax']}, numpy {m['versions']['numpy']}, scipy {m['versions']['scipy']}, "
          f"diffrax {m['versions']['diffrax']}, towjax {m['versions']['towjax']}. Simulated time per case "
          f"{R['config']['t_end']:g} s; fixed-step paths at dt = {R['dt']:.4g} s.", ""]  # fmt: skip
+    for rr in m.get("reruns", []):
+        L[-1:-1] = [f"Sections {', '.join(rr['sections'])} measured again with `{rr['command'].strip()}`, "
+                    f"{rr['date_utc']} (load average at start "
+                    f"{', '.join(f'{x:.1f}' for x in rr['machine']['load_average_start'])}).", ""]  # fmt: skip
     s = R.get("summary")
     if s:
         L += ["| target (ratios measured in this run) | value | met |", "|---|---|---|"]
@@ -1277,6 +1303,9 @@ def main(argv: list[str] | None = None) -> int:
         default=300.0,
         help="longest single measurement [s]; longer ones are shortened or extrapolated (default 300)",
     )
+    ap.add_argument("--rerun", default=None,
+                    help="comma-separated sections to measure again into an existing DIR/suite.json (its config "
+                         "kept), e.g. --rerun devices; the others are left as they were")  # fmt: skip
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--batch", type=int, default=2, help=argparse.SUPPRESS)
     ap.add_argument("--dt", type=float, default=0.1, help=argparse.SUPPRESS)
@@ -1297,6 +1326,11 @@ def main(argv: list[str] | None = None) -> int:
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     R: dict[str, Any] = {"meta": stamp(args), "config": cfg}
+    rerun = [x.strip() for x in args.rerun.split(",")] if args.rerun else None
+    if rerun:
+        R = json.loads((out_dir / "suite.json").read_text())
+        cfg = R["config"]
+        R["meta"].setdefault("reruns", []).append({"sections": rerun, **stamp(args)})
     t_start = time.perf_counter()
     partial = out_dir / "suite.partial.json"
 
@@ -1310,6 +1344,8 @@ def main(argv: list[str] | None = None) -> int:
                  {"skipped": "--quick: the reverse-mode compile alone takes ~40 s here"}),
                 ("devices", lambda: devices_section(cfg, R))]  # fmt: skip
     for name, fn in sections:
+        if rerun and name not in rerun:
+            continue
         t0 = time.perf_counter()
         log(f"[suite] {name} ...")
         R[name] = fn()
@@ -1317,9 +1353,10 @@ def main(argv: list[str] | None = None) -> int:
         log(f"[suite] {name} done in {time.perf_counter() - t0:.1f} s")
         save()
     R["summary"] = summary(R)
-    R["meta"]["wall_s"] = time.perf_counter() - t_start
-    R["meta"]["load_average_end"] = list(os.getloadavg())
-    R["meta"]["peak_rss_mib"] = rss_mb()
+    if not rerun:
+        R["meta"]["wall_s"] = time.perf_counter() - t_start
+        R["meta"]["load_average_end"] = list(os.getloadavg())
+        R["meta"]["peak_rss_mib"] = rss_mb()
     R.pop("scan_rate", None)
     R.pop("ivp_sample", None)
     (out_dir / "suite.json").write_text(json.dumps(R, indent=1, default=str) + "\n")

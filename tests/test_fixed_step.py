@@ -172,28 +172,6 @@ def test_a_step_above_the_stability_limit_is_flagged():
     assert int(traj.status) in (STATUS_NAN, STATUS_DIVERGED)
 
 
-def test_rk4_gradient_matches_finite_differences():
-    """jax.grad through the checkpointed fixed-step loop: d(mean tug tension)/d G1 over 40 s
-    against a central difference (h = 1e-3, truncation ~1e-6 relative)."""
-    import equinox as eqx
-
-    from towjax.analysis.metrics import towing_metrics
-    from towjax.analysis.simulate import simulate
-
-    c = case(COARSE, t_end=40.0, **RK4)
-
-    def f(G1):
-        s = eqx.tree_at(lambda s: s.autopilot.G1, c.system, G1)
-        traj = simulate(s, c.initial_state, **c.options.kwargs())
-        return towing_metrics(traj.ts, traj.channels, c.window_start)["psi2_amplitude"]
-
-    G1 = jnp.asarray(3.0)
-    g = jax.grad(f)(G1)
-    fd = (f(G1 + 1e-3) - f(G1 - 1e-3)) / 2e-3
-    assert abs(float(fd)) > 0
-    assert float(g) == pytest.approx(float(fd), rel=1e-4)
-
-
 def test_fixed_step_must_divide_the_save_interval():
     with pytest.raises(ScenarioError) as err:
         build_case(overrides=["simulation.solver=rk4", "simulation.dt0_s=0.3"])
@@ -250,9 +228,11 @@ def test_cpu_devices_left_alone_once_jax_has_started(monkeypatch: pytest.MonkeyP
     assert json.dumps(len(jax.devices())) == "1"
 
 
-def test_tuner_forward_mode_gradient_equals_reverse_mode():
+def test_tuner_forward_mode_gradient_equals_reverse_mode_and_finite_differences():
     """The tuner differentiates fixed-step runs in forward mode (two tangents); the gradient
-    equals reverse mode's to rounding (same program, 1e-9 relative)."""
+    through the fixed-step loop equals reverse mode's (jax.checkpoint per save interval) to
+    rounding (same program, 1e-9 relative) and a central difference in theta_1 (h = 1e-4,
+    truncation ~1e-8 relative; observed 6e-9 at 650 s) to 1e-5."""
     from towjax.analysis import tune
 
     c = case(COARSE, t_end=30.0, **RK4)
@@ -268,5 +248,34 @@ def test_tuner_forward_mode_gradient_equals_reverse_mode():
     assert int(st_f) == int(st_r) == STATUS_OK
     assert float(J_f) == pytest.approx(float(J_r), rel=1e-12)
     np.testing.assert_allclose(g_f, g_r, rtol=1e-9)
+    h = jnp.array([1e-4, 0.0])
+    fd = (loss(theta + h)[0] - loss(theta - h)[0]) / 2e-4
+    assert float(g_f[0]) == pytest.approx(float(fd), rel=1e-5)
     with pytest.raises(ValueError, match="tune.gradient"):
         tune.gradient_mode(tune.TuneOptions(gradient="sideways"), c.options)
+
+
+def test_sweep_reruns_blown_up_fixed_step_cases_adaptively(tmp_path: Path):
+    """A fixed step far above the line's stability limit (1 s at N = 30) blows every case up; the
+    engine runs each again with the adaptive solver (tsit5), flags it in ``adaptive_rerun``, and
+    its metrics are those of a tsit5 run of the same case."""
+    from towjax.sweep import parse, run_sweep
+
+    text = """
+name = "rerun"
+[base]
+simulation.t_end_s = 30.0
+simulation.solver = "rk4"
+simulation.dt0_s = 1.0
+[[axes]]
+path = "towline.length_over_L2"
+values = [1.5, 2.5]
+[run]
+chunk_size = 2
+"""
+    summary = run_sweep(parse(text), tmp_path / "out", progress=False)
+    assert summary.status_counts == {"ok": 2}
+    df = read_cases(tmp_path / "out").sort_values("towline_length_over_L2")
+    assert df["adaptive_rerun"].tolist() == [True, True]
+    _, ref = run(case("towline.length_over_L2=2.5", t_end=30.0))
+    assert df["psi2_amplitude_deg"].iloc[1] == pytest.approx(np.degrees(ref["psi2_amplitude"]), rel=1e-12)

@@ -33,7 +33,6 @@ import tomllib
 from dataclasses import dataclass
 from typing import Any
 
-import equinox as eqx
 import jax
 import numpy as np
 
@@ -52,7 +51,10 @@ from towjax.params import (
 from towjax.physics.propeller import calibrate_pitch
 from towjax.systems import tug_towline_barge as ttb
 
+# one compiled call each instead of a dozen eager operations per case (a sweep builds every case)
 _straight_towing_speed = jax.jit(ttb.straight_towing_speed)
+_calibrate_pitch = jax.jit(calibrate_pitch)
+_initial_state = jax.jit(ttb.initial_state)
 
 HULL_KEYS = ("length", "breadth", "draft", "volume", "kzz_over_L", *DERIVATIVE_NAMES)
 
@@ -299,16 +301,19 @@ def build_system(config: dict[str, dict[str, Any]]) -> TowingSystem:
 
     pf = presets.propeller_fields()
     pf.update(config["propeller"])
-    prop = Propeller(
-        diameter=_a(pf["diameter"]), rpm=_a(pf["rpm"]), kt0=_a(pf["kt0"]), kt1=_a(pf["kt1"]),
-        kt2=_a(pf["kt2"]), pitch_factor=_a(1.0), wake_fraction=_a(pf["wake_fraction"]),
-        thrust_deduction=_a(pf["thrust_deduction"]), count=int(pf["count"]),
-    )  # fmt: skip
+
+    def propeller(pitch: np.ndarray) -> Propeller:
+        return Propeller(
+            diameter=_a(pf["diameter"]), rpm=_a(pf["rpm"]), kt0=_a(pf["kt0"]), kt1=_a(pf["kt1"]),
+            kt2=_a(pf["kt2"]), pitch_factor=pitch, wake_fraction=_a(pf["wake_fraction"]),
+            thrust_deduction=_a(pf["thrust_deduction"]), count=int(pf["count"]),
+        )  # fmt: skip
+
     if "pitch_factor" in config["propeller"]:
         pitch = _a(config["propeller"]["pitch_factor"])
-    else:
-        pitch = calibrate_pitch(prop, tug, rho, _a(knots(pf["design_speed_knots"])))
-    prop = eqx.tree_at(lambda p: p.pitch_factor, prop, pitch)
+    else:  # calibrate_pitch does not read the pitch it is given
+        pitch = np.asarray(_calibrate_pitch(propeller(_a(1.0)), tug, rho, _a(knots(pf["design_speed_knots"]))))
+    prop = propeller(pitch)
 
     rf = presets.rudder_fields()
     rf.update(config["rudder"])
@@ -354,10 +359,11 @@ def build_case(config: dict[str, Any] | None = None, overrides: list[str] | None
     system = build_system(cfg)
     ini = cfg["initial"]
     speed = _straight_towing_speed(system) if ini["speed_mps"] == "equilibrium" else _a(ini["speed_mps"])
-    y0 = ttb.initial_state(
+    y0 = _initial_state(
         system, speed, math.radians(ini["line_angle_deg"]), math.radians(ini["psi1_deg"]),
         math.radians(ini["psi2_deg"]),
     )  # fmt: skip
+    y0 = jax.tree.map(np.asarray, y0)
     s = cfg["simulation"]
     options = SimulationOptions(
         t_end=float(s["t_end_s"]), save_dt=float(s["save_dt_s"]), solver=s["solver"],

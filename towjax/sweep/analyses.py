@@ -61,6 +61,8 @@ METRIC_COLUMNS: dict[str, tuple[str, str, float, str | None]] = {
 }
 
 SOLVER_COLUMNS: dict[str, str] = {"num_steps": "-", "num_accepted_steps": "-", "num_rejected_steps": "-"}
+# True where a fixed-step case blew up and was run again adaptively (``_simulate_retry``)
+RERUN_COLUMN = ("adaptive_rerun", "bool")
 
 # inputs derived from the built case (what the presets and ratios became), the same for every
 # analysis of the tug-towline-barge system: column -> (unit, description)
@@ -110,6 +112,8 @@ class Analysis:
     - ``outputs`` column -> unit of the scalar columns ``finish`` returns besides ``status``;
     - ``bytes_per_case(config, timeseries)`` an upper estimate of one case's memory in a chunk;
     - ``check_settings(settings)`` problems of the extra ``[analysis]`` keys as (key, message);
+    - ``retry(raw, systems, y0s, window_starts, options, timeseries)``, optional: called by the
+      engine on a chunk's raw outputs (numpy, real cases only) to redo cases another way;
     - ``independent_cases``: each case's result depends on that case alone, also in how far the
       program runs (no loop that stops when the whole batch is done). Then, with several CPU
       devices, the engine runs ``batched`` on each device's share of the chunk separately
@@ -124,6 +128,7 @@ class Analysis:
     bytes_per_case: Callable[[Mapping[str, Any], Any], int]
     check_settings: Callable[[Mapping[str, Any]], list[tuple[str, str]]]
     independent_cases: bool = False
+    retry: Callable[..., dict[str, np.ndarray]] | None = None
 
 
 ANALYSES: dict[str, Analysis] = {}
@@ -161,6 +166,48 @@ def _simulate_batched(options: Any, settings: Mapping[str, Any], timeseries: tup
     return batch
 
 
+# a fixed-step case that blew up (status "nan": the step was above the stability limit of a
+# stiffened line, e.g. in a snatch load) is run again with this adaptive solver
+RERUN_SOLVER = "tsit5"
+
+
+def _simulate_retry(raw: dict[str, np.ndarray], systems: Any, y0s: Any, window_starts: np.ndarray, options: Any,
+                    timeseries: tuple[int, tuple[str, ...]] | None) -> dict[str, np.ndarray]:  # fmt: skip
+    """Rerun, one by one with ``RERUN_SOLVER`` (the scenario's rtol, atol, max_steps), the cases
+    of a fixed-step chunk whose run ended in NaN; ``adaptive_rerun`` True marks them."""
+    import dataclasses
+
+    import jax
+
+    from towjax.analysis.run import simulate_and_measure
+    from towjax.analysis.simulate import FIXED_STEP_SOLVERS, STATUS_NAN
+
+    raw["adaptive_rerun"] = np.zeros(len(raw["status"]), dtype=bool)
+    if options.solver not in FIXED_STEP_SOLVERS:
+        return raw
+    bad = np.flatnonzero(np.asarray(raw["status"]) == STATUS_NAN)
+    if bad.size == 0:
+        return raw
+    # the first step of the adaptive default (the fixed step may be far too large)
+    adaptive = dataclasses.replace(options, solver=RERUN_SOLVER, adaptive=True, dt0=type(options)().dt0)
+    for i in bad:
+        system, y0 = jax.tree.map(lambda x, i=i: x[i], (systems, y0s))
+        traj, metrics = jax.device_get(simulate_and_measure(system, y0, window_starts[i], adaptive))
+        for k in ("status", "num_steps", "num_accepted_steps", "num_rejected_steps"):
+            raw[k] = np.array(raw[k], copy=True)
+            raw[k][i] = getattr(traj, k)
+        for k, v in metrics.items():
+            raw[f"metric/{k}"] = np.array(raw[f"metric/{k}"], copy=True)
+            raw[f"metric/{k}"][i] = v
+        if timeseries is not None:
+            stride, channels = timeseries
+            for c in channels:
+                raw[f"channel/{c}"] = np.array(raw[f"channel/{c}"], copy=True)
+                raw[f"channel/{c}"][i] = np.asarray(traj.channels[c])[::stride]
+        raw["adaptive_rerun"][i] = True
+    return raw
+
+
 def _simulate_finish(raw: dict[str, np.ndarray], systems: Any) -> AnalysisOutput:
     from towjax.analysis.simulate import STATUS_NAMES, STATUS_OK
 
@@ -177,6 +224,7 @@ def _simulate_finish(raw: dict[str, np.ndarray], systems: Any) -> AnalysisOutput
         columns[col] = np.where(ok, v, np.nan)
     for col in SOLVER_COLUMNS:
         columns[col] = np.asarray(raw[col], dtype=np.int64)
+    columns[RERUN_COLUMN[0]] = np.asarray(raw.get(RERUN_COLUMN[0], np.zeros(len(codes), bool)), dtype=bool)
     timeseries = None
     if "ts" in raw:
         ts = np.asarray(raw["ts"])
@@ -213,11 +261,12 @@ register(
     Analysis(
         name="simulate",
         description="nonlinear time simulation (diffrax) and the Table 5 metrics of Fitriadhy & Yasukawa (2011)",
-        outputs={col: unit for col, (unit, *_) in METRIC_COLUMNS.items()} | SOLVER_COLUMNS,
+        outputs={col: unit for col, (unit, *_) in METRIC_COLUMNS.items()} | SOLVER_COLUMNS | dict([RERUN_COLUMN]),
         batched=_simulate_batched,
         finish=_simulate_finish,
         bytes_per_case=_simulate_bytes,
         check_settings=_no_settings,
         independent_cases=True,  # vmapped diffrax freezes a finished case; fixed steps are per case
+        retry=_simulate_retry,
     )
 )

@@ -236,11 +236,17 @@ def compute_chunk(prep: PreparedChunk) -> ChunkResult:
     t0 = time.perf_counter()
     out = exe(*args)
     raw = {k: np.asarray(v)[:n] for k, v in jax.device_get(out).items()}
-    run_s = time.perf_counter() - t0
     if "ts" in raw:
         raw["ts"] = raw["ts"][0]
     systems = jax.tree.map(lambda x: x[:n], prep.systems)
     y0s = jax.tree.map(lambda x: x[:n], prep.y0s)
+    if analysis.retry is not None:
+        ts = None
+        if task.timeseries_channels is not None:
+            every = task.timeseries_every_s
+            ts = (1 if every is None else int(round(every / prep.options.save_dt)), tuple(task.timeseries_channels))
+        raw = analysis.retry(raw, systems, y0s, prep.window_starts[:n], prep.options, ts)
+    run_s = time.perf_counter() - t0
     output = analysis.finish(raw, systems)
     derived = derived_inputs(systems, y0s)
     if not prep.valid.all():
