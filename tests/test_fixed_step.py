@@ -190,11 +190,13 @@ name = "devices"
 [base]
 towline.nodes = 8
 simulation.t_end_s = 30.0
-simulation.solver = "rk4"
 simulation.dt0_s = 0.1
 [[axes]]
 path = "towline.length_over_L2"
-values = [1.0, 1.5, 2.0, 2.5, 3.0]
+values = [1.0, 2.0, 3.0]
+[[axes]]
+path = "simulation.solver"
+values = ["rk4", "tsit5"]
 [run]
 chunk_size = 3
 """
@@ -202,21 +204,22 @@ chunk_size = 3
 
 def test_sweep_split_over_two_cpu_devices_equals_one_device(tmp_path: Path):
     """The CLI gives XLA one device per core and the engine splits each chunk over them (a chunk
-    of 3 is padded to 4); the results equal a one-device run of the same sweep."""
+    of 3 is padded to 4), for the fixed-step and the vmapped diffrax paths; the results equal a
+    one-device run of the same sweep (this process has one device) to rounding."""
+    from towjax.sweep import parse, run_sweep
+
     spec = tmp_path / "devices.toml"
     spec.write_text(SWEEP)
-    frames = {}
-    for n in (1, 2):
-        env = dict(os.environ, TOWJAX_CPU_DEVICES=str(n))
-        env.pop("XLA_FLAGS", None)
-        out = tmp_path / f"out{n}"
-        proc = subprocess.run([sys.executable, "-m", "towjax.cli", "sweep", str(spec), "-o", str(out), "--quiet"],
-                              env=env, capture_output=True, text=True, timeout=600)  # fmt: skip
-        assert proc.returncode == 0, proc.stderr[-2000:]
-        frames[n] = read_cases(out).sort_values("case_id").reset_index(drop=True)
-    assert (frames[2]["status"] == "ok").all()
+    run_sweep(parse(SWEEP), tmp_path / "out1", progress=False)
+    env = dict(os.environ, TOWJAX_CPU_DEVICES="2")
+    env.pop("XLA_FLAGS", None)
+    proc = subprocess.run([sys.executable, "-m", "towjax.cli", "sweep", str(spec), "-o", str(tmp_path / "out2"),
+                           "--quiet"], env=env, capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    frames = {n: read_cases(tmp_path / f"out{n}").sort_values("case_id").reset_index(drop=True) for n in (1, 2)}
+    assert (frames[2]["status"] == "ok").all() and len(frames[2]) == 6
     for col in ("psi2_amplitude_deg", "u1_mean_mps", "tension_tug_peak_kN", "Y2_amplitude_m"):
-        np.testing.assert_allclose(frames[2][col], frames[1][col], rtol=1e-12, err_msg=col)
+        np.testing.assert_allclose(frames[2][col], frames[1][col], rtol=1e-10, err_msg=col)
 
 
 def test_cpu_devices_left_alone_once_jax_has_started(monkeypatch: pytest.MonkeyPatch):
@@ -228,31 +231,45 @@ def test_cpu_devices_left_alone_once_jax_has_started(monkeypatch: pytest.MonkeyP
     assert json.dumps(len(jax.devices())) == "1"
 
 
-def test_tuner_forward_mode_gradient_equals_reverse_mode_and_finite_differences():
-    """The tuner differentiates fixed-step runs in forward mode (two tangents); the gradient
-    through the fixed-step loop equals reverse mode's (jax.checkpoint per save interval) to
-    rounding (same program, 1e-9 relative) and a central difference in theta_1 (h = 1e-4,
-    truncation ~1e-8 relative; observed 6e-9 at 650 s) to 1e-5."""
+def _tuner_loss():
     from towjax.analysis import tune
 
     c = case(COARSE, t_end=30.0, **RK4)
     bounds, weights = tune.GainBounds(), tune.ObjectiveWeights()
     assert tune.gradient_mode(tune.TuneOptions(), c.options) == "forward"
-    theta = tune.theta_from_gains(4.0, 8.0, bounds)
 
     def loss(t):
         return tune._loss_theta(t, c.system, c.initial_state, c.window_start, c.options, weights, bounds)
 
-    (J_f, st_f), g_f = tune.value_and_gradient(loss, theta, "forward")
-    (J_r, st_r), g_r = tune.value_and_gradient(loss, theta, "reverse")
-    assert int(st_f) == int(st_r) == STATUS_OK
-    assert float(J_f) == pytest.approx(float(J_r), rel=1e-12)
-    np.testing.assert_allclose(g_f, g_r, rtol=1e-9)
+    return loss, tune.theta_from_gains(4.0, 8.0, bounds)
+
+
+def test_tuner_forward_mode_gradient_matches_finite_differences():
+    """The tuner differentiates fixed-step runs in forward mode (two tangents): against a
+    central difference in theta_1 (h = 1e-4, truncation ~1e-8 relative) to 1e-5."""
+    from towjax.analysis import tune
+
+    loss, theta = _tuner_loss()
+    (J, status), g = tune.value_and_gradient(loss, theta, "forward")
+    assert int(status) == STATUS_OK and np.isfinite(float(J))
     h = jnp.array([1e-4, 0.0])
     fd = (loss(theta + h)[0] - loss(theta - h)[0]) / 2e-4
-    assert float(g_f[0]) == pytest.approx(float(fd), rel=1e-5)
+    assert float(g[0]) == pytest.approx(float(fd), rel=1e-5)
     with pytest.raises(ValueError, match="tune.gradient"):
-        tune.gradient_mode(tune.TuneOptions(gradient="sideways"), c.options)
+        tune.gradient_mode(tune.TuneOptions(gradient="sideways"), case(COARSE, **RK4).options)
+
+
+@pytest.mark.slow
+def test_tuner_forward_mode_gradient_equals_reverse_mode():
+    """Reverse mode through the fixed-step loop (jax.checkpoint per save interval) gives the
+    forward-mode gradient to rounding (the same program, 1e-9 relative)."""
+    from towjax.analysis import tune
+
+    loss, theta = _tuner_loss()
+    (J_f, _), g_f = tune.value_and_gradient(loss, theta, "forward")
+    (J_r, _), g_r = tune.value_and_gradient(loss, theta, "reverse")
+    assert float(J_f) == pytest.approx(float(J_r), rel=1e-12)
+    np.testing.assert_allclose(g_f, g_r, rtol=1e-9)
 
 
 def test_sweep_reruns_blown_up_fixed_step_cases_adaptively(tmp_path: Path):

@@ -23,6 +23,12 @@ def fast_case(*overrides):
     return case(*FAST, *overrides, **OPTS)
 
 
+def fast_rk4_case(*overrides):
+    """``fast_case`` on the fixed-step RK4 path, whose tuner takes forward-mode gradients (its
+    compile is about half of reverse mode's through diffrax, which ``fast_case`` keeps testing)."""
+    return case(*FAST, *overrides, **dict(OPTS, solver="rk4"))
+
+
 _OPTIONS = fast_case().options  # the static simulation options shared by every fast case
 
 
@@ -51,7 +57,7 @@ def test_objective_gradient_matches_central_differences(G1, G2, lp):
 
 
 def test_tuning_lowers_objective_confirmed_by_forward_run():
-    c = fast_case()
+    c = fast_rk4_case()
     s, y = stack([c])
     r = T.tune_per_case(s, y, c.window_start, c.options, np.array([5.0]), np.array([10.0]),
                         options=TUNE)  # fmt: skip
@@ -72,7 +78,7 @@ def test_tuning_lowers_objective_confirmed_by_forward_run():
 
 
 def test_per_case_batch_equals_tuning_each_alone():
-    cases = [fast_case("towline.length_over_L2=1.5"), fast_case("tow_points.barge_over_L2=0.3")]
+    cases = [fast_rk4_case("towline.length_over_L2=1.5"), fast_rk4_case("tow_points.barge_over_L2=0.3")]
     s, y = stack(cases)
     opts = TUNE
     batch = T.tune_per_case(s, y, cases[0].window_start, cases[0].options, np.array([5.0, 3.0]), np.array([10.0, 6.0]),
@@ -87,8 +93,8 @@ def test_per_case_batch_equals_tuning_each_alone():
 
 
 def test_divergent_case_reported_and_others_unaffected():
-    good = fast_case()
-    bad = fast_case("propeller.rpm=30000", "propeller.pitch_factor=0.45")
+    good = fast_rk4_case()
+    bad = fast_rk4_case("propeller.rpm=30000", "propeller.pitch_factor=0.45")
     s, y = stack([good, bad])
     opts = TUNE
     r = T.tune_per_case(s, y, good.window_start, good.options, np.array([5.0, 5.0]), np.array([10.0, 10.0]),
@@ -127,6 +133,8 @@ name = "tune_cli"
 [base]
 towline.nodes = 6
 simulation.t_end_s = 30.0
+simulation.solver = "rk4"
+simulation.dt0_s = 0.1
 [[axes]]
 path = "towline.length_over_L2"
 values = [1.5, 2.5]

@@ -210,7 +210,11 @@ def _compiled(prep: PreparedChunk, args: tuple[Any, ...]) -> tuple[Any, float, b
 
             cases = PartitionSpec("cases")
             mesh = Mesh(np.array(jax.devices()), ("cases",))
-            batched = jax.shard_map(batched, mesh=mesh, in_specs=(cases, cases, cases), out_specs=cases)
+            # check_vma off: diffrax starts its loops from constants that shard_map would type as
+            # replicated; the cases are independent (``independent_cases``), so nothing mixes them
+            batched = jax.shard_map(
+                batched, mesh=mesh, in_specs=(cases, cases, cases), out_specs=cases, check_vma=False
+            )
         exe = jax.jit(batched).lower(*args).compile()
         _COMPILED[key] = exe
         return exe, time.perf_counter() - t0, True
