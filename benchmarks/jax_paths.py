@@ -27,6 +27,7 @@ import jax.numpy as jnp
 import legacy_rhs
 import numpy as np
 
+from towjax.analysis import fixed_step
 from towjax.analysis.fixed_step import simulate_fixed_and_measure_batch
 from towjax.analysis.metrics import towing_metrics
 from towjax.scenario import SimulationOptions
@@ -50,21 +51,9 @@ def stack_trees(trees: list) -> Any:
 
 
 def rk4_step(system: Any, y: Any, dt: float, legacy: bool = False) -> Any:
-    """One classical RK4 step of ``ttb.vector_field`` (dt [s], a Python float: dtype of y kept);
-    ``legacy``: of ``legacy_rhs.vector_field``."""
-    vf = legacy_rhs.vector_field if legacy else ttb.vector_field
-
-    def f(state):
-        return vf(0.0, state, system)
-
-    def axpy(a, x, b):
-        return jax.tree.map(lambda u, v: u + b * v, a, x)
-
-    k1 = f(y)
-    k2 = f(axpy(y, k1, 0.5 * dt))
-    k3 = f(axpy(y, k2, 0.5 * dt))
-    k4 = f(axpy(y, k3, dt))
-    return jax.tree.map(lambda u, a, b, c, d: u + (dt / 6.0) * (a + 2.0 * b + 2.0 * c + d), y, k1, k2, k3, k4)
+    """One RK4 step (``towjax.analysis.fixed_step.rk4_step``) of ``ttb.vector_field``, or of
+    ``legacy_rhs.vector_field`` with ``legacy``; dt [s] a Python float (dtype of y kept)."""
+    return fixed_step.rk4_step(legacy_rhs.vector_field if legacy else ttb.vector_field, system, y, dt)
 
 
 def simulate_rk4(
@@ -224,7 +213,7 @@ def count_ops(fn: Callable, *args) -> dict[str, Any]:
     ``sqrt``, each transcendental by name, ``compare`` (abs, max, min, select, ...), ``moves``
     (slices, concatenations: no arithmetic). ``tridiagonal_solve`` of n rows counts as
     Thomas' algorithm, 6n add/mul and 2n div. A scan's body counts once per trip (its length),
-    a while loop's once (towjax's are one-trip fusion barriers, ``numerics.materialize``); loops
+    a while loop's once (towjax's are one-trip fusion barriers, ``numerics.sincos_stored``); loops
     are listed in ``loops``, unknown primitives in ``unknown``.
     """
     closed = jax.make_jaxpr(fn)(*args)

@@ -17,7 +17,7 @@ from conftest import case, run, run_batch, stack
 
 from towjax.analysis.fixed_step import cases_last, simulate_fixed
 from towjax.analysis.simulate import STATUS_DIVERGED, STATUS_NAN, STATUS_OK
-from towjax.physics.numerics import materialize, prefix_sum, sincos, solve_symmetric_tridiagonal
+from towjax.physics.numerics import prefix_sum, sincos, sincos_stored, solve_symmetric_tridiagonal
 from towjax.scenario import ScenarioError, build_case
 from towjax.sweep import read_cases
 from towjax.systems import tug_towline_barge as ttb
@@ -75,25 +75,20 @@ def test_tridiagonal_solver_against_a_dense_solve():
         np.testing.assert_allclose(x[:, b], np.linalg.solve(A, rhs[:, b]), rtol=1e-12, atol=1e-12)
 
 
-def test_materialize_keeps_value_and_derivative():
-    def fn(a, b):
-        return jnp.sin(a) * b, jnp.cos(a)
-
+def test_stored_sincos_keeps_value_and_derivative():
+    """The fusion barrier changes nothing but where XLA computes: values equal sincos, gradients
+    (reverse mode through the custom JVP) equal the analytic ones, and it works under vmap."""
     a, b = jnp.linspace(0.1, 1.0, 7), jnp.full((7,), 2.0)
-    for u, v in zip(materialize(fn, a, b), fn(a, b), strict=True):
+    ((s, c), (s2, c2)) = sincos_stored(a, b)
+    for u, v in zip((s, c, s2, c2), (*sincos(a), *sincos(b)), strict=True):
         np.testing.assert_allclose(u, v, rtol=1e-15)
 
     def loss(f):
-        return lambda a: jnp.sum(f(a, b)[0] ** 2 + f(a, b)[1])
+        return lambda a: jnp.sum(f(a)[0] ** 2 + f(a)[1])
 
-    np.testing.assert_allclose(jax.grad(loss(lambda a, b: materialize(fn, a, b)))(a), jax.grad(loss(fn))(a), rtol=1e-13)
-    vm = jax.vmap(lambda a: materialize(fn, a, b[0]))(a)  # under vmap too
-    np.testing.assert_allclose(vm[0], np.sin(a) * 2.0, rtol=1e-15)
-
-
-# ----------------------------------------------------------------------------------------
-# the right-hand side on a batch with the case axis last
-# ----------------------------------------------------------------------------------------
+    np.testing.assert_allclose(jax.grad(loss(lambda a: sincos_stored(a)[0]))(a), jax.grad(loss(sincos))(a), rtol=1e-13)
+    vm = jax.vmap(lambda x: sincos_stored(x)[0][0])(a)  # under vmap too
+    np.testing.assert_allclose(vm, np.sin(a), rtol=1e-15)
 
 
 def test_accelerations_broadcast_over_a_case_last_batch():
@@ -216,6 +211,8 @@ def test_sweep_split_over_two_cpu_devices_equals_one_device(tmp_path: Path):
     proc = subprocess.run([sys.executable, "-m", "towjax.cli", "sweep", str(spec), "-o", str(tmp_path / "out2"),
                            "--quiet"], env=env, capture_output=True, text=True, timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = json.loads((tmp_path / "out2" / "summary.json").read_text())
+    assert summary["backend"] == "in-process (each chunk split over 2 CPU devices)"  # it really split
     frames = {n: read_cases(tmp_path / f"out{n}").sort_values("case_id").reset_index(drop=True) for n in (1, 2)}
     assert (frames[2]["status"] == "ok").all() and len(frames[2]) == 6
     for col in ("psi2_amplitude_deg", "u1_mean_mps", "tension_tug_peak_kN", "Y2_amplitude_m"):
@@ -228,7 +225,7 @@ def test_cpu_devices_left_alone_once_jax_has_started(monkeypatch: pytest.MonkeyP
     jnp.zeros(1).block_until_ready()  # the backend is running in this process
     monkeypatch.setenv("TOWJAX_CPU_DEVICES", "2")
     assert use_cpu_devices() == 1
-    assert json.dumps(len(jax.devices())) == "1"
+    assert len(jax.devices()) == 1
 
 
 def _tuner_loss():

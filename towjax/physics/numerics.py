@@ -10,14 +10,13 @@ every fused loop that reads it. Hence:
   loop body is a fusion boundary), not ``jnp.cumsum`` (XLA's reduce-window, O(n^2)) or LAPACK's
   gtsv (a separate call per case); unrolled Python loops were slower still (each unrolled row
   recomputed the rows before it);
-- ``materialize`` evaluates a function once and stores its result, for values such as the
-  trigonometric functions of the segment angles that many fused loops read.
+- ``sincos_stored`` evaluates the sines and cosines of the segment angles, which many fused
+  loops read, once and stores them (``_evaluate_once``, a fusion barrier).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import partial
 from typing import Any
 
 import jax
@@ -82,22 +81,6 @@ def _evaluate_once(fn: Callable[..., Any], *args: Array) -> Any:
     return jax.lax.while_loop(lambda carry: carry[0] < 1, body, (start, init))[1]
 
 
-@partial(jax.custom_jvp, nondiff_argnums=(0,))
-def materialize(fn: Callable[..., Any], *args: Array) -> Any:
-    """``fn(*args)`` (floating arrays in, a pytree of arrays out), computed once and stored.
-
-    A fusion barrier: XLA computes the result in its own loop and every consumer reads it,
-    instead of re-evaluating ``fn`` inside each consumer's fused loop. Differentiable (the
-    derivative is ``fn``'s own), and works under ``jit`` and ``vmap``.
-    """
-    return _evaluate_once(fn, *args)
-
-
-@materialize.defjvp
-def _materialize_jvp(fn: Callable[..., Any], primals: tuple, tangents: tuple) -> tuple[Any, Any]:
-    return _evaluate_once(fn, *primals), jax.jvp(fn, primals, tangents)[1]
-
-
 # sin and cos of |r| <= pi/4 as odd / even polynomials: the minimax coefficients of fdlibm's
 # __kernel_sin and __kernel_cos (Sun Microsystems, freely redistributable), error below 1 ulp
 _SIN = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
@@ -146,10 +129,11 @@ def _sincos_jvp(primals: tuple[Array], tangents: tuple[Array]) -> tuple[tuple[Ar
 
 @jax.custom_jvp
 def sincos_stored(*angles: Array) -> tuple[tuple[Array, Array], ...]:
-    """((sin a, cos a) for each of ``angles``), evaluated once and stored (``materialize``), with a
-    derivative (cos a da, -sin a da) that reads the stored values too: a generic ``materialize``
-    differentiates ``fn`` again, and XLA then recomputes the sines inside every fused loop of
-    the derivative code."""
+    """((sin a, cos a) for each of ``angles``), evaluated once and stored (``_evaluate_once``: XLA
+    computes them in their own loop and every consumer reads them, instead of re-evaluating them
+    inside each consumer's fused loop), with a derivative (cos a da, -sin a da) that reads the
+    stored values too (differentiating the polynomials again would bring the recomputation back
+    into the derivative code). Works under ``jit``, ``vmap``, ``jvp`` and ``grad``."""
     return _evaluate_once(lambda *a: tuple(sincos(x) for x in a), *angles)
 
 

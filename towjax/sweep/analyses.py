@@ -190,19 +190,17 @@ def _simulate_retry(raw: dict[str, np.ndarray], systems: Any, y0s: Any, window_s
         return raw
     # the first step of the adaptive default (the fixed step may be far too large)
     adaptive = dataclasses.replace(options, solver=RERUN_SOLVER, adaptive=True, dt0=type(options)().dt0)
+    raw = {k: np.array(v, copy=True) for k, v in raw.items()}  # the caller's arrays stay as they were
     for i in bad:
         system, y0 = jax.tree.map(lambda x, i=i: x[i], (systems, y0s))
         traj, metrics = jax.device_get(simulate_and_measure(system, y0, window_starts[i], adaptive))
         for k in ("status", "num_steps", "num_accepted_steps", "num_rejected_steps"):
-            raw[k] = np.array(raw[k], copy=True)
             raw[k][i] = getattr(traj, k)
         for k, v in metrics.items():
-            raw[f"metric/{k}"] = np.array(raw[f"metric/{k}"], copy=True)
             raw[f"metric/{k}"][i] = v
         if timeseries is not None:
             stride, channels = timeseries
             for c in channels:
-                raw[f"channel/{c}"] = np.array(raw[f"channel/{c}"], copy=True)
                 raw[f"channel/{c}"][i] = np.asarray(traj.channels[c])[::stride]
         raw["adaptive_rerun"][i] = True
     return raw

@@ -164,18 +164,33 @@ def _place(systems: Any, y0s: Any, window_starts: np.ndarray) -> tuple[Any, ...]
     last case and split along the case axis, so each device runs its share of the chunk in
     parallel (benchmarks/suite.py measures the gain); with one device, as they are."""
     import jax
-    from jax.sharding import Mesh, NamedSharding, PartitionSpec
+    from jax.sharding import NamedSharding, PartitionSpec
 
-    devices = jax.devices()
     args = (systems, y0s, window_starts)
-    if len(devices) < 2:
+    mesh = _cases_mesh()
+    if mesh is None:
         return args
-    n = len(window_starts)
-    pad = -n % len(devices)
+    pad = -len(window_starts) % mesh.size
     if pad:
         args = jax.tree.map(lambda x: np.concatenate([x, np.repeat(x[-1:], pad, axis=0)]), args)
-    sharding = NamedSharding(Mesh(np.array(devices), ("cases",)), PartitionSpec("cases"))
-    return jax.device_put(args, sharding)
+    return jax.device_put(args, NamedSharding(mesh, PartitionSpec("cases")))
+
+
+def _cases_mesh() -> Any:
+    """A one-axis ("cases") mesh over this process's devices, or None with a single device."""
+    import jax
+    from jax.sharding import Mesh
+
+    devices = jax.devices()
+    return Mesh(np.array(devices), ("cases",)) if len(devices) > 1 else None
+
+
+def _timeseries(task: ChunkTask, options: Any) -> tuple[int, tuple[str, ...]] | None:
+    """(stride in saved samples, channels) of the time series the task keeps, or None."""
+    if task.timeseries_channels is None:
+        return None
+    every = task.timeseries_every_s
+    return (1 if every is None else int(round(every / options.save_dt)), tuple(task.timeseries_channels))
 
 
 def _compiled(prep: PreparedChunk, args: tuple[Any, ...]) -> tuple[Any, float, bool]:
@@ -185,11 +200,7 @@ def _compiled(prep: PreparedChunk, args: tuple[Any, ...]) -> tuple[Any, float, b
 
     task = prep.task
     analysis = ANALYSES[task.analysis]
-    ts = None
-    if task.timeseries_channels is not None:
-        every = task.timeseries_every_s
-        stride = 1 if every is None else int(round(every / prep.options.save_dt))
-        ts = (stride, tuple(task.timeseries_channels))
+    ts = _timeseries(task, prep.options)
     leaves = jax.tree.leaves(args)
     key = (
         task.analysis,
@@ -205,11 +216,11 @@ def _compiled(prep: PreparedChunk, args: tuple[Any, ...]) -> tuple[Any, float, b
             return _COMPILED[key], 0.0, False
         t0 = time.perf_counter()
         batched = analysis.batched(prep.options, task.settings, ts)
-        if len(jax.devices()) > 1 and analysis.independent_cases:
-            from jax.sharding import Mesh, PartitionSpec
+        mesh = _cases_mesh()
+        if mesh is not None and analysis.independent_cases:
+            from jax.sharding import PartitionSpec
 
             cases = PartitionSpec("cases")
-            mesh = Mesh(np.array(jax.devices()), ("cases",))
             # check_vma off: diffrax starts its loops from constants that shard_map would type as
             # replicated; the cases are independent (``independent_cases``), so nothing mixes them
             batched = jax.shard_map(
@@ -245,11 +256,7 @@ def compute_chunk(prep: PreparedChunk) -> ChunkResult:
     systems = jax.tree.map(lambda x: x[:n], prep.systems)
     y0s = jax.tree.map(lambda x: x[:n], prep.y0s)
     if analysis.retry is not None:
-        ts = None
-        if task.timeseries_channels is not None:
-            every = task.timeseries_every_s
-            ts = (1 if every is None else int(round(every / prep.options.save_dt)), tuple(task.timeseries_channels))
-        raw = analysis.retry(raw, systems, y0s, prep.window_starts[:n], prep.options, ts)
+        raw = analysis.retry(raw, systems, y0s, prep.window_starts[:n], prep.options, _timeseries(task, prep.options))
     run_s = time.perf_counter() - t0
     output = analysis.finish(raw, systems)
     derived = derived_inputs(systems, y0s)
@@ -530,7 +537,8 @@ def run_sweep(
     n_done_cases = sum(len(by_index[i].case_indices) for i in done)
 
     own_client = None
-    backend = "in-process"
+    mesh = _cases_mesh()
+    backend = "in-process" if mesh is None else f"in-process (each chunk split over {mesh.size} CPU devices)"
     if client is None and (scheduler or workers) and tasks:
         own_client = _connect(scheduler, workers)
         client = own_client

@@ -37,16 +37,14 @@ from jax import Array
 from towjax.params import TowingSystem
 from towjax.physics.controllers import autopilot_command, steering_rate
 from towjax.physics.hull_mmg import hull_forces, munk_correction
-from towjax.physics.numerics import prefix_sum, sincos_stored, solve_symmetric_tridiagonal
+from towjax.physics.numerics import prefix_sum, sincos, sincos_stored, solve_symmetric_tridiagonal
 from towjax.physics.propeller import propeller_surge_force
 from towjax.physics.rudder import rudder_forces
 from towjax.physics.towline_lumped_mass import (
     node_drag,
-    node_frame_velocities,
     node_inertias,
     node_mass,
     node_positions,
-    node_velocities,
     segment_length,
 )
 
@@ -86,27 +84,32 @@ def positions(system: TowingSystem, q: Array) -> dict[str, Array]:
     return {"X1": X1, "Y1": Y1, "X0": X0, "Y0": Y0, "X_nodes": Xn, "Y_nodes": Yn, "X2": X2, "Y2": Y2}
 
 
+def _velocities(system: TowingSystem, q_dot: Array, trig: tuple[tuple[Array, Array], ...]) -> tuple[Array, ...]:
+    """(u1, v1, u2, v2, U_C (N,), V_C (N,)) [m/s] from the rates and ``trig`` = ((sin, cos) of
+    theta (N + 1,), of psi1, of psi2): eq. (1) differentiated, in the ships' and segments' frames."""
+    N = system.towline.n_nodes
+    (st, ct), (s1, c1), (s2, c2) = trig
+    Xd1, Yd1, r1, theta_dot, r2 = _split(system, q_dot)
+    u1, v1 = Xd1 * c1 + Yd1 * s1, -Xd1 * s1 + Yd1 * c1
+    lT, lB, ls = system.tow_point_tug, system.tow_point_barge, segment_length(system.towline)
+    sum_s, sum_c = prefix_sum((st * theta_dot, ct * theta_dot))
+    Xd = Xd1 - lT * s1 * r1 + ls * sum_s  # nodes 1..N+1
+    Yd = Yd1 + lT * c1 * r1 - ls * sum_c
+    ce, se = ct[:N], st[:N]  # node i's own segment
+    U_C, V_C = Xd[:N] * ce + Yd[:N] * se, -Xd[:N] * se + Yd[:N] * ce
+    Xd2, Yd2 = Xd[N] + lB * s2 * r2, Yd[N] - lB * c2 * r2
+    return u1, v1, Xd2 * c2 + Yd2 * s2, -Xd2 * s2 + Yd2 * c2, U_C, V_C
+
+
 def quasi_velocities(system: TowingSystem, q: Array, q_dot: Array) -> Array:
     """w = J(q) q_dot, shape (6 + 2N,): [u1, v1, r1, u2, v2, r2, U_C (N,), V_C (N,)] [m/s, rad/s].
 
     Ship-frame surge and sway velocities of each CG and yaw rates; axial and normal velocities of
     the towline nodes in their segments' frames. Linear in ``q_dot``.
     """
-    N = system.towline.n_nodes
     _, _, psi1, theta, psi2 = _split(system, q)
-    Xd1, Yd1, r1, theta_dot, r2 = _split(system, q_dot)
-    c1, s1 = jnp.cos(psi1), jnp.sin(psi1)
-    u1 = Xd1 * c1 + Yd1 * s1
-    v1 = -Xd1 * s1 + Yd1 * c1
-    lT = system.tow_point_tug
-    Xd, Yd = node_velocities(system.towline, Xd1 - lT * s1 * r1, Yd1 + lT * c1 * r1, theta, theta_dot)
-    U_C, V_C = node_frame_velocities(Xd[:N], Yd[:N], theta[:N])
-    c2, s2 = jnp.cos(psi2), jnp.sin(psi2)
-    lB = system.tow_point_barge
-    Xd2 = Xd[N] + lB * s2 * r2
-    Yd2 = Yd[N] - lB * c2 * r2
-    u2 = Xd2 * c2 + Yd2 * s2
-    v2 = -Xd2 * s2 + Yd2 * c2
+    u1, v1, u2, v2, U_C, V_C = _velocities(system, q_dot, (sincos(theta), sincos(psi1), sincos(psi2)))
+    r1, r2 = q_dot[2], q_dot[-1]
     return jnp.concatenate([jnp.stack([u1, v1, r1, u2, v2, r2]), U_C, V_C])
 
 
@@ -226,19 +229,12 @@ def accelerations(system: TowingSystem, state: TowState) -> tuple[Array, Array]:
     inv_m = 1.0 / m
     c = line.kF / (1.0 + line.kF)  # M_i^-1 = (I - c n n^T) / m
 
-    # kinematics (eq. (1) differentiated): ship-frame and segment-frame velocities
-    # e_j = (ct, st), n_j = (-st, ct); each sine and cosine is evaluated once and stored (XLA
-    # would otherwise recompute them inside every fused loop that reads them)
-    (st, ct), (s1, c1), (s2, c2) = sincos_stored(theta, psi1, psi2)
-    Xd1, Yd1 = qd[0], qd[1]
-    u1, v1 = Xd1 * c1 + Yd1 * s1, -Xd1 * s1 + Yd1 * c1
-    sum_s, sum_c = prefix_sum((st * theta_dot, ct * theta_dot))
-    Xd = Xd1 - lT * s1 * r1 + ls * sum_s  # nodes 1..N+1
-    Yd = Yd1 + lT * c1 * r1 - ls * sum_c
+    # kinematics: e_j = (ct, st), n_j = (-st, ct); each sine and cosine is evaluated once and
+    # stored (XLA would otherwise recompute them inside every fused loop that reads them)
+    trig = sincos_stored(theta, psi1, psi2)
+    (st, ct), (s1, c1), (s2, c2) = trig
+    u1, v1, u2, v2, U_C, V_C = _velocities(system, qd, trig)
     ce, se = ct[:N], st[:N]  # node i's own segment
-    U_C, V_C = Xd[:N] * ce + Yd[:N] * se, -Xd[:N] * se + Yd[:N] * ce
-    Xd2, Yd2 = Xd[N] + lB * s2 * r2, Yd[N] - lB * c2 * r2
-    u2, v2 = Xd2 * c2 + Yd2 * s2, -Xd2 * s2 + Yd2 * c2
 
     if system.hydrodynamics:
         f1 = tug_hydrodynamic_forces(system, jnp.stack([u1, v1, r1]), state.rudder_angle)
