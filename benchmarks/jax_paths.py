@@ -29,9 +29,9 @@ import numpy as np
 
 from towjax.analysis import fixed_step
 from towjax.analysis.fixed_step import simulate_fixed_and_measure_batch
-from towjax.analysis.metrics import towing_metrics
 from towjax.scenario import SimulationOptions
 from towjax.systems import tug_towline_barge as ttb
+from towjax.systems.tug_towline_barge.metrics import towing_metrics
 
 
 def cast_tree(tree: Any, dtype) -> Any:
@@ -53,7 +53,7 @@ def stack_trees(trees: list) -> Any:
 def rk4_step(system: Any, y: Any, dt: float, legacy: bool = False) -> Any:
     """One RK4 step (``towjax.analysis.fixed_step.rk4_step``) of ``ttb.vector_field``, or of
     ``legacy_rhs.vector_field`` with ``legacy``; dt [s] a Python float (dtype of y kept)."""
-    return fixed_step.rk4_step(legacy_rhs.vector_field if legacy else ttb.vector_field, system, y, dt)
+    return fixed_step.rk4_step(legacy_rhs.vector_field if legacy else ttb.vector_field, system, 0.0, y, dt)
 
 
 def simulate_rk4(

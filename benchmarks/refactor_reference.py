@@ -24,7 +24,10 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from towjax.analysis import stability as st  # noqa: E402
+try:  # after the refactor the eq. (50) analysis lives with its system
+    from towjax.systems.tug_towline_barge import linear as st  # noqa: E402
+except ImportError:  # before it (commit 503b553)
+    from towjax.analysis import stability as st  # noqa: E402
 from towjax.analysis import tune as T  # noqa: E402
 from towjax.analysis.run import simulate_and_measure_batch  # noqa: E402
 from towjax.scenario import build_case  # noqa: E402

@@ -107,7 +107,7 @@ def test_display_metrics_units():
 
 
 def test_columns_cover_all_channels():
-    from towjax.analysis.metrics import METRIC_UNITS
+    from towjax.systems.tug_towline_barge.metrics import METRIC_UNITS
 
     assert ["t_s", *COLUMNS] == EXPECTED_COLUMNS
     assert set(METRIC_UNITS) == {

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from conftest import case, run, run_batch
 
-from towjax.analysis.metrics import towing_metrics
 from towjax.analysis.run import simulate_and_measure
 from towjax.analysis.simulate import STATUS_DIVERGED, STATUS_MAX_STEPS, STATUS_OK, simulate
+from towjax.systems.tug_towline_barge.metrics import towing_metrics
 
 SHORT = {"t_end": 100.0, "save_dt": 2.0}
 COARSE = "towline.nodes=10"  # these tests are about the machinery, not the line's resolution

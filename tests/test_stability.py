@@ -1,4 +1,4 @@
-"""Linear course stability (section 3 and 6 of Fitriadhy & Yasukawa 2011): towjax.analysis.stability.
+"""Linear course stability (section 3 and 6 of Fitriadhy & Yasukawa 2011): towjax.systems.tug_towline_barge.linear.
 
 Reference numbers are copied here from the paper's Table 2 (the tests never read ../shared):
 2B: Y'v = -0.4027, N'v = -0.1160 (N'v/Y'v = 0.2881); 2Bs: Y'v = -0.4373, N'v = -0.0491
@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 from conftest import case
 
-from towjax.analysis import stability as st
 from towjax.analysis.simulate import simulate
 from towjax.systems import tug_towline_barge as ttb
+from towjax.systems.tug_towline_barge import linear as st
 
 NV_OVER_YV = {"2B": 0.1160 / 0.4027, "2Bs": 0.0491 / 0.4373}  # 0.2881, 0.1123 (Table 2)
 TUG_NV_OVER_YV = 0.0698 / 0.3579  # 0.1950 (Table 2)

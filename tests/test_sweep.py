@@ -24,8 +24,12 @@ import pytest
 
 from towjax import cli
 from towjax.sweep import SweepError, parse, read_cases, read_metadata, read_timeseries, run_sweep
-from towjax.sweep.analyses import CHANNEL_COLUMNS, METRIC_COLUMNS
+from towjax.sweep.analyses import channel_columns
 from towjax.sweep.cases import build_table, case_id, plan_chunks
+from towjax.systems.tug_towline_barge import TowingSystem
+
+CHANNEL_COLUMNS = channel_columns(TowingSystem)
+METRIC_COLUMNS = TowingSystem.metric_columns
 
 REPO = Path(__file__).resolve().parents[1]
 

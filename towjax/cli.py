@@ -20,8 +20,8 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from towjax.sweep.analyses import CHANNEL_COLUMNS
 from towjax.sweep.store import _json_safe
+from towjax.systems.tug_towline_barge.tables import CHANNELS as _CHANNELS
 
 EXIT_OK = 0
 EXIT_IO = 1
@@ -30,7 +30,7 @@ EXIT_NOT_OK = 3
 
 # parquet column -> (channel, factor from SI/radians, unit); the column name ends with its unit.
 # One table for the simulate files and the sweep time series (towjax.sweep.analyses).
-COLUMNS: dict[str, tuple[str, float, str]] = {col: (ch, f, u) for ch, (col, f, u) in CHANNEL_COLUMNS.items()}
+COLUMNS: dict[str, tuple[str, float, str]] = {c.column: (ch, c.factor, c.display_unit) for ch, c in _CHANNELS.items()}
 
 # display key -> (unit, label) in table order; see ``display_metrics``
 DISPLAY_METRICS: dict[str, tuple[str, str]] = {
@@ -283,7 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Stability diagram after Figs. 11 and 12 of Fitriadhy & Yasukawa (2011): the margin "
         "(largest real part of the eigenvalues of eq. (50)) over an N x N grid of (l', l'B) at l'T = -0.44 "
         "(--plane lprime-lB) or of (l'T, l'B) at l' = 2.0 (--plane lT-lB), tug SL_0_66, with and/or without "
-        "the autopilot (G1 = 5, G2 = 10 s). See towjax.analysis.stability and docs/stability.md.",
+        "the autopilot (G1 = 5, G2 = 10 s). See towjax.systems.tug_towline_barge.linear and docs/stability.md.",
         epilog="Exit codes: 0 ok; 1 a file could not be written; 2 invalid arguments (nothing written). "
         "Example: towjax stability --barge 2Bs --plane lT-lB --n 200 -o stab.parquet --plot stab.png",
     )
@@ -335,7 +335,7 @@ def cmd_stability(args: argparse.Namespace) -> int:
     import pyarrow.parquet as pq
 
     from towjax import __version__, scenario
-    from towjax.analysis import stability
+    from towjax.systems.tug_towline_barge import linear as stability
 
     settings = {"on": [True], "off": [False], "both": [False, True]}[args.autopilot]
     xname, yname = (stability.PLANES[args.plane][k][0] for k in ("x", "y"))
@@ -664,9 +664,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
     from towjax import __version__
-    from towjax.analysis.metrics import METRIC_UNITS
     from towjax.analysis.run import simulate_and_measure
     from towjax.analysis.simulate import STATUS_NAMES
+    from towjax.systems.tug_towline_barge.metrics import METRIC_UNITS
 
     traj, metrics = simulate_and_measure(case.system, case.initial_state, case.window_start, case.options)
     ts = np.asarray(traj.ts)

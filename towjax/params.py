@@ -1,4 +1,4 @@
-"""Parameter pytrees of the towing system (frozen ``equinox.Module`` dataclasses).
+"""Parameter pytrees of the components of the towing systems (frozen ``equinox.Module`` dataclasses).
 
 Every physical number is an array leaf, so a batch of cases is one pytree whose leaves carry a
 leading batch axis and ``jax.vmap`` / ``jax.grad`` see every number. Only structure is static:
@@ -18,11 +18,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import equinox as eqx
 import jax.numpy as jnp
 from jax import Array
+
+if TYPE_CHECKING:
+    from towjax.systems.tug_towline_barge.model import TowingSystem
 
 Scalar = Array | float
 
@@ -172,28 +175,6 @@ class Towline(eqx.Module):
     n_nodes: int = eqx.field(static=True, default=30)
 
 
-class TowingSystem(eqx.Module):
-    """Tug + towline + towed ship of Fitriadhy & Yasukawa (2011).
-
-    ``tow_point_tug`` = l_T [m] (x1 of the tow point, negative aft of the tug's CG),
-    ``tow_point_barge`` = l_B [m] (x2 of the tow point, positive forward of the barge's CG).
-    ``hydrodynamics=False`` leaves an ideal fluid: the added masses stay (with Kirchhoff's Munk
-    moment, which the MMG derivatives otherwise carry), every hull, propeller, rudder and drag
-    force is off. A static flag, used for the energy invariant.
-    """
-
-    rho: Array
-    tug: Hull
-    barge: Hull
-    propeller: Propeller
-    rudder: Rudder
-    autopilot: Autopilot
-    towline: Towline
-    tow_point_tug: Array
-    tow_point_barge: Array
-    hydrodynamics: bool = eqx.field(static=True, default=True)
-
-
 # ---------------------------------------------------------------------------------------------
 # Validation: done on concrete Python / NumPy values, before anything is traced or compiled.
 # ---------------------------------------------------------------------------------------------
@@ -291,3 +272,13 @@ def knots(value_knots: float) -> float:
 def deg(value_deg: float) -> float:
     """Degrees to radians."""
     return math.radians(value_deg)
+
+
+def __getattr__(name: str) -> Any:
+    """``TowingSystem`` lives with its system (``towjax.systems.tug_towline_barge.model``); kept
+    importable from here for existing code."""
+    if name == "TowingSystem":
+        from towjax.systems.tug_towline_barge.model import TowingSystem
+
+        return TowingSystem
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

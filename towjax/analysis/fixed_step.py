@@ -1,12 +1,17 @@
-"""Fixed-step RK4 sweeps: a hand-written ``lax.scan`` loop over a batch with the case axis last.
+"""Fixed-step RK4: a hand-written ``lax.scan`` loop, for one case or a batch with the case axis last.
 
 For parameter sweeps this is towjax's fastest path (``benchmarks/suite.py`` measures it against
 diffrax): every case takes the same steps, so a batch never waits for its slowest case, and
-the whole batch runs as one array program. The towing system's right-hand side
-(``tug_towline_barge.accelerations``) is written for broadcasting, so it runs on states of
-shape (n, B) with parameter leaves of shape (B,) directly, without ``vmap``: every node
-operation then reads B contiguous numbers (SIMD over cases), and XLA fuses the unrolled
-recurrences of one right-hand side into a few loops.
+the whole batch runs as one array program. A system that declares ``broadcasts = True`` (the
+tug-towline-barge system: ``tug_towline_barge.accelerations`` is written for broadcasting) runs
+on states of shape (n, B) with parameter leaves of shape (B,) directly, without ``vmap``: every
+node operation then reads B contiguous numbers (SIMD over cases), and XLA fuses the unrolled
+recurrences of one right-hand side into a few loops. Other systems are vmapped over the case axis.
+
+Time is carried: step i of the run evaluates the field at t = i dt (+ the RK4 stage offsets)
+and the channels are saved with their t. A system with a ``sample_period`` T_s (a multiple of
+``dt``) has ``discrete_update`` applied after every step that ends on a sample instant (and at
+t = 0), as in ``simulate``.
 
 Integrator: classical RK4 at a constant step ``dt`` [s] that divides ``save_dt``; the saved
 channels are the system's ``outputs`` at t = 0, save_dt, ..., t_end, as ``simulate`` saves
@@ -27,16 +32,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from towjax.analysis.metrics import towing_metrics
-from towjax.analysis.simulate import (
-    DIVERGENCE_SPEED,
-    FIXED_STEP_SOLVERS,
-    STATUS_DIVERGED,
-    STATUS_NAN,
-    STATUS_OK,
-    Trajectory,
-)
-from towjax.systems import tug_towline_barge as ttb
+from towjax.analysis.simulate import FIXED_STEP_SOLVERS, Trajectory, classify, select_tree
 
 
 def steps_per_save(dt: float, save_dt: float) -> int:
@@ -47,20 +43,32 @@ def steps_per_save(dt: float, save_dt: float) -> int:
     return k
 
 
-def rk4_step(vector_field: Callable[[Array, Any, Any], Any], system: Any, y: Any, dt: float) -> Any:
-    """One classical RK4 step of ``vector_field(t, y, system)`` (autonomous) of size ``dt`` [s]."""
+def steps_per_sample(dt: float, period: float) -> int:
+    """Number of ``dt`` steps per sample period ``period`` [s] (which ``dt`` must divide)."""
+    k = int(round(period / dt))
+    if k < 1 or abs(k * dt - period) > 1e-9 * period:
+        raise ValueError(f"simulation.dt0_s: the fixed step {dt} s must divide the sample period {period} s")
+    return k
 
-    def f(state: Any) -> Any:
-        return vector_field(0.0, state, system)
+
+def rk4_step(vector_field: Callable[[Array, Any, Any], Any], system: Any, t: Array | float, y: Any, dt: float) -> Any:
+    """One classical RK4 step of ``vector_field(t, y, system)`` from time ``t`` [s], size ``dt`` [s]."""
+
+    def f(tau: Any, state: Any) -> Any:
+        return vector_field(tau, state, system)
 
     def axpy(a: Any, x: Any, b: float) -> Any:
         return jax.tree.map(lambda u, v: u + b * v, a, x)
 
-    k1 = f(y)
-    k2 = f(axpy(y, k1, 0.5 * dt))
-    k3 = f(axpy(y, k2, 0.5 * dt))
-    k4 = f(axpy(y, k3, dt))
+    k1 = f(t, y)
+    k2 = f(t + 0.5 * dt, axpy(y, k1, 0.5 * dt))
+    k3 = f(t + 0.5 * dt, axpy(y, k2, 0.5 * dt))
+    k4 = f(t + dt, axpy(y, k3, dt))
     return jax.tree.map(lambda u, a, b, c, d: u + (dt / 6.0) * (a + 2.0 * (b + c) + d), y, k1, k2, k3, k4)
+
+
+def _system_field(t: Array, y: Any, system: Any) -> Any:
+    return system.vector_field(t, y)
 
 
 def simulate_fixed(
@@ -70,39 +78,51 @@ def simulate_fixed(
     t_end: float = 650.0,
     save_dt: float = 1.0,
     dt: float = 0.1,
-    vector_field: Callable[[Array, Any, Any], Any] = ttb.vector_field,
-    output_fn: Callable[[Any, Any], dict[str, Array]] = ttb.outputs,
+    vector_field: Callable[[Array, Any, Any], Any] | None = None,
+    output_fn: Callable[[Any, Any], dict[str, Array]] | None = None,
 ) -> Trajectory:
     """Integrate from t = 0 to ``t_end`` [s] with RK4 at the constant step ``dt`` [s].
 
-    One case (state leaves (n,), parameters scalar) or a batch with the case axis last (state
-    leaves (n, B), parameter leaves (B,)). Returns a ``Trajectory`` whose channels are
-    (n_save, ...) (the case axis last, as given), ``status`` (...) int32 (ok / nan / diverged)
-    and ``num_steps`` the fixed step count; no step is ever rejected. Differentiable: reverse
-    mode stores the state once per save interval and recomputes the steps in between.
+    One case (state leaves (n,), parameters scalar) or, for a system with ``broadcasts``, a
+    batch with the case axis last (state leaves (n, B), parameter leaves (B,)). Returns a
+    ``Trajectory`` whose channels are (n_save, ...) (the case axis last, as given), ``status``
+    (...) int32 (ok / nan / diverged, ``simulate.classify``) and ``num_steps`` the fixed step
+    count; no step is ever rejected. ``vector_field(t, y, system)`` and ``output_fn(system, y)``
+    override the system's own. Differentiable: reverse mode stores the state once per save
+    interval and recomputes the steps in between.
     """
+    field = vector_field if vector_field is not None else _system_field
+    out = (lambda t, y: output_fn(system, y)) if output_fn is not None else system.outputs
     per_save = steps_per_save(dt, save_dt)
     n_save = int(round(t_end / save_dt)) + 1
+    period = system.sample_period
+    per_sample = None if period is None else steps_per_sample(dt, float(period))
+
+    def step(y: Any, i: Array) -> tuple[Any, None]:
+        t = i * dt
+        y = rk4_step(field, system, t, y, dt)
+        if per_sample is not None:
+            y = select_tree((i + 1) % per_sample == 0, system.discrete_update(t + dt, y), y)
+        return y, None
 
     @jax.checkpoint  # reverse mode keeps one state per save interval and recomputes its steps
-    def advance(y: Any) -> Any:
-        return jax.lax.scan(lambda s, _: (rk4_step(vector_field, system, s, dt), None), y, None, length=per_save)[0]
+    def advance(y: Any, k: Array) -> Any:
+        return jax.lax.scan(step, y, k * per_save + jnp.arange(per_save))[0]
 
-    def interval(y: Any, _: None) -> tuple[Any, dict[str, Array]]:
-        y = advance(y)
-        return y, output_fn(system, y)
+    def interval(y: Any, k: Array) -> tuple[Any, dict[str, Array]]:
+        y = advance(y, k)
+        return y, out((k + 1) * save_dt, y)
 
-    first = output_fn(system, y0)
-    _, outs = jax.lax.scan(interval, y0, None, length=n_save - 1)
+    if per_sample is not None:
+        y0 = system.discrete_update(jnp.zeros(()), y0)
+    first = out(jnp.zeros(()), y0)
+    _, outs = jax.lax.scan(interval, y0, jnp.arange(n_save - 1))
     channels = {k: jnp.concatenate([first[k][None], outs[k]]) for k in first}
-    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v), axis=0) for v in channels.values()]), axis=0)
-    speed_keys = [k for k in ("u1", "v1", "u2", "v2") if k in channels]
-    speed = jnp.max(jnp.stack([jnp.max(jnp.abs(channels[k]), axis=0) for k in speed_keys]), axis=0)
-    status = jnp.where(finite, jnp.where(speed > DIVERGENCE_SPEED, STATUS_DIVERGED, STATUS_OK), STATUS_NAN)
+    status = classify(system, channels)
     steps = jnp.full(status.shape, per_save * (n_save - 1), dtype=jnp.int32)
     ts = jnp.linspace(0.0, t_end, n_save).astype(channels[next(iter(first))].dtype)
     return Trajectory(
-        ts=ts, channels=channels, status=status.astype(jnp.int32), num_steps=steps,
+        ts=ts, channels=channels, status=status, num_steps=steps,
         num_accepted_steps=steps, num_rejected_steps=jnp.zeros_like(steps),
     )  # fmt: skip
 
@@ -124,21 +144,23 @@ def simulate_fixed_and_measure_batch(
     """Fixed-step counterpart of ``run.simulate_and_measure_batch``: the same inputs (pytrees
     with a leading case axis, ``options`` a static ``SimulationOptions`` with ``solver`` in
     ``FIXED_STEP_SOLVERS`` and the step in ``dt0``) and the same outputs (leading case axis:
-    channels (B, n_save), metrics (B,)). Internally the batch runs with the case axis last.
-    ``window_start`` [s] is a scalar or (B,).
+    channels (B, n_save), metrics (B,), the system's ``metrics``). A system with ``broadcasts``
+    runs with the case axis last; others are vmapped. ``window_start`` [s] is a scalar or (B,).
     """
     if options.solver not in FIXED_STEP_SOLVERS:
         raise ValueError(f"simulation.solver: {options.solver!r} is not a fixed-step solver {FIXED_STEP_SOLVERS}")
-    traj = simulate_fixed(
-        cases_last(systems), cases_last(y0s), t_end=options.t_end, save_dt=options.save_dt, dt=options.dt0
-    )
-    channels = {k: v.T for k, v in traj.channels.items()}  # (B, n_save)
+    kw = dict(t_end=options.t_end, save_dt=options.save_dt, dt=options.dt0)
+    if type(systems).broadcasts:
+        traj = simulate_fixed(cases_last(systems), cases_last(y0s), **kw)
+        channels = {k: v.T for k, v in traj.channels.items()}  # (B, n_save)
+        n = traj.status.shape[0]
+        traj = Trajectory(
+            ts=jnp.broadcast_to(traj.ts, (n, traj.ts.shape[0])), channels=channels, status=traj.status,
+            num_steps=traj.num_steps, num_accepted_steps=traj.num_accepted_steps,
+            num_rejected_steps=traj.num_rejected_steps,
+        )  # fmt: skip
+    else:
+        traj = jax.vmap(lambda s, y: simulate_fixed(s, y, **kw))(systems, y0s)
     ws = jnp.broadcast_to(jnp.asarray(window_start), traj.status.shape)
-    metrics = jax.vmap(towing_metrics, in_axes=(None, 0, 0))(traj.ts, channels, ws)
-    n = traj.status.shape[0]
-    out = Trajectory(
-        ts=jnp.broadcast_to(traj.ts, (n, traj.ts.shape[0])), channels=channels, status=traj.status,
-        num_steps=traj.num_steps, num_accepted_steps=traj.num_accepted_steps,
-        num_rejected_steps=traj.num_rejected_steps,
-    )  # fmt: skip
-    return out, metrics
+    metrics = jax.vmap(lambda s, t, ch, w: s.metrics(t, ch, w))(systems, traj.ts, traj.channels, ws)
+    return traj, metrics

@@ -1,20 +1,8 @@
-"""Metrics of a simulated tow, with the definitions used for Table 5 of Fitriadhy & Yasukawa (2011).
+"""Reductions of a saved run that any system's metrics use (window, mean, half range, period).
 
-All metrics are computed over the analysis window ``t >= window_start``. The scenario default is
-1 s, the paper's: "snapshots of towing motions trajectories were taken from t = 1 s until
-t = 650 s" (section 5). Definitions, on the saved samples (uniform spacing):
-
-- ``u1_mean`` [m/s]: mean of the tug's surge velocity u1.
-- amplitudes ``psi1_amplitude``, ``psi2_amplitude``, ``delta1_amplitude`` [rad] and lateral
-  excursions ``Y1_amplitude``, ``Y2_amplitude`` [m]: half the peak-to-peak range,
-  (max - min) / 2, of the signal in the window.
-- ``psi2_period`` [s]: from the crossings of psi2 through its window mean, with the crossing
-  times interpolated linearly between samples: 2 (t_last - t_first) / (n_crossings - 1).
-  NaN when fewer than three crossings fall in the window (less than one full period).
-- ``tension_tug_peak``, ``tension_tug_mean``, ``tension_barge_peak``, ``tension_barge_mean`` [N]:
-  maximum and mean of the line force magnitude at each tow point.
-
-Everything is jit/vmap/grad-compatible (masks instead of slicing, fixed shapes).
+All functions work on one run (time axis first) and are jit/vmap/grad-compatible (masks
+instead of slicing, fixed shapes). A system's own metrics (e.g. Table 5's for the
+tug-towline-barge system, ``towjax.systems.tug_towline_barge.metrics``) are built from these.
 """
 
 from __future__ import annotations
@@ -22,28 +10,20 @@ from __future__ import annotations
 import jax.numpy as jnp
 from jax import Array
 
-METRIC_UNITS: dict[str, str] = {
-    "u1_mean": "m/s",
-    "psi1_amplitude": "rad",
-    "psi2_amplitude": "rad",
-    "delta1_amplitude": "rad",
-    "Y1_amplitude": "m",
-    "Y2_amplitude": "m",
-    "psi2_period": "s",
-    "tension_tug_peak": "N",
-    "tension_tug_mean": "N",
-    "tension_barge_peak": "N",
-    "tension_barge_mean": "N",
-}
-
 
 def window_mask(ts: Array, window_start: Array | float) -> Array:
-    """Boolean mask (n,) of the samples with t >= window_start."""
+    """Boolean mask (n,) of the samples with t >= window_start [s]."""
     return ts >= window_start
 
 
 def masked_mean(x: Array, mask: Array) -> Array:
+    """Mean of ``x`` over ``mask`` (0 for an empty mask)."""
     return jnp.sum(jnp.where(mask, x, 0.0)) / jnp.maximum(jnp.sum(mask), 1)
+
+
+def masked_max(x: Array, mask: Array) -> Array:
+    """Maximum of ``x`` over ``mask`` (-inf for an empty mask)."""
+    return jnp.max(jnp.where(mask, x, -jnp.inf))
 
 
 def half_range(x: Array, mask: Array) -> Array:
@@ -52,7 +32,9 @@ def half_range(x: Array, mask: Array) -> Array:
 
 
 def mean_crossing_period(ts: Array, x: Array, mask: Array) -> Array:
-    """Period [s] from the mean crossings of ``x`` in the window (see module docstring)."""
+    """Period [s] from the crossings of ``x`` through its window mean, crossing times
+    interpolated linearly between samples: 2 (t_last - t_first) / (n_crossings - 1); NaN when
+    fewer than three crossings fall in the window (less than one full period)."""
     xm = x - masked_mean(x, mask)
     a, b = xm[:-1], xm[1:]
     pair = mask[:-1] & mask[1:]
@@ -64,21 +46,3 @@ def mean_crossing_period(ts: Array, x: Array, mask: Array) -> Array:
     t_last = jnp.max(jnp.where(crossing, t_cross, -jnp.inf))
     period = 2.0 * (t_last - t_first) / jnp.maximum(n - 1, 1)
     return jnp.where(n >= 3, period, jnp.nan)
-
-
-def towing_metrics(ts: Array, channels: dict[str, Array], window_start: Array | float = 1.0) -> dict[str, Array]:
-    """Table 5 metrics of one run (see module docstring); ``channels`` as saved by ``simulate``."""
-    m = window_mask(ts, window_start)
-    return {
-        "u1_mean": masked_mean(channels["u1"], m),
-        "psi1_amplitude": half_range(channels["psi1"], m),
-        "psi2_amplitude": half_range(channels["psi2"], m),
-        "delta1_amplitude": half_range(channels["delta1"], m),
-        "Y1_amplitude": half_range(channels["Y1"], m),
-        "Y2_amplitude": half_range(channels["Y2"], m),
-        "psi2_period": mean_crossing_period(ts, channels["psi2"], m),
-        "tension_tug_peak": jnp.max(jnp.where(m, channels["tension_tug"], -jnp.inf)),
-        "tension_tug_mean": masked_mean(channels["tension_tug"], m),
-        "tension_barge_peak": jnp.max(jnp.where(m, channels["tension_barge"], -jnp.inf)),
-        "tension_barge_mean": masked_mean(channels["tension_barge"], m),
-    }

@@ -10,7 +10,6 @@ import jax.numpy as jnp
 from jax import Array
 
 from towjax.analysis.fixed_step import simulate_fixed_and_measure_batch
-from towjax.analysis.metrics import towing_metrics
 from towjax.analysis.simulate import FIXED_STEP_SOLVERS, Trajectory, simulate
 
 
@@ -18,14 +17,14 @@ from towjax.analysis.simulate import FIXED_STEP_SOLVERS, Trajectory, simulate
 def simulate_and_measure(
     system: Any, y0: Any, window_start: Array | float, options: Any
 ) -> tuple[Trajectory, dict[str, Array]]:
-    """``simulate`` then ``towing_metrics``; ``options`` a hashable SimulationOptions (static).
+    """``simulate`` then the system's ``metrics``; ``options`` a hashable SimulationOptions (static).
     For a batch use ``simulate_and_measure_batch``, which picks the layout for the solver.
 
     Vmap it over ``system``, ``y0`` (and ``window_start``) for a batch of cases sharing the same
     static structure.
     """
     traj = simulate(system, y0, **options.kwargs())
-    return traj, towing_metrics(traj.ts, traj.channels, window_start)
+    return traj, system.metrics(traj.ts, traj.channels, window_start)
 
 
 @partial(jax.jit, static_argnames=("options",))

@@ -14,82 +14,27 @@ each column's unit in ``outputs`` and at the end of its name (``psi2_amplitude_d
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-# saved channel (SI, radians) -> (column, factor from SI, unit); as ``towjax.cli.COLUMNS``
-CHANNEL_COLUMNS: dict[str, tuple[str, float, str]] = {
-    "X1": ("X1_m", 1.0, "m"),
-    "Y1": ("Y1_m", 1.0, "m"),
-    "psi1": ("psi1_deg", 180.0 / math.pi, "deg"),
-    "u1": ("u1_mps", 1.0, "m/s"),
-    "v1": ("v1_mps", 1.0, "m/s"),
-    "r1": ("r1_degps", 180.0 / math.pi, "deg/s"),
-    "delta1": ("delta1_deg", 180.0 / math.pi, "deg"),
-    "X2": ("X2_m", 1.0, "m"),
-    "Y2": ("Y2_m", 1.0, "m"),
-    "psi2": ("psi2_deg", 180.0 / math.pi, "deg"),
-    "u2": ("u2_mps", 1.0, "m/s"),
-    "v2": ("v2_mps", 1.0, "m/s"),
-    "r2": ("r2_degps", 180.0 / math.pi, "deg/s"),
-    "tension_tug": ("tension_tug_kN", 1e-3, "kN"),
-    "tension_barge": ("tension_barge_kN", 1e-3, "kN"),
-}
-
-_DEG = 180.0 / math.pi
-
-# display column -> (unit, SI metric of towing_metrics, factor, divide by "L1" | "L2" | None);
-# the same conversions as ``towjax.cli.display_metrics``
-METRIC_COLUMNS: dict[str, tuple[str, str, float, str | None]] = {
-    "u1_mean_mps": ("m/s", "u1_mean", 1.0, None),
-    "psi1_amplitude_deg": ("deg", "psi1_amplitude", _DEG, None),
-    "psi2_amplitude_deg": ("deg", "psi2_amplitude", _DEG, None),
-    "delta1_amplitude_deg": ("deg", "delta1_amplitude", _DEG, None),
-    "Y1_amplitude_m": ("m", "Y1_amplitude", 1.0, None),
-    "Y1_over_L1": ("-", "Y1_amplitude", 1.0, "L1"),
-    "Y2_amplitude_m": ("m", "Y2_amplitude", 1.0, None),
-    "Y2_over_L2": ("-", "Y2_amplitude", 1.0, "L2"),
-    "psi2_period_s": ("s", "psi2_period", 1.0, None),
-    "tension_tug_peak_kN": ("kN", "tension_tug_peak", 1e-3, None),
-    "tension_tug_mean_kN": ("kN", "tension_tug_mean", 1e-3, None),
-    "tension_barge_peak_kN": ("kN", "tension_barge_peak", 1e-3, None),
-    "tension_barge_mean_kN": ("kN", "tension_barge_mean", 1e-3, None),
-}
-
 SOLVER_COLUMNS: dict[str, str] = {"num_steps": "-", "num_accepted_steps": "-", "num_rejected_steps": "-"}
 # True where a fixed-step case blew up and was run again adaptively (``_simulate_retry``)
 RERUN_COLUMN = ("adaptive_rerun", "bool")
-
-# inputs derived from the built case (what the presets and ratios became), the same for every
-# analysis of the tug-towline-barge system: column -> (unit, description)
-DERIVED_COLUMNS: dict[str, tuple[str, str]] = {
-    "L1_m": ("m", "tug length"),
-    "L2_m": ("m", "towed-ship length"),
-    "towline_length_m": ("m", "towline length l"),
-    "tow_point_tug_m": ("m", "l_T, x of the tow point on the tug (negative aft of its CG)"),
-    "tow_point_barge_m": ("m", "l_B, x of the tow point on the towed ship"),
-    "pitch_factor_used": ("-", "propeller pitch factor (calibrated unless given)"),
-    "speed0_mps": ("m/s", "initial speed of all bodies"),
-}
 
 STATUS_INVALID = "invalid"  # a case whose parameters failed the checks when it was built
 
 
 def derived_inputs(systems: Any, y0s: Any) -> dict[str, np.ndarray]:
-    """``DERIVED_COLUMNS`` of a stacked batch (numpy leaves with a leading case axis)."""
-    return {
-        "L1_m": np.asarray(systems.tug.length, dtype=float),
-        "L2_m": np.asarray(systems.barge.length, dtype=float),
-        "towline_length_m": np.asarray(systems.towline.length, dtype=float),
-        "tow_point_tug_m": np.asarray(systems.tow_point_tug, dtype=float),
-        "tow_point_barge_m": np.asarray(systems.tow_point_barge, dtype=float),
-        "pitch_factor_used": np.asarray(systems.propeller.pitch_factor, dtype=float),
-        "speed0_mps": np.asarray(y0s.q_dot[:, 0], dtype=float),
-    }
+    """The system's ``derived_columns`` of a stacked batch (numpy leaves with a leading case axis)."""
+    return systems.derived_inputs(y0s)
+
+
+def channel_columns(system_type: type) -> dict[str, tuple[str, float, str]]:
+    """channel -> (display column, factor from SI, display unit) of a system class."""
+    return {k: (c.column, c.factor, c.display_unit) for k, c in system_type.channels.items()}
 
 
 @dataclass(frozen=True)
@@ -109,9 +54,12 @@ class Analysis:
       ``f(systems, y0s, window_starts) -> dict of arrays`` over a leading case axis (the engine
       jit-compiles it; ``options`` and ``timeseries`` are static);
     - ``finish(raw, systems)`` turns its outputs (numpy) into ``AnalysisOutput``;
-    - ``outputs`` column -> unit of the scalar columns ``finish`` returns besides ``status``;
-    - ``bytes_per_case(config, timeseries)`` an upper estimate of one case's memory in a chunk;
-    - ``check_settings(settings)`` problems of the extra ``[analysis]`` keys as (key, message);
+    - ``outputs(system_type, settings)`` column -> unit of the scalar columns ``finish`` returns
+      besides ``status``, for a system class (``towjax.core.System``) and the ``[analysis]`` keys;
+    - ``bytes_per_case(case, settings, timeseries)`` an upper estimate of one case's memory in a
+      chunk, from a built representative ``Case`` of its group (``jax.eval_shape``, no compiling);
+    - ``check_settings(entry, settings)`` problems of the extra ``[analysis]`` keys for a system's
+      registry entry, as (key, message);
     - ``retry(raw, systems, y0s, window_starts, options, timeseries)``, optional: called by the
       engine on a chunk's raw outputs (numpy, real cases only) to redo cases another way;
     - ``independent_cases``: each case's result depends on that case alone, also in how far the
@@ -122,11 +70,11 @@ class Analysis:
 
     name: str
     description: str
-    outputs: Mapping[str, str]
+    outputs: Callable[[type, Mapping[str, Any]], Mapping[str, str]]
     batched: Callable[[Any, Mapping[str, Any], Any], Callable[..., dict[str, Any]]]
     finish: Callable[[dict[str, np.ndarray], Any], AnalysisOutput]
-    bytes_per_case: Callable[[Mapping[str, Any], Any], int]
-    check_settings: Callable[[Mapping[str, Any]], list[tuple[str, str]]]
+    bytes_per_case: Callable[[Any, Mapping[str, Any], Any], int]
+    check_settings: Callable[[Any, Mapping[str, Any]], list[tuple[str, str]]]
     independent_cases: bool = False
     retry: Callable[..., dict[str, np.ndarray]] | None = None
 
@@ -214,12 +162,9 @@ def _simulate_finish(raw: dict[str, np.ndarray], systems: Any) -> AnalysisOutput
     columns: dict[str, np.ndarray] = {
         "status": np.array([STATUS_NAMES.get(int(c), f"unknown_{int(c)}") for c in codes], dtype=object)
     }
-    lengths = {"L1": np.asarray(systems.tug.length, dtype=float), "L2": np.asarray(systems.barge.length, dtype=float)}
-    for col, (_, key, factor, per) in METRIC_COLUMNS.items():
-        v = np.asarray(raw[f"metric/{key}"], dtype=float) * factor
-        if per is not None:
-            v = v / lengths[per]
-        columns[col] = np.where(ok, v, np.nan)
+    metrics = {k.split("/", 1)[1]: np.asarray(v) for k, v in raw.items() if k.startswith("metric/")}
+    for col, v in systems.metric_table(metrics).items():
+        columns[col] = np.where(ok, np.asarray(v, dtype=float), np.nan)
     for col in SOLVER_COLUMNS:
         columns[col] = np.asarray(raw[col], dtype=np.int64)
     columns[RERUN_COLUMN[0]] = np.asarray(raw.get(RERUN_COLUMN[0], np.zeros(len(codes), bool)), dtype=bool)
@@ -227,8 +172,9 @@ def _simulate_finish(raw: dict[str, np.ndarray], systems: Any) -> AnalysisOutput
     if "ts" in raw:
         ts = np.asarray(raw["ts"])
         t = ts[0] if ts.ndim == 2 else ts
+        table = channel_columns(type(systems))
         chans = {
-            CHANNEL_COLUMNS[k.split("/", 1)[1]][0]: np.asarray(v, dtype=float) * CHANNEL_COLUMNS[k.split("/", 1)[1]][1]
+            table[k.split("/", 1)[1]][0]: np.asarray(v, dtype=float) * table[k.split("/", 1)[1]][1]
             for k, v in raw.items()
             if k.startswith("channel/")
         }
@@ -236,30 +182,48 @@ def _simulate_finish(raw: dict[str, np.ndarray], systems: Any) -> AnalysisOutput
     return AnalysisOutput(columns, timeseries)
 
 
-def _simulate_bytes(config: Mapping[str, Any], timeseries: Any) -> int:
-    """Saved trajectory (15 channels and t at every saved time) on the device, its host copy and
-    the metric temporaries, the solver state and stages, and the decimated time series rows."""
-    sim = config["simulation"]
-    n_save = int(round(float(sim["t_end_s"]) / float(sim["save_dt_s"]))) + 1
-    n_nodes = int(config["towline"].get("nodes", 30))
-    state = 2 * (n_nodes + 5) + 1
-    b = 8 * (n_save * (len(CHANNEL_COLUMNS) + 1) * 3 + state * 64)
+def nbytes(tree: Any) -> int:
+    """Bytes of every array (or ``jax.ShapeDtypeStruct``) leaf of ``tree``."""
+    import jax
+
+    return int(sum(np.prod(x.shape, dtype=np.int64) * np.dtype(x.dtype).itemsize for x in jax.tree.leaves(tree)))
+
+
+def _simulate_bytes(case: Any, settings: Mapping[str, Any], timeseries: Any) -> int:
+    """One case's memory in a chunk, from the shapes ``jax.eval_shape`` gives (no compiling): the
+    saved trajectory (every channel and t at every saved time) on the device, its host copy and
+    the metric temporaries (3 copies), the solver state and its stages and adjoint checkpoints
+    (64 states), and the decimated time series rows (3 copies)."""
+    import jax
+
+    from towjax.analysis.run import simulate_and_measure
+
+    traj, metrics = jax.eval_shape(
+        lambda s, y: simulate_and_measure(s, y, case.window_start, case.options), case.system, case.initial_state
+    )
+    b = 3 * (nbytes(traj) + nbytes(metrics)) + 64 * nbytes(case.initial_state)
     if timeseries is not None:
-        every = timeseries.every_s or float(sim["save_dt_s"])
-        n_ts = int(float(sim["t_end_s"]) // every) + 1
-        b += 8 * n_ts * (len(timeseries.channels) + 3) * 3
+        opts = case.options
+        every = timeseries.every_s or opts.save_dt
+        n_ts = int(opts.t_end // every) + 1
+        n_ch = len(timeseries.channels) if timeseries.channels else len(type(case.system).channels)
+        b += 8 * n_ts * (n_ch + 3) * 3
     return b
 
 
-def _no_settings(settings: Mapping[str, Any]) -> list[tuple[str, str]]:
+def _no_settings(entry: Any, settings: Mapping[str, Any]) -> list[tuple[str, str]]:
     return [(k, "unknown key; the simulate analysis takes only kind") for k in settings]
+
+
+def _simulate_outputs(system_type: type, settings: Mapping[str, Any]) -> dict[str, str]:
+    return {col: c.unit for col, c in system_type.metric_columns.items()} | SOLVER_COLUMNS | dict([RERUN_COLUMN])
 
 
 register(
     Analysis(
         name="simulate",
-        description="nonlinear time simulation (diffrax) and the Table 5 metrics of Fitriadhy & Yasukawa (2011)",
-        outputs={col: unit for col, (unit, *_) in METRIC_COLUMNS.items()} | SOLVER_COLUMNS | dict([RERUN_COLUMN]),
+        description="nonlinear time simulation (diffrax or fixed-step RK4) and the system's metrics",
+        outputs=_simulate_outputs,
         batched=_simulate_batched,
         finish=_simulate_finish,
         bytes_per_case=_simulate_bytes,

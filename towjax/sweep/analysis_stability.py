@@ -1,12 +1,12 @@
-"""The "stability" analysis: linear course stability of every case (sections 3 and 6 of
-Fitriadhy & Yasukawa 2011) inside the sweep engine.
+"""The "stability" analysis: linear stability of every case inside the sweep engine.
 
-Selected in a sweep file by ``[analysis] kind = "stability"``; optional keys
-``rudder_derivatives = "model" | "table2"`` (see docs/stability.md) and ``autodiff = false``
-(also the margins of the Jacobian of the nonlinear model; costly). Columns, units in the names:
-speed_mps, margin_eq50_per_s, margin_eq50_steering_per_s, stable_eq50, D0..D4, D_hurwitz,
-stable_towed_alone (and margin_autodiff_per_s, margin_autodiff_ships_per_s). ``status`` is
-"ok" when the margins are finite, else "nan". No simulation runs, so no time series.
+Selected in a sweep file by ``[analysis] kind = "stability"``. A system whose registry entry
+brings its own linear theory (``SystemEntry.stability``; the tug-towline-barge system: eq. (50)
+and the Hurwitz coefficients of Fitriadhy & Yasukawa 2011, sections 3 and 6, settings
+``rudder_derivatives`` and ``autodiff``) gets its columns (``SystemEntry.stability_columns``);
+any other system gets the generic eigen-analysis of the Jacobian at its declared equilibrium
+(``towjax.analysis.linear.linear_metrics``: ``margin_per_s``, ``stable``, ``n_unstable``).
+``status`` is "ok" when the margin is finite, else "nan". No simulation runs, so no time series.
 """
 
 from __future__ import annotations
@@ -18,68 +18,75 @@ import numpy as np
 
 from towjax.sweep.analyses import Analysis, AnalysisOutput, register
 
-_COLUMNS: dict[str, tuple[str, str]] = {  # metric -> (column, unit)
-    "speed": ("speed_mps", "m/s"),
-    "margin_eq50": ("margin_eq50_per_s", "1/s"),
-    "margin_eq50_steering": ("margin_eq50_steering_per_s", "1/s"),
-    "stable_eq50": ("stable_eq50", "bool"),
-    "D0": ("D0", "-"),
-    "D1": ("D1", "-"),
-    "D2": ("D2", "-"),
-    "D3": ("D3", "-"),
-    "D4": ("D4", "-"),
-    "D_hurwitz": ("D_hurwitz", "-"),
-    "stable_towed_alone": ("stable_towed_alone", "bool"),
-    "margin_autodiff": ("margin_autodiff_per_s", "1/s"),
-    "margin_autodiff_ships": ("margin_autodiff_ships_per_s", "1/s"),
-}
+
+def _entry_of(system_type: type) -> Any:
+    from towjax.core import registry
+
+    for name in registry.names():
+        entry = registry.get(name)
+        if entry.system_type is system_type:
+            return entry
+    return None
 
 
-def _check(settings: Mapping[str, Any]) -> list[tuple[str, str]]:
-    errors = []
-    for key, value in settings.items():
-        if key == "rudder_derivatives":
-            if value not in ("model", "table2"):
-                errors.append((key, f'must be "model" or "table2", got {value!r}'))
-        elif key == "autodiff":
-            if not isinstance(value, bool):
-                errors.append((key, f"must be true or false, got {value!r}"))
-        else:
-            errors.append((key, "unknown key; expected one of ['autodiff', 'rudder_derivatives']"))
-    return errors
+def _columns(entry: Any) -> dict[str, tuple[str, str]]:
+    from towjax.analysis.linear import GENERIC_COLUMNS
+
+    return dict(entry.stability_columns) if entry is not None and entry.stability is not None else GENERIC_COLUMNS
+
+
+def _check(entry: Any, settings: Mapping[str, Any]) -> list[tuple[str, str]]:
+    if entry.stability is not None and entry.stability_settings is not None:
+        return entry.stability_settings(settings)
+    from towjax.core.system import System
+
+    if entry.stability is None and entry.system_type.equilibrium is System.equilibrium:
+        return [("kind", f"system {entry.name!r} declares no equilibrium to linearise about")]
+    return [(k, "unknown key; the generic stability analysis takes only kind") for k in settings]
 
 
 def _batched(options: Any, settings: Mapping[str, Any], timeseries: Any):
     import jax
 
-    from towjax.analysis.stability import stability_metrics
+    from towjax.analysis.linear import linear_metrics
 
-    rd = settings.get("rudder_derivatives", "model")
-    autodiff = bool(settings.get("autodiff", False))
+    def batch(systems: Any, y0s: Any, window_starts: Any) -> dict[str, Any]:
+        entry = _entry_of(type(systems))
+        if entry is not None and entry.stability is not None:
+            return jax.vmap(lambda s: entry.stability(s, settings))(systems)
+        out = jax.vmap(linear_metrics)(systems)
+        out.pop("eigenvalues")
+        return out
 
-    def one(system: Any, y0: Any, window_start: Any) -> dict[str, Any]:
-        return stability_metrics(system, rudder_derivatives=rd, autodiff=autodiff)
-
-    return jax.vmap(one)
+    return batch
 
 
 def _finish(raw: dict[str, np.ndarray], systems: Any) -> AnalysisOutput:
-    finite = np.isfinite(np.asarray(raw["margin_eq50"], dtype=float))
+    cols = _columns(_entry_of(type(systems)))
+    margin_key = next(k for k, (c, _) in cols.items() if c.startswith("margin"))
+    finite = np.isfinite(np.asarray(raw[margin_key], dtype=float))
     columns: dict[str, np.ndarray] = {"status": np.where(finite, "ok", "nan").astype(object)}
-    for key, (col, unit) in _COLUMNS.items():
+    for key, (col, unit) in cols.items():
         if key in raw:
             columns[col] = np.asarray(raw[key], dtype=bool if unit == "bool" else float)
     return AnalysisOutput(columns, None)
 
 
+def _outputs(system_type: type, settings: Mapping[str, Any]) -> dict[str, str]:
+    cols = _columns(_entry_of(system_type))
+    autodiff = bool(settings.get("autodiff", False))
+    return {col: unit for key, (col, unit) in cols.items() if autodiff or not key.startswith("margin_autodiff")}
+
+
 register(
     Analysis(
         name="stability",
-        description="linear course stability: Hurwitz D0-D4 of the towed ship and the eq. (50) margin",
-        outputs={col: unit for key, (col, unit) in _COLUMNS.items() if not key.startswith("margin_autodiff")},
+        description="linear stability about the system's equilibrium (for the tug-towline-barge system: "
+        "Hurwitz D0-D4 of the towed ship and the eq. (50) margin)",
+        outputs=_outputs,
         batched=_batched,
         finish=_finish,
-        bytes_per_case=lambda config, timeseries: 64 * 1024,
+        bytes_per_case=lambda case, settings, timeseries: 64 * 1024,
         check_settings=_check,
     )
 )

@@ -9,9 +9,10 @@
 - Input columns: every key of the resolved scenario, named ``SECTION_KEY`` with the unit
   appended where the key does not already end with one (``tug_length_m``,
   ``towline_length_over_L2``, ``autopilot_G2_s``); units in ``input_units``.
-- Groups: cases that share their static structure (towline node count, simulation options,
-  analysis and saved time series), so one compiled program serves the whole group. Named
-  ``N<nodes>-<hash>``.
+- Groups: cases that share their static structure (the system, the values of its registry
+  entry's ``static_paths`` such as the towline node count, the simulation options, the analysis
+  and the saved time series), so one compiled program serves the whole group. Named
+  ``N<nodes>-<hash>`` for the tug-towline-barge system (the static values then a hash).
 - Chunks: each group's cases in design order, ``chunk_size`` at a time; every chunk of a group
   has the same shape ``min(chunk_size, group size)`` (the last one is padded by the engine).
 """
@@ -25,7 +26,6 @@ from typing import Any
 
 import pandas as pd
 
-from towjax import presets, scenario
 from towjax.sweep.spec import INTEGER_PATHS, SweepSpec, canonical_value
 
 ID_HEX_DIGITS = 16
@@ -91,13 +91,28 @@ def case_id(config: dict[str, dict[str, Any]], seed: int) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:ID_HEX_DIGITS]
 
 
+def _get(config: dict[str, Any], path: str, default: Any = None) -> Any:
+    node: Any = config
+    for part in path.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return default
+        node = node[part]
+    return node
+
+
 def structure(config: dict[str, dict[str, Any]], spec: SweepSpec) -> dict[str, Any]:
-    """What fixes the compiled program of a case: node count, simulation options, analysis and
-    saved time series."""
-    nodes = config["towline"].get("nodes", presets.towline_fields()["nodes"])
+    """What fixes the compiled program of a case: the system, the values of its static paths
+    (``towline_nodes`` for ``towline.nodes``; a default taken from the entry's default
+    configuration or preset when the case leaves it out), simulation options, analysis and saved
+    time series."""
+    from towjax.core import registry
+
+    entry = registry.get(spec.system)
+    static = {p.replace(".", "_"): _static_value(entry, config, p) for p in entry.static_paths}
     ts = spec.timeseries
     return {
-        "towline_nodes": int(nodes),
+        "system": spec.system,
+        **static,
         "simulation": canonical_config({"simulation": config["simulation"]})["simulation"],
         "analysis": spec.analysis,
         "analysis_settings": spec.analysis_settings,
@@ -105,9 +120,22 @@ def structure(config: dict[str, dict[str, Any]], spec: SweepSpec) -> dict[str, A
     }
 
 
+def _static_value(entry: Any, config: dict[str, Any], path: str) -> Any:
+    value = _get(config, path)
+    if value is None:
+        value = _get(dict(entry.default_config), path)
+    if value is None and path == "towline.nodes":  # the preset's node count (tug-towline-barge)
+        from towjax import presets
+
+        value = presets.towline_fields()["nodes"]
+    return int(value) if path in entry.integer_paths and value is not None else value
+
+
 def group_name(struct: dict[str, Any]) -> str:
     digest = hashlib.sha256(canonical_json(struct).encode()).hexdigest()[:8]
-    return f"N{struct['towline_nodes']}-{digest}"
+    if "towline_nodes" in struct:
+        return f"N{struct['towline_nodes']}-{digest}"
+    return f"{struct.get('system', 'group')}-{digest}"
 
 
 @dataclass(frozen=True)
@@ -137,8 +165,11 @@ def build_table(spec: SweepSpec) -> CaseTable:
     groups: dict[str, dict[str, Any]] = {}
     group_of: list[str] = []
     cache: dict[str, str] = {}
+    from towjax.core import registry
+
+    entry = registry.get(spec.system)
     for c in configs:
-        key = canonical_json([c["simulation"], c["towline"].get("nodes")])
+        key = canonical_json([c["simulation"], [_get(c, p) for p in entry.static_paths]])
         if key not in cache:
             struct = structure(c, spec)
             cache[key] = group_name(struct)
@@ -147,8 +178,9 @@ def build_table(spec: SweepSpec) -> CaseTable:
 
     # input columns: every key of the resolved scenario, sections in scenario order
     first = configs[0] if configs else spec.base
-    order = list(scenario.DEFAULT_SCENARIO) + [s for s in first if s not in scenario.DEFAULT_SCENARIO]
-    paths: list[str] = [f"{s}.{k}" for s in order if s in first for k in first[s]]
+    defaults = dict(entry.default_config)
+    order = list(defaults) + [s for s in first if s not in defaults]
+    paths: list[str] = [f"{s}.{k}" for s in order if s in first and isinstance(first[s], dict) for k in first[s]]
     data: dict[str, Any] = {
         "case_index": pd.array(range(len(configs)), dtype="int64"),
         "case_id": ids,

@@ -61,8 +61,6 @@ import pyarrow as pa
 
 from towjax.sweep.analyses import (
     ANALYSES,
-    DERIVED_COLUMNS,
-    METRIC_COLUMNS,
     STATUS_INVALID,
     AnalysisOutput,
     derived_inputs,
@@ -88,7 +86,8 @@ class ChunkTask:
     settings: dict[str, Any]
     timeseries_every_s: float | None
     timeseries_channels: tuple[str, ...] | None
-    seeds: tuple[int, ...] = ()  # per case; unused by "simulate" (its physics has no randomness)
+    seeds: tuple[int, ...] = ()  # per case: the PRNG key of a system with randomness (``registry.case_key``)
+    system: str = "tug_towline_barge"  # the registered system of every case
 
 
 @dataclass
@@ -120,22 +119,25 @@ class ChunkResult:
 
 
 def prepare_chunk(task: ChunkTask) -> PreparedChunk:
-    """Build every case of the chunk (``scenario.build_case``), stack them along a leading axis
-    and pad to ``task.shape`` by repeating the last valid case."""
+    """Build every case of the chunk (its system's ``build_case(config, seed)``), stack them along a
+    leading axis and pad to ``task.shape`` by repeating the last valid case."""
     import jax
 
-    from towjax import scenario
+    from towjax.core import registry
 
+    entry = registry.get(task.system)
     t0 = time.perf_counter()
     built: list[Any] = []
     errors: list[str] = []
-    for cfg in task.configs:
+    seeds = task.seeds or (0,) * len(task.configs)
+    for cfg, seed in zip(task.configs, seeds, strict=True):
         try:
-            built.append(scenario.build_case(cfg))
+            built.append(entry.build_case(cfg, seed))
             errors.append("")
-        except scenario.ScenarioError as exc:
+        except ValueError as exc:  # ScenarioError / ConfigError carry every (path, message)
             built.append(None)
-            errors.append("; ".join(f"{p}: {m}" for p, m in exc.errors))
+            errs = getattr(exc, "errors", None) or [("case", str(exc))]
+            errors.append("; ".join(f"{p}: {m}" for p, m in errs))
     valid = np.array([b is not None for b in built])
     if not valid.any():
         return PreparedChunk(task, None, None, np.zeros(0), None, valid, errors, time.perf_counter() - t0)
@@ -242,8 +244,12 @@ def compute_chunk(prep: PreparedChunk) -> ChunkResult:
     worker = f"{socket.gethostname()}:{os.getpid()}"
     if prep.systems is None:
         columns: dict[str, np.ndarray] = {"status": np.array([STATUS_INVALID] * n, dtype=object)}
-        columns.update({c: _no_value(c, u, np.zeros(n), np.ones(n, bool)) for c, u in analysis.outputs.items()})
-        derived = {c: np.full(n, np.nan) for c in DERIVED_COLUMNS}
+        from towjax.core import registry
+
+        system_type = registry.get(task.system).system_type
+        outputs = analysis.outputs(system_type, task.settings)
+        columns.update({c: _no_value(c, u, np.zeros(n), np.ones(n, bool)) for c, u in outputs.items()})
+        derived = {c: np.full(n, np.nan) for c in system_type.derived_columns}
         return ChunkResult(task.chunk, AnalysisOutput(columns, None), derived, prep.valid, prep.build_s, 0.0, 0.0,
                            False, worker)  # fmt: skip
     args = _place(prep.systems, prep.y0s, prep.window_starts)
@@ -263,7 +269,7 @@ def compute_chunk(prep: PreparedChunk) -> ChunkResult:
     if not prep.valid.all():
         bad = ~prep.valid
         output.columns["status"] = np.where(bad, STATUS_INVALID, output.columns["status"]).astype(object)
-        for col, unit in analysis.outputs.items():
+        for col, unit in analysis.outputs(type(systems), task.settings).items():
             if col in output.columns:
                 output.columns[col] = _no_value(col, unit, output.columns[col], bad)
         for col in derived:
@@ -501,6 +507,7 @@ def tasks_for(spec: SweepSpec, table: CaseTable, chunks: list[Chunk]) -> list[Ch
             timeseries_every_s=None if ts is None else ts.every_s,
             timeseries_channels=None if ts is None else tuple(ts.channels),
             seeds=tuple(int(table.frame["seed"].iat[i]) for i in c.case_indices),
+            system=spec.system,
         )
         for c in chunks
     ]
@@ -611,5 +618,4 @@ __all__ = [
     "prepare_chunk",
     "run_chunk",
     "run_sweep",
-    "METRIC_COLUMNS",
 ]

@@ -151,6 +151,13 @@ class SweepSpec:
         return len(self.case_configs)
 
     @property
+    def system(self) -> str:
+        """The registered system every case of this sweep runs (``system = "..."`` of the base)."""
+        from towjax.core.registry import system_of
+
+        return system_of(self.base)
+
+    @property
     def axis_paths(self) -> tuple[str, ...]:
         return tuple(a.path for f in self.factors for a in f.axes)
 
@@ -260,6 +267,9 @@ class _Parser:
         name = self._str("name", doc.get("name", ""))
         description = self._str("description", doc.get("description", ""))
         base_cfg, base_file, base_text = self._base(doc.get("base"))
+        from towjax.core import registry as _systems
+
+        self.entry = _systems.get(_systems.system_of(base_cfg or {}))
         seeds = self._seeds(doc.get("seeds"))
         chunk_size, memory_gb, memory_given = self._run(doc.get("run", {}))
         self.memory_gb = memory_gb
@@ -312,7 +322,7 @@ class _Parser:
         configs, overrides, case_seeds = self._expand(base_cfg, factors, seeds)
         self._check_cases(configs, overrides)
         self._check_timeseries(timeseries, configs)
-        self._check_memory(ANALYSES[analysis], configs, timeseries, min(chunk_size, len(configs)), memory_gb)
+        self._check_memory(ANALYSES[analysis], settings, configs, timeseries, min(chunk_size, len(configs)), memory_gb)
         self.fail_if_errors()
 
         digest = hashlib.sha256(self.text.encode())
@@ -733,12 +743,12 @@ class _Parser:
             self.err("analysis.kind", f"unknown analysis {kind!r}; choose one of {sorted(registry)}")
             return "simulate", {}
         settings = {k: v for k, v in table.items() if k != "kind"}
-        for path, msg in registry[kind].check_settings(settings):
+        for path, msg in registry[kind].check_settings(self.entry, settings):
             self.err(f"analysis.{path}", msg)
         return kind, settings
 
     def _output(self, table: Any) -> TimeseriesSpec | None:
-        from towjax.sweep.analyses import CHANNEL_COLUMNS
+        CHANNEL_COLUMNS = self.entry.system_type.channels  # noqa: N806
 
         if not isinstance(table, dict):
             self.err("output", f"must be a table, got {_fmt(table)}")
@@ -887,16 +897,25 @@ class _Parser:
                 )
 
     def _check_memory(
-        self, analysis: Any, configs: list[dict[str, Any]], ts: TimeseriesSpec | None, chunk: int, limit_gb: float
-    ) -> None:
+        self, analysis: Any, settings: dict[str, Any], configs: list[dict[str, Any]], ts: TimeseriesSpec | None,
+        chunk: int, limit_gb: float,
+    ) -> None:  # fmt: skip
+        """One chunk of the most demanding structural group must fit: a representative case of each
+        group (static paths and simulation options) is built and its memory read from
+        ``jax.eval_shape`` of the analysis (``Analysis.bytes_per_case``), nothing compiled."""
         worst, worst_cfg = 0, None
         seen: set[str] = set()
+        static = self.entry.static_paths
         for cfg in configs:
-            key = json.dumps([cfg["simulation"], cfg["towline"].get("nodes")], sort_keys=True)
+            key = json.dumps([cfg.get("simulation"), [_get(cfg, p) for p in static]], sort_keys=True, default=str)
             if key in seen:
                 continue
             seen.add(key)
-            b = analysis.bytes_per_case(cfg, ts)
+            try:
+                case = self.entry.build_case(cfg, 0)
+            except ValueError:
+                continue  # reported by the case checks
+            b = analysis.bytes_per_case(case, settings, ts)
             if b > worst:
                 worst, worst_cfg = b, cfg
         need_gb = (chunk * worst + len(configs) * CASE_TABLE_BYTES_PER_CASE) / 1e9 + PROCESS_BASELINE_GB
@@ -909,6 +928,16 @@ class _Parser:
                 f"{PROCESS_BASELINE_GB:g} GB for the process), more than run.memory_limit_gb = {limit_gb:g}; "
                 "lower the chunk size, save less often (simulation.save_dt_s) or raise the limit",
             )
+
+
+def _get(config: dict[str, Any], path: str) -> Any:
+    """The value at dotted ``path`` of a configuration, or None."""
+    node: Any = config
+    for part in path.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
 
 
 # the memory a worker process takes before any chunk (JAX, XLA, the compiled programs)

@@ -39,7 +39,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from towjax.sweep.analyses import ANALYSES, CHANNEL_COLUMNS, DERIVED_COLUMNS, AnalysisOutput
+from towjax.sweep.analyses import ANALYSES, AnalysisOutput, channel_columns
 from towjax.sweep.cases import CaseTable, Chunk, canonical_json
 from towjax.sweep.spec import SweepSpec
 
@@ -156,6 +156,12 @@ class Store:
         self.table = table
         self.chunks = chunks
         self.analysis = ANALYSES[spec.analysis]
+        from towjax.core import registry
+
+        self.system_type = registry.get(spec.system).system_type
+        self.derived_columns = {c: (col.unit, col.description) for c, col in self.system_type.derived_columns.items()}
+        self.channel_columns = channel_columns(self.system_type)
+        self.outputs = dict(self.analysis.outputs(self.system_type, spec.analysis_settings))
         self.cases_schema, self.timeseries_schema = self._schemas()
 
     # -- opening --------------------------------------------------------------------------
@@ -244,12 +250,12 @@ class Store:
 
         spec = self.spec
         columns = dict(self.table.units)
-        columns.update({c: u for c, (u, _) in DERIVED_COLUMNS.items()})
+        columns.update({c: u for c, (u, _) in self.derived_columns.items()})
         columns["status"] = "text"
-        columns.update(self.analysis.outputs)
+        columns.update(self.outputs)
         if table_name == "timeseries":
             columns = {"case_index": "-", "case_id": "text", "t_s": "s"}
-            columns.update({col: unit for col, _, unit in CHANNEL_COLUMNS.values()})
+            columns.update({col: unit for col, _, unit in self.channel_columns.values()})
         return {
             "format": FORMAT,
             "table": table_name,
@@ -274,16 +280,17 @@ class Store:
             "columns": columns,
             "input_paths": self.table.paths,
             "axis_columns": [c for c, p in self.table.paths.items() if p in spec.axis_paths],
-            "derived_columns": {c: d for c, (_, d) in DERIVED_COLUMNS.items()},
+            "derived_columns": {c: d for c, (_, d) in self.derived_columns.items()},
+            "system": spec.system,
             "groups": self.table.groups,
         }
 
     def _schemas(self) -> tuple[pa.Schema, pa.Schema | None]:
         inputs = pa.Schema.from_pandas(self.table.frame, preserve_index=False)
         fields = list(inputs)
-        fields += [pa.field(c, pa.float64()) for c in DERIVED_COLUMNS]
+        fields += [pa.field(c, pa.float64()) for c in self.derived_columns]
         fields.append(pa.field("status", pa.string()))
-        for col, unit in self.analysis.outputs.items():
+        for col, unit in self.outputs.items():
             fields.append(pa.field(col, arrow_type(col, unit)))
         meta = {METADATA_KEY: json.dumps(_json_safe(self.metadata("cases")), default=str).encode()}
         cases = pa.schema(fields, metadata=meta)
@@ -291,7 +298,7 @@ class Store:
         if self.spec.timeseries is not None:
             tfields = [pa.field("case_index", pa.int64()), pa.field("case_id", pa.string()),
                        pa.field("t_s", pa.float64())]  # fmt: skip
-            tfields += [pa.field(CHANNEL_COLUMNS[c][0], pa.float64()) for c in self.spec.timeseries.channels]
+            tfields += [pa.field(self.channel_columns[c][0], pa.float64()) for c in self.spec.timeseries.channels]
             tmeta = {METADATA_KEY: json.dumps(_json_safe(self.metadata("timeseries")), default=str).encode()}
             ts = pa.schema(tfields, metadata=tmeta)
         return cases, ts
@@ -326,7 +333,7 @@ class Store:
     def cases_frame(self, chunk: Chunk, output: AnalysisOutput, derived: dict[str, np.ndarray]) -> pa.Table:
         rows = self.table.frame.iloc[list(chunk.case_indices)].reset_index(drop=True)
         data = {c: rows[c] for c in rows.columns}
-        data.update({c: derived[c] for c in DERIVED_COLUMNS})
+        data.update({c: derived[c] for c in self.derived_columns})
         data.update(output.columns)
         df = pd.DataFrame(data)
         return pa.Table.from_pandas(df, schema=self.cases_schema, preserve_index=False)
@@ -344,7 +351,7 @@ class Store:
             "t_s": np.tile(t, len(idx)),
         }
         for c in self.spec.timeseries.channels if self.spec.timeseries else ():
-            col = CHANNEL_COLUMNS[c][0]
+            col = self.channel_columns[c][0]
             data[col] = np.asarray(chans[col])[keep].reshape(-1)
         return pa.Table.from_pandas(pd.DataFrame(data), schema=self.timeseries_schema, preserve_index=False)
 

@@ -1,0 +1,10 @@
+"""Coupled towing systems, one folder each, registered by name (``towjax.core.registry``).
+
+Built-in systems (importing this package registers them):
+
+- ``tug_towline_barge``: Fitriadhy & Yasukawa (2011), MMG tug, lumped-mass towline, barge.
+
+To add one, see ``towjax.core.registry`` (a folder here, one import line below, its tests).
+"""
+
+from towjax.systems import tug_towline_barge as tug_towline_barge  # noqa: F401  (registers it)

@@ -73,9 +73,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
-from towjax.params import Hull, TowingSystem
+from towjax.params import Hull
 from towjax.physics.rudder import rudder_forces
-from towjax.systems import tug_towline_barge as ttb
+from towjax.systems.tug_towline_barge import model as ttb
+from towjax.systems.tug_towline_barge.model import TowingSystem
 
 # Table 2 of Fitriadhy & Yasukawa (2011): the tug's linear rudder derivatives (non-dimensional by
 # (1/2) rho L1 d1 U^2 and (1/2) rho L1^2 d1 U^2, Table 4). Not in the Hull pytree.

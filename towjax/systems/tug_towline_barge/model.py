@@ -29,12 +29,16 @@ eqs. (6)-(8) with the towline force and moment of eqs. (9)-(11) (tested in tests
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import Array
 
-from towjax.params import TowingSystem
+from towjax.core.system import System
+from towjax.params import Autopilot, Hull, Propeller, Rudder, Towline
 from towjax.physics.controllers import autopilot_command, steering_rate
 from towjax.physics.hull_mmg import hull_forces, munk_correction
 from towjax.physics.numerics import prefix_sum, sincos, sincos_stored, solve_symmetric_tridiagonal
@@ -47,6 +51,8 @@ from towjax.physics.towline_lumped_mass import (
     node_positions,
     segment_length,
 )
+from towjax.systems.tug_towline_barge import tables
+from towjax.systems.tug_towline_barge.metrics import towing_metrics
 
 
 class TowState(eqx.Module):
@@ -60,6 +66,75 @@ class TowState(eqx.Module):
     q: Array
     q_dot: Array
     rudder_angle: Array
+
+
+class TowingSystem(System):
+    """Tug + towline + towed ship of Fitriadhy & Yasukawa (2011).
+
+    ``tow_point_tug`` = l_T [m] (x1 of the tow point, negative aft of the tug's CG),
+    ``tow_point_barge`` = l_B [m] (x2 of the tow point, positive forward of the barge's CG).
+    ``hydrodynamics=False`` leaves an ideal fluid: the added masses stay (with Kirchhoff's Munk
+    moment, which the MMG derivatives otherwise carry), every hull, propeller, rudder and drag
+    force is off. A static flag, used for the energy invariant.
+    """
+
+    rho: Array
+    tug: Hull
+    barge: Hull
+    propeller: Propeller
+    rudder: Rudder
+    autopilot: Autopilot
+    towline: Towline
+    tow_point_tug: Array
+    tow_point_barge: Array
+    hydrodynamics: bool = eqx.field(static=True, default=True)
+
+    channels = tables.CHANNELS
+    metric_columns = tables.METRIC_COLUMNS
+    derived_columns = tables.DERIVED_COLUMNS
+    broadcasts = True  # ``accelerations`` runs on (n, B) states (fixed_step)
+
+    def vector_field(self, t: Array, y: TowState) -> TowState:
+        """dy/dt of the coupled system (``vector_field`` below); autonomous."""
+        return vector_field(t, y, self)
+
+    def outputs(self, t: Array, y: TowState) -> dict[str, Array]:
+        """The channels of ``tables.CHANNELS`` (``outputs`` below)."""
+        return outputs(self, y)
+
+    def diverged(self, channels: Mapping[str, Array]) -> Array:
+        """A speed u1, v1, u2 or v2 above ``tables.DIVERGENCE_SPEED`` (50 m/s) anywhere in the run."""
+        speed = jnp.stack([jnp.max(jnp.abs(channels[k]), axis=0) for k in ("u1", "v1", "u2", "v2")])
+        return jnp.max(speed, axis=0) > tables.DIVERGENCE_SPEED
+
+    def metrics(self, ts: Array, channels: Mapping[str, Array], window_start: Array | float) -> dict[str, Array]:
+        """The Table 5 metrics (``metrics.towing_metrics``), SI."""
+        return towing_metrics(ts, dict(channels), window_start)
+
+    def metric_table(self, raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Display columns of ``tables.METRIC_CONVERSIONS`` (Y1/L1 and Y2/L2 per case)."""
+        lengths = {"L1": np.asarray(self.tug.length, dtype=float), "L2": np.asarray(self.barge.length, dtype=float)}
+        out = {}
+        for col, (_, key, factor, per) in tables.METRIC_CONVERSIONS.items():
+            v = np.asarray(raw[key], dtype=float) * factor
+            out[col] = v / lengths[per] if per is not None else v
+        return out
+
+    def derived_inputs(self, y0: TowState) -> dict[str, np.ndarray]:
+        """``tables.DERIVED_COLUMNS`` of a batch (numpy leaves with a leading case axis)."""
+        return {
+            "L1_m": np.asarray(self.tug.length, dtype=float),
+            "L2_m": np.asarray(self.barge.length, dtype=float),
+            "towline_length_m": np.asarray(self.towline.length, dtype=float),
+            "tow_point_tug_m": np.asarray(self.tow_point_tug, dtype=float),
+            "tow_point_barge_m": np.asarray(self.tow_point_barge, dtype=float),
+            "pitch_factor_used": np.asarray(self.propeller.pitch_factor, dtype=float),
+            "speed0_mps": np.asarray(y0.q_dot[..., 0], dtype=float),
+        }
+
+    def equilibrium(self) -> TowState:
+        """Straight towing at ``straight_towing_speed``: line straight behind the tug, rudder amidships."""
+        return initial_state(self, straight_towing_speed(self), 0.0)
 
 
 def n_coordinates(system: TowingSystem) -> int:

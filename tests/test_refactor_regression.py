@@ -1,0 +1,53 @@
+"""The system-interface refactor (issue 10) changed no result of the tug-towline-barge system.
+
+``tests/data/pre_refactor_reference.json`` was written by ``benchmarks/refactor_reference.py``
+at commit 503b553, before the refactor: the Table 5 metrics (adaptive Tsit5 and fixed-step RK4),
+eq. (50) margins on 12 x 12 grids of both planes, barges and autopilot settings, and the tuning
+objective at three gain pairs with 4 iterations of the tuner's history. Recomputed here through
+today's code and compared to 1e-9 relative (the issue's bound; the same operations in the same
+order should agree to rounding, ~1e-13, so 1e-9 leaves room only for reassociation by XLA).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).parent
+REFERENCE = json.loads((HERE / "data" / "pre_refactor_reference.json").read_text())
+RTOL = 1e-9
+
+
+def _script():
+    path = HERE.parent / "benchmarks" / "refactor_reference.py"
+    spec = importlib.util.spec_from_file_location("refactor_reference", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _close(new, old, what):
+    for k, v in old.items():
+        np.testing.assert_allclose(np.asarray(new[k], dtype=float), np.asarray(v, dtype=float), rtol=RTOL, atol=0.0,
+                                   err_msg=f"{what}/{k}")  # fmt: skip
+
+
+@pytest.mark.slow
+def test_table5_metrics_unchanged_adaptive():
+    _close(_script().table5(), REFERENCE["table5_tsit5"], "table5_tsit5")
+
+
+def test_table5_metrics_unchanged_rk4():
+    _close(_script().table5(("simulation.solver=rk4", "simulation.dt0_s=0.1")), REFERENCE["table5_rk4"], "table5_rk4")
+
+
+def test_stability_margins_unchanged():
+    _close(_script().stability(), REFERENCE["stability_12x12"], "stability")
+
+
+def test_tuning_objective_and_history_unchanged():
+    _close(_script().tuning(), REFERENCE["tuning"], "tuning")

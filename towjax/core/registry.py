@@ -1,0 +1,181 @@
+"""The registry of systems: a name -> everything the engine and the CLI need to run it.
+
+A system's folder (``towjax/systems/<name>/``) builds one ``SystemEntry`` and registers it; the
+sweep engine, the analyses' sweep wrappers and the CLI look systems up here by the name a
+scenario or sweep file gives (``system = "..."``, default ``DEFAULT_SYSTEM``) and know nothing
+else about them.
+
+How to add a system (the whole list; nothing in ``analysis/``, ``sweep/`` or ``cli.py`` changes):
+
+1. ``towjax/systems/<name>/model.py``: an ``equinox.Module`` subclass of
+   ``towjax.core.System`` with the parameters as array leaves, ``vector_field``, ``outputs`` and
+   the tables ``channels``, ``metric_columns`` (and, where it has them, ``metrics``,
+   ``diverged``, ``sample_period``/``discrete_update``, ``equilibrium``); new force models go in
+   ``towjax/physics/``, one file each.
+2. ``towjax/systems/<name>/__init__.py``: a ``SystemEntry`` (below) with the configuration's
+   defaults and check, ``build_case(config, seed) -> Case``, the static paths, and
+   optionally the tuning objective, stability metrics and plots; then ``register(entry)``.
+3. One line in ``towjax/systems/__init__.py`` importing the folder (built-in systems), or, for a
+   system of your own, ``towjax.core.registry.register(entry)`` before running (the tests define one).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+DEFAULT_SYSTEM = "tug_towline_barge"
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """Static options of one run (they fix shapes and code paths, so they are not leaves).
+
+    ``t_end`` [s], ``save_dt`` [s] (divides ``t_end``), ``solver`` a name of
+    ``towjax.analysis.simulate.SOLVERS`` (diffrax) or ``"rk4"`` (fixed step ``dt0``, which must
+    divide ``save_dt``), ``adaptive`` (PID step-size control with ``rtol``/``atol``), ``dt0`` [s]
+    the first (or constant) step, ``max_steps`` the bound on solver steps.
+    """
+
+    t_end: float = 650.0
+    save_dt: float = 1.0
+    solver: str = "tsit5"
+    adaptive: bool = True
+    dt0: float = 0.05
+    rtol: float = 1e-6
+    atol: float = 1e-6
+    max_steps: int = 100_000
+
+    def kwargs(self) -> dict[str, Any]:
+        return dict(
+            t_end=self.t_end, save_dt=self.save_dt, solver=self.solver, adaptive=self.adaptive,
+            dt0=self.dt0, rtol=self.rtol, atol=self.atol, max_steps=self.max_steps,
+        )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Case:
+    """A resolved case: the parameter pytree (a ``towjax.core.System``), the initial state, the run
+    options, the start of the metrics window [s] and the resolved configuration it came from."""
+
+    system: Any
+    initial_state: Any
+    options: SimulationOptions
+    window_start: float
+    config: dict[str, Any]
+
+
+class ConfigError(ValueError):
+    """An invalid configuration; ``errors`` is the list of (dotted path, message), all of them."""
+
+    def __init__(self, errors: list[tuple[str, str]]):
+        self.errors = errors
+        super().__init__("invalid scenario:\n" + "\n".join(f"  {p}: {m}" for p, m in errors))
+
+
+@dataclass(frozen=True)
+class TuneSpec:
+    """What the tuner needs of a system: ``objective_terms(system, trajectory, window_start,
+    weights) -> {term: scalar}`` (J is their sum), ``weights`` its default weights (a pytree),
+    ``prepare(system) -> system`` applied before each tuned run (e.g. engage the autopilot),
+    and ``parameters``: default tuned leaves, dotted path -> (lower, upper)."""
+
+    objective_terms: Callable[..., dict[str, Any]]
+    weights: Any = None
+    prepare: Callable[[Any], Any] | None = None
+    parameters: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SystemEntry:
+    """Everything the engine needs of one system, by name.
+
+    - ``system_type``: the ``towjax.core.System`` subclass (its channel and column tables);
+    - ``default_config``: the default scenario (sections of keys, units in the names);
+    - ``check(config) -> [(path, message)]``: every problem of a merged configuration, before
+      anything is built or compiled (empty when valid);
+    - ``build_case(config, seed) -> Case``: parameters, initial state and options of a checked
+      configuration; ``seed`` (int) is the case's seed, from which a system with randomness
+      draws its PRNG key (``case_key``);
+    - ``static_paths``: configuration paths that change the parameter pytree's structure (node
+      counts, model choices); with the ``simulation`` section they key the sweep's groups;
+    - ``integer_paths``: paths whose values are integers;
+    - ``presets()``: named presets per section, for ``towjax presets``;
+    - ``tune``: the tuning objective (``TuneSpec``), or None;
+    - ``stability(system, settings) -> {name: scalar}`` with ``stability_columns`` (name ->
+      (column, unit)): the system's own linear analysis for the ``stability`` sweep analysis,
+      or None for the generic one (eigenvalues of the Jacobian at ``System.equilibrium``);
+    - ``plots``: name -> function drawing a figure from a saved run or a results table;
+    - ``summary(config) -> str``: a one-line description of a case for the CLI.
+    """
+
+    name: str
+    description: str
+    system_type: type
+    default_config: Mapping[str, Any]
+    check: Callable[[dict[str, Any]], list[tuple[str, str]]]
+    build_case: Callable[[dict[str, Any], int], Case]
+    static_paths: tuple[str, ...] = ()
+    integer_paths: frozenset[str] = frozenset()
+    presets: Callable[[], dict[str, list[str]]] = dict
+    tune: TuneSpec | None = None
+    stability: Callable[[Any, Mapping[str, Any]], dict[str, Any]] | None = None
+    stability_columns: Mapping[str, tuple[str, str]] = field(default_factory=dict)
+    stability_settings: Callable[[Mapping[str, Any]], list[tuple[str, str]]] | None = None
+    plots: Mapping[str, Callable[..., Any]] = field(default_factory=dict)
+    summary: Callable[[dict[str, Any]], str] | None = None
+
+
+_REGISTRY: dict[str, SystemEntry] = {}
+_LAZY: dict[str, Callable[[], SystemEntry]] = {}
+
+
+def register(entry: SystemEntry) -> SystemEntry:
+    """Add ``entry`` under its name (replacing an entry of the same name) and return it."""
+    _REGISTRY[entry.name] = entry
+    _LAZY.pop(entry.name, None)
+    return entry
+
+
+def register_lazy(name: str, factory: Callable[[], SystemEntry]) -> None:
+    """Register system ``name`` by a function that builds its entry on first use (so importing a
+    system's folder costs nothing and its modules may import each other freely)."""
+    _LAZY[name] = factory
+
+
+def _load_builtins() -> None:
+    import towjax.systems  # noqa: F401  (its folders register the built-in systems)
+
+
+def get(name: str) -> SystemEntry:
+    """The entry of system ``name``; KeyError naming the known systems if there is none."""
+    _load_builtins()
+    if name in _LAZY:
+        register(_LAZY[name]())
+    if name not in _REGISTRY:
+        raise KeyError(f"system: unknown system {name!r}; choose one of {names()}")
+    return _REGISTRY[name]
+
+
+def names() -> list[str]:
+    """Names of the registered systems, sorted."""
+    _load_builtins()
+    return sorted(set(_REGISTRY) | set(_LAZY))
+
+
+def system_of(config: Mapping[str, Any]) -> str:
+    """The system a configuration names (its top-level ``system`` key, default ``DEFAULT_SYSTEM``)."""
+    name = config.get("system", DEFAULT_SYSTEM) if isinstance(config, Mapping) else DEFAULT_SYSTEM
+    return name if isinstance(name, str) else DEFAULT_SYSTEM
+
+
+def case_key(seed: int) -> Any:
+    """The PRNG key data (uint32 (2,), numpy) of a case with seed ``seed``: ``jax.random.key_data``
+    of ``jax.random.PRNGKey(seed)``, the same in every process. Systems with randomness hold it as
+    a leaf and split it for each random draw."""
+    import numpy as np
+
+    seed = int(seed)
+    # threefry2x32 key of PRNGKey(seed) for 0 <= seed < 2^64: (seed >> 32, seed & 0xffffffff)
+    return np.array([(seed >> 32) & 0xFFFFFFFF, seed & 0xFFFFFFFF], dtype=np.uint32)

@@ -1,0 +1,111 @@
+"""The registry entry of the tug-towline-barge system (``towjax.core.registry``)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from towjax.core.registry import Case, SystemEntry, TuneSpec
+from towjax.systems.tug_towline_barge.model import TowingSystem
+
+NAME = "tug_towline_barge"
+
+# stability metric -> (column, unit) of the "stability" analysis (sections 3 and 6 of the paper)
+STABILITY_COLUMNS: dict[str, tuple[str, str]] = {
+    "speed": ("speed_mps", "m/s"),
+    "margin_eq50": ("margin_eq50_per_s", "1/s"),
+    "margin_eq50_steering": ("margin_eq50_steering_per_s", "1/s"),
+    "stable_eq50": ("stable_eq50", "bool"),
+    "D0": ("D0", "-"),
+    "D1": ("D1", "-"),
+    "D2": ("D2", "-"),
+    "D3": ("D3", "-"),
+    "D4": ("D4", "-"),
+    "D_hurwitz": ("D_hurwitz", "-"),
+    "stable_towed_alone": ("stable_towed_alone", "bool"),
+    "margin_autodiff": ("margin_autodiff_per_s", "1/s"),
+    "margin_autodiff_ships": ("margin_autodiff_ships_per_s", "1/s"),
+}
+
+
+def check_stability_settings(settings: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """``rudder_derivatives = "model" | "table2"`` (docs/stability.md) and ``autodiff`` (bool)."""
+    errors = []
+    for key, value in settings.items():
+        if key == "rudder_derivatives":
+            if value not in ("model", "table2"):
+                errors.append((key, f'must be "model" or "table2", got {value!r}'))
+        elif key == "autodiff":
+            if not isinstance(value, bool):
+                errors.append((key, f"must be true or false, got {value!r}"))
+        else:
+            errors.append((key, "unknown key; expected one of ['autodiff', 'rudder_derivatives']"))
+    return errors
+
+
+def stability(system: TowingSystem, settings: Mapping[str, Any]) -> dict[str, Any]:
+    """Eq. (50) margins, the Hurwitz coefficients of the towed ship and (``autodiff = true``) the
+    margins of the Jacobian of the nonlinear model (``linear.stability_metrics``)."""
+    from towjax.systems.tug_towline_barge.linear import stability_metrics
+
+    rd = settings.get("rudder_derivatives", "model")
+    return stability_metrics(system, rudder_derivatives=rd, autodiff=bool(settings.get("autodiff", False)))
+
+
+def build_case(config: dict[str, Any], seed: int = 0) -> Case:
+    """``towjax.scenario.build_case`` (the system has no randomness: ``seed`` is not used)."""
+    from towjax import scenario
+
+    return scenario.build_case(config)
+
+
+def check(config: dict[str, Any]) -> list[tuple[str, str]]:
+    from towjax import scenario
+
+    return scenario.check(config)
+
+
+def presets() -> dict[str, list[str]]:
+    from towjax import presets as p
+
+    return {"tug": p.tug_names(), "barge": p.barge_names()}
+
+
+def engage_autopilot(system: TowingSystem) -> TowingSystem:
+    """The autopilot engaged (``autopilot.engaged = 1``): tuning its gains means using it."""
+    import equinox as eqx
+    import jax.numpy as jnp
+
+    return eqx.tree_at(lambda s: s.autopilot.engaged, system, jnp.ones_like(system.autopilot.engaged))
+
+
+def summary(config: dict[str, Any]) -> str:
+    return (f"tug {config['tug'].get('preset')}, barge {config['barge'].get('preset')}, "
+            f"l' = {config['towline'].get('length_over_L2', float('nan')):g}")  # fmt: skip
+
+
+def make_entry() -> SystemEntry:
+    from towjax import scenario
+    from towjax.analysis import tune
+
+    return SystemEntry(
+        name=NAME,
+        description="MMG tug, 2-D lumped-mass towline and barge of Fitriadhy & Yasukawa (2011)",
+        system_type=TowingSystem,
+        default_config=scenario.DEFAULT_SCENARIO,
+        check=check,
+        build_case=build_case,
+        static_paths=("towline.nodes",),
+        integer_paths=frozenset({"towline.nodes", "simulation.max_steps"}),
+        presets=presets,
+        tune=TuneSpec(
+            objective_terms=tune.objective_terms,
+            weights=tune.ObjectiveWeights(),
+            prepare=engage_autopilot,
+            parameters={"autopilot.G1": (0.05, 30.0), "autopilot.G2": (0.0, 60.0)},
+        ),
+        stability=stability,
+        stability_columns=STABILITY_COLUMNS,
+        stability_settings=check_stability_settings,
+        summary=summary,
+    )

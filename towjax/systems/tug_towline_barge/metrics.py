@@ -1,0 +1,58 @@
+"""Metrics of a simulated tow of the tug-towline-barge system, with the definitions of Table 5
+of Fitriadhy & Yasukawa (2011).
+
+All metrics are computed over the analysis window ``t >= window_start``. The scenario default is
+1 s, the paper's: "snapshots of towing motions trajectories were taken from t = 1 s until
+t = 650 s" (section 5). Definitions, on the saved samples (uniform spacing):
+
+- ``u1_mean`` [m/s]: mean of the tug's surge velocity u1.
+- amplitudes ``psi1_amplitude``, ``psi2_amplitude``, ``delta1_amplitude`` [rad] and lateral
+  excursions ``Y1_amplitude``, ``Y2_amplitude`` [m]: half the peak-to-peak range,
+  (max - min) / 2, of the signal in the window.
+- ``psi2_period`` [s]: from the crossings of psi2 through its window mean, with the crossing
+  times interpolated linearly between samples: 2 (t_last - t_first) / (n_crossings - 1).
+  NaN when fewer than three crossings fall in the window (less than one full period).
+- ``tension_tug_peak``, ``tension_tug_mean``, ``tension_barge_peak``, ``tension_barge_mean`` [N]:
+  maximum and mean of the line force magnitude at each tow point.
+
+Everything is jit/vmap/grad-compatible (masks instead of slicing, fixed shapes).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+from jax import Array
+
+from towjax.analysis.metrics import half_range, masked_mean, mean_crossing_period, window_mask
+
+METRIC_UNITS: dict[str, str] = {
+    "u1_mean": "m/s",
+    "psi1_amplitude": "rad",
+    "psi2_amplitude": "rad",
+    "delta1_amplitude": "rad",
+    "Y1_amplitude": "m",
+    "Y2_amplitude": "m",
+    "psi2_period": "s",
+    "tension_tug_peak": "N",
+    "tension_tug_mean": "N",
+    "tension_barge_peak": "N",
+    "tension_barge_mean": "N",
+}
+
+
+def towing_metrics(ts: Array, channels: dict[str, Array], window_start: Array | float = 1.0) -> dict[str, Array]:
+    """Table 5 metrics of one run (see module docstring); ``channels`` as saved by ``simulate``."""
+    m = window_mask(ts, window_start)
+    return {
+        "u1_mean": masked_mean(channels["u1"], m),
+        "psi1_amplitude": half_range(channels["psi1"], m),
+        "psi2_amplitude": half_range(channels["psi2"], m),
+        "delta1_amplitude": half_range(channels["delta1"], m),
+        "Y1_amplitude": half_range(channels["Y1"], m),
+        "Y2_amplitude": half_range(channels["Y2"], m),
+        "psi2_period": mean_crossing_period(ts, channels["psi2"], m),
+        "tension_tug_peak": jnp.max(jnp.where(m, channels["tension_tug"], -jnp.inf)),
+        "tension_tug_mean": masked_mean(channels["tension_tug"], m),
+        "tension_barge_peak": jnp.max(jnp.where(m, channels["tension_barge"], -jnp.inf)),
+        "tension_barge_mean": masked_mean(channels["tension_barge"], m),
+    }
