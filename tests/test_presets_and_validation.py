@@ -95,3 +95,138 @@ def test_validate_rejects_non_finite_leaf_of_a_built_system(default_case):
     bad = eqx.tree_at(lambda s: s.towline.length, default_case.system, np.array([100.0, -1.0]))
     with pytest.raises(ParameterError, match=r"towline\.length: must be > 0, got -1\.0"):
         validate(bad)
+
+
+# ---- configuration by schema (issue 10 item 2) ------------------------------------------------
+
+SCHEMA_BAD = [
+    # (override, path, message substring)
+    ({"towline": {"nodes": 8.9}}, "towline.nodes", "must be an integer >= 1, got 8.9"),
+    ({"towline": {"nodes": 8.0}}, "towline.nodes", "must be an integer"),
+    ({"towline": {"nodes": True}}, "towline.nodes", "must be an integer"),
+    ({"autopilot": {"G1": True}}, "autopilot.G1", "must be a number, got True"),
+    ({"autopilot": {"engaged": 1}}, "autopilot.engaged", "must be true or false, got 1"),
+    ({"tug": {"Yv": math.inf}}, "tug.Yv", "must be finite, got inf"),
+    ({"water": {"rho": math.nan}}, "water.rho", "must be finite, got nan"),
+    ({"propeller": {"wake_fraction": 1.0}}, "propeller.wake_fraction", "must be in [0, 1), got 1.0"),
+    ({"propeller": {"thrust_deduction": 1.2}}, "propeller.thrust_deduction", "must be in [0, 1), got 1.2"),
+    ({"towline": {"CD": -0.5}}, "towline.CD", "must be >= 0, got -0.5"),
+    ({"tug": {"preset": "SL_2"}}, "tug.preset", "unknown preset 'SL_2'; choose one of ['SL_1_0', 'SL_0_66', 'SL_0_5']"),
+    ({"tug": {"preset": 2}}, "tug.preset", "got 2"),
+    ({"simulation": {"solver": "rk99"}}, "simulation.solver", "unknown solver 'rk99'"),
+    ({"simulation": {"save_dt_s": 0.7}}, "simulation.save_dt_s", "must divide t_end_s = 650.0, got 0.7"),
+    ({"simulation": {"solver": "rk4", "dt0_s": 0.3}}, "simulation.dt0_s", "must divide save_dt_s = 1.0, got 0.3"),
+    ({"metrics": {"window_start_s": 650.0}}, "metrics.window_start_s", "must be < simulation.t_end_s = 650.0"),
+    ({"initial": {"speed_mps": "fast"}}, "initial.speed_mps", "must be a number or 'equilibrium', got 'fast'"),
+    ({"initial": {"speed_mps": -1.0}}, "initial.speed_mps", "must be > 0 or 'equilibrium', got -1.0"),
+    ({"towline": 3}, "towline", "must be a table, got 3"),
+    ({"towline": {"colour": 3}}, "towline.colour", "unknown key; expected one of ['CD', 'CF', 'diameter'"),
+    ({"ropes": {"length": 3}}, "ropes", "unknown section; expected one of ['autopilot'"),
+    ({"system": "towed_body"}, "system", "unknown system 'towed_body'; choose one of ['tug_towline_barge']"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("override", "path", "shown"), SCHEMA_BAD)
+def test_schema_rejects_with_path_and_message(override, path, shown):
+    from towjax import scenario
+
+    errors = scenario.check(scenario.merge(scenario.DEFAULT_SCENARIO, override))
+    assert [p for p, _ in errors] == [path], errors
+    assert shown in errors[0][1], errors
+
+
+def test_schema_accepts_what_today_accepts():
+    from towjax import scenario
+
+    ok = {
+        "towline": {"nodes": 8, "length_over_L2": 3},  # an int where a float is expected
+        "initial": {"speed_mps": 2},
+        "simulation": {"solver": "rk4", "dt0_s": 0.05, "save_dt_s": 0.5, "t_end_s": 10.0},
+        "metrics": {"window_start_s": 0.0},
+        "propeller": {"pitch_factor": 0.9, "wake_fraction": 0.0},
+    }
+    assert scenario.check(scenario.merge(scenario.DEFAULT_SCENARIO, ok)) == []
+    assert scenario.check({"towline": {"nodes": 4}}) == []  # a partial scenario: the keys given
+
+
+def test_cross_field_errors_reported_with_the_others():
+    cfg = {
+        "tug": {"length": -1.0},
+        "simulation": {"solver": "rk4", "dt0_s": 0.3, "save_dt_s": 0.7},
+        "metrics": {"window_start_s": 700.0},
+    }
+    with pytest.raises(ScenarioError) as info:
+        resolve(cfg)
+    paths = [p for p, _ in info.value.errors]
+    assert sorted(paths) == ["metrics.window_start_s", "simulation.dt0_s", "simulation.save_dt_s", "tug.length"]
+
+
+def test_system_key_optional_and_the_default_implied():
+    from towjax import scenario
+    from towjax.config_schema import DEFAULT_SYSTEM, system_names
+
+    assert DEFAULT_SYSTEM == "tug_towline_barge" and system_names() == (DEFAULT_SYSTEM,)
+    cfg = resolve({"system": "tug_towline_barge", "towline": {"nodes": 8}})
+    assert "system" not in cfg and scenario.system_of(cfg) == DEFAULT_SYSTEM
+    assert resolve() == resolve({"system": DEFAULT_SYSTEM})
+
+
+def test_presets_literals_come_from_the_preset_data():
+    import typing
+
+    from towjax.config_schema import SOLVER_NAMES, Barge, Simulation, Tug
+
+    assert list(typing.get_args(Tug.model_fields["preset"].annotation)) == presets.tug_names()
+    assert list(typing.get_args(Barge.model_fields["preset"].annotation)) == presets.barge_names()
+    assert "rk4" in SOLVER_NAMES and "tsit5" in SOLVER_NAMES
+    assert list(typing.get_args(Simulation.model_fields["solver"].annotation)) == list(SOLVER_NAMES)
+
+
+def test_parameter_checks_derive_from_the_schema(default_case):
+    import equinox as eqx
+
+    from towjax.config_schema import leaf_bounds
+
+    b = leaf_bounds()
+    assert b["towline.length"] == (0, False, None, False)  # from towline.length_over_L2 > 0
+    assert b["rho"] == (0, False, None, False) and b["autopilot.G2"] == (0, True, None, False)
+    assert b["propeller.wake_fraction"] == (0, True, 1, False)
+    assert "tug.Yv" not in b  # a derivative: finite only
+    bad = eqx.tree_at(lambda s: s.propeller.wake_fraction, default_case.system, np.array([0.2, 1.5]))
+    with pytest.raises(ParameterError, match=r"propeller\.wake_fraction: must be in \[0, 1\), got 1\.5"):
+        validate(bad)
+    bad = eqx.tree_at(lambda s: s.rudder.max_rate, default_case.system, np.array(-0.1))
+    with pytest.raises(ParameterError, match=r"rudder\.max_rate: must be > 0, got -0\.1"):
+        validate(bad)
+
+
+def test_check_is_fast():
+    """A sweep checks every case: the validator is built once, a check costs microseconds."""
+    import timeit
+
+    from towjax import scenario
+
+    cfg = scenario.merge(scenario.DEFAULT_SCENARIO, {"towline": {"nodes": 20}, "autopilot": {"G1": 2.0}})
+    per_case = min(timeit.repeat(lambda: scenario.check(cfg), number=200, repeat=3)) / 200
+    assert per_case < 1e-3, per_case
+
+
+def test_sweep_system_key_and_invalid_base_does_not_hide_axis_errors():
+    from towjax.sweep.spec import SweepError, parse
+
+    axis = '[[axes]]\npath = "towline.length_over_L2"\nvalues = [1.0, 2.0]\n'
+    spec = parse('system = "tug_towline_barge"\n' + axis)
+    assert "system" not in spec.base
+    with pytest.raises(SweepError) as info:
+        parse('system = "towed_body"\n' + axis)
+    assert [p for p, _ in info.value.errors] == ["system"]
+    assert "unknown system 'towed_body'" in info.value.errors[0][1]
+    with pytest.raises(SweepError) as info:
+        parse('system = "tug_towline_barge"\n[base]\nsystem = "other"\n' + axis)
+    assert "system" in [p for p, _ in info.value.errors]
+    # issue 16: an invalid [base] and an invalid axis value are both reported
+    text = '[base]\ntowline.CD = -1.0\n[[axes]]\npath = "towline.nodes"\nvalues = [0, 8]\n'
+    with pytest.raises(SweepError) as info:
+        parse(text)
+    paths = [p for p, _ in info.value.errors]
+    assert "base.towline.CD" in paths and "axes[0].values[0]" in paths, info.value.errors

@@ -198,21 +198,6 @@ class TowingSystem(eqx.Module):
 # Validation: done on concrete Python / NumPy values, before anything is traced or compiled.
 # ---------------------------------------------------------------------------------------------
 
-POSITIVE_FIELDS: frozenset[str] = frozenset(
-    {
-        "rho",
-        "tug.length", "tug.breadth", "tug.draft", "tug.volume", "tug.kzz_over_L",
-        "barge.length", "barge.breadth", "barge.draft", "barge.volume", "barge.kzz_over_L",
-        "propeller.diameter", "propeller.rpm", "propeller.pitch_factor",
-        "rudder.area", "rudder.f_alpha", "rudder.epsilon", "rudder.max_angle",
-        "rudder.max_rate", "rudder.time_constant",
-        "towline.length", "towline.mass_per_length", "towline.diameter",
-    }
-)  # fmt: skip
-NON_NEGATIVE_FIELDS: frozenset[str] = frozenset(
-    {"towline.CD", "towline.CF", "towline.kF", "autopilot.G2", "propeller.thrust_deduction"}
-)
-
 
 def iter_leaves(module: eqx.Module, prefix: str = "") -> Iterator[tuple[str, Any]]:
     """Yield (dotted path, value) for every array leaf and static int of a parameter pytree."""
@@ -236,50 +221,55 @@ class ParameterError(ValueError):
 def validate(system: TowingSystem) -> TowingSystem:
     """Check every leaf of ``system`` is finite and physical; raise ParameterError naming them.
 
-    Works on concrete values only (call it before ``jit``); a batched pytree is checked
-    element-wise. Returns ``system`` unchanged so it can be chained.
+    The bounds are those the scenario schema declares (``towjax.config_schema.leaf_bounds``:
+    lengths and masses > 0, drag coefficients >= 0, the wake fraction in [0, 1), ...), so
+    there is one list of constraints; static counts must be integers >= 1. Works on concrete
+    values only (call it before ``jit``); a batched pytree is checked element-wise. Returns
+    ``system`` unchanged so it can be chained.
     """
     import numpy as np
 
+    from towjax.config_schema import leaf_bounds
+    from towjax.core.config import bounds_message, within
+
+    bounds = leaf_bounds()
     errors: list[tuple[str, str]] = []
     for path, value in iter_leaves(system):
         if isinstance(value, bool):
             continue
         if isinstance(value, int):
-            if path.endswith("n_nodes") and value < 1:
-                errors.append((path, f"must be an integer >= 1, got {value}"))
-            if path.endswith("count") and value < 1:
+            if value < 1:
                 errors.append((path, f"must be an integer >= 1, got {value}"))
             continue
         arr = np.asarray(value, dtype=float)
         if not np.all(np.isfinite(arr)):
             errors.append((path, f"must be finite, got {_show(arr)}"))
             continue
-        if path in POSITIVE_FIELDS and np.any(arr <= 0):
-            errors.append((path, f"must be > 0, got {_show(arr)}"))
-        if path in NON_NEGATIVE_FIELDS and np.any(arr < 0):
-            errors.append((path, f"must be >= 0, got {_show(arr)}"))
-    if not errors:
-        wf = np.asarray(system.propeller.wake_fraction)
-        if np.any(wf >= 1) or np.any(wf < 0):
-            errors.append(("propeller.wake_fraction", f"must be in [0, 1), got {_show(wf)}"))
-        td = np.asarray(system.propeller.thrust_deduction)
-        if np.any(td >= 1):
-            errors.append(("propeller.thrust_deduction", f"must be < 1, got {_show(td)}"))
+        b = bounds.get(path)
+        if b is not None:
+            ok = within(b)(arr)
+            if not np.all(ok):
+                errors.append((path, f"{bounds_message(b)}, got {_show(arr, ok)}"))
     if errors:
         raise ParameterError(errors)
     return system
 
 
-def _show(arr: Any) -> str:
-    """The offending value of ``arr`` (its first non-finite or smallest element), for messages."""
+def _show(arr: Any, ok: Any = None) -> str:
+    """The offending value of ``arr`` (its first non-finite element, else its first element
+    outside the bounds where ``ok`` is False, else its smallest), for messages."""
     import numpy as np
 
     a = np.asarray(arr, dtype=float)
     if a.ndim == 0:
         return repr(float(a))
     flat = a.ravel()
-    bad = flat[~np.isfinite(flat)] if not np.all(np.isfinite(flat)) else flat[[np.argmin(flat)]]
+    if not np.all(np.isfinite(flat)):
+        bad = flat[~np.isfinite(flat)]
+    elif ok is not None and not np.all(ok):
+        bad = flat[~np.asarray(ok).ravel()]
+    else:
+        bad = flat[[np.argmin(flat)]]
     return f"{float(bad[0])!r} (in an array of shape {a.shape})"
 
 

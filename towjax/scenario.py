@@ -20,9 +20,15 @@ are in the key names where they are not SI; ratios are to ship lengths as in the
                  which must divide save_dt_s), rtol, atol, max_steps
     [metrics]    window_start_s
 
-Everything is checked here, before anything is traced: unknown sections or keys, wrong types,
-NaN or infinite values, non-positive lengths, masses and node counts; all errors are reported
-together, each with its dotted path and value (``ScenarioError``).
+An optional top-level key ``system = "tug_towline_barge"`` names the system (the only one so
+far; ``towjax.config_schema.system_names``). It is implied when left out, and ``resolve`` drops
+it when it is the default, so resolved configs are tables of sections only.
+
+Everything is checked here, before anything is traced, against the declarations of
+``towjax.config_schema``: unknown sections or keys, wrong types (a bool is not a number, 8.9
+nodes is not an integer), NaN or infinite values, non-positive lengths, masses and node counts,
+ranges and the cross-field rules; all errors are reported together, each with its dotted path
+and value (``ScenarioError``).
 """
 
 from __future__ import annotations
@@ -37,6 +43,8 @@ import jax
 import numpy as np
 
 from towjax import presets
+from towjax.config_schema import DEFAULT_SYSTEM, HULL_DIMENSIONS, Scenario
+from towjax.core.config import check as config_check
 from towjax.params import (
     DERIVATIVE_NAMES,
     Autopilot,
@@ -56,7 +64,7 @@ _straight_towing_speed = jax.jit(ttb.straight_towing_speed)
 _calibrate_pitch = jax.jit(calibrate_pitch)
 _initial_state = jax.jit(ttb.initial_state)
 
-HULL_KEYS = ("length", "breadth", "draft", "volume", "kzz_over_L", *DERIVATIVE_NAMES)
+HULL_KEYS = (*HULL_DIMENSIONS, *DERIVATIVE_NAMES)
 
 # The default case of section 5: 2B, SL = 0.66, l' = 2.0, l'B = 0.5, l'T = -0.44,
 # G1 = 5, G2 = 10 s, N = 30, 650 s, line initially at 10 deg.
@@ -76,39 +84,6 @@ DEFAULT_SCENARIO: dict[str, dict[str, Any]] = {
     },
     "metrics": {"window_start_s": 1.0},
 }  # fmt: skip
-
-_NUMBER = (int, float)
-# key -> (type check, constraint); constraint one of "pos", "nonneg", "any", "int>=1", "bool", "str"
-_SCHEMA: dict[str, dict[str, str]] = {
-    "tug": {"preset": "str", **{k: "any" for k in HULL_KEYS}},
-    "barge": {"preset": "str", **{k: "any" for k in HULL_KEYS}},
-    "propeller": {
-        "diameter": "pos", "rpm": "pos", "kt0": "any", "kt1": "any", "kt2": "any",
-        "wake_fraction": "any", "thrust_deduction": "any", "design_speed_knots": "pos",
-        "pitch_factor": "pos",
-    },
-    "rudder": {
-        "area": "pos", "f_alpha": "pos", "tR": "any", "aH": "any", "xH_prime": "any",
-        "xR_prime": "any", "epsilon": "pos", "gammaR": "any", "lR_prime": "any", "eta": "pos",
-        "kappa": "any", "max_angle_deg": "pos", "max_rate_deg_per_s": "pos", "time_constant_s": "pos",
-    },
-    "towline": {
-        "length_over_L2": "pos", "nodes": "int>=1", "CD": "nonneg", "CF": "nonneg", "kF": "nonneg",
-        "diameter": "pos", "mass_per_length": "pos",
-    },
-    "tow_points": {"tug_over_L1": "any", "barge_over_L2": "any"},
-    "autopilot": {"engaged": "bool", "G1": "any", "G2_s": "nonneg", "psi_target_deg": "any"},
-    "water": {"rho": "pos"},
-    "initial": {"line_angle_deg": "any", "speed_mps": "speed", "psi1_deg": "any", "psi2_deg": "any"},
-    "simulation": {
-        "t_end_s": "pos", "save_dt_s": "pos", "solver": "str", "adaptive": "bool", "dt0_s": "pos",
-        "rtol": "pos", "atol": "pos", "max_steps": "int>=1",
-    },
-    "metrics": {"window_start_s": "nonneg"},
-}  # fmt: skip
-
-# hull fields that must be positive
-_HULL_POSITIVE = {"length", "breadth", "draft", "volume", "kzz_over_L"}
 
 
 class ScenarioError(ValueError):
@@ -189,79 +164,9 @@ def set_path(config: dict[str, Any], path: str, value: Any) -> dict[str, Any]:
 
 
 def check(config: dict[str, Any]) -> list[tuple[str, str]]:
-    """Every problem of ``config`` as (dotted path, message); empty when valid."""
-    errors: list[tuple[str, str]] = []
-    for section, table in config.items():
-        if section not in _SCHEMA:
-            errors.append((section, f"unknown section; expected one of {sorted(_SCHEMA)}"))
-            continue
-        if not isinstance(table, dict):
-            errors.append((section, f"must be a table, got {table!r}"))
-            continue
-        for key, value in table.items():
-            path = f"{section}.{key}"
-            rule = _SCHEMA[section].get(key)
-            if rule is None:
-                errors.append((path, f"unknown key; expected one of {sorted(_SCHEMA[section])}"))
-                continue
-            if section in ("tug", "barge") and key in _HULL_POSITIVE:
-                rule = "pos"
-            msg = _check_value(rule, value)
-            if msg:
-                errors.append((path, msg))
-    for section, kind in (("tug", "tug"), ("barge", "barge")):
-        name = config.get(section, {}).get("preset") if isinstance(config.get(section), dict) else None
-        names = presets.tug_names() if kind == "tug" else presets.barge_names()
-        if isinstance(name, str) and name not in names:
-            errors.append((f"{section}.preset", f"unknown preset {name!r}; choose one of {names}"))
-    sim = config.get("simulation", {})
-    if isinstance(sim, dict):
-        from towjax.analysis.simulate import FIXED_STEP_SOLVERS, SOLVERS
-
-        solver = sim.get("solver")
-        if isinstance(solver, str) and solver not in SOLVERS and solver not in FIXED_STEP_SOLVERS:
-            choices = sorted(SOLVERS) + list(FIXED_STEP_SOLVERS)
-            errors.append(("simulation.solver", f"unknown solver {solver!r}; choose one of {choices}"))
-        t_end, dt = sim.get("t_end_s"), sim.get("save_dt_s")
-        if _is_pos_number(t_end) and _is_pos_number(dt):
-            n = t_end / dt
-            if abs(n - round(n)) > 1e-9 * max(1.0, n):
-                errors.append(("simulation.save_dt_s", f"must divide t_end_s = {t_end}, got {dt}"))
-        step = sim.get("dt0_s")
-        if solver in FIXED_STEP_SOLVERS and _is_pos_number(step) and _is_pos_number(dt):
-            k = dt / step
-            if round(k) < 1 or abs(k - round(k)) > 1e-9 * max(1.0, k):
-                msg = f"the fixed step of {solver!r} must divide save_dt_s = {dt}, got {step}"
-                errors.append(("simulation.dt0_s", msg))
-        window = config.get("metrics", {}).get("window_start_s") if isinstance(config.get("metrics"), dict) else None
-        if _is_pos_number(t_end) and isinstance(window, _NUMBER) and window >= t_end:
-            errors.append(("metrics.window_start_s", f"must be < simulation.t_end_s = {t_end}, got {window}"))
-    return errors
-
-
-def _is_pos_number(x: Any) -> bool:
-    return isinstance(x, _NUMBER) and not isinstance(x, bool) and math.isfinite(x) and x > 0
-
-
-def _check_value(rule: str, value: Any) -> str | None:
-    if rule == "str":
-        return None if isinstance(value, str) else f"must be a string, got {value!r}"
-    if rule == "bool":
-        return None if isinstance(value, bool) else f"must be true or false, got {value!r}"
-    if rule == "speed" and value == "equilibrium":
-        return None
-    if isinstance(value, bool) or not isinstance(value, _NUMBER):
-        return f"must be a number, got {value!r}"
-    if not math.isfinite(value):
-        return f"must be finite, got {value!r}"
-    if rule == "int>=1":
-        if not isinstance(value, int) or value < 1:
-            return f"must be an integer >= 1, got {value!r}"
-    elif rule in ("pos", "speed") and value <= 0:
-        return f"must be > 0, got {value!r}"
-    elif rule == "nonneg" and value < 0:
-        return f"must be >= 0, got {value!r}"
-    return None
+    """Every problem of ``config`` as (dotted path, message); empty when valid. The rules are
+    the declarations of ``towjax.config_schema.Scenario``; nothing is built or compiled."""
+    return config_check(Scenario, config)
 
 
 def resolve(config: dict[str, Any] | None = None, overrides: list[str] | None = None) -> dict[str, dict[str, Any]]:
@@ -273,7 +178,19 @@ def resolve(config: dict[str, Any] | None = None, overrides: list[str] | None = 
     errors = check(merged)
     if errors:
         raise ScenarioError(errors)
-    return merged
+    return without_default_system(merged)
+
+
+def system_of(config: dict[str, Any]) -> str:
+    """The system a (valid) scenario names: its ``system`` key, else the default."""
+    return config.get("system", DEFAULT_SYSTEM)
+
+
+def without_default_system(config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` without its top-level ``system`` key where that names the default system."""
+    if config.get("system", DEFAULT_SYSTEM) != DEFAULT_SYSTEM:
+        return config
+    return {k: v for k, v in config.items() if k != "system"}
 
 
 def load_toml(text: str) -> dict[str, Any]:

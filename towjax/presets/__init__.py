@@ -45,9 +45,11 @@ def barge_names() -> list[str]:
 
 
 def _hull(entry: dict[str, Any]) -> dict[str, float]:
+    from towjax.config_schema import HULL_DIMENSIONS  # the keys are declared by the schema
+
     data = load()
     derivs = data["hull_derivatives"][entry["derivatives"]]
-    out = {k: float(entry[k]) for k in ("length", "breadth", "draft", "volume", "kzz_over_L")}
+    out = {k: float(entry[k]) for k in HULL_DIMENSIONS}
     out.update({k: float(derivs[k]) for k in DERIVATIVE_NAMES})
     return out
 
@@ -92,9 +94,12 @@ def rudder_fields() -> dict[str, float]:
 
 
 def towline_fields() -> dict[str, float]:
-    """Towline data of section 4.4 (length set by the scenario)."""
+    """Towline data of section 4.4: every key of the scenario's [towline] but the length (set
+    by the scenario)."""
+    from towjax.config_schema import section_keys
+
     t = load()["towline"]
-    return {k: t[k] for k in ("CD", "CF", "kF", "diameter", "mass_per_length", "nodes")}
+    return {k: t[k] for k in section_keys("towline") if k != "length_over_L2"}
 
 
 def autopilot_fields() -> dict[str, float]:

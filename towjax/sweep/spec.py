@@ -4,6 +4,7 @@ A sweep file is a base scenario plus axes. Layout (every table optional except w
 needs; units are in the key names as in scenario files)::
 
     name = "table5"                       # optional label, kept in the results' metadata
+    system = "tug_towline_barge"          # optional: the system of the base scenario (the default)
     description = "..."                   # optional
     base = "scenario.toml"                # optional: a scenario file (relative to this file) ...
     seeds = [0, 1, 2]                     # optional: repeat every case per seed; or {count = 3, start = 0}
@@ -49,7 +50,8 @@ balance (scipy's warning is silenced; choose n = 2^k for the best properties). I
 unknown keys, wrong types, NaN or infinite numbers, empty axes, duplicate values or paths,
 non-physical values (``towjax.scenario.check`` and the parameter checks on the base, on every
 listed value and on the extremes of ranges), invalid combinations, and a design whose chunks or
-case table would not fit in ``run.memory_limit_gb``. Nothing is run or written by this module.
+case table would not fit in ``run.memory_limit_gb``. An invalid base does not hide the axis
+values' own errors (those at the axis' path). Nothing is run or written by this module.
 """
 
 from __future__ import annotations
@@ -210,7 +212,7 @@ def canonical_value(path: str, value: Any) -> Any:
 # the parser
 # ---------------------------------------------------------------------------------------------
 
-_TOP_KEYS = {"name", "description", "base", "seeds", "axes", "analysis", "output", "run"}
+_TOP_KEYS = {"name", "description", "system", "base", "seeds", "axes", "analysis", "output", "run"}
 _AXIS_KEYS = {"path", "values", "range", "logrange"}
 _RANGE_KEYS = {"start", "stop", "num", "scale"}
 _SAMPLE_KEYS = {"sample", "n", "seed", "ranges", "scramble"}
@@ -259,7 +261,7 @@ class _Parser:
                 self.err(key, f"unknown key; expected one of {sorted(_TOP_KEYS)}")
         name = self._str("name", doc.get("name", ""))
         description = self._str("description", doc.get("description", ""))
-        base_cfg, base_file, base_text = self._base(doc.get("base"))
+        base_cfg, base_file, base_text = self._base(doc.get("base"), doc.get("system"))
         seeds = self._seeds(doc.get("seeds"))
         chunk_size, memory_gb, memory_given = self._run(doc.get("run", {}))
         self.memory_gb = memory_gb
@@ -292,9 +294,11 @@ class _Parser:
                 else:
                     seen[a.path] = f.where
 
-        base_ok = base_cfg is not None and not any(p.startswith("base") for p, _ in self.errors)
+        base_ok = base_cfg is not None and not any(p.startswith(("base", "system")) for p, _ in self.errors)
         if base_ok:
             self._check_axis_values(base_cfg, factors)
+        else:  # the values' own errors still, beside the base's
+            self._check_axis_values(self.invalid_base, factors, own_errors_only=True)
         self.fail_if_errors()
         assert base_cfg is not None
 
@@ -347,8 +351,11 @@ class _Parser:
         return value
 
     # -- base -----------------------------------------------------------------------------
-    def _base(self, base: Any) -> tuple[dict[str, Any] | None, str | None, str | None]:
+    def _base(self, base: Any, system: Any = None) -> tuple[dict[str, Any] | None, str | None, str | None]:
+        """The resolved base scenario (None if invalid; then ``self.invalid_base`` is the merged
+        scenario as far as it could be read, for the checks of the axis values)."""
         base_file = base_text = None
+        self.invalid_base: dict[str, Any] = scenario.DEFAULT_SCENARIO
         if base is None:
             table: dict[str, Any] = {}
         elif isinstance(base, str):
@@ -370,12 +377,20 @@ class _Parser:
             self.err("base", f"must be a table of scenario sections or a scenario file name, got {_fmt(base)}")
             return None, None, None
         cfg = scenario.merge(scenario.DEFAULT_SCENARIO, table)
+        if system is not None:  # the top-level key of the sweep file goes into the base scenario
+            if "system" in table and table["system"] != system:
+                self.err("system", f"is {_fmt(system)} but the base scenario says system = {_fmt(table['system'])}")
+            else:
+                cfg["system"] = system
         where = f"base ({base_file})" if base_file else "base"
         errors = scenario.check(cfg)
         for path, msg in errors:
-            self.err(f"base.{path}", msg if not base_file else f"{msg} (in {base_file})")
+            at = "system" if path == "system" and system is not None else f"base.{path}"
+            self.err(at, msg if not base_file else f"{msg} (in {base_file})")
+        self.invalid_base = cfg
         if errors:
             return None, base_file, base_text
+        cfg = scenario.without_default_system(cfg)
         try:
             scenario.build_system(cfg)
         except scenario.ScenarioError as exc:
@@ -485,7 +500,7 @@ class _Parser:
             self.err(f"{where}.path", f"must be SECTION.KEY, e.g. towline.length_over_L2, got {path!r}")
             return None
         errs = [m for p, m in scenario.check({parts[0]: {parts[1]: _probe(path)}}) if p in (path, parts[0])]
-        if any("unknown" in m for m in errs):
+        if any(m.startswith(("unknown section", "unknown key")) for m in errs):
             self.err(f"{where}.path", f"{path!r}: {errs[0]}")
             return None
         return path
@@ -795,9 +810,10 @@ class _Parser:
         return int(chunk), float(mem), given
 
     # -- value checks ---------------------------------------------------------------------
-    def _check_axis_values(self, base: dict[str, Any], factors: list[Factor]) -> None:
+    def _check_axis_values(self, base: dict[str, Any], factors: list[Factor], own_errors_only: bool = False) -> None:
         """Each axis value on the (valid) base: scenario checks for every value, the parameter
-        checks (build_system) for the extremes of numeric axes and every non-numeric value."""
+        checks (build_system) for the extremes of numeric axes and every non-numeric value.
+        ``own_errors_only`` (an invalid base): only the errors at the axis' own path, nothing built."""
         for f in factors:
             for a in f.axes:
                 if a.bounds is not None:
@@ -815,11 +831,16 @@ class _Parser:
                     checks = [(self._value_where(a, j), v) for j, v in enumerate(a.values)]
                     to_build = None
                 for where, v in checks:
-                    cfg = scenario.set_path(base, a.path, v)
+                    try:
+                        cfg = scenario.set_path(base, a.path, v)
+                    except scenario.ScenarioError:  # an invalid base whose section is not a table
+                        continue
                     errs = scenario.check(cfg)
+                    if own_errors_only:
+                        errs = [(p, m) for p, m in errs if p == a.path]
                     for p, m in errs:
                         self.err(where, f"{a.path} = {v!r}: {m}" if p == a.path else f"{a.path} = {v!r} makes {p}: {m}")
-                    if not errs and (to_build is None or v in to_build):
+                    if not errs and not own_errors_only and (to_build is None or v in to_build):
                         try:
                             scenario.build_system(cfg)
                         except scenario.ScenarioError as exc:
