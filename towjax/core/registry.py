@@ -107,7 +107,9 @@ class SystemEntry:
       (column, unit)): the system's own linear analysis for the ``stability`` sweep analysis,
       or None for the generic one (eigenvalues of the Jacobian at ``System.equilibrium``);
     - ``plots``: name -> function drawing a figure from a saved run or a results table;
-    - ``summary(config) -> str``: a one-line description of a case for the CLI.
+    - ``summary(config) -> str``: a one-line description of a case for the CLI;
+    - ``parameters(config) -> System``: the parameter pytree alone, a cheaper check of a
+      configuration's physics than ``build_case`` (optional).
     """
 
     name: str
@@ -125,6 +127,14 @@ class SystemEntry:
     stability_settings: Callable[[Mapping[str, Any]], list[tuple[str, str]]] | None = None
     plots: Mapping[str, Callable[..., Any]] = field(default_factory=dict)
     summary: Callable[[dict[str, Any]], str] | None = None
+    parameters: Callable[[dict[str, Any]], Any] | None = None
+
+    def build_parameters(self, config: dict[str, Any]) -> Any:
+        """The parameter pytree of a checked configuration (``parameters``, or ``build_case``'s
+        system): raises a ``ValueError`` with ``errors`` for values the parameter checks reject."""
+        if self.parameters is not None:
+            return self.parameters(config)
+        return self.build_case(config, 0).system
 
 
 _REGISTRY: dict[str, SystemEntry] = {}

@@ -78,7 +78,10 @@ def input_units(path: str, value: Any = None) -> str:
 
 def canonical_config(config: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """``config`` with numbers normalised as ``canonical_value`` (what ids are hashed from)."""
-    return {s: {k: canonical_value(f"{s}.{k}", v) for k, v in t.items()} for s, t in config.items()}
+    return {
+        s: {k: canonical_value(f"{s}.{k}", v) for k, v in t.items()} if isinstance(t, dict) else t
+        for s, t in config.items()
+    }
 
 
 def canonical_json(obj: Any) -> str:

@@ -108,4 +108,5 @@ def make_entry() -> SystemEntry:
         stability_columns=STABILITY_COLUMNS,
         stability_settings=check_stability_settings,
         summary=summary,
+        parameters=scenario.build_system,
     )
