@@ -108,7 +108,7 @@ def test_lumped_masses_obey_newton_with_matching_tensions(system_kf0, seed):
 
 def test_munk_correction_is_needed_for_eq_11(monkeypatch):
     """Without the cancelling moment the tug's yaw equation would carry Kirchhoff's Munk term."""
-    import towjax.systems.tug_towline_barge as mod
+    import towjax.systems.tug_towline_barge.model as mod
 
     s = case(f"towline.nodes={N}").system
     y = random_state(s, 3)
