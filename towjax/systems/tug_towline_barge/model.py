@@ -104,7 +104,10 @@ class TowingSystem(System):
 
     def diverged(self, channels: Mapping[str, Array]) -> Array:
         """A speed u1, v1, u2 or v2 above ``tables.DIVERGENCE_SPEED`` (50 m/s) anywhere in the run."""
-        speed = jnp.stack([jnp.max(jnp.abs(channels[k]), axis=0) for k in ("u1", "v1", "u2", "v2")])
+        keys = [k for k in ("u1", "v1", "u2", "v2") if k in channels]  # (custom outputs may lack them)
+        if not keys:
+            return super().diverged(channels)
+        speed = jnp.stack([jnp.max(jnp.abs(channels[k]), axis=0) for k in keys])
         return jnp.max(speed, axis=0) > tables.DIVERGENCE_SPEED
 
     def metrics(self, ts: Array, channels: Mapping[str, Array], window_start: Array | float) -> dict[str, Array]:
