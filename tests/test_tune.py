@@ -166,3 +166,173 @@ def test_tune_cli_writes_gains_history_and_plot(tmp_path, capsys):
     assert main(["tune", str(bad), "-o", str(tmp_path / "nothing")]) == 2
     assert not (tmp_path / "nothing").exists()
     assert "analysis.kind" in capsys.readouterr().err
+
+
+# -- issue 10: an honest tuner (best = best evaluated, counts = simulations run) -------------------
+EARLY = T.TuneOptions(max_iterations=6, patience=2, rtol=0.5)  # stops after 3 iterations: 50 % per step needed
+
+
+def _assert_honest(r, i, options):
+    """The reported best is the best point evaluated and the counts are the simulations run."""
+    h = np.asarray(r.history[i])
+    n = int(r.n_iterations[i])
+    assert h.shape == (options.max_iterations,)
+    assert np.all(np.isnan(h[n:]))  # NaN after the stop
+    assert int(r.n_simulations[i]) == n  # one simulation (with its gradient) per iteration, nothing else
+    finite = h[np.isfinite(h)]
+    assert float(r.objective_best[i]) == float(np.min(finite))  # the best of the history, exactly
+    assert float(r.objective_initial[i]) == float(h[0])
+
+
+def test_tuner_stops_early_and_reports_the_best_point_it_evaluated():
+    """patience 2 with rtol 0.5: the tuner must stop after 3 iterations (the old scan kept
+    simulating to max_iterations and counted only some), report the minimum of its history as
+    the best, at gains whose fresh forward evaluation gives that objective to 1e-12."""
+    cases = [fast_rk4_case(), fast_rk4_case("towline.length_over_L2=1.5")]
+    s, y = stack(cases)
+    c = cases[0]
+    r = T.tune_per_case(s, y, c.window_start, c.options, np.array([5.0, 3.0]), np.array([10.0, 6.0]), options=EARLY)
+    for i, ci in enumerate(cases):
+        assert int(r.n_iterations[i]) == 3
+        _assert_honest(r, i, EARLY)
+        J = float(T.evaluate(r.G1[i], r.G2[i], ci.system, ci.initial_state, ci.window_start, ci.options))
+        assert J == pytest.approx(float(r.objective_best[i]), rel=1e-12)
+        np.testing.assert_allclose(r.parameters[i], [r.G1[i], r.G2[i]], rtol=0)
+        np.testing.assert_allclose(r.parameters_initial[i], [(5.0, 10.0), (3.0, 6.0)][i], rtol=0)
+    assert r.paths == T.GAIN_PATHS
+
+
+def test_divergent_case_counts_every_simulation_it_ran():
+    good = fast_rk4_case()
+    bad = fast_rk4_case("propeller.rpm=30000", "propeller.pitch_factor=0.45")
+    s, y = stack([good, bad])
+    r = T.tune_per_case(s, y, good.window_start, good.options, np.array([5.0, 5.0]), np.array([10.0, 10.0]),
+                        options=TUNE)  # fmt: skip
+    _assert_honest(r, 0, TUNE)
+    # the diverging case: every iteration was tried (and failed), each one a simulation
+    assert int(r.n_simulations[1]) == int(r.n_iterations[1]) == TUNE.max_iterations
+    assert np.all(np.isnan(np.asarray(r.history[1])))
+    # the good case's reported J is its evaluation at the reported gains
+    J = float(T.evaluate(r.G1[0], r.G2[0], good.system, good.initial_state, good.window_start, good.options))
+    assert J == pytest.approx(float(r.objective_best[0]), rel=1e-12)
+
+
+# -- issue 10: generic tuning of selected leaves with bounds and a pluggable objective -----------
+def _heading_only(system, traj, window_start, weights):
+    """A custom objective: the tug's heading mean square alone [rad^2 / (1 deg)^2]."""
+    terms = T.objective_terms(system, traj, window_start, weights)
+    return {"psi1": terms["psi1"]}
+
+
+def test_generic_leaf_tuning_with_custom_objective_and_prepare():
+    c = fast_rk4_case()
+    s, y = stack([c])
+    paths = ("autopilot.G2",)
+    lower, upper = np.array([1.0]), np.array([40.0])
+    r = T.tune_leaves_per_case(s, y, c.window_start, c.options, paths, np.array([[10.0]]), lower, upper,
+                               objective_terms=_heading_only, prepare=T.engage_autopilot, options=EARLY)  # fmt: skip
+    assert r.parameters.shape == (1, 1) and r.paths == paths
+    assert np.isnan(float(r.G1[0])) and float(r.G2[0]) == float(r.parameters[0, 0])
+    assert 1.0 <= float(r.parameters[0, 0]) <= 40.0 and float(r.parameters[0, 0]) != 10.0
+    _assert_honest(r, 0, EARLY)
+    J = float(T.evaluate_leaves(r.parameters[0], c.system, c.initial_state, c.window_start, c.options, paths,
+                                _heading_only, T.engage_autopilot))  # fmt: skip
+    assert J == pytest.approx(float(r.objective_best[0]), rel=1e-12)
+    # the custom objective is the psi1 term of the towing one at the same gains
+    G1 = float(c.system.autopilot.G1)
+    full = T.objective_terms(c.system, simulate_and_measure(T.with_gains(c.system, G1, float(r.parameters[0, 0])),
+                             c.initial_state, c.window_start, c.options)[0], c.window_start)  # fmt: skip
+    assert float(full["psi1"]) == pytest.approx(J, rel=1e-9)
+
+
+def test_leaf_paths_and_values():
+    c = fast_case()
+    sys2 = T.with_leaves(c.system, ("autopilot.G1", "towline.length"), (7.0, 123.0))
+    assert float(T.get_leaf(sys2, "autopilot.G1")) == 7.0 and float(sys2.towline.length) == 123.0
+    assert float(sys2.autopilot.G2) == float(c.system.autopilot.G2)
+    assert T.check_leaf_paths(c.system, ("autopilot.G1", "towline.length")) == []
+    errors = dict(T.check_leaf_paths(c.system, ("autopilot.G9", "autopilot", "hydrodynamics", "autopilot.G1",
+                                                "autopilot.G1", "1bad")))  # fmt: skip
+    assert set(errors) == {"autopilot.G9", "autopilot", "hydrodynamics", "autopilot.G1", "1bad"}
+    assert "G9" in errors["autopilot.G9"] and "twice" in errors["autopilot.G1"]
+    s, _ = stack([c])
+    assert T.check_leaf_paths(s, ("autopilot.G1",), batch_ndim=1) == []
+    lo, hi = np.array([0.0, 1.0]), np.array([1.0, 2.0])
+    assert T.params_from_theta(T.theta_from_params(np.array([0.25, 1.5]), lo, hi), lo, hi).tolist() == \
+        pytest.approx([0.25, 1.5], rel=1e-12)  # fmt: skip
+
+
+def test_leaf_bounds_rejected_before_compiling():
+    paths = ("autopilot.G1", "autopilot.G2")
+    assert T.check_leaf_bounds(paths, [0.05, 0.0], [30.0, 60.0], [[5.0, 10.0]]) == []
+    assert dict(T.check_leaf_bounds(paths, [1.0, 0.0], [1.0, np.inf], [5.0, 10.0])).keys() == set(paths)
+    assert "initial" in dict(T.check_leaf_bounds(paths, [0.05, 0.0], [30.0, 60.0], [50.0, 10.0]))["autopilot.G1"]
+    c = fast_case()
+    s, y = stack([c])
+    with pytest.raises(ValueError, match="autopilot.G1"):
+        T.tune_leaves_per_case(s, y, 1.0, c.options, paths, np.array([[5.0, 10.0]]), [30.0, 0.0], [0.05, 60.0])
+    with pytest.raises(ValueError, match="autopilot.G2"):
+        T.tune_per_case(s, y, 1.0, c.options, np.array([5.0]), np.array([70.0]))
+    with pytest.raises(ValueError, match="finite"):
+        T.tune_robust(s, y, 1.0, c.options, 5.0, 10.0, bounds=T.GainBounds(G2_max=np.nan))
+
+
+def test_tune_settings_checked_with_key_paths():
+    from towjax.sweep.analysis_tune import check_settings, parameter_spec
+
+    good = {"parameters": {"autopilot.G1": {"min": 0.05, "max": 30.0, "initial": 5.0},
+                           "autopilot.G2": {"min": 0.0, "max": 60.0}}}  # fmt: skip
+    assert check_settings(good) == []
+    paths, lo, hi, ini, generic = parameter_spec(good)
+    assert paths == ("autopilot.G1", "autopilot.G2") and generic and ini[0] == 5.0 and np.isnan(ini[1])
+    bad = {
+        "parameters": {
+            "autopilot.G1": {"min": 30.0, "max": 0.05},
+            "autopilot.G2": {"min": 0.0, "max": float("inf")},
+            "autopilot.nothing": {"min": 0.0, "max": 1.0},
+            "towline.length": {"min": 10.0, "max": 20.0, "initial": 25.0, "step": 1},
+            "tug.length": {"max": 1.0},
+        },
+        "bounds": {"G1_max": 0.01},
+        "references": {"psi1_deg": 0},
+    }
+    errors = dict(check_settings(bad))
+    for key in ("parameters.autopilot.G1.max", "parameters.autopilot.G2.max", "parameters.autopilot.nothing",
+                "parameters.towline.length.initial", "parameters.towline.length.step", "parameters.tug.length.min",
+                "bounds", "bounds.G1_max", "references.psi1_deg"):  # fmt: skip
+        assert key in errors, key
+    # the legacy keys keep working
+    assert check_settings({"bounds": {"G1_min": 1.0, "G1_max": 20.0, "G2_max_s": 30.0}}) == []
+    assert parameter_spec({})[0] == T.GAIN_PATHS
+
+
+def test_sweep_file_with_bad_parameters_is_refused_naming_the_key():
+    from towjax.sweep import spec as S
+
+    text = TUNE_SPEC + 'parameters = {"autopilot.G1" = {min = 5.0, max = 1.0}, "autopilot.Gx" = {min = 0, max = 1}}\n'
+    with pytest.raises(S.SweepError) as info:
+        S.parse(text)
+    keys = [p for p, _ in info.value.errors]
+    assert "analysis.parameters.autopilot.G1.max" in keys and "analysis.parameters.autopilot.Gx" in keys
+
+
+def test_tune_cli_generic_parameters_columns(tmp_path):
+    import pandas as pd
+
+    from towjax.cli import main
+
+    text = TUNE_SPEC.replace('mode = "robust"', 'mode = "per_case"') + (
+        'parameters = {"autopilot.G1" = {min = 0.05, max = 30, initial = 4}}\n'
+    )
+    spec = tmp_path / "tune.toml"
+    spec.write_text(text)
+    out = tmp_path / "tuned"
+    assert main(["tune", str(spec), "-o", str(out)]) == 0
+    tuned = pd.read_parquet(out / "tuned.parquet")
+    assert len(tuned) == 2
+    for col in ("autopilot_G1_initial", "autopilot_G1_tuned", "G1_initial", "G1_tuned", "simulations"):
+        assert col in tuned.columns, col
+    assert "G2_tuned_s" not in tuned.columns
+    np.testing.assert_array_equal(tuned["autopilot_G1_initial"], [4.0, 4.0])
+    np.testing.assert_array_equal(tuned["autopilot_G1_tuned"], tuned["G1_tuned"])
+    assert np.all(tuned["simulations"] <= 2) and np.all(tuned["objective_tuned"] <= tuned["objective_initial"])

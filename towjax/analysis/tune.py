@@ -27,10 +27,29 @@ forward runs here (``benchmarks/suite.py``, gradient section). Stopping rule:
 Two modes: ``tune_per_case`` vmaps the whole optimiser over a batch (each case its own gains,
 its own Adam state, its own NaN guard; a case that diverges is reported and the others go on);
 ``tune_robust`` finds one gain pair minimising the mean objective over a set of cases.
+
+The core is generic (``tune_leaves_case``, ``tune_leaves_per_case``, ``tune_leaves_robust``):
+it tunes any scalar array leaves of a parameter pytree named by dotted paths ("autopilot.G1",
+"pid_pitch.Kp"), each in its own bounds [lower, upper] by the same logistic map, for an
+objective given as a static callable ``objective_terms(system, trajectory, window_start,
+weights) -> dict[str, scalar]`` whose terms sum to J, after an optional static
+``prepare(system) -> system`` hook (for the towing system ``engage_autopilot``). The G1/G2
+functions above are thin wrappers over it with paths ("autopilot.G1", "autopilot.G2"), the
+towing ``objective_terms`` and ``engage_autopilot``.
+
+Honesty of the result: the loop is a ``lax.while_loop`` that stops when the case's patience runs
+out or after ``max_iterations``; every iteration evaluates J and its gradient (one simulation
+with its tangents or adjoint) at the current point, records J in ``history`` and, when it is the
+best so far, that point, its J and its status. The reported best is therefore the best point
+actually evaluated, with the objective of that very evaluation (no re-evaluation), and
+``n_simulations`` counts the evaluations a case made. Under ``vmap`` a while loop runs until the
+slowest case of the batch stops (a stopped case's carry is frozen and the extra work discarded);
+``n_simulations`` counts per case only the evaluations whose results that case used.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -87,13 +106,135 @@ def theta_from_gains(G1: Array | float, G2: Array | float, bounds: GainBounds) -
     return jnp.log(p) - jnp.log1p(-p)
 
 
+GAIN_PATHS: tuple[str, str] = ("autopilot.G1", "autopilot.G2")
+
+
+# -- leaves by dotted path --------------------------------------------------------------------
+def leaf_getter(path: str) -> Callable[[Any], Any]:
+    """``f(tree) -> tree.a.b`` for ``path`` "a.b" (a getattr chain, as ``eqx.tree_at`` wants)."""
+    parts = tuple(path.split("."))
+
+    def get(tree: Any) -> Any:
+        for name in parts:
+            tree = getattr(tree, name)
+        return tree
+
+    return get
+
+
+def get_leaf(tree: Any, path: str) -> Any:
+    """The node of ``tree`` at the dotted ``path``."""
+    return leaf_getter(path)(tree)
+
+
+def with_leaves(system: Any, paths: Sequence[str], values: Array | Sequence[Any]) -> Any:
+    """``system`` with the leaves at ``paths`` replaced by ``values[k]`` (float arrays), by one
+    ``eqx.tree_at``; differentiable in ``values``. No other change (see ``prepare`` hooks)."""
+    getters = tuple(leaf_getter(p) for p in paths)
+    new = tuple(jnp.asarray(values[k], dtype=float) for k in range(len(getters)))
+    return eqx.tree_at(lambda s: tuple(g(s) for g in getters), system, new)
+
+
+def _is_array_leaf(x: Any) -> bool:
+    if isinstance(x, bool | np.bool_):
+        return False
+    if isinstance(x, int | float | np.number):
+        return True
+    if isinstance(x, np.ndarray | jax.Array):
+        return jnp.issubdtype(x.dtype, jnp.floating) or jnp.issubdtype(x.dtype, jnp.integer)
+    return False
+
+
+def check_leaf_paths(system: Any, paths: Sequence[str], batch_ndim: int = 0) -> list[tuple[str, str]]:
+    """Problems (path, message) of tuning the leaves at ``paths`` of ``system``: each must name,
+    by a chain of attributes, a numeric array leaf of shape ``batch_shape`` (scalar per case;
+    ``batch_ndim`` leading batch axes); no path twice."""
+    errors: list[tuple[str, str]] = []
+    seen: set[str] = set()
+    for p in paths:
+        if not isinstance(p, str) or not p or any(not part.isidentifier() for part in p.split(".")):
+            errors.append((str(p), "must be a dotted path of attribute names, e.g. 'autopilot.G1'"))
+            continue
+        if p in seen:
+            errors.append((p, "is named twice"))
+            continue
+        seen.add(p)
+        node, where = system, []
+        for part in p.split("."):
+            if not hasattr(node, part) or part.startswith("_"):
+                there = ".".join(where) or "the system"
+                errors.append((p, f"no parameter {part!r} in {there} ({type(node).__name__})"))
+                break
+            node = getattr(node, part)
+            where.append(part)
+        else:
+            if not _is_array_leaf(node):
+                errors.append((p, f"is not a numeric array leaf (it is a {type(node).__name__})"))
+            elif np.ndim(node) != batch_ndim:
+                errors.append((p, f"must be a scalar per case, got shape {np.shape(node)}"))
+    return errors
+
+
+def check_leaf_bounds(
+    paths: Sequence[str], lower: Any, upper: Any, initial: Any | None = None
+) -> list[tuple[str, str]]:
+    """Problems (path, message) of concrete bounds: ``lower`` < ``upper``, both finite, and
+    ``lower`` <= ``initial`` <= ``upper`` (``initial`` (P,) or (batch, P)), one entry per path."""
+    errors: list[tuple[str, str]] = []
+    lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    n = len(paths)
+    if lo.shape != (n,) or hi.shape != (n,):
+        return [("bounds", f"lower and upper must have shape ({n},), got {lo.shape} and {hi.shape}")]
+    ini = None if initial is None else np.asarray(initial, dtype=float)
+    if ini is not None and ini.shape[-1:] != (n,):
+        return [("initial", f"must have a last axis of length {n}, got shape {ini.shape}")]
+    for k, p in enumerate(paths):
+        if not (np.isfinite(lo[k]) and np.isfinite(hi[k])):
+            errors.append((p, f"bounds must be finite, got [{lo[k]}, {hi[k]}]"))
+        elif not lo[k] < hi[k]:
+            errors.append((p, f"lower bound {lo[k]} must be < upper bound {hi[k]}"))
+        elif ini is not None:
+            v = ini[..., k]
+            bad = ~np.isfinite(v) | (v < lo[k]) | (v > hi[k])
+            if np.any(bad):
+                errors.append((p, f"initial value {np.ravel(v[bad])[0]} outside [{lo[k]}, {hi[k]}]"))
+    return errors
+
+
+def _concrete(*xs: Any) -> bool:
+    return not any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves(xs))
+
+
+def _raise_bounds(paths: Sequence[str], lower: Any, upper: Any, initial: Any) -> None:
+    errors = check_leaf_bounds(paths, lower, upper, initial)
+    if errors:
+        raise ValueError("tuning bounds: " + "; ".join(f"{p}: {m}" for p, m in errors))
+
+
+def params_from_theta(theta: Array, lower: Array, upper: Array) -> Array:
+    """Parameter values (P,) = lower + (upper - lower) sigmoid(theta), in the leaves' units."""
+    return lower + (upper - lower) * jax.nn.sigmoid(theta)
+
+
+def theta_from_params(values: Array, lower: Array, upper: Array) -> Array:
+    """Inverse of ``params_from_theta`` (values on or past a bound are clipped 1e-6 inside)."""
+    p = jnp.clip((jnp.asarray(values, dtype=float) - lower) / (upper - lower), 1e-6, 1.0 - 1e-6)
+    return jnp.log(p) - jnp.log1p(-p)
+
+
+def no_prepare(system: Any) -> Any:
+    """The identity ``prepare`` hook: tune the leaves and change nothing else."""
+    return system
+
+
+def engage_autopilot(system: Any) -> Any:
+    """The towing system's ``prepare`` hook: the autopilot engaged (``engaged`` = 1)."""
+    return eqx.tree_at(lambda s: s.autopilot.engaged, system, jnp.ones_like(system.autopilot.engaged))
+
+
 def with_gains(system: Any, G1: Array, G2: Array) -> Any:
     """``system`` with the autopilot gains replaced (and the autopilot engaged)."""
-    return eqx.tree_at(
-        lambda s: (s.autopilot.G1, s.autopilot.G2, s.autopilot.engaged),
-        system,
-        (jnp.asarray(G1, dtype=float), jnp.asarray(G2, dtype=float), jnp.ones_like(system.autopilot.engaged)),
-    )
+    return engage_autopilot(with_leaves(system, GAIN_PATHS, (G1, G2)))
 
 
 @dataclass(frozen=True)
@@ -135,8 +276,14 @@ def value_and_gradient(loss_fn: Any, theta: Array, mode: str) -> tuple[tuple[Arr
     return (J, status), dJ
 
 
-def objective_terms(system: Any, traj: Any, window_start: Array | float, weights: ObjectiveWeights) -> dict[str, Array]:
-    """The weighted terms of J for one trajectory (module docstring), each dimensionless."""
+def objective_terms(
+    system: Any, traj: Any, window_start: Array | float, weights: ObjectiveWeights | None = None
+) -> dict[str, Array]:
+    """The weighted terms of J for one trajectory of the tug-towline-barge system (module
+    docstring), each dimensionless; ``weights`` None means ``ObjectiveWeights()``. The default
+    ``objective_terms`` of the generic tuner (its call shape is the one a system's own objective
+    must have: ``(system, trajectory, window_start [s], weights) -> dict[str, scalar]``)."""
+    weights = weights if weights is not None else ObjectiveWeights()
     ch = traj.channels
     m = window_mask(traj.ts, window_start)
     cnt = jnp.maximum(jnp.sum(m), 1)
@@ -158,6 +305,35 @@ def objective_terms(system: Any, traj: Any, window_start: Array | float, weights
     }
 
 
+towing_objective_terms = objective_terms  # the default objective of the generic core
+
+
+def leaf_objective(
+    values: Array,
+    system: Any,
+    y0: Any,
+    window_start: Array | float,
+    sim_options: Any,
+    paths: Sequence[str],
+    objective_terms: Callable[..., Mapping[str, Array]] = towing_objective_terms,
+    prepare: Callable[[Any], Any] = no_prepare,
+    weights: Any = None,
+    checkpoints: int | None = 1000,
+) -> tuple[Array, Array]:
+    """(J, status) of one run with the leaves at ``paths`` set to ``values`` (P,) (each in its
+    leaf's unit), then ``prepare``: J = sum of ``objective_terms(system, trajectory,
+    window_start, weights)`` (the tuned system is passed), NaN unless the run's status is ok.
+    Differentiable in ``values``; ``objective_terms`` and ``prepare`` are static callables.
+    Reverse mode uses diffrax's recursive checkpointing with ``checkpoints`` stored states."""
+    tuned = prepare(with_leaves(system, paths, values))
+    adjoint = diffrax.RecursiveCheckpointAdjoint(checkpoints=checkpoints)
+    traj = simulate(tuned, y0, adjoint=adjoint, **sim_options.kwargs())
+    terms = objective_terms(tuned, traj, window_start, weights)
+    J = sum(terms.values())
+    J = jnp.where(traj.status == STATUS_OK, J, jnp.nan)
+    return J, traj.status
+
+
 def objective(
     G1: Array,
     G2: Array,
@@ -168,22 +344,27 @@ def objective(
     weights: ObjectiveWeights | None = None,
     checkpoints: int | None = 1000,
 ) -> tuple[Array, Array]:
-    """(J, status) of one simulated run with gains (G1, G2); differentiable in G1, G2.
+    """(J, status) of one simulated run with gains (G1 [-], G2 [s]) and the autopilot engaged;
+    differentiable in G1, G2 (``leaf_objective`` on ``GAIN_PATHS`` with the towing objective).
 
     Reverse mode uses diffrax's recursive checkpointing with ``checkpoints`` stored states
     (1000 by default: about one recomputation for the 2,300-step default case; measured
     4.6 forward runs per gradient against 6.4 with diffrax's default).
     """
     weights = weights if weights is not None else ObjectiveWeights()
-    adjoint = diffrax.RecursiveCheckpointAdjoint(checkpoints=checkpoints)
-    traj = simulate(with_gains(system, G1, G2), y0, adjoint=adjoint, **sim_options.kwargs())
-    terms = objective_terms(system, traj, window_start, weights)
-    J = sum(terms.values())
-    J = jnp.where(traj.status == STATUS_OK, J, jnp.nan)
-    return J, traj.status
+    return leaf_objective(jnp.stack([jnp.asarray(G1, dtype=float), jnp.asarray(G2, dtype=float)]), system, y0,
+                          window_start, sim_options, GAIN_PATHS, towing_objective_terms, engage_autopilot, weights,
+                          checkpoints)  # fmt: skip
+
+
+def _gain_bounds_arrays(bounds: GainBounds) -> tuple[Array, Array]:
+    lower = jnp.stack([jnp.asarray(bounds.G1_min, dtype=float), jnp.asarray(bounds.G2_min, dtype=float)])
+    upper = jnp.stack([jnp.asarray(bounds.G1_max, dtype=float), jnp.asarray(bounds.G2_max, dtype=float)])
+    return lower, upper
 
 
 def _loss_theta(theta, system, y0, window_start, sim_options, weights, bounds, checkpoints=1000):
+    """(J, status) at the unconstrained gains theta (2,) (the G1/G2 tuner's loss)."""
     G1, G2 = gains_from_theta(theta, bounds)
     return objective(G1, G2, system, y0, window_start, sim_options, weights, checkpoints)
 
@@ -196,10 +377,16 @@ def make_optimizer(options: TuneOptions) -> optax.GradientTransformation:
 class TuneResult(eqx.Module):
     """Result of a tuning run (leading batch axis in per-case mode).
 
-    ``G1``, ``G2`` best gains found; ``objective_initial``, ``objective_best``; ``history``
-    (iterations,) objective at each iteration (NaN where the simulation failed); ``status``
-    of the run at the best gains; ``n_simulations`` forward+gradient evaluations used (each one
-    simulation with its adjoint); ``n_nonfinite`` iterations whose gradient was skipped.
+    ``parameters`` (P,) the best values found of the leaves at ``paths`` (static), each in its
+    leaf's unit, ``parameters_initial`` (P,) the starting values; ``G1`` [-], ``G2`` [s] the
+    same for the autopilot gains when ``paths`` holds "autopilot.G1" / "autopilot.G2" (NaN
+    otherwise). ``objective_best`` is J of the best point evaluated (the minimum of the finite
+    ``history``; NaN if none was finite), ``objective_initial`` J at the start (``history[0]``);
+    ``history`` (max_iterations,) J at each iteration, NaN where the simulation failed and after
+    the run stopped; ``status`` of the run at the best point (of the first run if none was
+    finite); ``n_simulations`` simulations run for this case (each one forward run with its
+    gradient; robust mode: times the number of cases), ``n_nonfinite`` iterations whose
+    gradient was skipped; ``n_iterations`` iterations run.
     """
 
     G1: Array
@@ -212,50 +399,233 @@ class TuneResult(eqx.Module):
     status: Array
     n_simulations: Array
     n_nonfinite: Array
+    parameters: Array
+    parameters_initial: Array
+    n_iterations: Array
+    paths: tuple[str, ...] = eqx.field(static=True, default=())
 
 
-def _tune_one(theta0, system, y0, window_start, sim_options, weights, bounds, options, loss_fn):
-    """Optimise theta (2,) for the scalar loss ``loss_fn(theta) -> (J, status)`` (traced)."""
+def _tune_loop(theta0: Array, loss_fn: Callable[[Array], tuple[Array, Array]], options: TuneOptions, mode: str):
+    """Adam on theta (P,) for ``loss_fn(theta) -> (J, status)`` (traced), in a while loop that
+    ends after ``options.max_iterations`` iterations or when J has not improved relatively by
+    more than ``rtol`` for ``patience`` iterations. One simulation (with gradient) per iteration;
+    the best point is the best one evaluated, with that evaluation's J and status."""
     opt = make_optimizer(options)
-    mode = gradient_mode(options, sim_options)
+    status_shape = jax.eval_shape(loss_fn, theta0)[1]
+    n_max = options.max_iterations
 
-    def grad_fn(theta: Array) -> tuple[tuple[Array, Array], Array]:
-        return value_and_gradient(loss_fn, theta, mode)
+    def cond(c: dict[str, Array]) -> Array:
+        return (c["i"] < n_max) & (c["since"] < options.patience)
 
-    def body(carry, _):
-        theta, state, best_theta, best_J, since, stopped, n_sim, n_bad = carry
-        (J, _), g = grad_fn(theta)
+    def body(c: dict[str, Array]) -> dict[str, Array]:
+        theta, best_J = c["theta"], c["best_J"]
+        (J, status), g = value_and_gradient(loss_fn, theta, mode)
         finite = jnp.isfinite(J) & jnp.all(jnp.isfinite(g))
-        improved = finite & (J < best_J * (1.0 - options.rtol))
         better = finite & (J < best_J)
-        best_theta = jnp.where(better & ~stopped, theta, best_theta)
-        best_J = jnp.where(better & ~stopped, J, best_J)
-        since = jnp.where(improved, 0, since + 1)
-        updates, new_state = opt.update(jnp.where(finite, g, jnp.nan), state, theta)
-        new_theta = optax.apply_updates(theta, updates)
-        keep = stopped
-        theta_n = jnp.where(keep, theta, new_theta)
-        state_n = jax.tree.map(lambda a, b: jnp.where(keep, a, b), state, new_state)
-        n_sim = n_sim + jnp.where(stopped, 0, 1)
-        n_bad = n_bad + jnp.where(stopped | finite, 0, 1)
-        stopped = stopped | (since >= options.patience)
-        return (theta_n, state_n, best_theta, best_J, since, stopped, n_sim, n_bad), jnp.where(finite, J, jnp.nan)
+        improved = finite & (~jnp.isfinite(best_J) | (J < best_J - options.rtol * jnp.abs(best_J)))
+        record = better | (c["i"] == 0)  # the first point stands in for the best until one is finite
+        updates, state = opt.update(jnp.where(finite, g, jnp.nan), c["state"], theta)
+        return {
+            "i": c["i"] + 1,
+            "theta": optax.apply_updates(theta, updates),
+            "state": state,
+            "best_theta": jnp.where(record, theta, c["best_theta"]),
+            "best_J": jnp.where(better, J, best_J),
+            "best_status": jnp.where(record, status, c["best_status"]),
+            "since": jnp.where(improved, 0, c["since"] + 1),
+            "n_bad": c["n_bad"] + jnp.where(finite, 0, 1),
+            "history": c["history"].at[c["i"]].set(jnp.where(finite, J, jnp.nan)),
+        }
 
-    init = (
-        theta0,
-        opt.init(theta0),
-        theta0,
-        jnp.asarray(jnp.inf),
-        jnp.asarray(0),
-        jnp.asarray(False),
-        jnp.asarray(0),
-        jnp.asarray(0),
-    )
-    carry, history = jax.lax.scan(body, init, None, length=options.max_iterations)
-    _, _, best_theta, best_J, _, _, n_sim, n_bad = carry
-    return best_theta, best_J, history, n_sim, n_bad
+    init = {
+        "i": jnp.asarray(0),
+        "theta": theta0,
+        "state": opt.init(theta0),
+        "best_theta": theta0,
+        "best_J": jnp.asarray(jnp.inf, dtype=theta0.dtype),
+        "best_status": jnp.zeros(status_shape.shape, status_shape.dtype),
+        "since": jnp.asarray(0),
+        "n_bad": jnp.asarray(0),
+        "history": jnp.full((n_max,), jnp.nan, dtype=theta0.dtype),
+    }
+    c = jax.lax.while_loop(cond, body, init)
+    c["best_J"] = jnp.where(jnp.isfinite(c["best_J"]), c["best_J"], jnp.nan)
+    return c
 
 
+def _named(paths: Sequence[str], values: Array, name: str) -> Array:
+    return values[..., list(paths).index(name)] if name in paths else jnp.full(values.shape[:-1], jnp.nan)
+
+
+def _result(paths, values, initial, loop, n_simulations) -> TuneResult:
+    paths = tuple(paths)
+    return TuneResult(
+        G1=_named(paths, values, "autopilot.G1"), G2=_named(paths, values, "autopilot.G2"),
+        G1_initial=_named(paths, initial, "autopilot.G1"), G2_initial=_named(paths, initial, "autopilot.G2"),
+        objective_initial=loop["history"][0], objective_best=loop["best_J"], history=loop["history"],
+        status=loop["best_status"], n_simulations=n_simulations, n_nonfinite=loop["n_bad"],
+        parameters=values, parameters_initial=initial, n_iterations=loop["i"], paths=paths,
+    )  # fmt: skip
+
+
+def _defaults(weights: Any, objective_terms: Any, options: TuneOptions | None) -> tuple[Any, TuneOptions]:
+    if weights is None and objective_terms is towing_objective_terms:
+        weights = ObjectiveWeights()
+    return weights, options if options is not None else TuneOptions()
+
+
+def tune_leaves_case(
+    system: Any,
+    y0: Any,
+    window_start: Array | float,
+    sim_options: Any,
+    paths: Sequence[str],
+    initial: Array,
+    lower: Array,
+    upper: Array,
+    objective_terms: Callable[..., Mapping[str, Array]] = towing_objective_terms,
+    prepare: Callable[[Any], Any] = no_prepare,
+    weights: Any = None,
+    options: TuneOptions | None = None,
+) -> TuneResult:
+    """Tune the scalar leaves at ``paths`` of one case (traceable, not jitted; vmap it for a
+    batch, as ``tune_leaves_per_case`` does). ``initial``, ``lower``, ``upper`` (P,) in the
+    leaves' units; values are kept in [lower, upper] by lower + (upper - lower) sigmoid(theta)
+    (an initial value on a bound starts 1e-6 of the range inside). ``objective_terms``,
+    ``prepare``: static callables (see ``leaf_objective``). Concrete bounds are checked
+    (``check_leaf_bounds``, ValueError); traced ones cannot be and are the caller's to check.
+    ``n_simulations`` = iterations run (one simulation with its gradient each; the reported
+    best is one of them, so nothing is evaluated again)."""
+    weights, options = _defaults(weights, objective_terms, options)
+    paths = tuple(paths)
+    initial = jnp.asarray(initial, dtype=float)
+    lower, upper = jnp.asarray(lower, dtype=float), jnp.asarray(upper, dtype=float)
+    if _concrete(initial, lower, upper):
+        _raise_bounds(paths, lower, upper, initial)
+
+    def loss(theta: Array) -> tuple[Array, Array]:
+        values = params_from_theta(theta, lower, upper)
+        return leaf_objective(values, system, y0, window_start, sim_options, paths, objective_terms, prepare, weights,
+                              options.checkpoints)  # fmt: skip
+
+    loop = _tune_loop(theta_from_params(initial, lower, upper), loss, options, gradient_mode(options, sim_options))
+    values = params_from_theta(loop["best_theta"], lower, upper)
+    return _result(paths, values, initial, loop, loop["i"])
+
+
+def tune_leaves_per_case(
+    systems: Any,
+    y0s: Any,
+    window_start: float,
+    sim_options: Any,
+    paths: Sequence[str],
+    initial: Array,
+    lower: Array,
+    upper: Array,
+    objective_terms: Callable[..., Mapping[str, Array]] = towing_objective_terms,
+    prepare: Callable[[Any], Any] = no_prepare,
+    weights: Any = None,
+    options: TuneOptions | None = None,
+) -> TuneResult:
+    """Tune the leaves at ``paths`` of each case of a batch separately, in one jitted, vmapped
+    optimisation. ``systems``, ``y0s``: pytrees with a leading batch axis; ``initial``
+    (batch, P), ``lower``, ``upper`` (P,) in the leaves' units, checked first (ValueError naming
+    the path). Each case has its own Adam state, NaN guard and stopping point, so its result
+    does not depend on the others; the vmapped loop computes until the slowest case stops, and
+    ``n_simulations`` counts per case only the simulations whose results that case used."""
+    weights, options = _defaults(weights, objective_terms, options)
+    paths = tuple(paths)
+    initial = jnp.asarray(initial, dtype=float)
+    lower, upper = jnp.asarray(lower, dtype=float), jnp.asarray(upper, dtype=float)
+    _raise_bounds(paths, lower, upper, initial)
+    if initial.ndim != 2:
+        raise ValueError(f"tuning initial: expected shape (batch, {len(paths)}), got {initial.shape}")
+    return _tune_leaves_per_case_jit(systems, y0s, window_start, sim_options, paths, initial, lower, upper,
+                                     objective_terms, prepare, weights, options)  # fmt: skip
+
+
+@eqx.filter_jit
+def _tune_leaves_per_case_jit(systems, y0s, window_start, sim_options, paths, initial, lower, upper, objective_terms,
+                              prepare, weights, options):  # fmt: skip
+    def one(system, y0, x0):
+        return tune_leaves_case(system, y0, window_start, sim_options, paths, x0, lower, upper, objective_terms,
+                                prepare, weights, options)  # fmt: skip
+
+    return jax.vmap(one)(systems, y0s, initial)
+
+
+def tune_leaves_robust(
+    systems: Any,
+    y0s: Any,
+    window_start: float,
+    sim_options: Any,
+    paths: Sequence[str],
+    initial: Array,
+    lower: Array,
+    upper: Array,
+    objective_terms: Callable[..., Mapping[str, Array]] = towing_objective_terms,
+    prepare: Callable[[Any], Any] = no_prepare,
+    weights: Any = None,
+    options: TuneOptions | None = None,
+) -> TuneResult:
+    """One set of values (P,) of the leaves at ``paths`` minimising the mean J over a batch.
+
+    Cases whose simulation fails are left out of the mean (an iteration counts as non-finite
+    only if every case failed); ``status`` per case at the best point; ``n_simulations`` =
+    iterations run times the number of cases. ``initial``, ``lower``, ``upper`` (P,)."""
+    weights, options = _defaults(weights, objective_terms, options)
+    paths = tuple(paths)
+    initial = jnp.asarray(initial, dtype=float)
+    lower, upper = jnp.asarray(lower, dtype=float), jnp.asarray(upper, dtype=float)
+    _raise_bounds(paths, lower, upper, initial)
+    return _tune_leaves_robust_jit(systems, y0s, window_start, sim_options, paths, initial, lower, upper,
+                                   objective_terms, prepare, weights, options)  # fmt: skip
+
+
+@eqx.filter_jit
+def _tune_leaves_robust_jit(systems, y0s, window_start, sim_options, paths, initial, lower, upper, objective_terms,
+                            prepare, weights, options):  # fmt: skip
+    def loss(theta):
+        values = params_from_theta(theta, lower, upper)
+
+        def one(s, y):
+            return leaf_objective(values, s, y, window_start, sim_options, paths, objective_terms, prepare, weights,
+                                  options.checkpoints)  # fmt: skip
+
+        Js, status = jax.vmap(one)(systems, y0s)
+        ok = jnp.isfinite(Js)
+        J = jnp.sum(jnp.where(ok, Js, 0.0)) / jnp.maximum(jnp.sum(ok), 1)
+        return jnp.where(jnp.any(ok), J, jnp.nan), status
+
+    loop = _tune_loop(theta_from_params(initial, lower, upper), loss, options, gradient_mode(options, sim_options))
+    values = params_from_theta(loop["best_theta"], lower, upper)
+    n_cases = jax.tree.leaves(systems)[0].shape[0]
+    return _result(paths, values, initial, loop, loop["i"] * n_cases)
+
+
+def evaluate_leaves(
+    values: Array,
+    system: Any,
+    y0: Any,
+    window_start: float,
+    sim_options: Any,
+    paths: Sequence[str],
+    objective_terms: Callable[..., Mapping[str, Array]] = towing_objective_terms,
+    prepare: Callable[[Any], Any] = no_prepare,
+    weights: Any = None,
+) -> Array:
+    """Forward J only (jitted) with the leaves at ``paths`` set to ``values`` (P,)."""
+    weights, _ = _defaults(weights, objective_terms, None)
+    return _evaluate_leaves_jit(jnp.asarray(values, dtype=float), system, y0, window_start, sim_options, tuple(paths),
+                                objective_terms, prepare, weights)  # fmt: skip
+
+
+@eqx.filter_jit
+def _evaluate_leaves_jit(values, system, y0, window_start, sim_options, paths, objective_terms, prepare, weights):
+    return leaf_objective(values, system, y0, window_start, sim_options, paths, objective_terms, prepare, weights)[0]
+
+
+# -- the autopilot gains (G1, G2): thin wrappers over the generic core ---------------------------
 def tune_per_case(
     systems: Any,
     y0s: Any,
@@ -267,17 +637,18 @@ def tune_per_case(
     bounds: GainBounds | None = None,
     options: TuneOptions | None = None,
 ) -> TuneResult:
-    """Tune (G1, G2) of each case of a batch separately, in one vmapped optimisation.
+    """Tune (G1, G2) of each case of a batch separately, in one vmapped optimisation
+    (``tune_leaves_per_case`` on ``GAIN_PATHS``, towing objective, autopilot engaged).
 
     ``systems``, ``y0s``: pytrees with a leading batch axis (same static structure);
     ``G1_initial``, ``G2_initial`` shape (batch,). Every case has its own Adam state and NaN
     guard, so the result of a case does not depend on the others in the batch.
     """
-    weights = weights if weights is not None else ObjectiveWeights()
     bounds = bounds if bounds is not None else GainBounds()
-    options = options if options is not None else TuneOptions()
-    return _tune_per_case_jit(systems, y0s, window_start, sim_options, jnp.asarray(G1_initial, dtype=float),
-                              jnp.asarray(G2_initial, dtype=float), weights, bounds, options)  # fmt: skip
+    lower, upper = _gain_bounds_arrays(bounds)
+    initial = jnp.stack([jnp.asarray(G1_initial, dtype=float), jnp.asarray(G2_initial, dtype=float)], axis=-1)
+    return tune_leaves_per_case(systems, y0s, window_start, sim_options, GAIN_PATHS, initial, lower, upper,
+                                towing_objective_terms, engage_autopilot, weights, options)  # fmt: skip
 
 
 def tune_case(
@@ -291,30 +662,12 @@ def tune_case(
     bounds: GainBounds,
     options: TuneOptions,
 ) -> TuneResult:
-    """Tune one case (traceable, not jitted; vmap it for a batch). See ``tune_per_case``."""
-    theta0 = theta_from_gains(G1_initial, G2_initial, bounds)
-
-    def loss(theta: Array) -> tuple[Array, Array]:
-        return _loss_theta(theta, system, y0, window_start, sim_options, weights, bounds, options.checkpoints)
-
-    best_theta, _, history, n_sim, n_bad = _tune_one(
-        theta0, system, y0, window_start, sim_options, weights, bounds, options, loss
-    )
-    G1, G2 = gains_from_theta(best_theta, bounds)
-    J_best, status = objective(G1, G2, system, y0, window_start, sim_options, weights, options.checkpoints)
-    return TuneResult(
-        G1=G1, G2=G2, G1_initial=jnp.asarray(G1_initial, dtype=float), G2_initial=jnp.asarray(G2_initial, dtype=float),
-        objective_initial=history[0], objective_best=J_best, history=history, status=status,
-        n_simulations=n_sim + 1, n_nonfinite=n_bad,
-    )  # fmt: skip
-
-
-@eqx.filter_jit
-def _tune_per_case_jit(systems, y0s, window_start, sim_options, G1_0, G2_0, weights, bounds, options):
-    def one(system, y0, g1, g2):
-        return tune_case(system, y0, window_start, sim_options, g1, g2, weights, bounds, options)
-
-    return jax.vmap(one)(systems, y0s, G1_0, G2_0)
+    """Tune (G1, G2) of one case (traceable, not jitted; vmap it for a batch). See
+    ``tune_per_case`` and ``tune_leaves_case``."""
+    lower, upper = _gain_bounds_arrays(bounds)
+    initial = jnp.stack([jnp.asarray(G1_initial, dtype=float), jnp.asarray(G2_initial, dtype=float)])
+    return tune_leaves_case(system, y0, window_start, sim_options, GAIN_PATHS, initial, lower, upper,
+                            towing_objective_terms, engage_autopilot, weights, options)  # fmt: skip
 
 
 def tune_robust(
@@ -328,41 +681,17 @@ def tune_robust(
     bounds: GainBounds | None = None,
     options: TuneOptions | None = None,
 ) -> TuneResult:
-    """One gain pair minimising the mean objective over a batch of cases (e.g. all lengths).
+    """One gain pair minimising the mean objective over a batch of cases (e.g. all lengths);
+    ``tune_leaves_robust`` on ``GAIN_PATHS``.
 
-    Cases whose simulation fails are left out of the mean (their count is in ``n_nonfinite``
-    only if every case failed); ``status`` per case at the best gains.
+    Cases whose simulation fails are left out of the mean (an iteration counts in
+    ``n_nonfinite`` only if every case failed); ``status`` per case at the best gains.
     """
-    weights = weights if weights is not None else ObjectiveWeights()
     bounds = bounds if bounds is not None else GainBounds()
-    options = options if options is not None else TuneOptions()
-    return _tune_robust_jit(systems, y0s, window_start, sim_options, jnp.asarray(G1_initial, dtype=float),
-                            jnp.asarray(G2_initial, dtype=float), weights, bounds, options)  # fmt: skip
-
-
-@eqx.filter_jit
-def _tune_robust_jit(systems, y0s, window_start, sim_options, G1_0, G2_0, weights, bounds, options):
-    def batch_J(G1, G2):
-        return jax.vmap(lambda s, y: objective(G1, G2, s, y, window_start, sim_options, weights))(systems, y0s)
-
-    def loss(theta):
-        G1, G2 = gains_from_theta(theta, bounds)
-        Js, status = batch_J(G1, G2)
-        ok = jnp.isfinite(Js)
-        J = jnp.sum(jnp.where(ok, Js, 0.0)) / jnp.maximum(jnp.sum(ok), 1)
-        return jnp.where(jnp.any(ok), J, jnp.nan), status
-
-    theta0 = theta_from_gains(G1_0, G2_0, bounds)
-    best_theta, best_J, history, n_sim, n_bad = _tune_one(
-        theta0, None, None, window_start, sim_options, weights, bounds, options, loss
-    )
-    G1, G2 = gains_from_theta(best_theta, bounds)
-    J_best, status = loss(best_theta)
-    n_cases = jax.tree.leaves(systems)[0].shape[0]
-    return TuneResult(
-        G1=G1, G2=G2, G1_initial=G1_0, G2_initial=G2_0, objective_initial=history[0], objective_best=J_best,
-        history=history, status=status, n_simulations=(n_sim + 1) * n_cases, n_nonfinite=n_bad,
-    )  # fmt: skip
+    lower, upper = _gain_bounds_arrays(bounds)
+    initial = jnp.stack([jnp.asarray(G1_initial, dtype=float), jnp.asarray(G2_initial, dtype=float)])
+    return tune_leaves_robust(systems, y0s, window_start, sim_options, GAIN_PATHS, initial, lower, upper,
+                              towing_objective_terms, engage_autopilot, weights, options)  # fmt: skip
 
 
 def evaluate(
@@ -380,6 +709,9 @@ def _evaluate_jit(G1, G2, system, y0, window_start, sim_options, weights):
 
 
 __all__ = [
-    "GainBounds", "ObjectiveWeights", "TuneOptions", "TuneResult", "evaluate", "gains_from_theta",
-    "objective", "objective_terms", "theta_from_gains", "tune_case", "tune_per_case", "tune_robust", "with_gains",
+    "GAIN_PATHS", "GainBounds", "ObjectiveWeights", "TuneOptions", "TuneResult", "check_leaf_bounds",
+    "check_leaf_paths", "engage_autopilot", "evaluate", "evaluate_leaves", "gains_from_theta", "get_leaf",
+    "leaf_getter", "leaf_objective", "no_prepare", "objective", "objective_terms", "params_from_theta",
+    "theta_from_gains", "theta_from_params", "towing_objective_terms", "tune_case", "tune_leaves_case",
+    "tune_leaves_per_case", "tune_leaves_robust", "tune_per_case", "tune_robust", "with_gains", "with_leaves",
 ]  # fmt: skip

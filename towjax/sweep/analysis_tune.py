@@ -1,9 +1,10 @@
-"""The "tune" analysis: per-case gradient tuning of the autopilot gains inside the sweep engine.
+"""The "tune" analysis: per-case gradient tuning of parameter leaves inside the sweep engine.
 
-Selected in a sweep file by ``[analysis] kind = "tune"``; every case starts from its own
-``autopilot.G1`` and ``autopilot.G2_s`` (so a sweep axis over them sets the starting points) and
-gets its own best gains (``towjax.analysis.tune.tune_case``, vmapped over each chunk). Extra keys
-of ``[analysis]`` (all optional):
+Selected in a sweep file by ``[analysis] kind = "tune"``. By default it tunes the autopilot
+gains: every case starts from its own ``autopilot.G1`` and ``autopilot.G2_s`` (so a sweep axis
+over them sets the starting points) and gets its own best gains
+(``towjax.analysis.tune.tune_leaves_case``, vmapped over each chunk). Extra keys of
+``[analysis]`` (all optional):
 
     learning_rate = 0.1        max_iterations = 40        patience = 8        rtol = 1e-3
     checkpoints = 1000         # stored states of the recursive-checkpoint adjoint
@@ -11,14 +12,31 @@ of ``[analysis]`` (all optional):
     references = {psi1_deg = 1, psi2_deg = 10, delta1_deg = 10}
     bounds = {G1_min = 0.05, G1_max = 30, G2_min_s = 0, G2_max_s = 60}
 
-Columns: G1_initial, G2_initial_s, G1_tuned, G2_tuned_s, objective_initial, objective_tuned,
-simulations (gradient evaluations), nonfinite_iterations, and status (of the run at the tuned
-gains). ``mode = "robust"`` (one gain pair for all cases) and the loss history are served by
+or, instead of ``bounds``, any scalar leaves of the parameter pytree by their dotted paths, in
+the leaves' SI units (the autopilot's G2 in seconds, angles in radians), each with its bounds
+and optionally one starting value for every case (else each case's own value):
+
+    parameters = {"autopilot.G1" = {min = 0.05, max = 30, initial = 5},
+                  "autopilot.G2" = {min = 0, max = 60}}
+
+The paths are checked against the tug-towline-barge system (each must be a numeric scalar
+leaf), the bounds must be finite with min < max and the initial value within them. When an
+autopilot leaf is tuned the autopilot is engaged (``towjax.analysis.tune.engage_autopilot``);
+otherwise the cases are simulated as given.
+
+Columns: G1_initial, G2_initial_s, G1_tuned, G2_tuned_s (NaN for a gain not tuned),
+objective_initial, objective_tuned (J of the best point evaluated), simulations (simulations
+run for the case, each with its gradient), nonfinite_iterations, and status (of the run at the
+tuned values). With ``parameters``, ``towjax tune`` also writes ``<path>_initial`` and
+``<path>_tuned`` per path (dots as underscores, e.g. ``autopilot_G1_tuned``); the sweep
+engine's table has a fixed column set, so there only the G1/G2 columns carry tuned values.
+``mode = "robust"`` (one set of values for all cases) and the loss history are served by
 ``towjax tune`` (``towjax.sweep.tune_run``), which runs the whole design in one batch.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -29,6 +47,8 @@ from towjax.sweep.analyses import Analysis, AnalysisOutput, register
 
 _NUMBER = (int, float)
 _MODES = ("per_case", "robust")
+_GAIN_DEFAULTS = {"G1_min": 0.05, "G1_max": 30.0, "G2_min_s": 0.0, "G2_max_s": 60.0}
+_PARAMETER_KEYS = ("min", "max", "initial")
 _SCALARS = {"learning_rate": "pos", "max_iterations": "int", "patience": "int", "rtol": "pos", "checkpoints": "int"}
 _TABLES = {
     "weights": {"psi1", "Y1", "delta1", "psi2", "Y2", "tension"},
@@ -48,14 +68,19 @@ OUTPUTS: dict[str, str] = {
 }
 
 
+def _is_number(v: Any) -> bool:
+    return isinstance(v, _NUMBER) and not isinstance(v, bool)
+
+
 def check_settings(settings: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """Problems of the extra ``[analysis]`` keys as (key path, message), all at once."""
     errors: list[tuple[str, str]] = []
     for key, value in settings.items():
         if key == "mode":
             if value not in _MODES:
                 errors.append((key, f"must be one of {list(_MODES)}, got {value!r}"))
         elif key in _SCALARS:
-            ok = isinstance(value, _NUMBER) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+            ok = _is_number(value) and math.isfinite(value) and value > 0
             if _SCALARS[key] == "int":
                 ok = ok and isinstance(value, int)
             if not ok:
@@ -68,14 +93,67 @@ def check_settings(settings: Mapping[str, Any]) -> list[tuple[str, str]]:
             for k, v in value.items():
                 if k not in _TABLES[key]:
                     errors.append((f"{key}.{k}", f"unknown key; expected one of {sorted(_TABLES[key])}"))
-                elif isinstance(v, bool) or not isinstance(v, _NUMBER) or not math.isfinite(v) or v < 0:
+                elif not _is_number(v) or not math.isfinite(v) or v < 0:
                     errors.append((f"{key}.{k}", f"must be a finite number >= 0, got {v!r}"))
-            b = value if key == "bounds" else {}
-            for lo, hi in (("G1_min", "G1_max"), ("G2_min_s", "G2_max_s")):
-                if lo in b and hi in b and isinstance(b[lo], _NUMBER) and isinstance(b[hi], _NUMBER) and b[lo] >= b[hi]:
-                    errors.append((f"bounds.{hi}", f"must be > {lo} = {b[lo]}, got {b[hi]}"))
+                elif key == "references" and v == 0:
+                    errors.append((f"{key}.{k}", "must be > 0 (it divides the term)"))
+            if (
+                key == "weights"
+                and set(value) == _TABLES["weights"]
+                and all(_is_number(v) and v == 0 for v in value.values())
+            ):
+                errors.append(("weights", "all weights are 0: the objective would be 0 everywhere"))
+            if key == "bounds":
+                b = {**_GAIN_DEFAULTS, **{k: v for k, v in value.items() if _is_number(v) and math.isfinite(v)}}
+                for lo, hi in (("G1_min", "G1_max"), ("G2_min_s", "G2_max_s")):
+                    if (lo in value or hi in value) and b[lo] >= b[hi]:
+                        name = hi if hi in value else lo
+                        errors.append((f"bounds.{name}", f"needs {lo} < {hi}, got {b[lo]} and {b[hi]}"))
+        elif key == "parameters":
+            errors += _check_parameters(value)
         else:
-            errors.append((key, f"unknown key; expected one of {sorted(['mode', *_SCALARS, *_TABLES])}"))
+            errors.append((key, f"unknown key; expected one of {sorted(['mode', 'parameters', *_SCALARS, *_TABLES])}"))
+    if "parameters" in settings and "bounds" in settings:
+        errors.append(("bounds", "give the gains' bounds in parameters, not both bounds and parameters"))
+    return errors
+
+
+@functools.lru_cache(maxsize=1)
+def _default_system() -> Any:
+    """The default tug-towline-barge system, to check parameter paths against (built once)."""
+    from towjax import scenario
+
+    return scenario.build_system(scenario.resolve())
+
+
+def _check_parameters(value: Any) -> list[tuple[str, str]]:
+    from towjax.analysis import tune as T
+
+    if not isinstance(value, dict) or not value:
+        return [("parameters", f"must be a non-empty table of path = {{min, max, initial}}, got {value!r}")]
+    errors: list[tuple[str, str]] = [
+        (f"parameters.{p}", m) for p, m in T.check_leaf_paths(_default_system(), list(value))
+    ]
+    for path, entry in value.items():
+        where = f"parameters.{path}"
+        if not isinstance(entry, dict):
+            errors.append((where, f"must be a table {{min = ..., max = ..., initial = ...}}, got {entry!r}"))
+            continue
+        for k, v in entry.items():
+            if k not in _PARAMETER_KEYS:
+                errors.append((f"{where}.{k}", f"unknown key; expected one of {list(_PARAMETER_KEYS)}"))
+            elif not _is_number(v) or not math.isfinite(v):
+                errors.append((f"{where}.{k}", f"must be a finite number, got {v!r}"))
+        for k in ("min", "max"):
+            if k not in entry:
+                errors.append((f"{where}.{k}", "missing: every tuned parameter needs finite bounds min < max"))
+        lo, hi, ini = (entry.get(k) for k in _PARAMETER_KEYS)
+        if not all(_is_number(x) and math.isfinite(x) for x in (lo, hi)):
+            continue
+        if lo >= hi:
+            errors.append((f"{where}.max", f"must be > min = {lo}, got {hi}"))
+        elif _is_number(ini) and math.isfinite(ini) and not lo <= ini <= hi:
+            errors.append((f"{where}.initial", f"must lie within [min, max] = [{lo}, {hi}], got {ini}"))
     return errors
 
 
@@ -106,17 +184,55 @@ def components(settings: Mapping[str, Any]) -> tuple[Any, Any, Any]:
     return weights, bounds, options
 
 
+def parameter_spec(settings: Mapping[str, Any]) -> tuple[tuple[str, ...], np.ndarray, np.ndarray, Any, bool]:
+    """(paths, lower (P,), upper (P,), initial, generic) of validated settings: the
+    ``parameters`` table, or else the autopilot gains with ``bounds``; ``initial`` (P,) of
+    floats with NaN where each case starts from its own leaf value; ``generic`` whether the
+    ``parameters`` table was given."""
+    from towjax.analysis import tune as T
+
+    if "parameters" in settings:
+        table = settings["parameters"]
+        paths = tuple(table)
+        lower = np.array([float(table[p]["min"]) for p in paths])
+        upper = np.array([float(table[p]["max"]) for p in paths])
+        initial = np.array([float(table[p].get("initial", np.nan)) for p in paths])
+        return paths, lower, upper, initial, True
+    _, b, _ = components(settings)
+    lower = np.array([float(b.G1_min), float(b.G2_min)])
+    upper = np.array([float(b.G1_max), float(b.G2_max)])
+    return T.GAIN_PATHS, lower, upper, np.full(2, np.nan), False
+
+
+def prepare_for(paths: tuple[str, ...]) -> Any:
+    """The ``prepare`` hook for tuning ``paths`` of the towing system: the autopilot engaged if
+    one of its leaves is tuned, else none."""
+    from towjax.analysis import tune as T
+
+    return T.engage_autopilot if any(p.startswith("autopilot.") for p in paths) else T.no_prepare
+
+
+def column_stem(path: str) -> str:
+    """Column stem of a tuned leaf: the dotted path with underscores (``autopilot_G1``)."""
+    return path.replace(".", "_")
+
+
 def _batched(options: Any, settings: Mapping[str, Any], timeseries: Any):
     import jax
+    import jax.numpy as jnp
 
     from towjax.analysis import tune as T
 
-    weights, bounds, tune_options = components(settings)
+    weights, _, tune_options = components(settings)
+    paths, lower, upper, initial, _ = parameter_spec(settings)
+    prepare = prepare_for(paths)
+    fixed = ~np.isnan(initial)
 
     def one(system: Any, y0: Any, window_start: Any) -> dict[str, Any]:
-        r = T.tune_case(
-            system, y0, window_start, options, system.autopilot.G1, system.autopilot.G2, weights, bounds, tune_options
-        )
+        own = jnp.stack([jnp.asarray(T.get_leaf(system, p), dtype=float) for p in paths])
+        x0 = jnp.where(fixed, jnp.asarray(np.nan_to_num(initial)), own)
+        r = T.tune_leaves_case(system, y0, window_start, options, paths, x0, lower, upper, T.towing_objective_terms,
+                               prepare, weights, tune_options)  # fmt: skip
         return {
             "status": r.status, "G1_initial": r.G1_initial, "G2_initial_s": r.G2_initial, "G1_tuned": r.G1,
             "G2_tuned_s": r.G2, "objective_initial": r.objective_initial, "objective_tuned": r.objective_best,
@@ -151,7 +267,8 @@ def _bytes(config: Mapping[str, Any], timeseries: Any) -> int:
 register(
     Analysis(
         name="tune",
-        description="per-case tuning of the autopilot gains G1, G2 by Adam through the simulation",
+        description="per-case tuning of the autopilot gains G1, G2 (or selected parameter leaves) by Adam through "
+        "the simulation",
         outputs=OUTPUTS,
         batched=_batched,
         finish=_finish,

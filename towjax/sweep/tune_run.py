@@ -4,10 +4,15 @@ The sweep file is an ordinary one with ``[analysis] kind = "tune"`` (settings in
 ``towjax.sweep.analysis_tune``); ``mode = "per_case"`` gives every case its own gains (one
 vmapped optimisation per structural group), ``mode = "robust"`` one gain pair minimising the
 mean objective over all cases (one structural group required). Every case starts from its own
-``autopilot.G1`` / ``autopilot.G2_s``. Written to OUT_DIR (each file atomically):
+``autopilot.G1`` / ``autopilot.G2_s``, or, with an ``[analysis] parameters`` table, the leaves
+it names start from its ``initial`` values or each case's own. Written to OUT_DIR (each file
+atomically):
 
 - ``tuned.parquet``: one row per case (per_case) or one row (robust): inputs, G1/G2 before and
-  after, the objective before and after, simulations used, status;
+  after (when the gains are tuned), with ``parameters`` also ``<path>_initial`` and
+  ``<path>_tuned`` per path in the leaf's SI unit (``autopilot_G1_tuned``), the objective
+  before and after (J of the best point evaluated), simulations run (each with its gradient;
+  a vmapped batch computes until its slowest case stops, the count is the case's own), status;
 - ``history.parquet``: long format, ``case_id`` (or "robust"), ``iteration``, ``objective``;
 - ``history.png``: the objective against the iteration.
 The sweep text, package version and the objective's definition are in the parquet metadata.
@@ -26,6 +31,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from towjax.sweep.analysis_tune import column_stem
 from towjax.sweep.cases import build_table
 from towjax.sweep.spec import SweepSpec
 from towjax.sweep.store import atomic_write
@@ -43,6 +49,35 @@ def _stack(cases: list[Any]) -> tuple[Any, Any]:
     return systems, y0s
 
 
+def _initial(systems: Any, paths: tuple[str, ...], initial: np.ndarray) -> np.ndarray:
+    """(batch, P) starting values: ``initial`` where given, else each case's own leaf value."""
+    from towjax.analysis import tune as T
+
+    own = np.stack([np.asarray(T.get_leaf(systems, p), dtype=float) for p in paths], axis=-1)
+    return np.where(np.isnan(initial), own, initial)
+
+
+def _raise(errors: list[tuple[str, str]], generic: bool) -> None:
+    if errors:
+        where = "analysis.parameters." if generic else "analysis.bounds: "
+        raise TuneRunError("; ".join(f"{where}{p}: {m}" for p, m in errors))
+
+
+def _value_columns(r: Any, paths: tuple[str, ...], generic: bool) -> dict[str, Any]:
+    """Columns of the initial and tuned values: G1/G2 of the gains, ``<path>_*`` per path."""
+    cols: dict[str, Any] = {}
+    if not generic or "autopilot.G1" in paths:
+        cols.update({"G1_initial": r.G1_initial, "G1_tuned": r.G1})
+    if not generic or "autopilot.G2" in paths:
+        cols.update({"G2_initial_s": r.G2_initial, "G2_tuned_s": r.G2})
+    if generic:
+        for k, p in enumerate(paths):
+            stem = column_stem(p)
+            cols[f"{stem}_initial"] = r.parameters_initial[..., k]
+            cols[f"{stem}_tuned"] = r.parameters[..., k]
+    return cols
+
+
 def run_tune(spec: SweepSpec, out_dir: str | Path) -> dict[str, Any]:
     """Tune the cases of ``spec`` and write the results directory; returns a summary dict."""
     import jax
@@ -50,13 +85,15 @@ def run_tune(spec: SweepSpec, out_dir: str | Path) -> dict[str, Any]:
     from towjax import __version__, scenario
     from towjax.analysis import tune as T
     from towjax.analysis.simulate import STATUS_NAMES
-    from towjax.sweep.analysis_tune import components
+    from towjax.sweep.analysis_tune import components, parameter_spec, prepare_for
 
     if spec.analysis != "tune":
         raise TuneRunError(f'analysis.kind: towjax tune needs kind = "tune", got {spec.analysis!r}')
     settings = spec.analysis_settings
     mode = settings.get("mode", "per_case")
     weights, bounds, options = components(settings)
+    paths, lower, upper, initial, generic = parameter_spec(settings)
+    prepare = prepare_for(paths)
     table = build_table(spec)
     frame = table.frame
     t0 = time.perf_counter()
@@ -72,29 +109,30 @@ def run_tune(spec: SweepSpec, out_dir: str | Path) -> dict[str, Any]:
         if len(windows) > 1:
             raise TuneRunError("metrics.window_start_s: must be the same for all cases of a tuning run")
         systems, y0s = _stack(cases)
-        G1_0 = np.asarray(systems.autopilot.G1, dtype=float)
-        G2_0 = np.asarray(systems.autopilot.G2, dtype=float)
+        _raise(T.check_leaf_paths(systems, paths, batch_ndim=1), generic)
+        x0 = _initial(systems, paths, initial)[: 1 if mode == "robust" else None]
+        _raise(T.check_leaf_bounds(paths, lower, upper, x0), generic)
         ws, opts = cases[0].window_start, cases[0].options
+        args = (systems, y0s, ws, opts, paths)
+        rest = (lower, upper, T.towing_objective_terms, prepare, weights, options)
         if mode == "robust":
-            r = T.tune_robust(systems, y0s, ws, opts, float(G1_0[0]), float(G2_0[0]), weights, bounds, options)
-            r = jax.tree.map(np.asarray, r)
-            results.append(pd.DataFrame({
-                "case_id": ["robust"], "cases": [len(idx)], "G1_initial": [float(r.G1_initial)],
-                "G2_initial_s": [float(r.G2_initial)], "G1_tuned": [float(r.G1)], "G2_tuned_s": [float(r.G2)],
+            r = jax.tree.map(np.asarray, T.tune_leaves_robust(*args, x0[0], *rest))
+            row = {"case_id": ["robust"], "cases": [len(idx)]}
+            row.update({k: [float(v)] for k, v in _value_columns(r, paths, generic).items()})
+            row.update({
                 "objective_initial": [float(r.objective_initial)], "objective_tuned": [float(r.objective_best)],
                 "simulations": [int(r.n_simulations)], "nonfinite_iterations": [int(r.n_nonfinite)],
                 "status_counts": [json.dumps({STATUS_NAMES[int(s)]: int(np.sum(r.status == s))
                                               for s in np.unique(r.status)})],
-            }))  # fmt: skip
+            })  # fmt: skip
+            results.append(pd.DataFrame(row))
             history_rows.append(pd.DataFrame({"case_id": "robust", "iteration": np.arange(r.history.shape[0]),
                                               "objective": r.history}))  # fmt: skip
         else:
-            r = jax.tree.map(np.asarray, T.tune_per_case(systems, y0s, ws, opts, G1_0, G2_0, weights, bounds, options))
+            r = jax.tree.map(np.asarray, T.tune_leaves_per_case(*args, x0, *rest))
             part = frame.iloc[idx].reset_index(drop=True).copy()
-            part["G1_initial"] = r.G1_initial
-            part["G2_initial_s"] = r.G2_initial
-            part["G1_tuned"] = r.G1
-            part["G2_tuned_s"] = r.G2
+            for k, v in _value_columns(r, paths, generic).items():
+                part[k] = v
             part["objective_initial"] = r.objective_initial
             part["objective_tuned"] = r.objective_best
             part["simulations"] = r.n_simulations
@@ -115,7 +153,12 @@ def run_tune(spec: SweepSpec, out_dir: str | Path) -> dict[str, Any]:
         "soft peak of the tug-end tension over straight towing; gains G1 [-], G2 [s]",
         "weights": {k: float(getattr(weights, k)) for k in weights.__dataclass_fields__},
         "bounds": {k: float(getattr(bounds, k)) for k in bounds.__dataclass_fields__},
+        "parameters": {p: {"min": float(lo), "max": float(hi), "column": column_stem(p)}
+                       for p, lo, hi in zip(paths, lower, upper, strict=True)},
+        "history": "objective per iteration; NaN where the simulation failed and after the case stopped",
     }  # fmt: skip
+    if generic:
+        meta.pop("bounds")
     out = Path(out_dir)
     for name, df in (("tuned.parquet", tuned), ("history.parquet", history)):
         tbl = pa.Table.from_pandas(df, preserve_index=False)
