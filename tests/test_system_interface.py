@@ -112,3 +112,20 @@ def test_stability_sweep_of_the_test_system(tmp_path):
     df = read_cases(tmp_path / "st")
     np.testing.assert_allclose(df["margin_per_s"], [-0.1, -0.3], atol=1e-12)
     assert df["stable"].all()
+
+
+def test_tune_sweep_of_the_test_system(tmp_path):
+    """The generic tuner through the sweep CLI on a leaf of the test system (the sampled gain,
+    objective: the system's registry entry): the tuned objective is the minimum of the run's
+    history and below the initial one."""
+    sweep = tmp_path / "osc_tune.toml"
+    sweep.write_text('system = "test_oscillator"\n[base.controller]\nsample_period_s = 0.5\n'
+                     '[base.simulation]\nt_end_s = 10.0\n'
+                     '[analysis]\nkind = "tune"\nmax_iterations = 5\nlearning_rate = 0.3\n'
+                     'parameters = {gain = {min = 0.0, max = 2.0, initial = 0.2}}\n')  # fmt: skip
+    assert cli.main(["sweep", str(sweep), "-o", str(tmp_path / "tu"), "--quiet"]) == 0
+    df = read_cases(tmp_path / "tu")
+    assert (df["status"] == "ok").all()
+    assert float(df["objective_tuned"].iloc[0]) < float(df["objective_initial"].iloc[0])
+    assert float(df["gain_initial"].iloc[0]) == pytest.approx(0.2)
+    assert 0.0 < float(df["gain_tuned"].iloc[0]) < 2.0

@@ -32,6 +32,17 @@ def derived_inputs(systems: Any, y0s: Any) -> dict[str, np.ndarray]:
     return systems.derived_inputs(y0s)
 
 
+def entry_of_type(system_type: type) -> Any:
+    """The registry entry whose ``system_type`` is ``system_type`` (None if none is)."""
+    from towjax.core import registry
+
+    for name in registry.names():
+        entry = registry.get(name)
+        if entry.system_type is system_type:
+            return entry
+    return None
+
+
 def channel_columns(system_type: type) -> dict[str, tuple[str, float, str]]:
     """channel -> (display column, factor from SI, display unit) of a system class."""
     return {k: (c.column, c.factor, c.display_unit) for k, c in system_type.channels.items()}

@@ -20,13 +20,9 @@ from towjax.sweep.analyses import Analysis, AnalysisOutput, register
 
 
 def _entry_of(system_type: type) -> Any:
-    from towjax.core import registry
+    from towjax.sweep.analyses import entry_of_type
 
-    for name in registry.names():
-        entry = registry.get(name)
-        if entry.system_type is system_type:
-            return entry
-    return None
+    return entry_of_type(system_type)
 
 
 def _columns(entry: Any) -> dict[str, tuple[str, str]]:

@@ -118,12 +118,24 @@ def check_settings(settings: Mapping[str, Any]) -> list[tuple[str, str]]:
     return errors
 
 
-@functools.lru_cache(maxsize=1)
-def _default_system() -> Any:
-    """The default tug-towline-barge system, to check parameter paths against (built once)."""
-    from towjax import scenario
+_CHECK_SYSTEM: list[str] = ["tug_towline_barge"]  # the system whose paths ``check_settings`` checks
 
-    return scenario.build_system(scenario.resolve())
+
+@functools.lru_cache(maxsize=8)
+def _default_system(name: str | None = None) -> Any:
+    """The default parameters of system ``name`` (the sweep's), to check parameter paths against."""
+    from towjax.core import registry
+
+    entry = registry.get(name or _CHECK_SYSTEM[0])
+    return entry.build_parameters({k: v for k, v in entry.default_config.items()})
+
+
+def _check_for(entry: Any, settings: Mapping[str, Any]) -> list[tuple[str, str]]:
+    _CHECK_SYSTEM[0] = entry.name
+    try:
+        return check_settings(settings)
+    finally:
+        _CHECK_SYSTEM[0] = "tug_towline_barge"
 
 
 def _check_parameters(value: Any) -> list[tuple[str, str]]:
@@ -217,29 +229,58 @@ def column_stem(path: str) -> str:
     return path.replace(".", "_")
 
 
+def _is_towing(system_type: type) -> bool:
+    from towjax.systems.tug_towline_barge.model import TowingSystem
+
+    return issubclass(system_type, TowingSystem)
+
+
 def _batched(options: Any, settings: Mapping[str, Any], timeseries: Any):
     import jax
     import jax.numpy as jnp
 
     from towjax.analysis import tune as T
+    from towjax.sweep.analyses import entry_of_type
 
     weights, _, tune_options = components(settings)
     paths, lower, upper, initial, _ = parameter_spec(settings)
-    prepare = prepare_for(paths)
     fixed = ~np.isnan(initial)
 
     def one(system: Any, y0: Any, window_start: Any) -> dict[str, Any]:
+        if _is_towing(type(system)):
+            objective, prepare, w = T.towing_objective_terms, prepare_for(paths), weights
+        else:  # any other system: the objective and hook of its registry entry
+            spec = entry_of_type(type(system)).tune
+            objective, prepare, w = spec.objective_terms, spec.prepare or T.no_prepare, spec.weights
         own = jnp.stack([jnp.asarray(T.get_leaf(system, p), dtype=float) for p in paths])
         x0 = jnp.where(fixed, jnp.asarray(np.nan_to_num(initial)), own)
-        r = T.tune_leaves_case(system, y0, window_start, options, paths, x0, lower, upper, T.towing_objective_terms,
-                               prepare, weights, tune_options)  # fmt: skip
-        return {
-            "status": r.status, "G1_initial": r.G1_initial, "G2_initial_s": r.G2_initial, "G1_tuned": r.G1,
-            "G2_tuned_s": r.G2, "objective_initial": r.objective_initial, "objective_tuned": r.objective_best,
+        r = T.tune_leaves_case(system, y0, window_start, options, paths, x0, lower, upper, objective, prepare, w,
+                               tune_options)  # fmt: skip
+        out = {
+            "status": r.status, "objective_initial": r.objective_initial, "objective_tuned": r.objective_best,
             "simulations": r.n_simulations, "nonfinite_iterations": r.n_nonfinite, "history": r.history,
         }  # fmt: skip
+        if _is_towing(type(system)):
+            out.update({"G1_initial": r.G1_initial, "G2_initial_s": r.G2_initial, "G1_tuned": r.G1, "G2_tuned_s": r.G2})
+        for k, p in enumerate(paths):
+            out[f"{column_stem(p)}_initial"] = r.parameters_initial[k]
+            out[f"{column_stem(p)}_tuned"] = r.parameters[k]
+        return out
 
     return jax.vmap(one)
+
+
+def outputs(system_type: type, settings: Mapping[str, Any]) -> dict[str, str]:
+    """The columns of the tune analysis: the towing system's fixed G1/G2 columns (as before), any
+    other system's ``<path>_initial`` and ``<path>_tuned`` columns (SI units of the leaf)."""
+    if _is_towing(system_type):
+        return dict(OUTPUTS)
+    paths = tuple(settings.get("parameters", {}))
+    generic = {c: u for c, u in OUTPUTS.items() if not c.startswith(("G1", "G2"))}
+    for p in paths:
+        generic[f"{column_stem(p)}_initial"] = "SI"
+        generic[f"{column_stem(p)}_tuned"] = "SI"
+    return generic
 
 
 def _finish(raw: dict[str, np.ndarray], systems: Any) -> AnalysisOutput:
@@ -249,19 +290,28 @@ def _finish(raw: dict[str, np.ndarray], systems: Any) -> AnalysisOutput:
     columns: dict[str, np.ndarray] = {
         "status": np.array([STATUS_NAMES.get(int(c), f"unknown_{int(c)}") for c in codes], dtype=object)
     }
-    for col in OUTPUTS:
+    for col in outputs(type(systems), {"parameters": dict.fromkeys(_tuned_paths(raw))}):
         dtype = np.int64 if col in ("simulations", "nonfinite_iterations") else float
         columns[col] = np.asarray(raw[col], dtype=dtype)
     return AnalysisOutput(columns, None)
 
 
-def _bytes(config: Mapping[str, Any], timeseries: Any) -> int:
-    """Reverse mode keeps the checkpointed states plus one simulation's saved trajectory."""
-    sim = config["simulation"]
-    n_save = int(round(float(sim["t_end_s"]) / float(sim["save_dt_s"]))) + 1
-    n_nodes = int(config["towline"].get("nodes", 30))
-    state = 2 * (n_nodes + 5) + 1
-    return 8 * (1000 * state * 8 + n_save * 16 * 6)
+def _tuned_paths(raw: Mapping[str, Any]) -> list[str]:
+    return [k[: -len("_tuned")] for k in raw if k.endswith("_tuned") and k not in ("G1_tuned",)]
+
+
+def _bytes(case: Any, settings: Mapping[str, Any], timeseries: Any) -> int:
+    """Reverse mode keeps its checkpointed states (1000 by default) plus a few copies of one
+    simulation's saved trajectory (sizes from ``jax.eval_shape``, ``analyses.nbytes``)."""
+    import jax
+
+    from towjax.analysis.run import simulate_and_measure
+    from towjax.sweep.analyses import nbytes
+
+    traj, _ = jax.eval_shape(
+        lambda s, y: simulate_and_measure(s, y, case.window_start, case.options), case.system, case.initial_state
+    )
+    return int(settings.get("checkpoints", 1000)) * 8 * nbytes(case.initial_state) + 6 * nbytes(traj)
 
 
 register(
@@ -269,10 +319,10 @@ register(
         name="tune",
         description="per-case tuning of the autopilot gains G1, G2 (or selected parameter leaves) by Adam through "
         "the simulation",
-        outputs=OUTPUTS,
+        outputs=outputs,
         batched=_batched,
         finish=_finish,
         bytes_per_case=_bytes,
-        check_settings=check_settings,
+        check_settings=_check_for,
     )
 )
