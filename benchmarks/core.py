@@ -31,6 +31,8 @@ from towjax.physics.propeller import advance_ratio, thrust_coefficient, zero_thr
 from towjax.scenario import build_case
 from towjax.systems import tug_towline_barge as ttb
 
+jax.config.update("jax_enable_x64", True)  # towjax computes in float64; importing it sets nothing
+
 # Table 5 of the paper (2B, autopilot, SL = 0.66, l'T = -0.44, l'B = 0.5)
 TABLE_5 = {
     1.0: dict(u1_mean=2.51, psi1=1.68, psi2=46.24, Y1_L1=0.35, Y2_L2=0.52, delta1=8.45, period=225.0),

@@ -65,6 +65,8 @@ from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch
 from towjax.scenario import build_case  # noqa: E402
 from towjax.systems import tug_towline_barge as ttb  # noqa: E402
 
+jax.config.update("jax_enable_x64", True)  # towjax computes in float64; importing it sets nothing
+
 L2 = 60.96  # barge length [m] (Table 1); l = l' L2
 
 

@@ -33,6 +33,8 @@ from towjax.scenario import build_case
 from towjax.sweep import parse, run_sweep
 from towjax.sweep.cases import build_table, plan_chunks
 
+jax.config.update("jax_enable_x64", True)  # towjax computes in float64; importing it sets nothing
+
 TEXT = f"""
 name = "bench"
 [base]

@@ -29,6 +29,8 @@ from towjax.analysis import tune as T
 from towjax.analysis.run import simulate_and_measure
 from towjax.scenario import build_case
 
+jax.config.update("jax_enable_x64", True)  # towjax computes in float64; importing it sets nothing
+
 
 def timed(f, *a):
     t0 = time.perf_counter()

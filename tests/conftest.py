@@ -12,6 +12,8 @@ import pytest
 from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch
 from towjax.scenario import Case, build_case
 
+jax.config.update("jax_enable_x64", True)  # towjax computes in float64; importing it sets nothing
+
 
 def case(*overrides: str, **option_changes) -> Case:
     """The default scenario with ``--set`` style overrides and SimulationOptions changes."""

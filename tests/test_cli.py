@@ -6,6 +6,7 @@ import contextlib
 import io
 import json
 import math
+from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
@@ -212,3 +213,124 @@ def test_failed_integration_still_writes_and_exits_3(tmp_path, capsys):
     assert "status" in captured.out and "max_steps" in captured.out  # the table is still printed
     assert json.loads(pq.read_schema(parquet).metadata[b"towjax"])["status"] == "max_steps"
     assert len(pq.read_table(parquet)) == 21
+
+
+def test_progress_prints_its_last_line_once():
+    """Off a terminal: a line at the start, then (chunks faster than 10 s) only the final one,
+    exactly once; on a terminal the final state is drawn once too, then a newline."""
+    from collections import Counter
+
+    from towjax.sweep.execute import Progress
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    for stream in (io.StringIO(), Terminal()):
+        bar = Progress(10, 2, stream=stream)
+        for n, statuses in ((3, Counter(ok=3)), (3, Counter(ok=2, nan=1)), (2, Counter(ok=2))):
+            bar.update(n, statuses)
+        bar.close()
+        text = stream.getvalue()
+        assert text.count("10/10") == 1, text
+        assert text.endswith("\n") and "nan 1, ok 7" in text.splitlines()[-1].split("\r")[-1]
+        if not isinstance(stream, Terminal):
+            lines = text.splitlines()
+            assert len(lines) == 2 and "2/10" in lines[0] and "10/10" in lines[1]
+            assert "cases/s" in lines[1] and "\r" not in text
+
+
+def test_atomic_write_mode_and_failure(tmp_path):
+    import os
+
+    from towjax.io import atomic_write, write_bytes
+
+    path = tmp_path / "new" / "f.bin"
+    atomic_write(path, write_bytes(b"one"))
+    mask = os.umask(0o022)
+    os.umask(mask)
+    assert path.read_bytes() == b"one" and path.stat().st_mode & 0o777 == 0o666 & ~mask
+
+    def fail(tmp: str) -> None:
+        with open(tmp, "wb") as fh:
+            fh.write(b"half")
+        raise OSError("disk full")
+
+    with pytest.raises(OSError, match="disk full"):
+        atomic_write(path, fail)
+    assert path.read_bytes() == b"one" and [p.name for p in path.parent.iterdir()] == ["f.bin"]
+
+
+def test_read_parts_dataset_equals_concatenated_parts(tmp_path):
+    import numpy as np
+    import pandas as pd
+    import pyarrow as pa
+
+    from towjax.sweep import store
+
+    rng = np.random.default_rng(1)
+    for sub in ("cases", "timeseries"):
+        (tmp_path / sub).mkdir()
+    order = [[4, 0], [3, 1], [2]]  # parts not in case order
+    for i, idx in enumerate(order):
+        cases = pd.DataFrame({"case_index": idx, "case_id": [f"id{j}" for j in idx], "status": "ok",
+                              "x_m": rng.normal(size=len(idx))})  # fmt: skip
+        pq.write_table(pa.Table.from_pandas(cases, preserve_index=False), tmp_path / "cases" / f"part-{i:05d}.parquet")
+        ts = pd.DataFrame({"case_index": [j for j in idx for _ in range(3)], "t_s": [2.0, 0.0, 1.0] * len(idx),
+                           "X1_m": rng.normal(size=3 * len(idx))})  # fmt: skip
+        pq.write_table(
+            pa.Table.from_pandas(ts, preserve_index=False), tmp_path / "timeseries" / f"part-{i:05d}.parquet"
+        )
+    (tmp_path / "cases" / ".part-00003.parquet.x.tmp").write_bytes(b"partial")  # a killed write: skipped
+
+    def concat(sub: str) -> pd.DataFrame:
+        parts = sorted((tmp_path / sub).glob("part-*.parquet"))
+        return pa.concat_tables([pq.read_table(p) for p in parts]).to_pandas()
+
+    expected = concat("cases").sort_values("case_index", kind="stable").reset_index(drop=True)
+    pd.testing.assert_frame_equal(store.read_cases(tmp_path), expected)
+    assert store.read_cases(tmp_path)["case_index"].tolist() == [0, 1, 2, 3, 4]
+    expected = concat("timeseries").sort_values(["case_index", "t_s"], kind="stable").reset_index(drop=True)
+    pd.testing.assert_frame_equal(store.read_timeseries(tmp_path), expected)
+    with pytest.raises(FileNotFoundError):
+        store.read_cases(tmp_path / "nothing")
+
+
+def test_help_starts_without_jax_and_import_changes_no_settings():
+    """``towjax --help`` imports neither JAX nor pandas; importing towjax and its plot modules
+    leaves JAX's x64 flag and Matplotlib's backend as they were."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from towjax.cli import main\n"
+        "assert main(['--help']) == 0 and main(['sweep', '--help']) == 0\n"
+        "assert 'jax' not in sys.modules and 'pandas' not in sys.modules, 'heavy import'\n"
+        "import jax, matplotlib\n"
+        "before = dict.__getitem__(matplotlib.rcParams, 'backend')\n"
+        "import towjax, towjax.plots, towjax.plots_stability, towjax.plots_sweep, towjax.scenario\n"
+        "assert not jax.config.jax_enable_x64, 'x64 changed at import'\n"
+        "assert dict.__getitem__(matplotlib.rcParams, 'backend') == before, 'backend changed'\n"
+        "assert 'matplotlib.pyplot' not in sys.modules\n"
+        "towjax.enable_x64()\n"
+        "assert jax.config.jax_enable_x64\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("JAX_ENABLE_X64", "MPLBACKEND")}
+    repo = str(Path(__file__).resolve().parents[1])
+    env["PYTHONPATH"] = repo + os.pathsep + env.get("PYTHONPATH", "")
+    code = f"import towjax; assert towjax.__file__.startswith({repo!r}), towjax.__file__\n" + code
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert out.returncode == 0, out.stderr
+
+
+def test_sweep_usage_errors(tmp_path, capsys):
+    out = tmp_path / "res"
+    assert main(["sweep", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1", "-o", str(out)]) == 2
+    assert "--workers" in capsys.readouterr().err
+    assert main(["sweep", "--chunk-size", "many", "-o", str(out)]) == 2
+    assert main(["sweep", "--workers", "0", "-o", str(out)]) == 2
+    assert main(["stability", "--barge", "3X", "-o", str(tmp_path / "s.parquet")]) == 2
+    assert main(["--version"]) == 0 and capsys.readouterr().out.strip() == f"towjax {__version__}"
+    assert not out.exists() and not (tmp_path / "s.parquet").exists()

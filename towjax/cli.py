@@ -1,4 +1,5 @@
-"""Command line: ``towjax simulate`` runs one scenario, ``towjax presets`` lists the ships.
+"""Command line (Typer): ``towjax simulate`` runs one scenario, ``sweep`` a sweep file, ``tune``,
+``plot``, ``presets`` and ``stability``; ``main`` is the entry point.
 
 This module only parses arguments, prints, writes files and chooses exit codes; the physics,
 the scenario checks and the metrics live in ``towjax.scenario`` and ``towjax.analysis``.
@@ -9,28 +10,44 @@ written); 3 the integration did not end "ok" (outputs are still written, with a 
 
 from __future__ import annotations
 
-import argparse
 import io
 import json
 import math
 import os
 import sys
-import tempfile
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from types import SimpleNamespace
+from typing import Annotated, Any, Literal
 
-from towjax.sweep.analyses import CHANNEL_COLUMNS
-from towjax.sweep.store import _json_safe
+import typer
+
+from towjax.io import atomic_write, write_bytes
+from towjax.io import json_safe as _json_safe
+
+# Only the standard library, typer and towjax.io at import: ``towjax --help`` starts without JAX,
+# pandas or matplotlib; each command imports what it needs.
 
 EXIT_OK = 0
 EXIT_IO = 1
 EXIT_USAGE = 2
 EXIT_NOT_OK = 3
 
-# parquet column -> (channel, factor from SI/radians, unit); the column name ends with its unit.
-# One table for the simulate files and the sweep time series (towjax.sweep.analyses).
-COLUMNS: dict[str, tuple[str, float, str]] = {col: (ch, f, u) for ch, (col, f, u) in CHANNEL_COLUMNS.items()}
+
+def _columns() -> dict[str, tuple[str, float, str]]:
+    """parquet column -> (channel, factor from SI/radians, unit); the column name ends with its
+    unit. One table for the simulate files and the sweep time series (towjax.sweep.analyses);
+    ``COLUMNS`` of this module, built on first use (towjax.sweep.analyses imports JAX)."""
+    from towjax.sweep.analyses import CHANNEL_COLUMNS
+
+    return {col: (ch, f, u) for ch, (col, f, u) in CHANNEL_COLUMNS.items()}
+
+
+def __getattr__(name: str) -> Any:
+    if name == "COLUMNS":
+        return _columns()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 # display key -> (unit, label) in table order; see ``display_metrics``
 DISPLAY_METRICS: dict[str, tuple[str, str]] = {
@@ -95,39 +112,6 @@ def format_table(display: Mapping[str, float], extra: Mapping[str, Any]) -> str:
     return "\n".join(f"{a:<{w[0]}}  {b:>{w[1]}}  {c:<{w[2]}}  {d}".rstrip() for a, b, c, d in rows)
 
 
-def _write_atomic(path: Path, write: Callable[[str], None]) -> None:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it onto ``path``.
-
-    The parent directory is created if needed; on any failure the temporary file is removed
-    and a previous ``path`` is left as it was.
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the usual mode
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _write_bytes(data: bytes) -> Callable[[str], None]:
-    def write(tmp: str) -> None:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-
-    return write
-
-
 def trajectory_table(ts: Any, channels: Mapping[str, Any], metadata: Mapping[str, Any]) -> Any:
     """A pyarrow Table of the run, columns ``t_s`` and ``COLUMNS``, ``metadata`` as JSON under
     the schema key ``b"towjax"``."""
@@ -136,7 +120,7 @@ def trajectory_table(ts: Any, channels: Mapping[str, Any], metadata: Mapping[str
     import pyarrow as pa
 
     data = {"t_s": np.asarray(ts, dtype=float)}
-    for col, (name, factor, _) in COLUMNS.items():
+    for col, (name, factor, _) in _columns().items():
         data[col] = np.asarray(channels[name], dtype=float) * factor
     table = pa.Table.from_pandas(pd.DataFrame(data), preserve_index=False)
     meta = dict(table.schema.metadata or {})
@@ -144,174 +128,308 @@ def trajectory_table(ts: Any, channels: Mapping[str, Any], metadata: Mapping[str
     return table.replace_schema_metadata(meta)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from towjax import __version__
+# ---------------------------------------------------------------------------------------------
+# the command line (Typer): options and help here, the work in the cmd_* functions below
+# ---------------------------------------------------------------------------------------------
 
-    parser = argparse.ArgumentParser(
-        prog="towjax",
-        description="Simulate a tug towing a barge through a lumped-mass towline (Fitriadhy & Yasukawa 2011), in JAX.",
-        epilog="Run 'towjax simulate --help' for the scenario format and outputs.",
-    )
-    parser.add_argument("--version", action="version", version=f"towjax {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-
-    sim = sub.add_parser(
-        "simulate",
-        help="run one scenario; write its time series (parquet) and metrics",
-        description="Run one towing scenario and write its time series to parquet. The scenario is the "
-        "default case of Fitriadhy & Yasukawa (2011), section 5 (tug SL_0_66, barge 2B, l' = 2.0, "
-        "autopilot on, 650 s), merged with SCENARIO.toml if given, then with each --set. Sections: tug, "
-        "barge, propeller, rudder, towline, tow_points, autopilot, water, initial, simulation, metrics "
-        "(see towjax.scenario). Everything is validated before the run; an invalid scenario writes nothing.",
-        epilog="Exit codes: 0 ok; 1 a file could not be written; 2 invalid scenario or arguments (nothing "
-        "written); 3 the integration did not finish ok (outputs written, warning on stderr). "
-        "Example: towjax simulate --set towline.length_over_L2=3 --set barge.preset=2Bs -o run.parquet "
-        "--plot run.png",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    sim.add_argument("scenario", nargs="?", metavar="SCENARIO.toml", help="scenario file (default: the default case)")
-    sim.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="PATH=VALUE",
-        help="override one key, e.g. --set towline.nodes=20 --set barge.preset=2Bs (VALUE read as TOML, "
-        "else as a string; repeatable; applied after the file)",
-    )
-    sim.add_argument(
-        "-o",
-        "--output",
-        required=True,
-        metavar="RUN.parquet",
-        help="time series, one row per saved time: t_s, X1_m, Y1_m, psi1_deg, ..., tension_barge_kN; "
-        "scenario, metrics and conventions as JSON in the schema metadata key 'towjax'",
-    )
-    sim.add_argument("--plot", metavar="RUN.png", help="also save trajectories and time histories as PNG")
-    sim.add_argument("--json", action="store_true", help="print the metrics as one JSON object instead of a table")
-    sim.set_defaults(func=cmd_simulate)
-
-    swp = sub.add_parser(
-        "sweep",
-        help="run a sweep file's cases in batches; write a parquet results directory (resumable)",
-        description="Run every case of SWEEP.toml (a base scenario plus axes: lists, ranges, log ranges, "
-        "zipped groups, Sobol or Latin hypercube designs; see towjax.sweep.spec and sweeps/*.toml) as "
-        "batched, jitted, vmapped chunks, and write RESULTS_DIR: cases/part-*.parquet (one row per case: "
-        "inputs, metrics and status, units in the column names), timeseries/part-*.parquet if the file asks "
-        "for them, and the sweep file, package version and conventions in the parquet metadata. The file is "
-        "validated in full first; an invalid file writes nothing. Each chunk is written atomically, so a "
-        "killed run leaves only complete files, and rerunning the same command resumes it.",
-        epilog="Exit codes: 0 every case ok; 1 a file could not be written or the Dask cluster could not be started "
-        "or reached; 2 invalid sweep file or arguments, "
-        "or RESULTS_DIR belongs to another sweep (nothing written); 3 the run finished but some cases did not end "
-        "ok (see the status column). On a Slurm or PBS cluster start Dask workers with dask-jobqueue (spawn, one "
-        "thread each) and pass --scheduler tcp://HOST:PORT; see towjax.sweep.execute. "
-        "Example: towjax sweep sweeps/table5.toml -o results/table5",
-    )
-    swp.add_argument(
-        "sweep",
-        nargs="?",
-        metavar="SWEEP.toml",
-        help="the sweep file (default: the embedded Table 5 sweep, a copy of sweeps/table5.toml)",
-    )
-    swp.add_argument("-o", "--output", required=True, metavar="RESULTS_DIR", help="results directory (created)")
-    swp.add_argument(
-        "--resume",
-        action="store_true",
-        help="require RESULTS_DIR to hold an unfinished run of this sweep file and finish it (rerunning "
-        "without --resume also resumes)",
-    )
-    swp.add_argument("--chunk-size", type=int, metavar="N", help="cases per jit(vmap) call (default: [run] chunk_size)")
-    where = swp.add_mutually_exclusive_group()
-    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the chunks on this Dask cluster")
-    where.add_argument("--workers", type=int, metavar="N", help="run the chunks on a local Dask cluster of N processes")
-    swp.add_argument("--quiet", action="store_true", help="no progress bar")
-    swp.add_argument("--json", action="store_true", help="print the run summary as one JSON object")
-    swp.set_defaults(func=cmd_sweep)
-
-    tun = sub.add_parser(
-        "tune",
-        help="tune the autopilot gains G1, G2 by gradient descent through the simulation",
-        description="Tune the tug's autopilot gains for the cases of SPEC.toml, a sweep file with "
-        '[analysis] kind = "tune" (settings: mode = "per_case" | "robust", learning_rate, max_iterations, '
-        "patience, rtol, checkpoints, weights, references, bounds; see towjax.sweep.analysis_tune). Each case "
-        "starts from its own autopilot.G1 and G2_s. Writes OUT_DIR/tuned.parquet (gains and objective before "
-        "and after, simulations used, status), OUT_DIR/history.parquet (objective per iteration) and "
-        "OUT_DIR/history.png.",
-        epilog="Exit codes: 0 every case ok; 2 invalid file; 3 some case failed (reported in status). "
-        "Example: towjax tune sweeps/tune_gain_study.toml -o results/tune_gain_study",
-    )
-    tun.add_argument("spec", metavar="SPEC.toml", help='sweep file with [analysis] kind = "tune"')
-    tun.add_argument("-o", "--output", required=True, metavar="OUT_DIR", help="results directory (created)")
-    tun.set_defaults(func=cmd_tune)
-
-    plo = sub.add_parser(
-        "plot",
-        help="plot a sweep's results: a metric against an input, or a heat map over two inputs",
-        description="Line plot: --x INPUT [--y METRIC | --metric METRIC] [--color INPUT] draws the metric "
-        "(default psi2_amplitude_deg) against one input, one line per value of --color. Heat map: --x INPUT "
-        "--y INPUT --color METRIC (or --metric METRIC) colours the (x, y) plane by the metric. Columns are "
-        "named as in cases/*.parquet (e.g. towline_length_over_L2, autopilot_G1, psi2_amplitude_deg); scenario "
-        "paths such as towline.length_over_L2 work too. Points shared by several cases show their mean; cases "
-        "that did not end ok have no metric and are left out (grey cells).",
-        epilog="Exit codes: 0 ok; 1 the figure could not be written; 2 unknown column or bad arguments (nothing "
-        "written). Example: towjax plot results/grid --x tow_points_barge_over_L2 --y autopilot_G1 --color "
-        "psi2_amplitude_deg -o grid.png",
-    )
-    plo.add_argument("results", metavar="RESULTS_DIR", help="a directory written by towjax sweep")
-    plo.add_argument("--x", required=True, metavar="COL", help="input on the horizontal axis")
-    plo.add_argument("--y", metavar="COL", help="a metric (line plot) or a second input (heat map)")
-    plo.add_argument("--color", metavar="COL", help="line plot: input, one line per value; heat map: the metric")
-    plo.add_argument("--metric", metavar="COL", help="the metric to plot (instead of --y or --color)")
-    plo.add_argument(
-        "--where",
-        action="append",
-        default=[],
-        metavar="COL=VALUE",
-        help="keep only rows with COL equal to VALUE (repeatable), e.g. --where barge_preset=2Bs",
-    )
-    plo.add_argument("-o", "--output", required=True, metavar="FIG.png", help="the figure (PNG)")
-    plo.set_defaults(func=cmd_plot)
-
-    pre = sub.add_parser(
-        "presets", help="list the tug and barge presets", description="List the ship presets (Table 1 of the paper)."
-    )
-    pre.set_defaults(func=cmd_presets)
-
-    stab = sub.add_parser(
-        "stability",
-        help="linear course-stability diagram (eq. (50)) over a plane of tow parameters",
-        description="Stability diagram after Figs. 11 and 12 of Fitriadhy & Yasukawa (2011): the margin "
-        "(largest real part of the eigenvalues of eq. (50)) over an N x N grid of (l', l'B) at l'T = -0.44 "
-        "(--plane lprime-lB) or of (l'T, l'B) at l' = 2.0 (--plane lT-lB), tug SL_0_66, with and/or without "
-        "the autopilot (G1 = 5, G2 = 10 s). See towjax.analysis.stability and docs/stability.md.",
-        epilog="Exit codes: 0 ok; 1 a file could not be written; 2 invalid arguments (nothing written). "
-        "Example: towjax stability --barge 2Bs --plane lT-lB --n 200 -o stab.parquet --plot stab.png",
-    )
-    stab.add_argument("--barge", choices=["2B", "2Bs"], default="2B", help="towed ship preset (default 2B)")
-    stab.add_argument("--autopilot", choices=["on", "off", "both"], default="both", help="default both")
-    stab.add_argument("--plane", choices=["lprime-lB", "lT-lB"], default="lprime-lB", help="default lprime-lB")
-    stab.add_argument("--n", type=int, default=200, help="grid points per axis (default 200)")
-    stab.add_argument("--x-range", type=float, nargs=2, metavar=("MIN", "MAX"), help="x axis range (ratio)")
-    stab.add_argument("--y-range", type=float, nargs=2, metavar=("MIN", "MAX"), help="l'B range (ratio)")
-    stab.add_argument(
-        "--rudder-derivatives",
-        choices=["model", "table2"],
-        default="model",
-        help="tug rudder derivatives: from the rudder model (default) or Table 2 (Y'd = -0.05, N'd = 0.025)",
-    )
-    stab.add_argument(
-        "-o",
-        "--output",
-        required=True,
-        metavar="STABILITY.parquet",
-        help="one row per grid point and autopilot setting: inputs and margins, units in the column names",
-    )
-    stab.add_argument("--plot", metavar="STABILITY.png", help="also save the margin map(s) as PNG")
-    stab.set_defaults(func=cmd_stability)
-    return parser
+app = typer.Typer(
+    name="towjax",
+    add_completion=False,
+    no_args_is_help=True,
+    rich_markup_mode=None,  # plain help text: square brackets such as "[run] chunk_size" are text
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
 
 
-def cmd_stability(args: argparse.Namespace) -> int:
+def _show_version(value: bool) -> None:
+    if value:
+        from towjax import __version__
+
+        print(f"towjax {__version__}")
+        raise typer.Exit(EXIT_OK)
+
+
+@app.callback(epilog="Run 'towjax simulate --help' for the scenario format and outputs.")
+def _towjax(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_show_version, is_eager=True, help="show the version and exit")
+    ] = False,
+) -> None:
+    """Simulate a tug towing a barge through a lumped-mass towline (Fitriadhy & Yasukawa 2011), in JAX."""
+
+
+def _start_jax() -> None:
+    """Before a command computes anything: one CPU device per core (``use_cpu_devices``) and
+    JAX's float64 mode (``towjax.enable_x64``), which towjax needs and no longer sets at import."""
+    from towjax import enable_x64
+
+    use_cpu_devices()
+    enable_x64()
+
+
+def _done(code: int) -> None:
+    raise typer.Exit(int(code))
+
+
+@app.command(
+    "simulate",
+    short_help="run one scenario; write its time series (parquet) and metrics",
+    epilog="Exit codes: 0 ok; 1 a file could not be written; 2 invalid scenario or arguments (nothing written); "
+    "3 the integration did not finish ok (outputs written, warning on stderr). "
+    "Example: towjax simulate --set towline.length_over_L2=3 --set barge.preset=2Bs -o run.parquet --plot run.png",
+)
+def simulate(
+    output: Annotated[
+        str,
+        typer.Option(
+            "-o",
+            "--output",
+            metavar="RUN.parquet",
+            help="time series, one row per saved time: t_s, X1_m, Y1_m, psi1_deg, ..., tension_barge_kN; "
+            "scenario, metrics and conventions as JSON in the schema metadata key 'towjax'",
+        ),
+    ],
+    scenario: Annotated[
+        str | None,
+        typer.Argument(metavar="SCENARIO.toml", help="scenario file (default: the default case)", show_default=False),
+    ] = None,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            metavar="PATH=VALUE",
+            show_default=False,
+            help="override one key, e.g. --set towline.nodes=20 --set barge.preset=2Bs (VALUE read as TOML, "
+            "else as a string; repeatable; applied after the file)",
+        ),
+    ] = None,
+    plot: Annotated[
+        str | None,
+        typer.Option(metavar="RUN.png", show_default=False, help="also save trajectories and time histories as PNG"),
+    ] = None,
+    json_: Annotated[
+        bool, typer.Option("--json", help="print the metrics as one JSON object instead of a table")
+    ] = False,
+) -> None:
+    """Run one scenario; write its time series (parquet) and metrics.
+
+    Run one towing scenario and write its time series to parquet. The scenario is the default case
+    of Fitriadhy & Yasukawa (2011), section 5 (tug SL_0_66, barge 2B, l' = 2.0, autopilot on,
+    650 s), merged with SCENARIO.toml if given, then with each --set. Sections: tug, barge,
+    propeller, rudder, towline, tow_points, autopilot, water, initial, simulation, metrics (see
+    towjax.scenario). Everything is validated before the run; an invalid scenario writes nothing.
+    """
+    _start_jax()
+    _done(cmd_simulate(SimpleNamespace(scenario=scenario, set=list(set_ or []), output=output, plot=plot, json=json_)))
+
+
+@app.command(
+    "sweep",
+    short_help="run a sweep file's cases in batches; write a parquet results directory (resumable)",
+    epilog="Exit codes: 0 every case ok; 1 a file could not be written or the Dask cluster could not be started "
+    "or reached; 2 invalid sweep file or arguments, or RESULTS_DIR belongs to another sweep (nothing written); "
+    "3 the run finished but some cases did not end ok (see the status column). On a Slurm or PBS cluster start "
+    "Dask workers with dask-jobqueue (spawn, one thread each) and pass --scheduler tcp://HOST:PORT; see "
+    "towjax.sweep.execute. Example: towjax sweep sweeps/table5.toml -o results/table5",
+)
+def sweep(
+    output: Annotated[str, typer.Option("-o", "--output", metavar="RESULTS_DIR", help="results directory (created)")],
+    sweep: Annotated[
+        str | None,
+        typer.Argument(
+            metavar="SWEEP.toml",
+            show_default=False,
+            help="the sweep file (default: the embedded Table 5 sweep, a copy of sweeps/table5.toml)",
+        ),
+    ] = None,
+    resume: Annotated[
+        bool,
+        typer.Option(
+            "--resume",
+            help="require RESULTS_DIR to hold an unfinished run of this sweep file and finish it (rerunning "
+            "without --resume also resumes)",
+        ),
+    ] = False,
+    chunk_size: Annotated[
+        int | None,
+        typer.Option(metavar="N", show_default=False, help="cases per jit(vmap) call (default: [run] chunk_size)"),
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            metavar="tcp://HOST:PORT",
+            show_default=False,
+            help="run the chunks on this Dask cluster (not with --workers)",
+        ),
+    ] = None,
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            metavar="N",
+            show_default=False,
+            help="run the chunks on a local Dask cluster of N processes (not with --scheduler)",
+        ),
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
+    json_: Annotated[bool, typer.Option("--json", help="print the run summary as one JSON object")] = False,
+) -> None:
+    """Run a sweep file's cases in batches; write a parquet results directory (resumable).
+
+    Run every case of SWEEP.toml (a base scenario plus axes: lists, ranges, log ranges, zipped
+    groups, Sobol or Latin hypercube designs; see towjax.sweep.spec and sweeps/*.toml) as batched,
+    jitted, vmapped chunks, and write RESULTS_DIR: cases/part-*.parquet (one row per case: inputs,
+    metrics and status, units in the column names), timeseries/part-*.parquet if the file asks for
+    them, and the sweep file, package version and conventions in the parquet metadata. The file is
+    validated in full first; an invalid file writes nothing. Each chunk is written atomically, so a
+    killed run leaves only complete files, and rerunning the same command resumes it.
+    """
+    if scheduler is not None and workers is not None:
+        _error("--workers: not allowed with --scheduler")
+        _done(EXIT_USAGE)
+    _start_jax()
+    args = SimpleNamespace(sweep=sweep, output=output, resume=resume, chunk_size=chunk_size, scheduler=scheduler,
+                           workers=workers, quiet=quiet, json=json_)  # fmt: skip
+    _done(cmd_sweep(args))
+
+
+@app.command(
+    "tune",
+    short_help="tune the autopilot gains G1, G2 by gradient descent through the simulation",
+    epilog="Exit codes: 0 every case ok; 2 invalid file; 3 some case failed (reported in status). "
+    "Example: towjax tune sweeps/tune_gain_study.toml -o results/tune_gain_study",
+)
+def tune(
+    spec: Annotated[str, typer.Argument(metavar="SPEC.toml", help='sweep file with [analysis] kind = "tune"')],
+    output: Annotated[str, typer.Option("-o", "--output", metavar="OUT_DIR", help="results directory (created)")],
+) -> None:
+    """Tune the autopilot gains G1, G2 by gradient descent through the simulation.
+
+    Tune the tug's autopilot gains for the cases of SPEC.toml, a sweep file with [analysis] kind =
+    "tune" (settings: mode = "per_case" | "robust", learning_rate, max_iterations, patience, rtol,
+    checkpoints, weights, references, bounds; see towjax.sweep.analysis_tune). Each case starts
+    from its own autopilot.G1 and G2_s. Writes OUT_DIR/tuned.parquet (gains and objective before
+    and after, simulations used, status), OUT_DIR/history.parquet (objective per iteration) and
+    OUT_DIR/history.png.
+    """
+    _start_jax()
+    _done(cmd_tune(SimpleNamespace(spec=spec, output=output)))
+
+
+@app.command(
+    "plot",
+    short_help="plot a sweep's results: a metric against an input, or a heat map over two inputs",
+    epilog="Exit codes: 0 ok; 1 the figure could not be written; 2 unknown column or bad arguments (nothing "
+    "written). Example: towjax plot results/grid --x tow_points_barge_over_L2 --y autopilot_G1 --color "
+    "psi2_amplitude_deg -o grid.png",
+)
+def plot(
+    results: Annotated[str, typer.Argument(metavar="RESULTS_DIR", help="a directory written by towjax sweep")],
+    x: Annotated[str, typer.Option("--x", metavar="COL", help="input on the horizontal axis")],
+    output: Annotated[str, typer.Option("-o", "--output", metavar="FIG.png", help="the figure (PNG)")],
+    y: Annotated[
+        str | None,
+        typer.Option(
+            "--y", metavar="COL", show_default=False, help="a metric (line plot) or a second input (heat map)"
+        ),
+    ] = None,
+    color: Annotated[
+        str | None,
+        typer.Option(
+            metavar="COL", show_default=False, help="line plot: input, one line per value; heat map: the metric"
+        ),
+    ] = None,
+    metric: Annotated[
+        str | None,
+        typer.Option(metavar="COL", show_default=False, help="the metric to plot (instead of --y or --color)"),
+    ] = None,
+    where: Annotated[
+        list[str] | None,
+        typer.Option(
+            metavar="COL=VALUE",
+            show_default=False,
+            help="keep only rows with COL equal to VALUE (repeatable), e.g. --where barge_preset=2Bs",
+        ),
+    ] = None,
+) -> None:
+    """Plot a sweep's results: a metric against an input, or a heat map over two inputs.
+
+    Line plot: --x INPUT [--y METRIC | --metric METRIC] [--color INPUT] draws the metric (default
+    psi2_amplitude_deg) against one input, one line per value of --color. Heat map: --x INPUT
+    --y INPUT --color METRIC (or --metric METRIC) colours the (x, y) plane by the metric. Columns
+    are named as in cases/*.parquet (e.g. towline_length_over_L2, autopilot_G1,
+    psi2_amplitude_deg); scenario paths such as towline.length_over_L2 work too. Points shared by
+    several cases show their mean; cases that did not end ok have no metric and are left out
+    (grey cells).
+    """
+    args = SimpleNamespace(results=results, x=x, y=y, color=color, metric=metric, where=list(where or []),
+                           output=output)  # fmt: skip
+    _done(cmd_plot(args))
+
+
+@app.command("presets", short_help="list the tug and barge presets")
+def presets() -> None:
+    """List the tug and barge presets.
+
+    List the ship presets (Table 1 of the paper).
+    """
+    _start_jax()
+    _done(cmd_presets(SimpleNamespace()))
+
+
+@app.command(
+    "stability",
+    short_help="linear course-stability diagram (eq. (50)) over a plane of tow parameters",
+    epilog="Exit codes: 0 ok; 1 a file could not be written; 2 invalid arguments (nothing written). "
+    "Example: towjax stability --barge 2Bs --plane lT-lB --n 200 -o stab.parquet --plot stab.png",
+)
+def stability(
+    output: Annotated[
+        str,
+        typer.Option(
+            "-o",
+            "--output",
+            metavar="STABILITY.parquet",
+            help="one row per grid point and autopilot setting: inputs and margins, units in the column names",
+        ),
+    ],
+    barge: Annotated[Literal["2B", "2Bs"], typer.Option(help="towed ship preset")] = "2B",
+    autopilot: Annotated[Literal["on", "off", "both"], typer.Option(help="autopilot settings to map")] = "both",
+    plane: Annotated[Literal["lprime-lB", "lT-lB"], typer.Option(help="the plane of tow parameters")] = "lprime-lB",
+    n: Annotated[int, typer.Option("--n", help="grid points per axis")] = 200,
+    x_range: Annotated[
+        tuple[float, float] | None,
+        typer.Option(metavar="MIN MAX", show_default=False, help="x axis range (ratio)"),
+    ] = None,
+    y_range: Annotated[
+        tuple[float, float] | None,
+        typer.Option(metavar="MIN MAX", show_default=False, help="l'B range (ratio)"),
+    ] = None,
+    rudder_derivatives: Annotated[
+        Literal["model", "table2"],
+        typer.Option(
+            help="tug rudder derivatives: from the rudder model or Table 2 (Y'd = -0.05, N'd = 0.025)",
+        ),
+    ] = "model",
+    plot: Annotated[
+        str | None,
+        typer.Option(metavar="STABILITY.png", show_default=False, help="also save the margin map(s) as PNG"),
+    ] = None,
+) -> None:
+    """Linear course-stability diagram (eq. (50)) over a plane of tow parameters.
+
+    Stability diagram after Figs. 11 and 12 of Fitriadhy & Yasukawa (2011): the margin (largest
+    real part of the eigenvalues of eq. (50)) over an N x N grid of (l', l'B) at l'T = -0.44
+    (--plane lprime-lB) or of (l'T, l'B) at l' = 2.0 (--plane lT-lB), tug SL_0_66, with and/or
+    without the autopilot (G1 = 5, G2 = 10 s). See towjax.analysis.stability and docs/stability.md.
+    """
+    _start_jax()
+    args = SimpleNamespace(barge=barge, autopilot=autopilot, plane=plane, n=n, x_range=x_range, y_range=y_range,
+                           rudder_derivatives=rudder_derivatives, output=output, plot=plot)  # fmt: skip
+    _done(cmd_stability(args))
+
+
+def cmd_stability(args: SimpleNamespace) -> int:
     """``towjax stability``: grid, vmapped eq. (50) metrics, parquet (+ PNG), all written atomically."""
     output = Path(args.output)
     plot = Path(args.plot) if args.plot else None
@@ -418,9 +536,9 @@ def cmd_stability(args: argparse.Namespace) -> int:
         png = buf.getvalue()
 
     try:
-        _write_atomic(output, lambda tmp: pq.write_table(table, tmp))
+        atomic_write(output, lambda tmp: pq.write_table(table, tmp))
         if plot is not None and png is not None:
-            _write_atomic(plot, _write_bytes(png))
+            atomic_write(plot, write_bytes(png))
     except OSError as exc:
         _error(f"cannot write output: {exc}")
         return EXIT_IO
@@ -431,7 +549,7 @@ def cmd_stability(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def cmd_sweep(args: argparse.Namespace) -> int:
+def cmd_sweep(args: SimpleNamespace) -> int:
     """``towjax sweep``: validate, run (in-process or Dask), write the results directory, summarise."""
     from towjax.sweep import spec as sweep_spec
     from towjax.sweep.store import StoreError
@@ -486,7 +604,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_OK if summary.all_ok else EXIT_NOT_OK
 
 
-def cmd_tune(args: argparse.Namespace) -> int:
+def cmd_tune(args: SimpleNamespace) -> int:
     """``towjax tune``: validate the file, tune, write OUT_DIR, print gains before and after."""
     from towjax.sweep import spec as sweep_spec
     from towjax.sweep.tune_run import TuneRunError, run_tune
@@ -542,7 +660,7 @@ def format_sweep_summary(summary: Any) -> str:
     return "\n".join(lines)
 
 
-def cmd_plot(args: argparse.Namespace) -> int:
+def cmd_plot(args: SimpleNamespace) -> int:
     """``towjax plot``: a line plot or heat map of a sweep's cases table, saved as PNG."""
     from towjax import scenario
     from towjax.sweep import store as sweep_store
@@ -600,9 +718,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
         _error(str(exc))
         return EXIT_USAGE
 
-    import matplotlib.pyplot as plt
-
-    from towjax.plots_sweep import figure_sweep_heatmap, figure_sweep_line
+    from towjax.plots_sweep import close, figure_sweep_heatmap, figure_sweep_line
 
     sweep = meta.get("sweep", {})
     title = f"sweep {sweep.get('name', '')!r}: {sweep.get('design', '')}"
@@ -613,9 +729,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
     )
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=120)
-    plt.close(fig)
+    close(fig)
     try:
-        _write_atomic(output, _write_bytes(buf.getvalue()))
+        atomic_write(output, write_bytes(buf.getvalue()))
     except OSError as exc:
         _error(f"cannot write {str(output)!r}: {exc}")
         return EXIT_IO
@@ -623,7 +739,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def cmd_presets(args: argparse.Namespace) -> int:
+def cmd_presets(args: SimpleNamespace) -> int:
     from towjax import presets
 
     for kind, names in (("tug", presets.tug_names()), ("barge", presets.barge_names())):
@@ -638,7 +754,7 @@ def _error(msg: str) -> None:
     print(f"towjax: error: {msg}", file=sys.stderr)
 
 
-def cmd_simulate(args: argparse.Namespace) -> int:
+def cmd_simulate(args: SimpleNamespace) -> int:
     from towjax import scenario
 
     output = Path(args.output)
@@ -686,7 +802,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "metrics": display,
         "metrics_si": {k: float(v) for k, v in metrics.items()},
         "metric_units_si": METRIC_UNITS,
-        "columns": {"t_s": "s", **{c: u for c, (_, _, u) in COLUMNS.items()}},
+        "columns": {"t_s": "s", **{c: u for c, (_, _, u) in _columns().items()}},
         "conventions": CONVENTIONS,
     }
 
@@ -694,8 +810,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     table = trajectory_table(ts, channels, metadata)
     png: bytes | None = None
     if plot is not None:
-        import matplotlib.pyplot as plt
-
         from towjax.plots import figure_run
 
         cfg = case.config
@@ -706,15 +820,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         fig = figure_run(ts, channels, title=title)
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=120)
-        plt.close(fig)
+        fig.clear()
         png = buf.getvalue()
 
     import pyarrow.parquet as pq
 
     try:
-        _write_atomic(output, lambda tmp: pq.write_table(table, tmp))
+        atomic_write(output, lambda tmp: pq.write_table(table, tmp))
         if plot is not None and png is not None:
-            _write_atomic(plot, _write_bytes(png))
+            atomic_write(plot, write_bytes(png))
     except OSError as exc:
         _error(f"cannot write output: {exc}")
         return EXIT_IO
@@ -761,17 +875,17 @@ def use_cpu_devices() -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``towjax`` command; returns the exit code."""
-    use_cpu_devices()
-    parser = build_parser()
+    """Entry point of the ``towjax`` command (``argv``: the arguments, default ``sys.argv[1:]``);
+    returns the exit code. Help, ``--version`` and usage errors (exit 2) are handled by Typer;
+    JAX is imported only by the commands that compute."""
+    command = typer.main.get_command(app)
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # --help, --version and usage errors
+        command.main(args=argv, prog_name="towjax", standalone_mode=True)
+    except SystemExit as exc:
+        if exc.code is None:
+            return EXIT_OK
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
-    if args.command is None:
-        parser.print_help(sys.stderr)
-        return EXIT_USAGE
-    return int(args.func(args))
+    return EXIT_OK
 
 
 if __name__ == "__main__":

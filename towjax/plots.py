@@ -1,6 +1,7 @@
 """Figures of one run, after Fig. 7 of Fitriadhy & Yasukawa (2011).
 
-Matplotlib with the non-interactive Agg backend; the functions here build and return figures
+Matplotlib's object-oriented API, each figure on its own Agg canvas (importing or calling these
+changes neither pyplot's state nor the global backend); the functions here build and return figures
 and never write files (saving belongs to ``towjax.cli``).
 """
 
@@ -9,16 +10,19 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 TUG_COLOR = "tab:blue"
 BARGE_COLOR = "tab:red"
+
+
+def _figure(figsize: tuple[float, float]) -> Figure:
+    """A figure on its own Agg canvas (object-oriented API: no pyplot, no global backend)."""
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
 
 
 def figure_run(ts: Any, channels: Mapping[str, Any], title: str = "") -> Figure:
@@ -34,9 +38,8 @@ def figure_run(ts: Any, channels: Mapping[str, Any], title: str = "") -> Figure:
     t = np.asarray(ts, dtype=float)
     ch = {k: np.asarray(v, dtype=float) for k, v in channels.items()}
 
-    fig, axes = plt.subplots(
-        4, 1, figsize=(8.0, 10.0), gridspec_kw={"height_ratios": [1.3, 1.0, 1.0, 1.0]}, layout="constrained"
-    )
+    fig = _figure(figsize=(8.0, 10.0))
+    axes = fig.subplots(4, 1, gridspec_kw={"height_ratios": [1.3, 1.0, 1.0, 1.0]})
     ax_path, ax_psi, ax_delta, ax_ten = axes
 
     ax_path.plot(ch["X1"], ch["Y1"], color=TUG_COLOR, label="tug (X1, Y1)")

@@ -1,6 +1,7 @@
 """Course-stability diagrams after Figs. 11 and 12 of Fitriadhy & Yasukawa (2011).
 
-Matplotlib with the non-interactive Agg backend; the functions build and return figures and
+Matplotlib's object-oriented API, each figure on its own Agg canvas (importing or calling these
+changes neither pyplot's state nor the global backend); the functions build and return figures and
 never write files (saving belongs to ``towjax.cli``).
 """
 
@@ -9,14 +10,17 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import SymLogNorm
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import SymLogNorm  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+def _figure(figsize: tuple[float, float]) -> Figure:
+    """A figure on its own Agg canvas (object-oriented API: no pyplot, no global backend)."""
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
 
 
 def figure_stability_maps(
@@ -44,7 +48,8 @@ def figure_stability_maps(
     vmax = float(np.quantile(finite, 0.98))
     norm = SymLogNorm(linthresh=max(vmax * 1e-2, 1e-5), vmin=-vmax, vmax=vmax, base=10)
     n = len(panels)
-    fig, axes = plt.subplots(1, n, figsize=(5.2 * n + 1.0, 4.6), squeeze=False, layout="constrained")
+    fig = _figure(figsize=(5.2 * n + 1.0, 4.6))
+    axes = fig.subplots(1, n, squeeze=False)
     mesh = None
     for ax, (name, m) in zip(axes[0], panels.items(), strict=True):
         mesh = ax.pcolormesh(xs, ys, m, cmap="RdBu_r", norm=norm, shading="auto", rasterized=True)
@@ -70,5 +75,5 @@ def figure_stability_maps(
 
 
 def close(fig: Figure) -> None:
-    """Release a figure built here."""
-    plt.close(fig)
+    """Release a figure built here (its artists; the figures are not registered with pyplot)."""
+    fig.clear()

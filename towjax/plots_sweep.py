@@ -1,6 +1,7 @@
 """Figures of a sweep's ``cases`` table: a metric against one input, or over two inputs.
 
-Matplotlib with the non-interactive Agg backend; the functions build and return figures and
+Matplotlib's object-oriented API, each figure on its own Agg canvas (importing or calling these
+changes neither pyplot's state nor the global backend); the functions build and return figures and
 never read or write files (``towjax.cli`` reads the results directory and saves the figure).
 Rows whose ``status`` is not "ok" carry NaN metrics and are left out of the lines; in a heat map
 a cell without any ok case is grey. Where several cases share a plotted point (other inputs
@@ -13,16 +14,20 @@ from collections.abc import Mapping
 from typing import Any
 
 import matplotlib
-
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+import numpy as np
+import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 MAX_LEGEND_ENTRIES = 12
 MAX_ANNOTATED_CELLS = 144
+
+
+def _figure(figsize: tuple[float, float]) -> Figure:
+    """A figure on its own Agg canvas (object-oriented API: no pyplot, no global backend)."""
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
 
 
 def _label(col: str, units: Mapping[str, str] | None) -> str:
@@ -58,7 +63,8 @@ def figure_sweep_line(
     """Metric ``y`` against input ``x``, one line per value of input ``color`` (a colour scale
     and markers when ``color`` takes more than 12 values or ``x`` is not a grid, as in random
     designs). ``df``: rows of the cases table; ``units``: column -> unit for the labels."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.8), layout="constrained")
+    fig = _figure(figsize=(7.5, 4.8))
+    ax = fig.subplots()
     ok = df[np.isfinite(pd.to_numeric(df[y], errors="coerce"))]
     keys = [x] + ([color] if color else [])
     grid = ok.groupby(keys, dropna=False).size().max() > 1 if len(ok) else False
@@ -113,13 +119,14 @@ def figure_sweep_heatmap(
     """Metric ``value`` over inputs ``x`` and ``y``: a heat map when the cases form a grid (cells
     centred on the values, annotated when there are at most 144), else a scatter coloured by
     the metric (random designs). Grey cells: no ok case there."""
-    fig, ax = plt.subplots(figsize=(7.5, 5.6), layout="constrained")
+    fig = _figure(figsize=(7.5, 5.6))
+    ax = fig.subplots()
     vals = pd.to_numeric(df[value], errors="coerce")
     data = df.assign(**{value: vals})
     xs, ys = _sorted_unique(data[x]), _sorted_unique(data[y])
     n_pairs = data.groupby([x, y], dropna=False).ngroups
     is_grid = len(xs) * len(ys) <= 4 * n_pairs and len(xs) * len(ys) <= 250_000
-    cmap = plt.get_cmap("viridis").with_extremes(bad="0.8")
+    cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.8")
     note = ""
     if is_grid:
         table = data.pivot_table(index=y, columns=x, values=value, aggfunc="mean", dropna=False)
@@ -162,5 +169,5 @@ def figure_sweep_heatmap(
 
 
 def close(fig: Figure) -> None:
-    """Release a figure made here."""
-    plt.close(fig)
+    """Release a figure made here (its artists; the figures are not registered with pyplot)."""
+    fig.clear()

@@ -58,6 +58,7 @@ from typing import Any, TextIO
 
 import numpy as np
 import pyarrow as pa
+from tqdm import tqdm
 
 from towjax.sweep.analyses import (
     ANALYSES,
@@ -295,71 +296,100 @@ def run_chunk(task: ChunkTask) -> ChunkResult:
 # ---------------------------------------------------------------------------------------------
 
 
+class _Bar(tqdm):
+    """tqdm with the rate (and so the time left) of ``Progress.rate``; no monitor thread."""
+
+    monitor_interval = 0
+    progress: Progress | None = None
+
+    @property
+    def format_dict(self) -> dict[str, Any]:
+        d = super().format_dict
+        if self.progress is not None:
+            d["rate"] = self.progress.rate()
+        return d
+
+
+class _Lines:
+    """A stream for tqdm off a terminal: each redraw (``\\r`` + line) becomes one line."""
+
+    def __init__(self, stream: TextIO):
+        self.stream = stream
+
+    def write(self, s: str) -> int:
+        text = s.replace("\r", "").rstrip()
+        if text:
+            self.stream.write(text + "\n")
+        return len(s)
+
+    def flush(self) -> None:
+        self.stream.flush()
+
+
 class Progress:
-    """A one-line progress bar on ``stream`` (stderr): cases done, cases/s, time left, statuses.
+    """A tqdm progress bar on ``stream`` (stderr): cases done / total, cases/s, time left, statuses.
 
     Redrawn in place on a terminal (at most 10 times a second); elsewhere (logs, pipes) a line
-    at most every ``log_interval_s`` seconds and at the end. The rate counts from the end of the
-    first chunk of this run, so compile time does not distort the estimate of the time left.
+    when it starts, at most one every ``log_interval_s`` seconds, and one at the end (the last
+    line is drawn once, by ``close``). The rate counts from the end of the first chunk of this
+    run, so compile time does not distort the estimate of the time left.
     """
 
     def __init__(self, total: int, done: int, stream: TextIO | None = None, log_interval_s: float = 10.0):
         self.total, self.done, self.start_done = total, done, done
         self.stream = stream if stream is not None else sys.stderr
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.log_interval_s = log_interval_s
         self.t0 = time.perf_counter()
         self.t_first: float | None = None
         self.done_at_first = done
-        self.last_draw = -math.inf
         self.counts: Counter[str] = Counter()
+        if self.tty:
+            fmt = "{desc} {percentage:3.0f}%|{bar:24}| {n_fmt}/{total_fmt} cases "
+            fmt += "[{elapsed}<{remaining}, {rate_fmt}{postfix}]"
+        else:
+            fmt = "{desc} {n_fmt}/{total_fmt} cases ({percentage:.0f}%) | {rate_fmt} | "
+            fmt += "{elapsed} elapsed, {remaining} left{postfix}"
+        self.bar = _Bar(
+            total=total,
+            initial=done,
+            desc="sweep",
+            unit=" cases",
+            bar_format=fmt,
+            file=self.stream if self.tty else _Lines(self.stream),
+            mininterval=0.1 if self.tty else log_interval_s,
+            miniters=1,
+            ascii=not self.tty,
+            dynamic_ncols=self.tty,
+            postfix="starting",
+            disable=False,
+            leave=True,
+            delay=0,
+        )
+        self.bar.progress = self
 
-    def rate(self) -> float:
+    def rate(self) -> float | None:
+        """Cases per second since the end of the first chunk (until a second one ends: since
+        the start); None before the first chunk."""
         now = time.perf_counter()
         if self.t_first is not None and now > self.t_first and self.done > self.done_at_first:
             return (self.done - self.done_at_first) / (now - self.t_first)
-        return (self.done - self.start_done) / max(now - self.t0, 1e-9)
+        if self.done > self.start_done:
+            return (self.done - self.start_done) / max(now - self.t0, 1e-9)
+        return None
 
     def update(self, n: int, statuses: Counter[str]) -> None:
         self.done += n
         self.counts.update(statuses)
         if self.t_first is None:
             self.t_first, self.done_at_first = time.perf_counter(), self.done
-        self.draw()
-
-    def line(self) -> str:
-        rate = self.rate()
-        left = (self.total - self.done) / rate if rate > 0 else math.inf
-        frac = self.done / self.total if self.total else 1.0
-        eta = _hms(left) if math.isfinite(left) else "?"
-        counts = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items()))
-        bar = ""
-        if self.tty:
-            w = 24
-            filled = int(round(frac * w))
-            bar = "[" + "#" * filled + "." * (w - filled) + "] "
-        return (f"sweep {bar}{self.done}/{self.total} cases ({100 * frac:.0f}%) | {rate:.3g} cases/s | "
-                f"{eta} left | {counts or 'starting'}")  # fmt: skip
-
-    def draw(self, final: bool = False) -> None:
-        now = time.perf_counter()
-        if self.tty:
-            if final or now - self.last_draw >= 0.1:
-                self.stream.write("\r" + self.line() + ("\n" if final else "\x1b[K"))
-                self.stream.flush()
-                self.last_draw = now
-        elif final or now - self.last_draw >= self.log_interval_s:
-            self.stream.write(self.line() + "\n")
-            self.stream.flush()
-            self.last_draw = now
+        self.bar.set_postfix_str(", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())), refresh=False)
+        if self.done < self.total:
+            self.bar.update(n)
+        else:
+            self.bar.n = self.done  # the final line is drawn once, by close()
 
     def close(self) -> None:
-        self.draw(final=True)
-
-
-def _hms(seconds: float) -> str:
-    s = int(round(seconds))
-    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+        self.bar.close()
 
 
 # ---------------------------------------------------------------------------------------------

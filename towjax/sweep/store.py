@@ -11,10 +11,11 @@ Layout of ``RESULTS_DIR``::
     _chunks/part-00000.json       completion marker of chunk 0 (its case ids, files, timings)
     summary.json                  counts per status, written when the run ends
 
-Every file is written to a hidden temporary file beside its final name (``.part-...tmp``),
-flushed to disk, and renamed into place, so a file under its final name is always complete
-(a kill or a full disk leaves at most a temporary file, removed on the next run; parquet
-readers skip names starting with '.' or '_'). A chunk counts as done only once its marker
+Every file is written by ``towjax.io.atomic_write``: to a hidden temporary file beside its
+final name (``.part-...tmp``), flushed to disk, and renamed into place, so a file under its
+final name is always complete (a kill or a full disk leaves at most a temporary file, removed
+on the next run; the readers here take only ``part-*.parquet``, read as one
+``pyarrow.dataset``). A chunk counts as done only once its marker
 exists, and the marker is written after its parquet files, so a resumed run redoes exactly
 the chunks without one and the final dataset is the same as an uninterrupted run's.
 
@@ -28,17 +29,20 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import tempfile
 from collections import Counter
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
+from towjax.io import atomic_write
+from towjax.io import json_safe as _json_safe
+from towjax.io import write_text as _write_text
 from towjax.sweep.analyses import ANALYSES, CHANNEL_COLUMNS, DERIVED_COLUMNS, AnalysisOutput
 from towjax.sweep.cases import CaseTable, Chunk, canonical_json
 from towjax.sweep.spec import SweepSpec
@@ -73,65 +77,6 @@ def arrow_type(column: str, unit: str) -> pa.DataType:
 
 class StoreError(Exception):
     """The directory cannot take this run (made by another sweep, not a results directory, ...)."""
-
-
-# ---------------------------------------------------------------------------------------------
-# atomic files
-# ---------------------------------------------------------------------------------------------
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def atomic_write(path: Path, write: Callable[[str], None]) -> None:
-    """Call ``write(tmp)`` on a hidden temporary file beside ``path``, flush it to disk and
-    rename it onto ``path``; on any failure the temporary file is removed and ``path`` is left
-    as it was."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    _fsync_dir(path.parent)
-
-
-def _fsync_dir(directory: Path) -> None:
-    with contextlib.suppress(OSError):
-        fd = os.open(directory, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
-def _write_text(text: str) -> Callable[[str], None]:
-    def write(tmp: str) -> None:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
-
-    return write
-
-
-def _json_safe(x: Any) -> Any:
-    """NaN and infinities -> None (strict JSON has no NaN), recursively; shared with cli.py."""
-    if isinstance(x, float) and not np.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _json_safe(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_json_safe(v) for v in x]
-    return x
 
 
 # ---------------------------------------------------------------------------------------------
@@ -373,11 +318,10 @@ class Store:
         atomic_write(self.root / "_chunks" / f"{name}.json", _write_text(json.dumps(_json_safe(marker)) + "\n"))
 
     def status_counts(self) -> Counter[str]:
-        d = self.root / "cases"
         counts: Counter[str] = Counter()
-        if d.is_dir():
-            for p in sorted(d.glob("part-*.parquet")):
-                counts.update(pq.read_table(p, columns=["status"]).column("status").to_pylist())
+        data = _dataset(self.root / "cases")
+        if data is not None:
+            counts.update(data.to_table(columns=["status"]).column("status").to_pylist())
         return counts
 
     def write_summary(self, summary: dict[str, Any]) -> None:
@@ -389,11 +333,21 @@ class Store:
 # ---------------------------------------------------------------------------------------------
 
 
+def _parts(directory: Path) -> list[str]:
+    """The complete part files of ``directory``, by name (temporary files start with '.')."""
+    return [str(p) for p in sorted(directory.glob("part-*.parquet"))] if directory.is_dir() else []
+
+
+def _dataset(directory: Path) -> ds.Dataset | None:
+    """A ``pyarrow.dataset`` over the part files of ``directory`` (schema of the first part,
+    metadata included), or None when there are none."""
+    parts = _parts(directory)
+    return ds.dataset(parts, format="parquet") if parts else None
+
+
 def _read_parts(directory: Path) -> pd.DataFrame | None:
-    parts = sorted(directory.glob("part-*.parquet")) if directory.is_dir() else []
-    if not parts:
-        return None
-    return pa.concat_tables([pq.read_table(p) for p in parts]).to_pandas()
+    data = _dataset(directory)
+    return None if data is None else data.to_table().to_pandas()
 
 
 def read_cases(root: str | os.PathLike[str]) -> pd.DataFrame:
@@ -415,7 +369,7 @@ def read_timeseries(root: str | os.PathLike[str]) -> pd.DataFrame:
 
 def read_metadata(root: str | os.PathLike[str], table: str = "cases") -> dict[str, Any]:
     """The ``towjax`` metadata of the first part of ``table``."""
-    parts = sorted((Path(root) / table).glob("part-*.parquet"))
+    parts = _parts(Path(root) / table)
     if not parts:
         raise FileNotFoundError(f"no {table}/part-*.parquet in {str(root)!r}")
     meta = pq.read_schema(parts[0]).metadata or {}
