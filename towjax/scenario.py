@@ -36,7 +36,6 @@ from __future__ import annotations
 import copy
 import math
 import tomllib
-from dataclasses import dataclass
 from typing import Any
 
 import jax
@@ -45,6 +44,8 @@ import numpy as np
 from towjax import presets
 from towjax.config_schema import DEFAULT_SYSTEM, HULL_DIMENSIONS, Scenario
 from towjax.core.config import check as config_check
+from towjax.core.registry import Case as _Case
+from towjax.core.registry import SimulationOptions as _SimulationOptions
 from towjax.params import (
     DERIVATIVE_NAMES,
     Autopilot,
@@ -94,35 +95,9 @@ class ScenarioError(ValueError):
         super().__init__("invalid scenario:\n" + "\n".join(f"  {p}: {m}" for p, m in errors))
 
 
-@dataclass(frozen=True)
-class SimulationOptions:
-    """Static options of one run (they fix shapes and code paths, so they are not leaves)."""
-
-    t_end: float = 650.0
-    save_dt: float = 1.0
-    solver: str = "tsit5"
-    adaptive: bool = True
-    dt0: float = 0.05
-    rtol: float = 1e-6
-    atol: float = 1e-6
-    max_steps: int = 100_000
-
-    def kwargs(self) -> dict[str, Any]:
-        return dict(
-            t_end=self.t_end, save_dt=self.save_dt, solver=self.solver, adaptive=self.adaptive,
-            dt0=self.dt0, rtol=self.rtol, atol=self.atol, max_steps=self.max_steps,
-        )  # fmt: skip
-
-
-@dataclass(frozen=True)
-class Case:
-    """A resolved scenario: the parameter pytree, the initial state and the run options."""
-
-    system: TowingSystem
-    initial_state: ttb.TowState
-    options: SimulationOptions
-    window_start: float
-    config: dict[str, dict[str, Any]]
+# one definition of the run options and of a built case for every system (``towjax.core``)
+SimulationOptions = _SimulationOptions
+Case = _Case
 
 
 def merge(base: dict[str, dict[str, Any]], override: dict[str, Any]) -> dict[str, dict[str, Any]]:
@@ -272,6 +247,9 @@ def build_system(config: dict[str, dict[str, Any]]) -> TowingSystem:
 
 def build_case(config: dict[str, Any] | None = None, overrides: list[str] | None = None) -> Case:
     """Resolve, validate and build one case: system, initial state, options, metric window."""
+    from towjax import require_x64
+
+    require_x64()
     cfg = resolve(config, overrides)
     system = build_system(cfg)
     ini = cfg["initial"]
