@@ -144,7 +144,7 @@ def _check_parameters(value: Any) -> list[tuple[str, str]]:
     if not isinstance(value, dict) or not value:
         return [("parameters", f"must be a non-empty table of path = {{min, max, initial}}, got {value!r}")]
     errors: list[tuple[str, str]] = [
-        (f"parameters.{p}", m) for p, m in T.check_leaf_paths(_default_system(), list(value))
+        (f"parameters.{p}", m) for p, m in T.check_leaf_paths(_default_system(_CHECK_SYSTEM[0]), list(value))
     ]
     for path, entry in value.items():
         where = f"parameters.{path}"
