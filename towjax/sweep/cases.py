@@ -27,6 +27,7 @@ from typing import Any
 import pandas as pd
 
 from towjax.sweep.spec import INTEGER_PATHS, SweepSpec, canonical_value
+from towjax.sweep.spec import _get as _get
 
 ID_HEX_DIGITS = 16
 
@@ -92,15 +93,6 @@ def case_id(config: dict[str, dict[str, Any]], seed: int) -> str:
     """Stable id of a case: hash of its resolved inputs and seed (see module docstring)."""
     text = canonical_json({"scenario": canonical_config(config), "seed": int(seed)})
     return hashlib.sha256(text.encode()).hexdigest()[:ID_HEX_DIGITS]
-
-
-def _get(config: dict[str, Any], path: str, default: Any = None) -> Any:
-    node: Any = config
-    for part in path.split("."):
-        if not isinstance(node, dict) or part not in node:
-            return default
-        node = node[part]
-    return node
 
 
 def structure(config: dict[str, dict[str, Any]], spec: SweepSpec) -> dict[str, Any]:
