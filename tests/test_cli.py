@@ -354,3 +354,17 @@ def test_a_run_too_big_for_memory_is_refused_before_compiling(tmp_path, capsys):
     assert main(["simulate", "--set", "simulation.t_end_s=1e8", "-o", str(out)]) == 2
     err = capsys.readouterr().err
     assert "simulation.t_end_s" in err and "GB" in err and not out.exists()
+
+
+def test_a_run_above_the_work_limit_is_refused_and_the_option_lifts_it(tmp_path, capsys):
+    """towline.nodes = 100000 (2 x 10^5 state elements x 100,000 adaptive steps) is refused before
+    anything is compiled, naming the limit and --work-limit (issue 16; it used to run for hours).
+    The limit is the option's: at 10^5 the default tow with a fixed step (71 elements x 13,000 steps) is refused."""
+    out = tmp_path / "run.parquet"
+    assert main(["simulate", "--set", "towline.nodes=100000", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "work limit of 1e+09" in err and "--work-limit" in err and "simulation.max_steps" in err
+    assert main(["simulate", "--work-limit", "1e5", "--set", "simulation.solver=\"rk4\"", "--set",
+                 "simulation.adaptive=false", "-o", str(out)]) == 2  # fmt: skip
+    err = capsys.readouterr().err
+    assert "13,000 steps (simulation.t_end_s / simulation.dt0_s)" in err and not out.exists()

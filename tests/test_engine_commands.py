@@ -5,6 +5,7 @@ as the direct batch calls, resume of their results directories, and the engine's
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import oscillator_system as osc  # noqa: F401  (registers the test system)
@@ -86,6 +87,33 @@ def test_stability_bad_range_named_by_option_before_running(tmp_path, capsys):
     assert cli.main(["stability", "--n", "3", "--resume", "-o", str(out), "--quiet"]) == 2
     assert "--results-dir" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_stability_and_tune_check_their_output_paths_before_any_work(tmp_path, capsys):
+    """An output under a file, or a results folder that is a file, is refused at once (exit 2),
+    before any case is built or tuned (issue 16: it used to fail after the whole computation).
+    Also a physical range through the options: a tow point 2.5 barge lengths ahead of the bow."""
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert cli.main(["stability", "--n", "3", "-o", str(blocker / "s.parquet"), "--quiet"]) == 2
+    assert "not a directory" in capsys.readouterr().err
+    assert cli.main(["stability", "--n", "3", "--results-dir", str(blocker), "-o", str(tmp_path / "s.parquet")]) == 2
+    assert "--results-dir" in capsys.readouterr().err
+    spec = Path(__file__).resolve().parent.parent / "sweeps" / "tune_gain_study.toml"
+    assert cli.main(["tune", str(spec), "-o", str(blocker)]) == 2
+    assert "exists and is not a directory" in capsys.readouterr().err
+    assert cli.main(["stability", "--n", "3", "--y-range", "0.2", "3.0", "-o", str(tmp_path / "s.parquet")]) == 2
+    assert "must be in [-0.5, 2]" in capsys.readouterr().err
+    assert not (tmp_path / "s.parquet").exists()
+
+
+def test_stability_grid_too_large_for_memory_is_refused_naming_n(tmp_path, capsys):
+    """--n 100000 (2 x 10^10 cases) is refused by the case-table estimate before anything is built
+    (issue 16: it used to die with a NumPy out-of-memory traceback)."""
+    out = tmp_path / "s.parquet"
+    assert cli.main(["stability", "--n", "100000", "-o", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "--n: the design has 20,000,000,000 cases" in err and "use a smaller --n" in err and not out.exists()
 
 
 # -- tune --------------------------------------------------------------------------------------

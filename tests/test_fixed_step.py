@@ -13,7 +13,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import case, run, run_batch, stack
+from conftest import case, run, run_batch, runaway_case, stack
 
 from towjax.analysis.fixed_step import cases_last, simulate_fixed
 from towjax.analysis.simulate import STATUS_DIVERGED, STATUS_NAN, STATUS_OK
@@ -150,7 +150,7 @@ def test_case_last_batch_equals_single_runs_and_flags_a_divergent_case():
     ('diverged' past 50 m/s, or 'nan' if the fixed step goes unstable first)."""
     opts = dict(t_end=30.0, **RK4)
     normal = [case(COARSE, **opts), case(COARSE, "towline.length_over_L2=1.0", **opts)]
-    absurd = case(COARSE, "propeller.rpm=30000", "propeller.pitch_factor=0.45", "propeller.power_limit=false", **opts)
+    absurd = runaway_case(COARSE, **opts)
     traj, metrics = run_batch([normal[0], absurd, normal[1]])
     assert traj.status[0] == STATUS_OK and traj.status[2] == STATUS_OK
     assert traj.status[1] in (STATUS_DIVERGED, STATUS_NAN)

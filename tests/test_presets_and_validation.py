@@ -143,6 +143,16 @@ SCHEMA_BAD = [
     ({"towline": 3}, "towline", "must be a table, got 3"),
     ({"towline": {"colour": 3}}, "towline.colour", "unknown key; expected one of ['CD', 'CF', 'diameter'"),
     ({"ropes": {"length": 3}}, "ropes", "unknown section; expected one of ['autopilot'"),
+    # physical ranges (issue 16), the reason of each bound beside it in towjax.config_schema
+    ({"tow_points": {"barge_over_L2": 500.0}}, "tow_points.barge_over_L2", "must be in [-0.5, 2], got 500.0"),
+    ({"tow_points": {"tug_over_L1": -0.6}}, "tow_points.tug_over_L1", "must be in [-0.5, 0.5], got -0.6"),
+    ({"autopilot": {"G1": -500.0}}, "autopilot.G1", "must be in [0, 100], got -500.0"),
+    ({"autopilot": {"G2_s": 5000.0}}, "autopilot.G2_s", "must be in [0, 1000], got 5000.0"),
+    ({"propeller": {"rpm": 30000.0}}, "propeller.rpm", "must be in (0, 3000], got 30000.0"),
+    ({"propeller": {"rpm": 900.0}}, "propeller.rpm", "blade tip speed pi diameter rpm / 60 = 84.82 m/s"),
+    ({"water": {"rho": 10.0}}, "water.rho", "must be in [950, 1100], got 10.0"),
+    ({"tug": {"kzz_over_L": 0.8}}, "tug.kzz_over_L", "must be in (0, 0.5], got 0.8"),
+    ({"rudder": {"max_angle_deg": 120.0}}, "rudder.max_angle_deg", "must be in (0, 90], got 120.0"),
     ({"system": "towed_body"}, "system", "unknown system 'towed_body'; choose one of ['tug_towline_barge']"),
 ]  # fmt: skip
 
@@ -210,7 +220,9 @@ def test_parameter_checks_derive_from_the_schema(default_case):
 
     b = leaf_bounds()
     assert b["towline.length"] == (0, False, None, False)  # from towline.length_over_L2 > 0
-    assert b["rho"] == (0, False, None, False) and b["autopilot.G2"] == (0, True, None, False)
+    # the physical ranges carry over with the unit's factor (issue 16): kg/m^3 as they are, deg -> rad
+    assert b["rho"] == (950, True, 1100, True) and b["autopilot.G2"] == (0, True, 1000, True)
+    assert b["rudder.max_angle"] == (0, False, math.pi / 2, True) and "tow_point_barge" not in b
     assert b["propeller.wake_fraction"] == (0, True, 1, False)
     assert "tug.Yv" not in b  # a derivative: finite only
     bad = eqx.tree_at(lambda s: s.propeller.wake_fraction, default_case.system, np.array([0.2, 1.5]))
@@ -251,3 +263,18 @@ def test_sweep_system_key_and_invalid_base_does_not_hide_axis_errors():
         parse(text)
     paths = [p for p, _ in info.value.errors]
     assert "base.towline.CD" in paths and "axes[0].values[0]" in paths, info.value.errors
+
+
+def test_built_parameters_are_checked_against_the_physical_ranges(default_case):
+    """The leaves carry the schema's ranges (converted: 90 deg -> pi / 2 rad, kW -> W) and the tow
+    points must lie on their hulls: a pytree changed after it was built is refused too."""
+    import equinox as eqx
+
+    s = default_case.system
+    bad = eqx.tree_at(lambda x: x.tow_point_barge, s, np.asarray(10.0 * float(s.barge.length)))
+    bad = eqx.tree_at(lambda x: x.rudder.max_angle, bad, np.asarray(2.0))
+    with pytest.raises(ParameterError) as info:
+        validate(bad)
+    paths = [p for p, _ in info.value.errors]
+    assert paths == ["rudder.max_angle", "tow_point_barge"], info.value.errors
+    assert "must be in (0, 1.5708]" in info.value.errors[0][1] and "[-0.5, 2] barge.length" in info.value.errors[1][1]

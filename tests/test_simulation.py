@@ -7,7 +7,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import case, run, run_batch
+from conftest import case, run, run_batch, runaway_case
 
 from towjax.analysis.run import simulate_and_measure
 from towjax.analysis.simulate import STATUS_DIVERGED, STATUS_MAX_STEPS, STATUS_OK, simulate
@@ -83,7 +83,7 @@ def test_divergent_case_flagged_without_poisoning_the_batch():
     """An absurd propeller speed (30,000 rpm) drives the tow past 50 m/s: that case alone gets
     status 'diverged'; its neighbours equal runs made without it."""
     normal = [case(COARSE, **SHORT), case(COARSE, "towline.length_over_L2=1.0", **SHORT)]
-    absurd = case(COARSE, "propeller.rpm=30000", "propeller.pitch_factor=0.45", "propeller.power_limit=false", **SHORT)
+    absurd = runaway_case(COARSE, **SHORT)
     traj, metrics = run_batch([normal[0], absurd, normal[1]])
     assert list(traj.status) == [STATUS_OK, STATUS_DIVERGED, STATUS_OK]
     alone, alone_metrics = run_batch(normal)

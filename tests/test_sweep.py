@@ -292,17 +292,20 @@ def test_resume_refuses_another_sweep_file(quick_runs: dict[int, Path], tmp_path
 # divergent cases
 # ---------------------------------------------------------------------------------------------
 
+# a negative damping ratio makes the test oscillator grow as exp(|zeta| omega t): past the system's
+# own divergence test (|x| > 1e6) within 20 s. Since issue 16's physical ranges no towing
+# configuration can ask for a runaway (30,000 rpm used to be the example), so the engine's
+# handling of divergent cases is shown on the test system, through the same sweep path.
 DIVERGENT = """
+system = "test_oscillator"
+
 [base]
-towline.nodes = 8
-simulation.t_end_s = 40.0
-propeller.pitch_factor = 0.45
-propeller.power_limit = false
+simulation.t_end_s = 20.0
 
 [[axes]]
 zip = [
-  { path = "towline.length_over_L2", values = [1.0, 1.5, 2.0, 2.5, 3.0, 1.2, 1.8] },
-  { path = "propeller.rpm", values = RPM },
+  { path = "oscillator.omega_rad_per_s", values = [1.0, 1.2, 1.4, 1.6, 1.8, 2.0, 2.2] },
+  { path = "oscillator.zeta", values = ZETA },
 ]
 
 [run]
@@ -311,22 +314,25 @@ chunk_size = 7
 
 
 def test_divergent_cases_are_flagged_and_do_not_touch_the_others(tmp_path: Path) -> None:
-    """rpm = 30000 at a fixed pitch drives the tow past 50 m/s: status "diverged", NaN metrics;
-    the other cases of the same chunk equal a run of the chunk without them."""
-    mixed = DIVERGENT.replace("RPM", "[300.0, 300.0, 30000.0, 300.0, 300.0, 30000.0, 300.0]")
-    clean = DIVERGENT.replace("RPM", "[300.0, 300.0, 300.0, 300.0, 300.0, 300.0, 300.0]")
+    """Two runaway cases (zeta = -1) in a chunk of 7: status "diverged", NaN metrics; the other
+    cases of the same chunk equal a run of the chunk without them, bitwise."""
+    import oscillator_system  # noqa: F401  (registers the test system)
+
+    mixed = DIVERGENT.replace("ZETA", "[0.1, 0.1, -1.0, 0.1, 0.1, -1.0, 0.1]")
+    clean = DIVERGENT.replace("ZETA", "[0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]")
     s_mixed = run_sweep(parse(mixed, source="mixed.toml"), tmp_path / "mixed", progress=False)
     run_sweep(parse(clean, source="clean.toml"), tmp_path / "clean", progress=False)
     assert s_mixed.n_chunks == 1 and s_mixed.status_counts == {"diverged": 2, "ok": 5}
     a, b = read_cases(tmp_path / "mixed"), read_cases(tmp_path / "clean")
-    bad = a["propeller_rpm"] == 30000.0
+    bad = a["oscillator_zeta"] < 0
+    outputs = ["x_amplitude_m", "x_mean_square_m2"]
     assert a.loc[bad, "status"].tolist() == ["diverged", "diverged"]
     assert a.loc[~bad, "status"].eq("ok").all() and b["status"].eq("ok").all()
-    assert a.loc[bad, FLOAT_OUTPUTS].isna().all().all()
+    assert a.loc[bad, outputs].isna().all().all()
     assert (a.loc[bad, "num_steps"] > 0).all()
     # the same program (chunk of 7) and per-case independent lanes: bitwise equal
     assert a.loc[~bad, "case_id"].tolist() == b.loc[~bad, "case_id"].tolist()
-    assert_frames_equal(a.loc[~bad, FLOAT_OUTPUTS + INT_OUTPUTS], b.loc[~bad, FLOAT_OUTPUTS + INT_OUTPUTS])
+    assert_frames_equal(a.loc[~bad, outputs + INT_OUTPUTS], b.loc[~bad, outputs + INT_OUTPUTS])
 
 
 def test_case_failing_its_checks_when_built_is_flagged_invalid(quick_runs: dict[int, Path]) -> None:
@@ -390,6 +396,15 @@ INVALID = [
      "[run]\nchunk_size = 1000\nmemory_limit_gb = 2\n", "run.chunk_size"),
     ("too many cases for the memory", '[[axes]]\nsample = "sobol"\nn = 100000000\n'
      'ranges = [{path = "autopilot.G1", start = 1, stop = 2}]\n[run]\nmemory_limit_gb = 4\n', "axes[0].n"),
+    # physical ranges (issue 16: values no ship has)
+    ("tow point off the barge", '[[axes]]\npath = "tow_points.barge_over_L2"\nvalues = [0.5, 500.0]\n',
+     "axes[0].values[1]"),
+    ("negative autopilot gain", '[[axes]]\npath = "autopilot.G1"\nvalues = [-500.0]\n', "axes[0].values[0]"),
+    ("rpm no engine has", '[[axes]]\npath = "propeller.rpm"\nvalues = [300.0, 30000.0]\n', "axes[0].values[1]"),
+    ("blade tip faster than 80 m/s", '[[axes]]\npath = "propeller.rpm"\nvalues = [900.0]\n', "axes[0].values[0]"),
+    # the work limit of one run, before anything is compiled (10^5 nodes x 100,000 steps)
+    ("too much work for one run", "[base]\ntowline.nodes = 100000\n" + OK_AXIS, "run.work_limit"),
+    ("work limit not positive", OK_AXIS + "[run]\nwork_limit = -1\n", "run.work_limit"),
     ("repeated value", '[[axes]]\npath = "autopilot.G1"\nvalues = [1.0, 1]\n', "axes[0].values[1]"),
     ("path set by two axes", OK_AXIS + OK_AXIS, "axes[1].path"),
     ("unknown analysis", OK_AXIS + '[analysis]\nkind = "stabilty"\n', "analysis.kind"),

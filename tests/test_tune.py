@@ -6,7 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import case, stack
+from conftest import case, runaway_case, stack
 
 from towjax.analysis import tune as T
 from towjax.analysis.run import simulate_and_measure
@@ -95,7 +95,7 @@ def test_per_case_batch_equals_tuning_each_alone():
 
 def test_divergent_case_reported_and_others_unaffected():
     good = fast_rk4_case()
-    bad = fast_rk4_case("propeller.rpm=30000", "propeller.pitch_factor=0.45", "propeller.power_limit=false")
+    bad = runaway_case(*FAST, **dict(OPTS, solver="rk4"))
     s, y = stack([good, bad])
     opts = TUNE
     r = T.tune_per_case(s, y, good.window_start, good.options, np.array([5.0, 5.0]), np.array([10.0, 10.0]),
@@ -205,7 +205,7 @@ def test_tuner_stops_early_and_reports_the_best_point_it_evaluated():
 
 def test_divergent_case_counts_every_simulation_it_ran():
     good = fast_rk4_case()
-    bad = fast_rk4_case("propeller.rpm=30000", "propeller.pitch_factor=0.45", "propeller.power_limit=false")
+    bad = runaway_case(*FAST, **dict(OPTS, solver="rk4"))
     s, y = stack([good, bad])
     r = T.tune_per_case(s, y, good.window_start, good.options, np.array([5.0, 5.0]), np.array([10.0, 10.0]),
                         options=TUNE)  # fmt: skip

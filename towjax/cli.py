@@ -199,6 +199,15 @@ def simulate(
     seed: Annotated[
         int, typer.Option("--seed", help="the case's seed (its PRNG key), for systems with random inputs")
     ] = 0,
+    work_limit: Annotated[
+        float,
+        typer.Option(
+            "--work-limit",
+            metavar="ELEMENT_STEPS",
+            help="refuse a run whose state elements times its step bound (max_steps, or t_end_s / dt0_s for a "
+            "fixed step) exceed this; 1e9 is at most about 10 minutes of one core",
+        ),
+    ] = 1e9,
 ) -> None:
     """Run one scenario; write its time series (parquet) and metrics.
 
@@ -211,7 +220,8 @@ def simulate(
     Everything is validated before the run; an invalid scenario writes nothing.
     """
     _start_jax()
-    args = SimpleNamespace(scenario=scenario, set=list(set_ or []), output=output, plot=plot, json=json_, seed=seed)
+    args = SimpleNamespace(scenario=scenario, set=list(set_ or []), output=output, plot=plot, json=json_, seed=seed,
+                           work_limit=work_limit)  # fmt: skip
     _done(cmd_simulate(args))
 
 
@@ -531,9 +541,15 @@ def cmd_stability(args: SimpleNamespace) -> int:
     nothing run or written)."""
     output = Path(args.output)
     plot = Path(args.plot) if args.plot else None
-    for p in (output, plot):
-        if p is not None and p.is_dir():
-            _error(f"output path {str(p)!r} is a directory")
+    for p in (output, plot):  # before anything runs (issue 16): an unwritable path fails at once
+        problem = output_problem(p) if p is not None else None
+        if problem:
+            _error(problem)
+            return EXIT_USAGE
+    if args.results_dir is not None:
+        problem = output_problem(args.results_dir, directory=True)
+        if problem:
+            _error(f"--results-dir: {problem}")
             return EXIT_USAGE
     if args.n < 2:
         _error(f"--n: must be an integer >= 2, got {args.n}")
@@ -741,6 +757,10 @@ def cmd_tune(args: SimpleNamespace) -> int:
 
     if getattr(args, "workers", None) is not None and args.workers < 1:
         _error(f"--workers: must be an integer >= 1, got {args.workers}")
+        return EXIT_USAGE
+    problem = output_problem(args.output, directory=True)  # before the tuning starts (issue 16)
+    if problem:
+        _error(problem)
         return EXIT_USAGE
     try:
         spec = sweep_spec.load(args.spec, chunk_size=getattr(args, "chunk_size", None))
@@ -978,7 +998,13 @@ def cmd_simulate(args: SimpleNamespace) -> int:
     from towjax.analysis.simulate import STATUS_NAMES
 
     system_type = type(case.system)
-    problem = _memory_problem(case)
+    from towjax.core.registry import DEFAULT_WORK_LIMIT, work_problem
+
+    limit = float(getattr(args, "work_limit", DEFAULT_WORK_LIMIT))
+    if not (limit > 0 and np.isfinite(limit)):
+        _error(f"--work-limit: must be a number > 0, got {limit!r}")
+        return EXIT_USAGE
+    problem = work_problem(case.initial_state, case.options, limit, "--work-limit") or _memory_problem(case)
     if problem:
         _error(problem)
         return EXIT_USAGE

@@ -10,10 +10,11 @@ A key left out is ``None`` here and is filled from the presets when the system i
 
 from __future__ import annotations
 
+import math
 from functools import cache
-from typing import Any
+from typing import Annotated, Any
 
-from pydantic import ValidationInfo, create_model, field_validator, model_validator
+from pydantic import Field, ValidationInfo, create_model, field_validator, model_validator
 
 from towjax import presets
 from towjax.analysis.simulate import FIXED_STEP_SOLVERS, SOLVERS
@@ -46,10 +47,36 @@ SOLVER_NAMES: tuple[str, ...] = (*sorted(SOLVERS), *FIXED_STEP_SOLVERS)
 # principal dimensions of a hull (then its primed MMG derivatives, DERIVATIVE_NAMES)
 HULL_DIMENSIONS: tuple[str, ...] = ("length", "breadth", "draft", "volume", "kzz_over_L")
 
+# ---- physical ranges (issue 16): each bound with its reason --------------------------------------
+# the yaw radius of gyration over the length: a hull with all its mass at bow and stern has 0.5
+RadiusOfGyration = Annotated[float, Field(gt=0, le=0.5)]
+# tow points, measured from the CG (amidships) in ship lengths: the tug's hook on the tug; the
+# barge's on its hull or ahead of its bow at a bridle's apex (the effective tow point, section 6),
+# up to 1.5 barge lengths ahead of the bow, the range of the paper's stability diagrams (Figs. 11, 12)
+OnHull = Annotated[float, Field(ge=-0.5, le=0.5)]
+OnHullOrBridle = Annotated[float, Field(ge=-0.5, le=2.0)]
+# autopilot gains (eq. (16), delta = -G1 (psi - psi_t) - G2 r): a negative gain steers away from the
+# course; above G1 = 100 (G2 = 1000 s) a 0.35 deg heading error (0.035 deg/s rate) already asks for
+# the 35 deg rudder limit, a bang-bang controller that the linear PD law and the steering machine's
+# rate limit no longer describe (the tuner's default bounds are G1 <= 30, G2 <= 60 s)
+ProportionalGain = Annotated[float, Field(ge=0, le=100)]
+DerivativeGain = Annotated[float, Field(ge=0, le=1000)]
+# propeller shaft speed: marine propellers run from about 100 rpm (large slow-speed engines) to about
+# 2000 rpm (small high-speed craft, through gearboxes); 3000 rpm leaves a margin
+ShaftSpeed = Annotated[float, Field(gt=0, le=3000)]
+# blade tip speed pi D n / 60: marine propellers stay below about 50 m/s (cavitation, erosion);
+# 80 m/s leaves a margin and still refuses an rpm or a diameter no engine and ship can have
+MAX_TIP_SPEED_MPS = 80.0
+# water density: fresh water at 40 deg C (992) to the densest sea water (about 1050); 950 to 1100
+WaterDensity = Annotated[float, Field(ge=950, le=1100)]
+# a rudder deflects at most a quarter turn
+RudderAngle = Annotated[float, Field(gt=0, le=90)]
+
 _Hull = create_model(
     "_Hull",
     __base__=ConfigModel,
-    **{k: (Positive, None) for k in HULL_DIMENSIONS},  # m, m, m, m^3, -
+    **{k: (Positive, None) for k in HULL_DIMENSIONS[:-1]},  # m, m, m, m^3
+    kzz_over_L=(RadiusOfGyration, None),  # -
     **{k: (Finite, None) for k in DERIVATIVE_NAMES},  # primed (Table 4)
 )
 
@@ -82,7 +109,7 @@ class PropellerSection(ConfigModel):
     ``max_power_kW``."""
 
     diameter: Positive = None  # m
-    rpm: Positive = None
+    rpm: ShaftSpeed = None
     kt0: Finite = None
     kt1: Finite = None
     kt2: Finite = None
@@ -96,6 +123,20 @@ class PropellerSection(ConfigModel):
     blade_area_ratio: Positive = None  # A_E / A_0
     max_power_kW: Positive = None  # total of all engines
     power_limit: bool = None
+
+    @model_validator(mode="after")
+    def _tip_speed(self) -> PropellerSection:
+        diameter = self.diameter if self.diameter is not None else presets.propeller_fields()["diameter"]
+        if self.rpm is not None or self.diameter is not None:
+            rpm = self.rpm if self.rpm is not None else presets.propeller_fields()["rpm"]
+            tip = math.pi * diameter * rpm / 60.0
+            if tip > MAX_TIP_SPEED_MPS:
+                key = "rpm" if self.rpm is not None else "diameter"
+                value = rpm if key == "rpm" else diameter
+                raise field_errors((key, f"the blade tip speed pi diameter rpm / 60 = {tip:.4g} m/s must be <= "
+                                         f"{MAX_TIP_SPEED_MPS:g} m/s (diameter {diameter:g} m, {rpm:g} rpm), "
+                                         f"got {value:g}"))  # fmt: skip
+        return self
 
 
 class RudderSection(ConfigModel):
@@ -113,7 +154,7 @@ class RudderSection(ConfigModel):
     lR_prime: Finite = None
     eta: Positive = None
     kappa: Finite = None
-    max_angle_deg: Positive = None
+    max_angle_deg: RudderAngle = None
     max_rate_deg_per_s: Positive = None
     time_constant_s: Positive = None
     inflow: literal_of(RUDDER_INFLOWS) = None  # type: ignore[valid-type]
@@ -134,23 +175,23 @@ class TowlineSection(ConfigModel):
 class TowPoints(ConfigModel):
     """[tow_points]: l'_T (negative aft of the tug's CG) and l'_B."""
 
-    tug_over_L1: Finite = None
-    barge_over_L2: Finite = None
+    tug_over_L1: OnHull = None  # within the tug's length (the CG amidships)
+    barge_over_L2: OnHullOrBridle = None  # on the barge, or a bridle's apex ahead of its bow
 
 
 class AutopilotSection(ConfigModel):
     """[autopilot] (section 4.3)."""
 
     engaged: bool = None
-    G1: Finite = None
-    G2_s: NonNegative = None
+    G1: ProportionalGain = None
+    G2_s: DerivativeGain = None
     psi_target_deg: Finite = None
 
 
 class Water(ConfigModel):
     """[water]."""
 
-    rho: Positive = None  # kg/m^3
+    rho: WaterDensity = None  # kg/m^3
 
 
 class Initial(ConfigModel):
@@ -230,19 +271,21 @@ SECTIONS: tuple[str, ...] = tuple(k for k in Scenario.model_fields if k != "syst
 # the sections that become leaves of the parameter pytree (the others: initial state, run options)
 PARAMETER_SECTIONS: tuple[str, ...] = tuple(s for s in SECTIONS if s not in ("initial", "simulation", "metrics"))
 
-# config key -> parameter-pytree leaf, where they differ. The conversions (degrees to radians,
-# ratios times a positive length) are positive scalings, so a bound at zero carries over.
-_LEAVES = {
-    "water.rho": "rho",
-    "towline.length_over_L2": "towline.length",
-    "rudder.max_angle_deg": "rudder.max_angle",
-    "rudder.max_rate_deg_per_s": "rudder.max_rate",
-    "rudder.time_constant_s": "rudder.time_constant",
-    "propeller.max_power_kW": "propeller.max_power",
-    "autopilot.G2_s": "autopilot.G2",
-    "autopilot.psi_target_deg": "autopilot.psi_target",
-    "tow_points.tug_over_L1": "tow_point_tug",
-    "tow_points.barge_over_L2": "tow_point_barge",
+# config key -> (parameter-pytree leaf, the factor from the key's unit to the leaf's), where they
+# differ. A ratio times a ship length has no fixed factor (None): a bound at zero carries over (a
+# positive scaling), any other is checked on the ratio only (``towjax.params.validate`` checks the
+# tow points against the hull lengths itself).
+_LEAVES: dict[str, tuple[str, float | None]] = {
+    "water.rho": ("rho", 1.0),
+    "towline.length_over_L2": ("towline.length", None),
+    "rudder.max_angle_deg": ("rudder.max_angle", math.pi / 180.0),
+    "rudder.max_rate_deg_per_s": ("rudder.max_rate", math.pi / 180.0),
+    "rudder.time_constant_s": ("rudder.time_constant", 1.0),
+    "propeller.max_power_kW": ("propeller.max_power", 1e3),
+    "autopilot.G2_s": ("autopilot.G2", 1.0),
+    "autopilot.psi_target_deg": ("autopilot.psi_target", math.pi / 180.0),
+    "tow_points.tug_over_L1": ("tow_point_tug", None),
+    "tow_points.barge_over_L2": ("tow_point_barge", None),
 }
 
 
@@ -266,8 +309,15 @@ def leaf_bounds() -> dict[str, Bounds]:
             if bounds == (None, False, None, False):
                 continue
             path = f"{section}.{key}"
-            leaf = _LEAVES.get(path, path)
-            if leaf != path and not (bounds[0] in (None, 0) and bounds[2] in (None, 0)):
-                raise AssertionError(f"{path}: a bound other than 0 does not carry over to {leaf}")
-            out[leaf] = bounds
+            leaf, factor = _LEAVES.get(path, (path, 1.0))
+            lo, lo_inc, hi, hi_inc = bounds
+            if factor is None:  # only a bound at zero carries over
+                lo, lo_inc = (lo, lo_inc) if lo == 0 else (None, False)
+                hi, hi_inc = (hi, hi_inc) if hi == 0 else (None, False)
+                if lo is None and hi is None:
+                    continue
+            else:
+                lo = None if lo is None else lo * factor
+                hi = None if hi is None else hi * factor
+            out[leaf] = (lo, lo_inc, hi, hi_inc)
     return out

@@ -249,6 +249,15 @@ def validate(system: TowingSystem) -> TowingSystem:
             ok = within(b)(arr)
             if not np.all(ok):
                 errors.append((path, f"{bounds_message(b)}, got {_show(arr, ok)}"))
+    # the tow points on their hulls, or a bridle's apex ahead of the barge (config_schema.OnHull*)
+    for leaf, hull, ahead in (("tow_point_tug", "tug", 0.5), ("tow_point_barge", "barge", 2.0)):
+        if hasattr(system, leaf) and hasattr(system, hull) and not any(p == leaf for p, _ in errors):
+            x = np.asarray(getattr(system, leaf), float)
+            length = np.asarray(getattr(system, hull).length, float)
+            ok = (x >= -0.5 * length * (1 + 1e-12)) & (x <= ahead * length * (1 + 1e-12))
+            if not np.all(ok):
+                errors.append((leaf, f"must lie within [-0.5, {ahead:g}] {hull}.length of the {hull}'s CG, "
+                                     f"got {_show(x, ok)}"))  # fmt: skip
     if errors:
         raise ParameterError(errors)
     return system

@@ -44,6 +44,7 @@ from typing import Any
 
 import jax
 import numpy as np
+from jax import Array
 
 from towjax import presets
 from towjax.config_schema import DEFAULT_SYSTEM, HULL_DIMENSIONS, Scenario
@@ -67,7 +68,12 @@ from towjax.systems import tug_towline_barge as ttb
 from towjax.systems.tug_towline_barge import propulsion
 
 # one compiled call each instead of a dozen eager operations per case (a sweep builds every case)
-_straight_towing_speed = jax.jit(ttb.straight_towing_speed)
+_straight_towing_speed_jit = jax.jit(ttb.straight_towing_speed)
+
+
+def _straight_towing_speed(system: TowingSystem) -> Array:
+    """Straight-towing speed [m/s], one compiled program for every node count."""
+    return _straight_towing_speed_jit(ttb.canonical_for_straight_towing(system))
 _calibrate_pitch = jax.jit(calibrate_pitch)
 _initial_state = jax.jit(ttb.initial_state)
 _calibrated_pitch = jax.jit(propulsion.calibrated_pitch, static_argnums=(1, 3))
@@ -254,7 +260,8 @@ def build_system(config: dict[str, dict[str, Any]]) -> TowingSystem:
         tow_point_barge=_a(tp["barge_over_L2"] * barge_fields["length"]),
     )  # fmt: skip
     if pitch is None:
-        pitch = np.asarray(_calibrated_pitch(system, pf["calibration"], design_speed, wageningen))
+        canonical = ttb.canonical_for_straight_towing(system)  # one program for every node count
+        pitch = np.asarray(_calibrated_pitch(canonical, pf["calibration"], design_speed, wageningen))
         system = propulsion.with_pitch(system, _a(pitch))
         system = jax.tree.map(lambda x: np.asarray(x) if isinstance(x, jax.Array) else x, system)
     try:

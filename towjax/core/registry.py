@@ -59,6 +59,41 @@ class SimulationOptions:
         )  # fmt: skip
 
 
+# The work limit of one run (issue 16): state elements times the integration steps it may take
+# (``case_work``). One adaptive step of the tug system costs about 0.5 us per state element on one
+# core (200 steps of a 10^5-node towline, 2 x 10^5 elements, took 20 s), so 10^9 element-steps are
+# at most about 10 minutes of one case; the default tow (71 elements, max_steps 100,000) needs 7e6.
+# Lifted with ``--work-limit`` (simulate) or ``run.work_limit`` (sweep files, tune).
+DEFAULT_WORK_LIMIT = 1e9
+
+
+def case_work(state: Any, options: SimulationOptions) -> tuple[int, int, str]:
+    """(state elements, step bound, what bounds the steps) of one run: a fixed-step solver takes
+    ``t_end / dt0`` steps, an adaptive one at most ``max_steps``. ``state`` a pytree of arrays."""
+    import math
+
+    import jax
+    import numpy as np
+
+    elements = sum(int(np.size(x)) for x in jax.tree.leaves(state))
+    if options.adaptive:
+        return elements, int(options.max_steps), "simulation.max_steps"
+    return elements, int(math.ceil(options.t_end / options.dt0 - 1e-9)), "simulation.t_end_s / simulation.dt0_s"
+
+
+def work_problem(state: Any, options: SimulationOptions, limit: float, lift: str) -> str | None:
+    """Why one run is refused by the work limit (None if it is within): ``limit`` element-steps,
+    ``lift`` the option that raises it (named in the message)."""
+    elements, steps, bound = case_work(state, options)
+    work = float(elements) * float(steps)
+    if work <= limit:
+        return None
+    return (f"the state has {elements:,} elements and the run may take {steps:,} steps ({bound}): {work:.3g} "
+            f"element-steps, above the work limit of {limit:.3g} (about {limit * 0.5e-6 / 60:.0f} minutes of one "
+            f"core at 0.5 us per element-step); make the case smaller (e.g. fewer towline nodes) or fewer "
+            f"steps, or raise the limit with {lift}")  # fmt: skip
+
+
 @dataclass(frozen=True)
 class Case:
     """A resolved case: the parameter pytree (a ``towjax.core.System``), the initial state, the run

@@ -71,7 +71,11 @@ HULLS = {
         "length_m": 20.0,
         "breadth_m": 4.30,
         "draft_m": 1.02,
-        "panel_target_m": 0.7,
+        # 0.35 m: at 3.8 rad/s heave A and B change by 0.7 and 2 % from 0.35 to 0.25 m panels, but by
+        # 6 and 9 % from 0.7 to 0.35 m (the 0.7 m mesh made the table's top inconsistent with
+        # Kramers-Kronig by 14 %); above ~4.5 rad/s irregular frequencies of the waterplane
+        # (from about 3.4 rad/s, k = pi / B) survive the lid on these meshes: the table stops at 4
+        "panel_target_m": 0.35,
         "frequencies_rad_s": (0.2, 4.0, 39),
         "headings_deg": (0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 180.0),
         "depth_m": float("inf"),

@@ -35,6 +35,7 @@ needs; units are in the key names as in scenario files)::
     [run]
     chunk_size = 64                       # cases per jit(vmap) call
     memory_limit_gb = 8                   # per process; default half the machine's memory
+    work_limit = 1e9                      # state elements x steps of one run (core.registry.DEFAULT_WORK_LIMIT)
 
 Instead of ``[[axes]]`` a table ``[axes]`` maps paths to values or ranges, all crossed:
 ``[axes]`` then ``"towline.length_over_L2" = [1.0, 2.0]`` and
@@ -71,6 +72,7 @@ from typing import Any
 import numpy as np
 
 from towjax import scenario
+from towjax.core.registry import DEFAULT_WORK_LIMIT
 
 # paths whose values are integers in every system (the system's own: ``SystemEntry.integer_paths``)
 GENERIC_INTEGER_PATHS = frozenset({"simulation.max_steps"})
@@ -269,6 +271,7 @@ class _Parser:
         self.chunk_size_override = chunk_size
         self.errors: list[tuple[str, str]] = []
         self.memory_gb = default_memory_limit_gb()
+        self.work_limit = DEFAULT_WORK_LIMIT
         self.chunk_where = "run.chunk_size"
 
     def err(self, path: str, msg: str) -> None:
@@ -834,8 +837,13 @@ class _Parser:
             self.err("run", f"must be a table, got {_fmt(table)}")
             table = {}
         for k in table:
-            if k not in ("chunk_size", "memory_limit_gb"):
-                self.err(f"run.{k}", "unknown key; expected chunk_size, memory_limit_gb")
+            if k not in ("chunk_size", "memory_limit_gb", "work_limit"):
+                self.err(f"run.{k}", "unknown key; expected chunk_size, memory_limit_gb, work_limit")
+        work = table.get("work_limit", DEFAULT_WORK_LIMIT)
+        if not _is_number(work) or not math.isfinite(work) or work <= 0:
+            self.err("run.work_limit", f"must be a number > 0 [state elements x steps per case], got {_fmt(work)}")
+            work = DEFAULT_WORK_LIMIT
+        self.work_limit = float(work)
         chunk = table.get("chunk_size", DEFAULT_CHUNK_SIZE)
         where = "run.chunk_size"
         if self.chunk_size_override is not None:
@@ -997,6 +1005,14 @@ class _Parser:
                     case = self.entry.build_case(cfg, 0)
             except ValueError:
                 continue  # reported by the case checks
+            if not analysis.parameters_only:  # the work limit of one run (issue 16), before any compilation
+                from towjax.core.registry import work_problem
+
+                problem = work_problem(case.initial_state, case.options, self.work_limit, "run.work_limit")
+                if problem:
+                    static = ", ".join(f"{p} = {_get(cfg, p)!r}" for p in self.entry.static_paths)
+                    self.err("run.work_limit", f"a case ({static}): {problem}")
+                    continue
             b = analysis.bytes_per_case(case, settings, ts)
             if b > worst:
                 worst, worst_cfg = b, cfg

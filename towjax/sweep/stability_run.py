@@ -82,6 +82,9 @@ def option_errors(errors: list[tuple[str, str]]) -> list[str]:
                 rest = path[len(prefix) :]
                 path = option + {".range.start": " MIN", ".range.stop": " MAX"}.get(rest, "")
                 break
+        else:
+            if path == "axes":  # the design as a whole: its size is --n squared
+                path, msg = "--n", msg.replace("; split the sweep into several files", "; use a smaller --n")
         out.append(f"{path}: {msg}")
     return out
 

@@ -24,6 +24,9 @@ from towjax.systems.tug_towline_barge.model import (
     barge_hydrodynamic_forces as barge_hydrodynamic_forces,
 )
 from towjax.systems.tug_towline_barge.model import (
+    canonical_for_straight_towing as canonical_for_straight_towing,
+)
+from towjax.systems.tug_towline_barge.model import (
     generalised_forces_w as generalised_forces_w,
 )
 from towjax.systems.tug_towline_barge.model import (
@@ -55,6 +58,9 @@ from towjax.systems.tug_towline_barge.model import (
 )
 from towjax.systems.tug_towline_barge.model import (
     straight_towing_speed as straight_towing_speed,
+)
+from towjax.systems.tug_towline_barge.model import (
+    straight_towing_surplus as straight_towing_surplus,
 )
 from towjax.systems.tug_towline_barge.model import (
     tug_hydrodynamic_forces as tug_hydrodynamic_forces,

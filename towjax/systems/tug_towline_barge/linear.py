@@ -89,7 +89,12 @@ RudderDerivatives = Literal["model", "table2"]
 # Newton from 3 m/s reaches the straight-towing speed to rounding in < 8 iterations for every
 # preset and l' from 0.1 to 10 (checked); 12 instead of the default 40 halves a diagram's cost.
 _SPEED_ITERATIONS = 12
-_straight_towing_speed = jax.jit(partial(ttb.straight_towing_speed, iterations=_SPEED_ITERATIONS))
+_straight_towing_speed_jit = jax.jit(partial(ttb.straight_towing_speed, iterations=_SPEED_ITERATIONS))
+
+
+def _straight_towing_speed(system: TowingSystem) -> Array:
+    """Straight-towing speed [m/s], one compiled program for every node count."""
+    return _straight_towing_speed_jit(ttb.canonical_for_straight_towing(system))
 
 METRIC_UNITS: dict[str, str] = {
     "speed": "m/s",

@@ -29,6 +29,7 @@ eqs. (6)-(8) with the towline force and moment of eqs. (9)-(11) (tested in tests
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 
 import equinox as eqx
@@ -458,22 +459,41 @@ def outputs(system: TowingSystem, state: TowState) -> dict[str, Array]:
     }  # fmt: skip
 
 
+def straight_towing_surplus(system: TowingSystem, speed: Array) -> Array:
+    """Net surge force [N] on the whole tow in steady straight towing at ``speed`` U [m/s]:
+    X_P + X_H,tug + X_R(0) + X_H,barge + sum_i F_Ci, rudder amidships, line straight behind.
+
+    Closed form in the node count: every node then moves along its own segment at U, so its
+    axial drag is eq. (5) with U_C = U, V_C = 0 and the N nodes' drags sum to
+    -(1/2) rho (diameter l) C_F |U| U (S_i = diameter l / N), the same as ``generalised_forces_w``
+    summed over the nodes up to round-off. Nothing here depends on ``towline.n_nodes``, so the
+    callers compile one program for every node count (``canonical_for_straight_towing``).
+    """
+    U = jnp.asarray(speed, dtype=float)
+    zero = jnp.zeros_like(U)
+    w = jnp.stack([U, zero, zero, U, zero, zero])
+    line = system.towline
+    line_drag = -0.5 * system.rho * line.diameter * line.length * line.CF * jnp.abs(U) * U
+    return tug_hydrodynamic_forces(system, w, zero)[0] + barge_hydrodynamic_forces(system, w)[0] + line_drag
+
+
+def canonical_for_straight_towing(system: TowingSystem) -> TowingSystem:
+    """``system`` with the towline's node count (static) set to 1: straight-towing balances do
+    not depend on it (``straight_towing_surplus``), and one compiled program then serves every
+    node count."""
+    return eqx.tree_at(lambda s: s.towline, system, dataclasses.replace(system.towline, n_nodes=1))
+
+
 def straight_towing_speed(system: TowingSystem, iterations: int = 40) -> Array:
     """Speed U [m/s] of steady straight towing, rudder amidships, line straight behind the tug.
 
-    Solves X_P(U) + X_H,tug(U) + X_H,barge(U) + sum F_C(U) = 0 by Newton's method (fixed
-    iteration count, differentiable); the propeller's thrust falls with U and the resistances rise, so the root
-    is unique.
+    Solves X_P(U) + X_H,tug(U) + X_H,barge(U) + sum F_C(U) = 0 (``straight_towing_surplus``) by
+    Newton's method (fixed iteration count, differentiable); the propeller's thrust falls with U
+    and the resistances rise, so the root is unique.
     """
-    N = system.towline.n_nodes
-
-    def surplus(U: Array) -> Array:
-        w = jnp.concatenate([jnp.stack([U, 0.0, 0.0, U, 0.0, 0.0]), U * jnp.ones((N,)), jnp.zeros((N,))])
-        F = generalised_forces_w(system, w, jnp.zeros(()))
-        return F[0] + F[3] + jnp.sum(F[6 : 6 + N])
 
     def newton(_: int, U: Array) -> Array:
-        f, df = jax.value_and_grad(surplus)(U)
+        f, df = jax.value_and_grad(lambda u: straight_towing_surplus(system, u))(U)
         return jnp.clip(U - f / df, 0.05, 30.0)
 
     return jax.lax.fori_loop(0, iterations, newton, jnp.asarray(3.0, dtype=float))

@@ -31,7 +31,7 @@ from towjax.physics.propeller import (
     thrust_coefficient,
     torque_coefficient,
 )
-from towjax.systems.tug_towline_barge.model import TowingSystem, generalised_forces_w, straight_towing_speed
+from towjax.systems.tug_towline_barge.model import TowingSystem, straight_towing_speed, straight_towing_surplus
 
 # towjax's first propulsion (before issue 15): the MMG standard curve at J / p, the pitch set so
 # that the tug alone holds 7 kn, no engine limit. Scenario overrides; the NumPy baseline of the
@@ -54,13 +54,10 @@ def without_power_limit(system: TowingSystem) -> TowingSystem:
 
 def straight_towing_resistance(system: TowingSystem, speed: Array) -> Array:
     """Total resistance [N] of the straight tow at ``speed`` [m/s]: tug and barge hulls and the
-    line's axial drag, rudders amidships (the propeller force taken out of the surge balance)."""
-    N = system.towline.n_nodes
+    line's axial drag, rudders amidships (the propeller force taken out of the surge balance of
+    ``model.straight_towing_surplus``)."""
     U = jnp.asarray(speed, dtype=float)
-    w = jnp.concatenate([jnp.stack([U, 0.0, 0.0, U, 0.0, 0.0]), U * jnp.ones((N,)), jnp.zeros((N,))])
-    F = generalised_forces_w(system, w, jnp.zeros(()))
-    surplus = F[0] + F[3] + jnp.sum(F[6 : 6 + N])
-    return propeller_surge_force(system.propeller, system.rho, U) - surplus
+    return propeller_surge_force(system.propeller, system.rho, U) - straight_towing_surplus(system, U)
 
 
 def tug_alone_resistance(system: TowingSystem, speed: Array) -> Array:
