@@ -378,6 +378,7 @@ def _catenary_xz(H: Array, V0: Array, s: Array, ws: Array, EA: Array) -> tuple[A
     return x, h
 
 
+@eqx.filter_jit
 def elastic_catenary(
     line: ElasticLine, end_a_position: Array, end_b_position: Array, iterations: int = 60
 ) -> tuple[Array, Array, Array]:
@@ -407,11 +408,7 @@ def elastic_catenary(
         return jnp.stack([x - X, h - Zup])
 
     def step(_: int, p: Array) -> Array:
-        r = residual(p)
-        J = jax.jacfwd(residual)(p)
-        dp = jnp.linalg.solve(J, -r)
-        dp = dp.at[0].set(jnp.clip(dp[0], -1.0, 1.0))
-        return p + dp
+        return _newton_2x2(residual, p)
 
     p = jax.lax.fori_loop(0, iterations, step, p0)
     H, V0 = jnp.exp(p[0]), p[1]
@@ -423,6 +420,7 @@ def elastic_catenary(
     return pos, tension, jnp.stack([H, V0])
 
 
+@eqx.filter_jit
 def discrete_catenary(
     line: ElasticLine, end_a_position: Array, end_b_position: Array, iterations: int = 40
 ) -> tuple[Array, Array]:
@@ -456,8 +454,7 @@ def discrete_catenary(
         return jnp.stack([jnp.sum(dx) - X, jnp.sum(dh) - Zup])
 
     def step(_: int, p: Array) -> Array:
-        dp = jnp.linalg.solve(jax.jacfwd(residual)(p), -residual(p))
-        return p + dp.at[0].set(jnp.clip(dp[0], -1.0, 1.0))
+        return _newton_2x2(residual, p)
 
     p = jax.lax.fori_loop(0, iterations, step, p0)
     dx, dh, T = segments(p)
@@ -487,6 +484,7 @@ def initial_nodes(
     return pos, jnp.zeros_like(pos)
 
 
+@eqx.filter_jit
 def static_nodes(
     line: ElasticLine,
     end_a_position: Array,
@@ -536,10 +534,20 @@ def axial_frequencies(line: ElasticLine) -> Array:
     return 2.0 * jnp.sqrt(k / m) * jnp.sin(modes * jnp.pi / (2.0 * n))
 
 
+def _newton_2x2(residual: Callable[[Array], Array], p: Array) -> Array:
+    """One Newton step on a 2-vector (the 2 x 2 Jacobian inverted in closed form)."""
+    r = residual(p)
+    J = jax.jacfwd(residual)(p)
+    det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+    dp = -jnp.stack([J[1, 1] * r[0] - J[0, 1] * r[1], -J[1, 0] * r[0] + J[0, 0] * r[1]]) / det
+    return p + dp.at[0].set(jnp.clip(dp[0], -1.0, 1.0))
+
+
 def _rk4_amplification(z: Array) -> Array:
     return jnp.abs(1.0 + z + z**2 / 2.0 + z**3 / 6.0 + z**4 / 24.0)
 
 
+@eqx.filter_jit
 def stable_time_step(line: ElasticLine, safety: float = 0.5, relative_speed: ArrayLike = 0.0) -> Array:
     """A fixed RK4 step [s] that is stable for the linearised line: ``safety`` times the largest step
     whose RK4 amplification |R(h lambda)| <= 1 for the fastest axial eigenvalue lambda and, when
@@ -587,6 +595,7 @@ def simulate_prescribed_ends(
     end_motion: Callable[[Array], tuple[Array, Array, Array, Array]],
     dt: float,
     n_steps: int,
+    *,
     current_velocity: ArrayLike | Callable[[Array], Array] = 0.0,
     every: int = 1,
     parted: ArrayLike = False,
@@ -618,7 +627,7 @@ def simulate_prescribed_ends(
         return (t + dt, x, v), None
 
     def sample(carry: tuple[Array, Array, Array], _: Any) -> tuple[tuple[Array, Array, Array], tuple[Array, Array]]:
-        carry, _ = jax.lax.scan(rk4, carry, None, length=every)
+        carry = rk4(carry, None)[0] if every == 1 else jax.lax.scan(rk4, carry, None, length=every)[0]
         t, x, v = carry
         return carry, (t, rates(t, x, v).tension)
 
