@@ -197,9 +197,9 @@ def test_convergence_in_number_of_elements():
     axial frequency of the linearised line, 2 sqrt(k/m) sin(pi / 2N), approaches the continuous
     rod's (pi / L) sqrt(EA / w) at second order too."""
     errors, freq_errors = [], []
+    exact = float(te.elastic_catenary(comparison_line(5), END_A, END_B)[1][-1])  # the same for any N
     for n in (5, 10, 20):
         line = comparison_line(n)
-        exact = float(te.elastic_catenary(line, END_A, END_B)[1][-1])
         x = te.discrete_catenary(line, END_A, END_B)[0][1:-1]  # the lumped line's exact statics
         rates = derivatives(line, x, jnp.zeros_like(x), END_A, ZERO, END_B, ZERO)
         assert float(jnp.max(jnp.abs(rates.node_velocity_dot))) < 1e-8

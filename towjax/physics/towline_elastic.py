@@ -410,7 +410,9 @@ def elastic_catenary(
     def step(_: int, p: Array) -> Array:
         return _newton_2x2(residual, p)
 
-    p = jax.lax.fori_loop(0, iterations, step, p0)
+    # converge without derivatives, then one Newton step that carries them: its derivative is the
+    # implicit-function one, -J^-1 dr/dtheta (r = 0 at the solution), at a fraction of the compile cost
+    p = step(0, jax.lax.stop_gradient(jax.lax.fori_loop(0, iterations, step, jax.lax.stop_gradient(p0))))
     H, V0 = jnp.exp(p[0]), p[1]
     s = jnp.arange(line.n_elements + 1) * line.element_length
     x, h = _catenary_xz(H, V0, s, ws, EA)
@@ -456,7 +458,9 @@ def discrete_catenary(
     def step(_: int, p: Array) -> Array:
         return _newton_2x2(residual, p)
 
-    p = jax.lax.fori_loop(0, iterations, step, p0)
+    # converge without derivatives, then one Newton step that carries them: its derivative is the
+    # implicit-function one, -J^-1 dr/dtheta (r = 0 at the solution), at a fraction of the compile cost
+    p = step(0, jax.lax.stop_gradient(jax.lax.fori_loop(0, iterations, step, jax.lax.stop_gradient(p0))))
     dx, dh, T = segments(p)
     x = jnp.concatenate([jnp.zeros(1), jnp.cumsum(dx)])
     h = jnp.concatenate([jnp.zeros(1), jnp.cumsum(dh)])
@@ -509,7 +513,8 @@ def static_nodes(
         J = jax.jacfwd(net)(x)
         return x - jnp.linalg.solve(J, net(x))
 
-    return jax.lax.fori_loop(0, iterations, step, x0.reshape(-1)).reshape(-1, 3)
+    x = jax.lax.stop_gradient(jax.lax.fori_loop(0, iterations, step, jax.lax.stop_gradient(x0.reshape(-1))))
+    return step(0, x).reshape(-1, 3)  # the last step carries the (implicit-function) derivatives
 
 
 # ---------------------------------------------------------------------------------------------
