@@ -7,7 +7,7 @@ ends 5 m deep and 100 m apart (a 25 m sag). The motion: end b moved harmonically
 its own amplitude (0.25 .. 0.75 m) so the cases differ. Both codes integrate the same lumped-mass
 equations with classical RK4 at the same fixed step (towjax's ``stable_time_step``), from their
 own initial shape (towjax: its exact static solution; MoorDyn: its catenary profile, no static
-solve, which is not timed either way).
+solve; neither is timed). One more MoorDyn case, started from its static solve, checks accuracy.
 
 - towjax: ``simulate_prescribed_ends`` (one ``lax.scan``), ``jax.vmap`` over the batch, jitted;
   compile time reported separately; the run time is the best of ``--repeats``.
@@ -68,7 +68,7 @@ def amplitudes(batch: int) -> np.ndarray:
     return np.linspace(0.25, 0.75, batch) if batch > 1 else np.array([0.5])
 
 
-def run_towjax(line, dt: float, n_steps: int, every: int, batch: int, repeats: int) -> dict:
+def run_towjax(line, dt: float, n_steps: int, every: int, batch: int, repeats: int, chunk: int) -> dict:
     x0 = jnp.asarray(te.static_nodes(line, END_A, END_B))
 
     def one(amplitude):
@@ -76,8 +76,13 @@ def run_towjax(line, dt: float, n_steps: int, every: int, batch: int, repeats: i
             line, x0, jnp.zeros_like(x0), motion(amplitude, jnp), dt, n_steps, every=every
         )[1][:, -1]
 
-    fn = jax.jit(jax.vmap(one))
     amp = jnp.asarray(amplitudes(batch))
+    if batch > chunk and batch % chunk == 0:
+        # vmap over chunks of ``chunk`` cases, one chunk after another (lax.map): a whole batch's
+        # intermediates (1000 cases x 21 nodes x 3) spill out of the cache and run 2x slower (measured)
+        fn = jax.jit(lambda a: jax.lax.map(jax.vmap(one), a.reshape(-1, chunk)).reshape(batch, -1))
+    else:
+        fn = jax.jit(jax.vmap(one))
     t0 = time.perf_counter()
     compiled = fn.lower(amp).compile()
     compile_s = time.perf_counter() - t0
@@ -89,11 +94,11 @@ def run_towjax(line, dt: float, n_steps: int, every: int, batch: int, repeats: i
     return {"compile_s": compile_s, "run_s": best, "fairlead_tension": np.asarray(out)}
 
 
-def run_moordyn(line, dt: float, t_end: float, coupling_dt: float, cases: int) -> dict:
+def run_moordyn(line, dt: float, t_end: float, coupling_dt: float, cases: int, tmax_ic: float = 0.0) -> dict:
     walls, tensions = [], []
     for _ in range(cases):  # MoorDyn's cost does not depend on the amplitude: every case at 0.5 m
         end_motion = motion(0.5)
-        md = moordyn_line.MoorDynLine(line, END_A, END_B, dtM=dt, tmax_ic=0.0)
+        md = moordyn_line.MoorDynLine(line, END_A, END_B, dtM=dt, tmax_ic=tmax_ic)
         n = int(round(t_end / coupling_dt))
         tension = []
         t0 = time.perf_counter()
@@ -115,6 +120,7 @@ def main() -> None:
     parser.add_argument("--moordyn-cases", type=int, default=3)
     parser.add_argument("--coupling-dt", type=float, default=0.1)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--chunk", type=int, default=8, help="cases per vmapped chunk (lax.map over chunks)")
     parser.add_argument("--quick", action="store_true", help="t-end 2 s, batches 1 and 50, 1 MoorDyn case")
     parser.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "towline_elastic"))
     args = parser.parse_args()
@@ -128,11 +134,14 @@ def main() -> None:
     n_steps = every * int(round(args.t_end / args.coupling_dt))
 
     md = run_moordyn(line, dt, args.t_end, args.coupling_dt, args.moordyn_cases)
+    # one more MoorDyn case, started from its own static solve (at dtM = 1e-3 s, where that solve
+    # converges; not timed), for the accuracy check against towjax's case of the same amplitude
+    md_ref = run_moordyn(line, 1e-3, args.t_end, args.coupling_dt, 1, tmax_ic=200.0)
     md_throughput = args.t_end / md["run_s_per_case"]  # line-seconds per wall second
     rows = []
     jax_case0 = None
     for batch in args.batch:
-        r = run_towjax(line, dt, n_steps, every, batch, args.repeats)
+        r = run_towjax(line, dt, n_steps, every, batch, args.repeats, args.chunk)
         throughput = batch * args.t_end / r["run_s"]
         rows.append(
             {
@@ -148,9 +157,8 @@ def main() -> None:
             jax_case0 = r["fairlead_tension"][0]
     agreement = None
     if jax_case0 is not None:  # towjax's batch-1 case is MoorDyn's case (amplitude 0.5 m)
-        ref = md["fairlead_tension"][0]
-        k = int(round(2.0 / args.coupling_dt))  # after 2 s: MoorDyn starts from its catenary profile
-        agreement = float(np.sqrt(np.mean((jax_case0[k:] - ref[k:]) ** 2)) / np.sqrt(np.mean(ref[k:] ** 2)))
+        ref = md_ref["fairlead_tension"][0]
+        agreement = float(np.sqrt(np.mean((jax_case0 - ref) ** 2)) / np.sqrt(np.mean(ref**2)))
 
     result = {
         "benchmark": "towline_elastic",
@@ -196,7 +204,11 @@ def main() -> None:
             f"{r['towjax_line_s_per_s']:.1f} | {r['moordyn_line_s_per_s']:.1f} | {r['ratio']:.1f} |"
         )
     if agreement is not None:
-        lines += ["", f"Fairlead tension, case 0, after 2 s: RMS difference {100 * agreement:.2f} % of MoorDyn's."]
+        lines += [
+            "",
+            f"Fairlead tension of the 0.5 m case against MoorDyn started from its static solve "
+            f"(dtM = 1e-3 s): RMS difference {100 * agreement:.2f} % of MoorDyn's.",
+        ]
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

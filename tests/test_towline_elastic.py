@@ -330,6 +330,27 @@ def test_vmap_over_cases_equals_loop():
     assert float(jnp.std(batch[:, -1, -1])) > 10.0  # the cases differ
 
 
+def test_trailing_case_axis_broadcasts_like_vmap():
+    """Leaves of shape (B,) with nodes (N - 1, 3, B) and ends (3, B) give, case by case, what vmap
+    over the cases gives (the broadcasting path that a batched system's vector field uses)."""
+    EA = jnp.array([1.0e6, 1.5e6, 2.0e6])
+    lines = jax.vmap(lambda ea: small_line(axial_stiffness=ea))(EA)
+    b = np.array([[-105.0, -110.0, -114.0], [0.0, 2.0, -2.0], [5.0, 6.0, 4.0]])  # (3, B)
+    x = jax.vmap(lambda ln, bb: te.initial_nodes(ln, END_A, bb)[0], in_axes=(0, 1), out_axes=2)(lines, b)
+    x = x + jnp.asarray(np.random.default_rng(0).normal(0.0, 0.3, x.shape))
+    v = jnp.asarray(np.random.default_rng(1).normal(0.0, 0.5, x.shape))
+    current = np.array([0.3, -0.2, 0.0])
+    broadcast = derivatives(lines, x, v, END_A, ZERO, b, 0 * b, current)
+    mapped = jax.vmap(
+        lambda ln, xx, vv, bb: te.line_derivatives(ln, xx, vv, END_A, ZERO, bb, ZERO, current),
+        in_axes=(0, 2, 2, 1),
+        out_axes=te.LineRates(2, 2, 1, 1, 1),
+    )(lines, x, v, b)
+    for got, want in zip(broadcast, mapped, strict=True):
+        np.testing.assert_allclose(np.asarray(got), np.asarray(want), rtol=1e-12, atol=1e-9)
+    assert np.asarray(te.stable_time_step(lines)).shape == (3,)
+
+
 # --------------------------------------------------------------------------------------------
 # air, current, breaking, bad input
 

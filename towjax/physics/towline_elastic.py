@@ -64,8 +64,12 @@ Breaking: ``breaking_load`` [N] is a leaf; ``breaking_state`` / ``first_break`` 
 it per case with the time and the element; ``parted`` (a bool or 0/1 array, per case) zeroes every
 segment tension, so a run can go on with the line parted (the nodes then sink and drift freely).
 
-Shapes: one case per call (interior nodes (N - 1, 3)); batch with ``jax.vmap`` over the line's
-leaves and the states (the benchmark does). All functions work under ``jit``, ``vmap`` and ``grad``.
+Shapes: one case per call (interior nodes (N - 1, 3), ends (3,), leaves scalar), or a batch by
+broadcasting over trailing case axes: leaves of shape (B,), nodes (N - 1, 3, B), ends (3,) or
+(3, B), current (3,) or (3, B); outputs then carry the same trailing B. ``jax.vmap`` over the leaves
+and states works as well (the benchmark vmaps chunks of cases). The statics (``elastic_catenary``,
+``discrete_catenary``, ``static_nodes``) take one case (vmap them). All functions work under
+``jit``, ``vmap`` and ``grad``.
 """
 
 from __future__ import annotations
@@ -217,8 +221,8 @@ class LineRates(NamedTuple):
 
 
 def _norm(x: Array) -> Array:
-    """|x| along the last axis, with a zero (not NaN) gradient at x = 0."""
-    s = jnp.sum(x * x, axis=-1)
+    """|x| along the component axis (axis 1 of (nodes, 3, *cases)), with a zero (not NaN) gradient at 0."""
+    s = jnp.sum(x * x, axis=1)
     pos = s > 0.0
     return jnp.where(pos, jnp.sqrt(jnp.where(pos, s, 1.0)), 0.0)
 
@@ -232,7 +236,8 @@ def _lumped_lengths(line: ElasticLine) -> Array:
     """Unstretched length lumped on each node, (N + 1,): l/2 at the ends, l inside."""
     n = line.n_elements
     half = jnp.full((n + 1,), 1.0).at[0].set(0.5).at[n].set(0.5)
-    return half * line.element_length
+    el = line.element_length
+    return jnp.expand_dims(half, tuple(range(1, 1 + jnp.ndim(el)))) * el  # (N + 1, *cases)
 
 
 def _submerged_fraction(line: ElasticLine, z: Array) -> Array:
@@ -244,7 +249,10 @@ def _submerged_fraction(line: ElasticLine, z: Array) -> Array:
 def _current_at(current_velocity: ArrayLike | Callable[[Array], Array], r: Array) -> Array:
     if callable(current_velocity):
         return jnp.broadcast_to(current_velocity(r), r.shape)
-    return jnp.broadcast_to(jnp.asarray(current_velocity, dtype=r.dtype), r.shape)
+    u = jnp.asarray(current_velocity, dtype=r.dtype)
+    if u.ndim >= 1:  # (3, *cases) or (3,): the component axis first, after the node axis
+        u = u.reshape(u.shape + (1,) * (r.ndim - 1 - u.ndim))
+    return jnp.broadcast_to(u, r.shape)
 
 
 def _segment_tension(line: ElasticLine, r: Array, v: Array, parted: ArrayLike) -> tuple[Array, Array]:
@@ -254,7 +262,7 @@ def _segment_tension(line: ElasticLine, r: Array, v: Array, parted: ArrayLike) -
     q = d / jnp.where(ls > 0.0, ls, 1.0)[:, None]
     l0 = line.element_length
     strain = ls / l0 - 1.0
-    strain_rate = jnp.sum(q * (v[1:] - v[:-1]), axis=-1) / l0
+    strain_rate = jnp.sum(q * (v[1:] - v[:-1]), axis=1) / l0
     axial = line.axial_stiffness * strain + segment_damping(line) * strain_rate
     tension = jnp.where(strain > 0.0, jnp.maximum(axial, 0.0), 0.0)
     tension = tension * (1.0 - jnp.asarray(parted, dtype=tension.dtype))
@@ -278,7 +286,7 @@ def _node_loads(line: ElasticLine, r: Array, v: Array, current: Array, q_node: A
     vh = jnp.pi / 4.0 * d**2 * Li
     weight = (m - rho * f * vb) * g
     u = current - v
-    ut = jnp.sum(u * q_node, axis=-1, keepdims=True) * q_node
+    ut = jnp.sum(u * q_node, axis=1, keepdims=True) * q_node
     un = u - ut
     k = 0.5 * rho * f * Li
     drag = k[:, None] * (
@@ -291,7 +299,15 @@ def _node_loads(line: ElasticLine, r: Array, v: Array, current: Array, q_node: A
 
 
 def _all_nodes(node_position: Array, end_a: Array, end_b: Array) -> Array:
-    return jnp.concatenate([jnp.asarray(end_a)[None], node_position, jnp.asarray(end_b)[None]], axis=0)
+    """(N + 1, 3, *cases): the ends (3,) or (3, *cases) around the interior nodes (N - 1, 3, *cases)."""
+    node_position = jnp.asarray(node_position)
+    shape = node_position.shape[1:]
+
+    def end(e: Array) -> Array:
+        e = jnp.asarray(e, dtype=node_position.dtype)
+        return jnp.broadcast_to(e.reshape(e.shape + (1,) * (len(shape) - e.ndim)), shape)[None]
+
+    return jnp.concatenate([end(end_a), node_position, end(end_b)], axis=0)
 
 
 def _node_forces(
@@ -330,7 +346,7 @@ def line_derivatives(
     v = _all_nodes(node_velocity, end_a_velocity, end_b_velocity)
     force, tension, q_node, mass_n, mass_t = _node_forces(line, r, v, current_velocity, parted)
     fi, qi = force[1:-1], q_node[1:-1]
-    ft = jnp.sum(fi * qi, axis=-1, keepdims=True) * qi
+    ft = jnp.sum(fi * qi, axis=1, keepdims=True) * qi
     acc = (fi - ft) / mass_n[1:-1, None] + ft / mass_t[1:-1, None]
     return LineRates(
         node_position_dot=jnp.asarray(node_velocity),
@@ -351,12 +367,12 @@ def line_energy(
     r = _all_nodes(node_position, end_a_position, end_b_position)
     Li = _lumped_lengths(line)
     m = line.mass_per_length * Li
-    kinetic = 0.5 * jnp.sum(m[1:-1] * jnp.sum(node_velocity**2, axis=-1))
+    kinetic = 0.5 * jnp.sum(m[1:-1] * jnp.sum(node_velocity**2, axis=1), axis=0)
     ls = _norm(r[1:] - r[:-1])
     stretch = jnp.maximum(ls - line.element_length, 0.0)
-    elastic = 0.5 * line.axial_stiffness / line.element_length * jnp.sum(stretch**2)
+    elastic = 0.5 * line.axial_stiffness / line.element_length * jnp.sum(stretch**2, axis=0)
     wet = m - line.water_density * jnp.pi / 4.0 * line.volume_diameter**2 * Li
-    potential = -jnp.sum(wet * line.gravity * r[:, 2])
+    potential = -jnp.sum(wet * line.gravity * r[:, 2], axis=0)
     return kinetic + elastic + potential
 
 
@@ -535,7 +551,7 @@ def axial_frequencies(line: ElasticLine) -> Array:
         line.mass_per_length * l0
         + line.water_density * jnp.pi / 4.0 * line.diameter**2 * l0 * line.tangential_added_mass
     )
-    modes = jnp.arange(1, n)
+    modes = jnp.expand_dims(jnp.arange(1, n), tuple(range(1, 1 + jnp.ndim(k))))  # (N - 1, *cases)
     return 2.0 * jnp.sqrt(k / m) * jnp.sin(modes * jnp.pi / (2.0 * n))
 
 
