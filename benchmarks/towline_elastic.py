@@ -9,8 +9,9 @@ equations with classical RK4 at the same fixed step (towjax's ``stable_time_step
 own initial shape (towjax: its exact static solution; MoorDyn: its catenary profile, no static
 solve; neither is timed). One more MoorDyn case, started from its static solve, checks accuracy.
 
-- towjax: ``simulate_prescribed_ends`` (one ``lax.scan``), ``jax.vmap`` over the batch, jitted;
-  compile time reported separately; the run time is the best of ``--repeats``.
+- towjax: ``simulate_prescribed_ends`` (one ``lax.scan``) broadcasting over a trailing case axis in
+  chunks of ``--chunk`` cases (``lax.map`` over the chunks), jitted; compile time reported
+  separately; the run time is the best of ``--repeats``.
 - MoorDyn-C (Python wrapper, ``moordyn`` on PyPI): one system per case, stepped by the coupling
   step ``--coupling-dt`` with its own internal RK4 steps of the same dt; cases run one after the
   other (MoorDyn has no batch), so its throughput does not depend on the batch size: measured on
@@ -69,20 +70,38 @@ def amplitudes(batch: int) -> np.ndarray:
 
 
 def run_towjax(line, dt: float, n_steps: int, every: int, batch: int, repeats: int, chunk: int) -> dict:
+    """The batch by broadcasting over a trailing case axis (leaves (C,), nodes (N - 1, 3, C)) in
+    chunks of C = ``chunk`` cases, one chunk after another (``lax.map``): a whole 1000-case batch's
+    intermediates spill out of the cache (measured 2x slower), and the trailing layout vectorises
+    over the cases where ``vmap``'s (C, N, 3) layout does not (measured ~1.5x)."""
     x0 = jnp.asarray(te.static_nodes(line, END_A, END_B))
+    chunk = min(chunk, batch) if batch % min(chunk, batch) == 0 else 1
 
-    def one(amplitude):
-        return te.simulate_prescribed_ends(
-            line, x0, jnp.zeros_like(x0), motion(amplitude, jnp), dt, n_steps, every=every
-        )[1][:, -1]
+    def cases(amplitude):  # (C,) -> fairlead tension (C, S)
+        c = amplitude.shape[0]
+        lines = jax.tree.map(lambda leaf: jnp.broadcast_to(leaf, (c,)), line)
+        x = jnp.broadcast_to(x0[..., None], x0.shape + (c,))
 
-    amp = jnp.asarray(amplitudes(batch))
-    if batch > chunk and batch % chunk == 0:
-        # vmap over chunks of ``chunk`` cases, one chunk after another (lax.map): a whole batch's
-        # intermediates (1000 cases x 21 nodes x 3) spill out of the cache and run 2x slower (measured)
-        fn = jax.jit(lambda a: jax.lax.map(jax.vmap(one), a.reshape(-1, chunk)).reshape(batch, -1))
+        def end_motion(t):
+            s = amplitude * (1 - jnp.cos(OMEGA * t))
+            sd = amplitude * OMEGA * jnp.sin(OMEGA * t)
+            e = jnp.asarray(DIRECTION)[:, None]
+            return jnp.asarray(END_A), jnp.zeros(3), jnp.asarray(END_B)[:, None] + s * e, sd * e
+
+        tension = te.simulate_prescribed_ends(lines, x, jnp.zeros_like(x), end_motion, dt, n_steps, every=every)[1]
+        return tension[:, -1].T
+
+    def single(amplitude):  # one case, no case axis: (1,) -> (1, S)
+        tension = te.simulate_prescribed_ends(
+            line, x0, jnp.zeros_like(x0), motion(amplitude[0], jnp), dt, n_steps, every=every
+        )[1]
+        return tension[None, :, -1]
+
+    if batch == 1:
+        fn = jax.jit(single)
     else:
-        fn = jax.jit(jax.vmap(one))
+        fn = jax.jit(lambda a: jax.lax.map(cases, a.reshape(-1, chunk)).reshape(batch, -1))
+    amp = jnp.asarray(amplitudes(batch))
     t0 = time.perf_counter()
     compiled = fn.lower(amp).compile()
     compile_s = time.perf_counter() - t0
@@ -118,9 +137,9 @@ def main() -> None:
     parser.add_argument("--t-end", type=float, default=10.0, help="simulated seconds per case")
     parser.add_argument("--batch", type=int, nargs="+", default=[1, 1000])
     parser.add_argument("--moordyn-cases", type=int, default=3)
-    parser.add_argument("--coupling-dt", type=float, default=0.1)
+    parser.add_argument("--coupling-dt", type=float, default=0.01)
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--chunk", type=int, default=8, help="cases per vmapped chunk (lax.map over chunks)")
+    parser.add_argument("--chunk", type=int, default=50, help="cases per broadcast chunk (lax.map over chunks)")
     parser.add_argument("--quick", action="store_true", help="t-end 2 s, batches 1 and 50, 1 MoorDyn case")
     parser.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "towline_elastic"))
     args = parser.parse_args()
