@@ -431,7 +431,8 @@ def test_bad_input_names_the_field(field, value):
 
 def test_bad_element_count_and_all_errors_at_once():
     """n_elements < 1 (or not an integer) is named; several problems are all reported; a dict of
-    config values is checked the same way; the seed's line passes."""
+    config values is checked the same way; the seed's line passes, unless its tow points start
+    farther apart than its length."""
     errors = te.validate_line(
         {"n_elements": 0, "unstretched_length": 0.0, "axial_stiffness": 1e6, "diameter": -1, "mass_per_length": 1.0},
         "system.towline",
@@ -455,3 +456,7 @@ def test_bad_element_count_and_all_errors_at_once():
         )
     ] == ["towline.n_elements"]
     assert te.validate_line(te.yoon_kim_2012_line()) == []
+    # a line shorter than the tow-point distance at the start
+    short = te.validate_line(te.yoon_kim_2012_line(), "towline", [0.0, 0.0, -1.0], [-120.0, 0.0, -1.0])
+    assert [p for p, _ in short] == ["towline.unstretched_length"] and "120" in short[0][1]
+    assert te.validate_line(te.yoon_kim_2012_line(), "towline", [0.0, 0.0, -1.0], [-110.0, 0.0, -1.0]) == []

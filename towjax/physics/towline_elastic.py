@@ -694,11 +694,18 @@ def _show(arr: Any) -> str:
     return repr(float(arr)) if arr.size == 1 else repr(arr.tolist())
 
 
-def validate_line(line: ElasticLine | dict[str, Any], path: str = "towline") -> list[tuple[str, str]]:
+def validate_line(
+    line: ElasticLine | dict[str, Any],
+    path: str = "towline",
+    end_a_position: ArrayLike | None = None,
+    end_b_position: ArrayLike | None = None,
+) -> list[tuple[str, str]]:
     """Every problem of a line's parameters as (dotted path, message) pairs, before any compiling:
     n_elements >= 1 (an integer), positive length, stiffness, diameters, mass per length, breaking
     load, water density and gravity; non-negative damping ratio and hydrodynamic coefficients;
-    every value finite. Accepts an ``ElasticLine`` (concrete leaves) or a dict of its fields."""
+    every value finite; with both end positions, an unstretched length shorter than their distance
+    (the line would start stretched beyond its chord). Accepts an ``ElasticLine`` (concrete leaves)
+    or a dict of its fields."""
     get = (lambda k: line.get(k)) if isinstance(line, dict) else (lambda k: getattr(line, k, None))
     errors: list[tuple[str, str]] = []
     n = get("n_elements")
@@ -734,12 +741,30 @@ def validate_line(line: ElasticLine | dict[str, Any], path: str = "towline") -> 
             errors.append((f"{path}.{key}", f"must be > 0, got {_show(arr)}"))
         elif key in non_negative and not np.all(arr >= 0):
             errors.append((f"{path}.{key}", f"must be >= 0, got {_show(arr)}"))
+    length = get("unstretched_length")
+    if end_a_position is not None and end_b_position is not None and length is not None:
+        import numpy as np
+
+        span = np.linalg.norm(np.asarray(end_b_position, dtype=float) - np.asarray(end_a_position, dtype=float), axis=0)
+        if not any(p == f"{path}.unstretched_length" for p, _ in errors) and np.any(np.asarray(length) < span):
+            errors.append(
+                (
+                    f"{path}.unstretched_length",
+                    f"{_show(np.asarray(length, dtype=float))} m is shorter than the "
+                    f"distance between the end points at the start, {_show(np.asarray(span))} m",
+                )
+            )
     return errors
 
 
-def check_line(line: ElasticLine | dict[str, Any], path: str = "towline") -> None:
+def check_line(
+    line: ElasticLine | dict[str, Any],
+    path: str = "towline",
+    end_a_position: ArrayLike | None = None,
+    end_b_position: ArrayLike | None = None,
+) -> None:
     """Raise ``towjax.core.registry.ConfigError`` with every problem ``validate_line`` finds."""
-    errors = validate_line(line, path)
+    errors = validate_line(line, path, end_a_position, end_b_position)
     if errors:
         from towjax.core.registry import ConfigError
 
