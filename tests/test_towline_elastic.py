@@ -157,10 +157,11 @@ def small_line(**changes) -> te.ElasticLine:
 def test_energy_conserved_without_fluid_forces_and_damping():
     """No drag, no added mass, no damping, ends fixed: the line released from a bent, partly slack
     shape keeps its energy (kinetic + elastic + weight/buoyancy potential). 8 s of RK4 at an
-    eighth of the stable step: drift < 1e-3 of the kinetic energy exchanged (observed ~3e-4); the
+    eighth of the stable step: drift < 1e-3 of the kinetic energy exchanged (observed 5.6e-4); the
     tension-only switch is conservative (its potential is C1). At the stable step itself (safety
-    0.5) RK4's amplification 1 - (omega h)^6 / 144 damps the fastest axial modes, which the line's
-    material damping removes anyway (docs/towline_elastic.md)."""
+    0.5) RK4's amplification 1 - (omega h)^6 / 144 damps the fastest axial modes that every snap
+    excites: this undamped line then loses 82 % of that energy in 8 s (measured), which the real
+    line's material damping (ratio 0.5) removes anyway (docs/towline_elastic.md)."""
     line = small_line(normal_drag=0.0, tangential_drag=0.0, normal_added_mass=0.0, damping_ratio=0.0)
     a, b = END_A, np.array([-110.0, 0.0, 5.0])
     x = te.discrete_catenary(line, a, b)[0][1:-1]
