@@ -3,8 +3,10 @@
 Built-in systems (importing this package registers them):
 
 - ``tug_towline_barge``: Fitriadhy & Yasukawa (2011), MMG tug, lumped-mass towline, barge.
+- ``yoon_kim_2012``: Yoon & Kim (2012), 6-DOF tug, elastic multi-element towline, barge.
 
 To add one, see ``towjax.core.registry`` (a folder here, one import line below, its tests).
 """
 
 from towjax.systems import tug_towline_barge as tug_towline_barge  # noqa: F401  (registers it)
+from towjax.systems import yoon_kim_2012 as yoon_kim_2012  # noqa: F401,E402  (registers it)

@@ -1,0 +1,401 @@
+"""The scenario schema, the case builder and the registry entry of the yoon_kim_2012 system.
+
+Scenario file (units in the key names; every key optional, the defaults are seed 001's data and
+the documented assumptions of ``towjax/presets/yoon_kim_2012.toml``)::
+
+    system = "yoon_kim_2012"
+    [manoeuvre]
+    type = "course_change"      # "straight" | "course_change" | "zigzag" | "turning"
+    direction = "port"          # "port" | "starboard"
+    start_s = 300.0             # straight running before the manoeuvre (Table 3)
+    heading_change_deg = 45.0   # course change: new course; zig-zag: check heading
+    rudder_deg = 35.0           # zig-zag / turning rudder angle
+    G1 = 2.0                    # PD autopilot: delta = -G1 (psi - psi_target) - G2 r
+    G2_s = 10.0
+    [towline]
+    length_m = 115.0, diameter_m = 0.05, weight_kgf_per_m = 1.725 (in water), axial_stiffness_N,
+    breaking_load_t = 16.0, elements = 11, damping_ratio = 0.5
+    [tug] / [barge]
+    resistance_coefficient, tow_point_x_m, tow_point_z_m (and the tug's roll_damping_ratio)
+    [propeller]
+    design_speed_mps = 2.0      # the pitch is set so that the tow runs at this speed
+    [initial]
+    tow_point_distance_m = 60.0 # horizontal distance of the tow points at rest (<= the line length)
+    [waves]                     # towjax.environment_config; an empty table is calm water
+    [current]                   # speed_kn, direction_deg (flowing TO, from north)
+    [simulation]
+    t_end_s = 600.0, save_dt_s = 1.0, step_fraction = 0.9 (of the line's stable step)
+
+The fixed RK4 step is the largest divisor of the sample period (0.5 s) not above step_fraction
+times ``towline_elastic.stable_time_step`` of the line (its fastest mode): an explicit step
+chosen from the stiffness, elements and mass of each case, so a stiffer or finer line gets a
+smaller step and no case runs above its stability limit.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import model_validator
+
+from towjax import presets as presets_module
+from towjax.core.config import ConfigModel, Count, Finite, NonNegative, Positive, field_errors
+from towjax.core.config import check as config_check
+from towjax.core.registry import Case, ConfigError, SimulationOptions, SystemEntry
+from towjax.environment_config import build_current, build_waves, check_current, check_waves
+
+NAME = "yoon_kim_2012"
+PRESET_FILE = "yoon_kim_2012.toml"
+SAMPLE_PERIOD = 0.5  # s, the zig-zag switch's check interval
+
+
+@cache
+def preset() -> dict[str, Any]:
+    """The seed's tables and the assumptions (``towjax/presets/yoon_kim_2012.toml``)."""
+    return presets_module.load(PRESET_FILE)
+
+
+def default_config() -> dict[str, Any]:
+    p = preset()
+    a = p["assumptions"]
+    return {
+        "manoeuvre": {"type": "straight", "direction": "port", "start_s": p["scenario"]["start_s"],
+                      "heading_change_deg": p["scenario"]["course_change_deg"], "rudder_deg": 35.0,
+                      "G1": a["autopilot_G1"], "G2_s": a["autopilot_G2_s"]},
+        "towline": {"length_m": p["towline"]["length_m"], "diameter_m": p["towline"]["diameter_m"],
+                    "weight_kgf_per_m": p["towline"]["weight_kgf_per_m"], "axial_stiffness_N": a["axial_stiffness_N"],
+                    "breaking_load_t": p["towline"]["breaking_load_t"], "elements": p["towline"]["elements"],
+                    "damping_ratio": p["towline"]["damping_ratio"]},
+        "tug": {"resistance_coefficient": a["tug_resistance_coefficient"],
+                "tow_point_x_m": p["tug"]["tow_point_x_m"], "tow_point_z_m": p["tug"]["tow_point_z_m"],
+                "roll_damping_ratio": a["roll_damping_ratio"]},
+        "barge": {"resistance_coefficient": a["barge_resistance_coefficient"],
+                  "tow_point_x_m": p["barge"]["tow_point_x_m"], "tow_point_z_m": p["barge"]["tow_point_z_m"]},
+        "propeller": {"design_speed_mps": a["design_speed_mps"]},
+        "initial": {"tow_point_distance_m": a["tow_point_distance_m"]},
+        "waves": {},
+        "current": {"speed_kn": 0.0, "direction_deg": 90.0},
+        "simulation": {"t_end_s": 600.0, "save_dt_s": 1.0, "step_fraction": 0.9},
+        "metrics": {"window_start_s": 0.0},
+    }  # fmt: skip
+
+
+# ---- schema -----------------------------------------------------------------------------------------
+
+
+class ManoeuvreSection(ConfigModel):
+    type: Literal["straight", "course_change", "zigzag", "turning"] | None = None
+    direction: Literal["port", "starboard"] | None = None
+    start_s: NonNegative | None = None
+    heading_change_deg: Positive | None = None
+    rudder_deg: Positive | None = None
+    G1: NonNegative | None = None
+    G2_s: NonNegative | None = None
+
+
+class TowlineSection(ConfigModel):
+    length_m: Positive | None = None
+    diameter_m: Positive | None = None
+    weight_kgf_per_m: Finite | None = None
+    axial_stiffness_N: Positive | None = None
+    breaking_load_t: Positive | None = None
+    elements: Count | None = None
+    damping_ratio: NonNegative | None = None
+
+
+class TugSection(ConfigModel):
+    resistance_coefficient: Finite | None = None
+    tow_point_x_m: Finite | None = None
+    tow_point_z_m: Finite | None = None
+    roll_damping_ratio: NonNegative | None = None
+
+
+class BargeSection(ConfigModel):
+    resistance_coefficient: Finite | None = None
+    tow_point_x_m: Finite | None = None
+    tow_point_z_m: Finite | None = None
+
+
+class PropellerSection(ConfigModel):
+    design_speed_mps: Positive | None = None
+
+
+class InitialSection(ConfigModel):
+    tow_point_distance_m: Positive | None = None
+
+
+class SimulationSection(ConfigModel):
+    t_end_s: Positive | None = None
+    save_dt_s: Positive | None = None
+    step_fraction: Positive | None = None
+
+    @model_validator(mode="after")
+    def _rules(self) -> SimulationSection:
+        errors = []
+        if self.step_fraction is not None and self.step_fraction > 1.0:
+            errors.append(("step_fraction", f"must be in (0, 1] (a fraction of the stable step), got {self.step_fraction!r}"))
+        if self.save_dt_s is not None:
+            k = self.save_dt_s / SAMPLE_PERIOD
+            if abs(k - round(k)) > 1e-9 or round(k) < 1:
+                errors.append(("save_dt_s", f"must be a whole multiple of the {SAMPLE_PERIOD} s sample period, got "
+                                            f"{self.save_dt_s!r}"))  # fmt: skip
+            elif self.t_end_s is not None:
+                n = self.t_end_s / self.save_dt_s
+                if abs(n - round(n)) > 1e-9:
+                    errors.append(("t_end_s", f"must be a whole multiple of save_dt_s = {self.save_dt_s:g}, got "
+                                              f"{self.t_end_s!r}"))  # fmt: skip
+        if errors:
+            raise field_errors(*errors)
+        return self
+
+
+class MetricsSection(ConfigModel):
+    window_start_s: NonNegative | None = None
+
+
+class Scenario(ConfigModel):
+    system: Literal["yoon_kim_2012"] | None = None
+    manoeuvre: ManoeuvreSection | None = None
+    towline: TowlineSection | None = None
+    tug: TugSection | None = None
+    barge: BargeSection | None = None
+    propeller: PropellerSection | None = None
+    initial: InitialSection | None = None
+    waves: dict | None = None
+    current: dict | None = None
+    simulation: SimulationSection | None = None
+    metrics: MetricsSection | None = None
+
+
+def check(config: dict[str, Any]) -> list[tuple[str, str]]:
+    """Every problem of a merged configuration as (dotted path, message), before anything is built."""
+    errors = config_check(Scenario, config)
+    waves = config.get("waves")
+    if isinstance(waves, dict) and waves:
+        errors += check_waves(waves)
+    current = config.get("current")
+    if isinstance(current, dict):
+        errors += check_current(current)
+    if errors:
+        return errors
+    # cross-section rule: the line must reach between the tow points at the start
+    line, ini = config["towline"], config["initial"]
+    distance = ini["tow_point_distance_m"]
+    dz = config["barge"]["tow_point_z_m"] - config["tug"]["tow_point_z_m"]
+    chord = math.hypot(distance, dz)
+    if line["length_m"] < chord:
+        errors.append(("towline.length_m", f"must be >= the {chord:g} m between the tow points at the start "
+                                           f"(initial.tow_point_distance_m = {distance:g}), got {line['length_m']!r}"))
+    return errors
+
+
+# ---- build --------------------------------------------------------------------------------------------
+
+
+@cache
+def _hydro(name: str) -> Any:
+    from towjax.hydro.database import load
+
+    return load(name)
+
+
+@cache
+def _radiation() -> Any:
+    """The tug's heave-roll-pitch radiation memory fitted once per process (numpy/scipy)."""
+    from towjax.physics.radiation import fit_radiation
+
+    db = _hydro("tug_yoon_kim")
+    return fit_radiation(np.asarray(db.frequency), np.asarray(db.added_mass), np.asarray(db.damping),
+                         np.asarray(db.added_mass_inf), dofs=(2, 3, 4), order=6).model  # fmt: skip
+
+
+def _calm_waves(n: int = 10) -> Any:
+    from towjax.physics.wave_kinematics import GRAVITY, WaveComponents
+
+    z = np.zeros(n)
+    return WaveComponents(amplitude=z, frequency=np.linspace(0.5, 1.5, n), wavenumber=np.linspace(0.5, 1.5, n) ** 2
+                          / GRAVITY, phase=z, direction=z, depth=np.asarray(np.inf), gravity=np.asarray(GRAVITY))  # fmt: skip
+
+
+def build_system(config: dict[str, Any], seed: int = 0) -> Any:
+    """The ``YoonKimTow`` of a checked configuration (numpy leaves)."""
+    import jax.numpy as jnp
+
+    from towjax.params import Propeller, Rudder
+    from towjax.physics import towline_elastic
+    from towjax.physics.hull_kijima import kijima_hull
+    from towjax.physics.propeller import pitch_for_thrust
+    from towjax.systems.yoon_kim_2012.model import Barge, Manoeuvre, Tug, YoonKimTow
+
+    p, a = preset(), preset()["assumptions"]
+    rho, g = 1025.0, 9.80665
+    f = np.asarray
+
+    def hull_of(section: str, db_name: str) -> tuple[Any, dict[str, float]]:
+        t, c = p[section], config[section]
+        L, B, d = t["L_overall_m"], t["breadth_m"], t["draft_m"]
+        mass = 1e3 * t["displacement_t"]
+        db = _hydro(db_name)
+        a0 = np.asarray(db.added_mass)[0]  # lowest frequency: the manoeuvring (low-frequency) added masses
+        mx_prime = a0[0, 0] / (0.5 * rho * L * L * d)
+        hull = kijima_hull(L, B, d, mass / rho, c["resistance_coefficient"], mx_prime)
+        return jax_np(hull), {"L": L, "B": B, "d": d, "mass": mass, "a0": a0}
+
+    def jax_np(tree: Any) -> Any:
+        import jax
+
+        return jax.tree.map(np.asarray, tree)
+
+    tug_hull, td = hull_of("tug", "tug_yoon_kim")
+    barge_hull, bd = hull_of("barge", "barge_yoon_kim")
+    ct, cb = config["tug"], config["barge"]
+    m1, L1, B1 = td["mass"], td["L"], td["B"]
+    radiation = _radiation()
+    db1 = _hydro("tug_yoon_kim")
+    ixx, iyy, izz = m1 * (a["kxx_over_B"] * B1) ** 2, m1 * (a["kyy_over_L"] * L1) ** 2, m1 * (a["kzz_over_L"] * L1) ** 2
+    c44 = float(np.asarray(db1.hydrostatic_stiffness)[3, 3])
+    a44 = float(np.asarray(radiation.added_mass_inf)[1, 1])
+    roll_damping = 2.0 * ct["roll_damping_ratio"] * math.sqrt(c44 * (ixx + a44))
+    tug = Tug(
+        hull=tug_hull, mass=f(m1), inertia_z=f(izz), added_mass_surge=f(td["a0"][0, 0]),
+        added_mass_sway=f(td["a0"][1, 1]), added_inertia_yaw=f(td["a0"][5, 5]),
+        vertical_mass=np.diag([m1, ixx, iyy]), roll_damping=f(roll_damping),
+        tow_point_x=f(float(ct["tow_point_x_m"])), tow_point_z=f(float(ct["tow_point_z_m"])),
+        hull_force_depth=f(a["hull_force_depth_over_draft"] * td["d"]), rudder_depth=f(a["rudder_depth_m"]),
+    )  # fmt: skip
+    m2, L2 = bd["mass"], bd["L"]
+    barge = Barge(
+        hull=barge_hull, mass=f(m2), inertia_z=f(m2 * (a["kzz_over_L"] * L2) ** 2),
+        added_mass_surge=f(bd["a0"][0, 0]), added_mass_sway=f(bd["a0"][1, 1]), added_inertia_yaw=f(bd["a0"][5, 5]),
+        tow_point_x=f(float(cb["tow_point_x_m"])), tow_point_z=f(float(cb["tow_point_z_m"])),
+    )  # fmt: skip
+    rf = presets_module.rudder_fields()
+    rudder = Rudder(
+        area=f(a["rudder_area_m2"]), f_alpha=f(rf["f_alpha"]), tR=f(rf["tR"]), aH=f(rf["aH"]),
+        xH_prime=f(rf["xH_prime"]), xR_prime=f(rf["xR_prime"]), epsilon=f(rf["epsilon"]), gammaR=f(rf["gammaR"]),
+        lR_prime=f(rf["lR_prime"]), eta=f(rf["eta"]), kappa=f(rf["kappa"]),
+        max_angle=f(math.radians(a["rudder_max_angle_deg"])), max_rate=f(math.radians(a["rudder_max_rate_deg_per_s"])),
+        time_constant=f(a["rudder_time_constant_s"]), race_inflow=f(1.0), count=int(a["rudder_count"]),
+    )  # fmt: skip
+
+    def propeller(pitch: float) -> Propeller:
+        return Propeller(
+            diameter=f(a["propeller_diameter_m"]), rpm=f(a["propeller_rpm"]), kt0=f(0.2931), kt1=f(-0.2753),
+            kt2=f(-0.1359), pitch_factor=f(pitch), wake_fraction=f(a["wake_fraction"]),
+            thrust_deduction=f(a["thrust_deduction"]), wageningen=f(0.0), blade_count=f(4.0),
+            blade_area_ratio=f(0.431), max_power=f(1e9), power_limited=f(0.0), count=int(a["propeller_count"]),
+        )  # fmt: skip
+
+    from towjax.physics.hull_kijima import hull_forces
+
+    V = float(config["propeller"]["design_speed_mps"])
+    resistance = -(float(hull_forces(tug_hull, rho, V, 0.0, 0.0)[0]) + float(hull_forces(barge_hull, rho, V, 0.0, 0.0)[0]))
+    # X_P + rudder drag at zero rudder (X_R = 0 at delta = 0) balances both hulls' resistance
+    pitch = float(pitch_for_thrust(propeller(1.0), jnp.asarray(rho), jnp.asarray(V), jnp.asarray(resistance)))
+    prop = propeller(pitch)
+
+    lc = config["towline"]
+    area = math.pi * lc["diameter_m"] ** 2 / 4.0
+    line = _make_line(towline_elastic, lc, rho, g, area)
+
+    mc = config["manoeuvre"]
+    kind = mc["type"]
+    sign = 1.0 if mc["direction"] == "starboard" else -1.0
+    heading = mc["heading_change_deg"]
+    manoeuvre = Manoeuvre(start_time=f(float(mc["start_s"])), heading_change=f(math.radians(heading)),
+                          rudder_order=f(math.radians(mc["rudder_deg"])), sign=f(sign), G1=f(float(mc["G1"])),
+                          G2=f(float(mc["G2_s"])))  # fmt: skip
+    waves_cfg = config.get("waves") or {}
+    waves = build_waves(waves_cfg, seed) if waves_cfg else _calm_waves()
+    waves = jax_np(waves)
+    current = jax_np(build_current(config["current"]))
+    system = YoonKimTow(rho=f(rho), tug=tug, barge=barge, propeller=prop, rudder=rudder, line=line,
+                        manoeuvre_params=manoeuvre, current=current, waves=waves, tug_db=db1, radiation=radiation,
+                        manoeuvre=kind, period=SAMPLE_PERIOD)  # fmt: skip
+    return system
+
+
+def _make_line(towline_elastic: Any, lc: dict[str, Any], rho: float, g: float, area: float) -> Any:
+    """The ``ElasticLine`` of the [towline] table: mass in air = weight in water / g + rho A."""
+    mass_per_length = lc["weight_kgf_per_m"] + rho * area
+    f = np.asarray
+    return towline_elastic.ElasticLine(
+        unstretched_length=f(float(lc["length_m"])), axial_stiffness=f(float(lc["axial_stiffness_N"])),
+        diameter=f(float(lc["diameter_m"])), mass_per_length=f(mass_per_length),
+        breaking_load=f(1e3 * g * float(lc["breaking_load_t"])), damping_ratio=f(float(lc["damping_ratio"])),
+        n_elements=int(lc["elements"]),
+    )  # fmt: skip
+
+
+def time_step(system: Any, save_dt: float, fraction: float) -> float:
+    """The fixed RK4 step [s]: SAMPLE_PERIOD / n, the largest not above ``fraction`` times the line's
+    stable step (``towline_elastic.stable_time_step``)."""
+    from towjax.physics import towline_elastic
+
+    stable = float(towline_elastic.stable_time_step(system.line))
+    n = max(1, math.ceil(SAMPLE_PERIOD / (fraction * stable) - 1e-12))
+    return SAMPLE_PERIOD / n
+
+
+def build_case(config: dict[str, Any], seed: int = 0) -> Case:
+    errors = check(config)
+    if errors:
+        raise ConfigError(errors)
+    from towjax.systems.yoon_kim_2012.model import initial_state
+
+    system = build_system(config, seed)
+    s = config["simulation"]
+    dt = time_step(system, float(s["save_dt_s"]), float(s["step_fraction"]))
+    y0 = initial_state(system, float(config["initial"]["tow_point_distance_m"]))
+    y0 = type(y0)(**{k: np.asarray(getattr(y0, k)) for k in y0.__dataclass_fields__})
+    sign = float(system.manoeuvre_params.sign)
+    y0 = type(y0)(**{**{k: getattr(y0, k) for k in y0.__dataclass_fields__}, "zigzag_sign": np.asarray(sign)})
+    options = SimulationOptions(t_end=float(s["t_end_s"]), save_dt=float(s["save_dt_s"]), solver="rk4",
+                                adaptive=False, dt0=dt, max_steps=10_000_000)  # fmt: skip
+    return Case(system, y0, options, float(config["metrics"]["window_start_s"]), config)
+
+
+def summary(config: dict[str, Any]) -> str:
+    m = config["manoeuvre"]
+    return f"yoon_kim_2012 {m['type']} ({m['direction']}), line {config['towline']['length_m']:g} m"
+
+
+def presets() -> dict[str, list[str]]:
+    return {"manoeuvre": ["straight", "course_change", "zigzag", "turning"]}
+
+
+def make_entry() -> SystemEntry:
+    from towjax.systems.yoon_kim_2012.model import YoonKimTow
+
+    return SystemEntry(
+        name=NAME,
+        description="6-DOF tug, elastic multi-element towline and 3-DOF barge of Yoon & Kim (2012), manoeuvres",
+        system_type=YoonKimTow,
+        default_config=default_config(),
+        check=check,
+        build_case=build_case,
+        static_paths=("manoeuvre.type", "towline.elements", "waves.components", "waves.spectrum"),
+        integer_paths=frozenset({"towline.elements", "waves.sea_state", "waves.components", "waves.seed"}),
+        presets=presets,
+        summary=summary,
+        plots=_plots(),
+        conventions={
+            "subscripts": "1 tug, 2 barge",
+            "frames": "earth X north, Y east, Z down; ship x forward, y starboard, z down; roll + starboard down",
+            "wave_direction": "waves.heading_deg: direction the waves travel TO, clockwise from north",
+            "current_direction": "current.direction_deg: direction the water flows TO, clockwise from north",
+        },
+        module="towjax.systems.yoon_kim_2012",
+    )
+
+
+def _plots() -> dict[str, Any]:
+    def run(ts: Any, channels: Any, title: str = "") -> Any:
+        from towjax.systems.yoon_kim_2012.plots import figure_run
+
+        return figure_run(ts, channels, title=title)
+
+    return {"run": run}

@@ -1,0 +1,389 @@
+"""Tug (6 DOF) + elastic multi-element towline + barge (3 DOF) of Yoon & Kim (2012), seed 001.
+
+Frames (the project's): earth X north, Y east, Z down (surface Z = 0); ship x forward, y
+starboard, z down, origin at the waterline amidships on the centreline (the seed's body origin,
+and the hydrodynamic databases' reference point, where the centre of gravity is taken to be).
+Heading psi from X clockwise; roll phi positive starboard down; pitch theta positive bow up.
+
+Tug (subscript 1), eq. (2) of the seed, split into the manoeuvring plane and a linear
+seakeeping part (assumption: "unified" model, the heave/roll/pitch motions small):
+
+    (m + m_x) u_dot - (m + m_y) v r = X_H + X_P + X_R + X_line + X_wave
+    (m + m_y) v_dot + (m + m_x) u r = Y_H + Y_R + Y_line + Y_wave
+    (I_z + J_z) r_dot               = N_H + N_R + N_line + N_wave
+    (M + A_inf) [w, p, q]_dot + mu + C [z, phi, theta] = f_wave + f_line + K_man + K_visc
+
+X_H, Y_H, N_H of ``physics.hull_kijima`` (Kijima et al. 1990) at the velocity through the water
+(current, ``physics.current``); X_P, X_R, Y_R, N_R of ``physics.propeller`` and
+``physics.rudder``; the wave excitation f_wave of ``physics.wave_excitation`` from the tug's
+database ``tug_yoon_kim`` (all six DOFs); the radiation memory mu of heave, roll and pitch from
+its state-space fit (``physics.radiation``, Cummins' equation), C its hydrostatic stiffness
+(``physics.hydrostatics``); K_man the roll moment of the manoeuvring forces, K = -z_H Y_H -
+z_R Y_R (hull force at half draught, rudder force at its centre of effort below the waterline:
+the rudder heels the tug inward when a turn starts, the hull force outward in the steady turn);
+K_visc a linear viscous roll damping (a ratio of critical, assumption). The line acts at the tow
+point (x_T, 0, -z_T) as force and moment r_T x F in all six DOFs.
+
+Barge (subscript 2), eq. (3): the same MMG equations in 3 DOF with Kijima's hull forces, current,
+the line force at its tow point (x_B, 0, -z_B) (roll, pitch and heave left out; no waves, as in
+the seed).
+
+Line: ``physics.towline_elastic`` between the two tow points (3-D), current on every node.
+
+Manoeuvres (static ``manoeuvre``; ``manoeuvre_sign`` +1 starboard / -1 port, a leaf):
+``straight`` (autopilot holding psi = 0), ``course_change`` (the PD autopilot's target steps to
+sign * ``heading_change`` at ``start_time``), ``zigzag`` (rudder +-``rudder_order`` switched when
+the heading passes +-``heading_change`` after ``start_time``; the switch is checked at the sample
+instants), ``turning`` (rudder sign * ``rudder_order`` from ``start_time``). Before
+``start_time`` the autopilot holds psi = 0 in every manoeuvre (Table 3: 300 s straight running).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import equinox as eqx
+import jax.numpy as jnp
+from jax import Array
+
+from towjax.core.system import System
+from towjax.hydro.database import HydroDatabase
+from towjax.params import Propeller, Rudder
+from towjax.physics import towline_elastic
+from towjax.physics.current import Current, current_velocity, relative_velocity_ship
+from towjax.physics.hull_kijima import KijimaHull, hull_forces
+from towjax.physics.hydrostatics import restoring_force
+from towjax.physics.propeller import propeller_surge_force
+from towjax.physics.radiation import RadiationStateSpace, memory_derivative, memory_force
+from towjax.physics.rudder import rudder_forces
+from towjax.physics.wave_excitation import wave_excitation_force
+from towjax.physics.wave_kinematics import WaveComponents
+from towjax.systems.yoon_kim_2012 import tables
+
+MANOEUVRES: tuple[str, ...] = ("straight", "course_change", "zigzag", "turning")
+VERTICAL = (2, 3, 4)  # heave, roll, pitch
+GRAVITY = 9.80665
+
+
+class YKState(eqx.Module):
+    """State of the coupled system.
+
+    ``tug_position`` (6,): X, Y, Z [m] (Z heave, down), phi, theta, psi [rad];
+    ``tug_velocity`` (6,): u, v, w [m/s], p, q, r [rad/s] (body axes);
+    ``tug_memory`` (n,): radiation memory states of heave, roll, pitch;
+    ``barge`` (6,): X2, Y2 [m], psi2 [rad], u2, v2 [m/s], r2 [rad/s];
+    ``node_position``, ``node_velocity`` (n_elements - 1, 3): interior line nodes, earth frame [m, m/s];
+    ``rudder_angle`` () [rad]; ``zigzag_sign`` () +-1, the side the zig-zag rudder is on.
+    """
+
+    tug_position: Array
+    tug_velocity: Array
+    tug_memory: Array
+    barge: Array
+    node_position: Array
+    node_velocity: Array
+    rudder_angle: Array
+    zigzag_sign: Array
+
+
+class Manoeuvre(eqx.Module):
+    """The manoeuvre's leaves (module docstring): ``start_time`` [s], ``heading_change`` [rad],
+    ``rudder_order`` [rad], ``sign`` (+1 starboard, -1 port), autopilot gains ``G1`` [-], ``G2`` [s]."""
+
+    start_time: Array
+    heading_change: Array
+    rudder_order: Array
+    sign: Array
+    G1: Array
+    G2: Array
+
+
+class Tug(eqx.Module):
+    """The tug's parameters: Kijima hull, rigid-body and added masses [kg, kg m^2], tow point
+    (x_T forward, z_T up) [m], lever arms of the lateral forces below the waterline [m]."""
+
+    hull: KijimaHull
+    mass: Array
+    inertia_z: Array
+    added_mass_surge: Array
+    added_mass_sway: Array
+    added_inertia_yaw: Array
+    vertical_mass: Array  # (3, 3) rigid-body mass of heave, roll, pitch about the origin
+    roll_damping: Array  # [N m s / rad]
+    tow_point_x: Array
+    tow_point_z: Array
+    hull_force_depth: Array
+    rudder_depth: Array
+
+
+class Barge(eqx.Module):
+    """The barge's parameters (as ``Tug``, 3 DOF)."""
+
+    hull: KijimaHull
+    mass: Array
+    inertia_z: Array
+    added_mass_surge: Array
+    added_mass_sway: Array
+    added_inertia_yaw: Array
+    tow_point_x: Array
+    tow_point_z: Array
+
+
+class YoonKimTow(System):
+    """The coupled tow of seed 001 (module docstring)."""
+
+    rho: Array
+    tug: Tug
+    barge: Barge
+    propeller: Propeller
+    rudder: Rudder
+    line: towline_elastic.ElasticLine
+    manoeuvre_params: Manoeuvre
+    current: Current
+    waves: WaveComponents
+    tug_db: HydroDatabase
+    radiation: RadiationStateSpace
+    manoeuvre: str = eqx.field(static=True, default="straight")
+    period: float = eqx.field(static=True, default=0.5)
+
+    channels = tables.CHANNELS
+    metric_columns = tables.METRIC_COLUMNS
+    metric_units = tables.METRIC_UNITS
+    derived_columns = tables.DERIVED_COLUMNS
+
+    def vector_field(self, t: Array, y: YKState) -> YKState:
+        return vector_field(self, t, y)
+
+    def outputs(self, t: Array, y: YKState) -> dict[str, Array]:
+        return outputs(self, t, y)
+
+    def diverged(self, channels: Mapping[str, Array]) -> Array:
+        """A speed above 50 m/s, a tug roll above 60 deg, a line longer than twice its length or
+        a line node deeper than the line is long, anywhere in the run (or non-finite values)."""
+        speed = jnp.max(jnp.abs(jnp.stack([channels[k] for k in ("u1", "v1", "u2", "v2")])), axis=(0, 1))
+        roll = jnp.max(jnp.abs(channels["phi1"]), axis=0)
+        chord = jnp.max(channels["tow_point_distance"], axis=0)
+        depth = jnp.max(jnp.abs(channels["line_max_depth"]), axis=0)
+        length = self.line.unstretched_length
+        finite = jnp.all(jnp.isfinite(jnp.stack([channels[k] for k in ("X1", "X2", "tension_tug")])), axis=(0, 1))
+        bad = (speed > tables.DIVERGENCE_SPEED) | (roll > jnp.deg2rad(60.0)) | (chord > 2.0 * length) | (depth > length)
+        return bad | ~finite
+
+    @property
+    def sample_period(self) -> float:
+        return self.period
+
+    def discrete_update(self, t: Array, y: YKState) -> YKState:
+        """The zig-zag switch: after ``start_time`` the rudder side flips when the heading passes
+        +-``heading_change`` on the side the rudder drives it to."""
+        m = self.manoeuvre_params
+        psi = y.tug_position[5]
+        side = y.zigzag_sign
+        flip = (t >= m.start_time) & (side * psi >= m.heading_change)
+        return eqx.tree_at(lambda s: s.zigzag_sign, y, jnp.where(flip, -side, side))
+
+    def metrics(self, ts: Array, channels: Mapping[str, Array], window_start: Array | float) -> dict[str, Array]:
+        from towjax.systems.yoon_kim_2012.metrics import manoeuvre_metrics
+
+        return manoeuvre_metrics(self, ts, dict(channels))
+
+    def metric_table(self, raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:  # noqa: F821
+        import numpy as np
+
+        return {col: np.asarray(raw[key], dtype=float) * factor for col, (_, key, factor) in
+                tables.METRIC_CONVERSIONS.items()}  # fmt: skip
+
+    def derived_inputs(self, y0: YKState | None) -> dict[str, Any]:  # noqa: F821
+        import numpy as np
+
+        return {
+            "line_length_m": np.asarray(self.line.unstretched_length, dtype=float),
+            "pitch_factor_used": np.asarray(self.propeller.pitch_factor, dtype=float),
+            "significant_wave_height_m": 4.0 * np.sqrt(0.5 * np.sum(np.asarray(self.waves.amplitude) ** 2, axis=-1)),
+        }
+
+
+# ---- kinematics ------------------------------------------------------------------------------------
+
+
+def rotation(phi: Array, theta: Array, psi: Array) -> Array:
+    """R (3, 3) from body to earth, zyx Euler angles (Fossen 2011, eq. 2.18)."""
+    cf, sf, ct, st, cp, sp = jnp.cos(phi), jnp.sin(phi), jnp.cos(theta), jnp.sin(theta), jnp.cos(psi), jnp.sin(psi)
+    return jnp.array([
+        [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
+        [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
+        [-st, ct * sf, ct * cf],
+    ])  # fmt: skip
+
+
+def tug_tow_point(system: YoonKimTow, y: YKState) -> tuple[Array, Array, Array]:
+    """(position (3,), velocity (3,) earth, R) of the tug's tow point."""
+    x, v = y.tug_position, y.tug_velocity
+    R = rotation(x[3], x[4], x[5])
+    r_t = jnp.stack([system.tug.tow_point_x, 0.0 * system.tug.tow_point_x, -system.tug.tow_point_z])
+    pos = x[:3] + R @ r_t
+    vel = R @ (v[:3] + jnp.cross(v[3:], r_t))
+    return pos, vel, R
+
+
+def barge_tow_point(system: YoonKimTow, y: YKState) -> tuple[Array, Array]:
+    """(position (3,), velocity (3,)) of the barge's tow point, earth frame (the barge stays level)."""
+    X2, Y2, psi2, u2, v2, r2 = (y.barge[i] for i in range(6))
+    c, s = jnp.cos(psi2), jnp.sin(psi2)
+    xb, zb = system.barge.tow_point_x, system.barge.tow_point_z
+    pos = jnp.stack([X2 + xb * c, Y2 + xb * s, -zb])
+    Xd, Yd = u2 * c - v2 * s, u2 * s + v2 * c
+    vel = jnp.stack([Xd - xb * s * r2, Yd + xb * c * r2, 0.0 * Xd])
+    return pos, vel
+
+
+def water_velocity(system: YoonKimTow) -> Array:
+    """(3,) earth velocity of the (uniform-in-plane) surface current [m/s]."""
+    c = current_velocity(system.current, 0.0)
+    return jnp.stack([c[0], c[1], 0.0 * c[0]])
+
+
+def line_rates(system: YoonKimTow, y: YKState) -> towline_elastic.LineRates:
+    pa, va, _ = tug_tow_point(system, y)
+    pb, vb = barge_tow_point(system, y)
+    return towline_elastic.line_derivatives(system.line, y.node_position, y.node_velocity, pa, va, pb, vb,
+                                            water_velocity(system))  # fmt: skip
+
+
+# ---- control ---------------------------------------------------------------------------------------
+
+
+def rudder_command(system: YoonKimTow, t: Array, y: YKState) -> Array:
+    """delta_cmd [rad] of the manoeuvre (module docstring)."""
+    m = system.manoeuvre_params
+    psi, r = y.tug_position[5], y.tug_velocity[5]
+    started = t >= m.start_time
+    target = jnp.where(started & (system.manoeuvre == "course_change"), m.sign * m.heading_change, 0.0)
+    autopilot = -m.G1 * (psi - target) - m.G2 * r
+    if system.manoeuvre == "zigzag":
+        return jnp.where(started, y.zigzag_sign * m.rudder_order, autopilot)
+    if system.manoeuvre == "turning":
+        return jnp.where(started, m.sign * m.rudder_order, autopilot)
+    return autopilot
+
+
+def steering_rate(rudder: Rudder, delta: Array, command: Array) -> Array:
+    target = jnp.clip(command, -rudder.max_angle, rudder.max_angle)
+    return jnp.clip((target - delta) / rudder.time_constant, -rudder.max_rate, rudder.max_rate)
+
+
+# ---- forces and the vector field ----------------------------------------------------------------------
+
+
+def tug_forces(system: YoonKimTow, t: Array, y: YKState, f_line: Array) -> tuple[Array, Array]:
+    """(6,) external forces on the tug in body axes and (3,) its manoeuvring forces (X, Y, N)
+    without the line, for the line force ``f_line`` (3,) earth on the tow point."""
+    tug, x, v = system.tug, y.tug_position, y.tug_velocity
+    psi = x[5]
+    u_r, v_r = relative_velocity_ship(v[0], v[1], psi, system.current)
+    r = v[5]
+    XH, YH, NH = hull_forces(tug.hull, system.rho, u_r, v_r, r)
+    XP = propeller_surge_force(system.propeller, system.rho, u_r)
+    XR, YR, NR = rudder_forces(system.rudder, system.propeller, system.rho, tug.hull.length, u_r, v_r, r,
+                               y.rudder_angle)  # fmt: skip
+    _, _, R = tug_tow_point(system, y)
+    fb = R.T @ f_line
+    xt, zt = tug.tow_point_x, tug.tow_point_z
+    line_moment = jnp.stack([zt * fb[1], -zt * fb[0] - xt * fb[2], xt * fb[1]])  # r_T x F, r_T = (x_T, 0, -z_T)
+    Xd, Yd = v[0] * jnp.cos(psi) - v[1] * jnp.sin(psi), v[0] * jnp.sin(psi) + v[1] * jnp.cos(psi)
+    wave = wave_excitation_force(system.tug_db, system.waves, t, x[0], x[1], psi, Xd, Yd)
+    roll_man = -tug.hull_force_depth * YH - tug.rudder_depth * YR
+    force = jnp.stack([XH + XP + XR, YH + YR, 0.0 * XH, roll_man, 0.0 * XH, NH + NR])
+    force = force + jnp.concatenate([fb, line_moment]) + wave
+    return force, jnp.stack([XH + XP + XR, YH + YR, NH + NR])
+
+
+def vector_field(system: YoonKimTow, t: Array, y: YKState) -> YKState:
+    """dy/dt of the coupled system (module docstring)."""
+    tug, barge = system.tug, system.barge
+    rates = line_rates(system, y)
+    force, _ = tug_forces(system, t, y, rates.force_on_end_a)
+    x, v = y.tug_position, y.tug_velocity
+    u, vv, r = v[0], v[1], v[5]
+    Mx, My, Iz = tug.mass + tug.added_mass_surge, tug.mass + tug.added_mass_sway, tug.inertia_z + tug.added_inertia_yaw
+    u_dot = (force[0] + My * vv * r) / Mx
+    v_dot = (force[1] - Mx * u * r) / My
+    r_dot = force[5] / Iz
+    # heave, roll, pitch: Cummins' equation with hydrostatics and the viscous roll damping
+    eta = x[jnp.asarray(VERTICAL)]
+    nu = v[jnp.asarray(VERTICAL)]
+    c = system.tug_db.hydrostatic_stiffness[jnp.asarray(VERTICAL)][:, jnp.asarray(VERTICAL)]
+    f_v = (force[jnp.asarray(VERTICAL)] + restoring_force(c, eta) - memory_force(system.radiation, y.tug_memory)
+           - jnp.stack([0.0, tug.roll_damping * nu[1], 0.0]))  # fmt: skip
+    # the weight and buoyancy balance at rest: the line's static vertical pull is carried by the hydrostatics
+    acc_v = jnp.linalg.solve(tug.vertical_mass + system.radiation.added_mass_inf, f_v)
+    psi, phi, theta = x[5], x[3], x[4]
+    pos_dot = jnp.stack([
+        u * jnp.cos(psi) - vv * jnp.sin(psi), u * jnp.sin(psi) + vv * jnp.cos(psi), v[2],
+        v[3], v[4], r,
+    ])  # fmt: skip
+    del phi, theta
+    vel_dot = jnp.stack([u_dot, v_dot, acc_v[0], acc_v[1], acc_v[2], r_dot])
+    mem_dot = memory_derivative(system.radiation, y.tug_memory, nu)
+    # barge, 3 DOF
+    X2, Y2, psi2, u2, v2, r2 = (y.barge[i] for i in range(6))
+    ur2, vr2 = relative_velocity_ship(u2, v2, psi2, system.current)
+    XH2, YH2, NH2 = hull_forces(barge.hull, system.rho, ur2, vr2, r2)
+    fb = rates.force_on_end_b
+    c2, s2 = jnp.cos(psi2), jnp.sin(psi2)
+    fx2, fy2 = c2 * fb[0] + s2 * fb[1], -s2 * fb[0] + c2 * fb[1]
+    Mx2, My2 = barge.mass + barge.added_mass_surge, barge.mass + barge.added_mass_sway
+    Iz2 = barge.inertia_z + barge.added_inertia_yaw
+    barge_dot = jnp.stack([
+        u2 * c2 - v2 * s2, u2 * s2 + v2 * c2, r2,
+        (XH2 + fx2 + My2 * v2 * r2) / Mx2,
+        (YH2 + fy2 - Mx2 * u2 * r2) / My2,
+        (NH2 + barge.tow_point_x * fy2) / Iz2,
+    ])  # fmt: skip
+    delta_dot = steering_rate(system.rudder, y.rudder_angle, rudder_command(system, t, y))
+    return YKState(
+        tug_position=pos_dot, tug_velocity=vel_dot, tug_memory=mem_dot, barge=barge_dot,
+        node_position=rates.node_position_dot, node_velocity=rates.node_velocity_dot,
+        rudder_angle=delta_dot, zigzag_sign=jnp.zeros_like(y.zigzag_sign),
+    )  # fmt: skip
+
+
+def outputs(system: YoonKimTow, t: Array, y: YKState) -> dict[str, Array]:
+    """The saved channels (``tables.CHANNELS``), SI and radians."""
+    rates = line_rates(system, y)
+    pa, _, _ = tug_tow_point(system, y)
+    pb, _ = barge_tow_point(system, y)
+    x, v, b = y.tug_position, y.tug_velocity, y.barge
+    return {
+        "X1": x[0], "Y1": x[1], "Z1": x[2], "phi1": x[3], "theta1": x[4], "psi1": x[5],
+        "u1": v[0], "v1": v[1], "r1": v[5], "delta1": y.rudder_angle,
+        "X2": b[0], "Y2": b[1], "psi2": b[2], "u2": b[3], "v2": b[4], "r2": b[5],
+        "tension_tug": jnp.linalg.norm(rates.force_on_end_a),
+        "tension_barge": jnp.linalg.norm(rates.force_on_end_b),
+        "tension_max": jnp.max(rates.tension),
+        "tow_point_distance": jnp.linalg.norm(pa - pb),
+        "line_max_depth": jnp.max(y.node_position[:, 2]),
+        "line_mid_X": y.node_position[(system.line.n_elements - 1) // 2, 0],
+        "line_mid_Y": y.node_position[(system.line.n_elements - 1) // 2, 1],
+        "line_mid_Z": y.node_position[(system.line.n_elements - 1) // 2, 2],
+        "zigzag_sign": y.zigzag_sign,
+    }  # fmt: skip
+
+
+def initial_state(system: YoonKimTow, tow_point_distance: Array | float) -> YKState:
+    """Everything at rest, headings 0: the tug's origin at X = 0, the barge astern with its tow
+    point ``tow_point_distance`` [m] (horizontal) behind the tug's; the line nodes from
+    ``towline_elastic.initial_nodes`` (Table 3: the tug accelerates from rest)."""
+    xt, zt = system.tug.tow_point_x, system.tug.tow_point_z
+    xb, zb = system.barge.tow_point_x, system.barge.tow_point_z
+    d = jnp.asarray(tow_point_distance, dtype=float)
+    pa = jnp.stack([xt, 0.0 * xt, -zt])
+    X2 = xt - d - xb
+    pb = jnp.stack([X2 + xb, 0.0 * xb, -zb])
+    nodes, node_vel = towline_elastic.initial_nodes(system.line, pa, pb)
+    z6 = jnp.zeros(6)
+    barge = z6.at[0].set(X2)
+    return YKState(
+        tug_position=z6, tug_velocity=z6, tug_memory=jnp.zeros(system.radiation.order), barge=barge,
+        node_position=nodes, node_velocity=node_vel, rudder_angle=jnp.zeros(()), zigzag_sign=jnp.ones(()),
+    )  # fmt: skip
