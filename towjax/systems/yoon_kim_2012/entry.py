@@ -13,8 +13,9 @@ the documented assumptions of ``towjax/presets/yoon_kim_2012.toml``)::
     G1 = 2.0                    # PD autopilot: delta = -G1 (psi - psi_target) - G2 r
     G2_s = 10.0
     [towline]
-    length_m = 115.0, diameter_m = 0.05, weight_kgf_per_m = 1.725 (in water), axial_stiffness_N,
-    breaking_load_t = 16.0, elements = 11, damping_ratio = 0.5
+    length_m = 115.0, diameter_m = 0.05, mass_per_length_kg_per_m = 1.725 (in air),
+    volume_diameter_m = 0.040 (buoyancy), axial_stiffness_N = 1.57e6, breaking_load_t = 16.0,
+    elements = 11, damping_ratio = 0.5 (towjax.physics.towline_elastic documents each reading)
     [tug] / [barge]
     resistance_coefficient, tow_point_x_m, tow_point_z_m (and the tug's roll_damping_ratio)
     [propeller]
@@ -24,7 +25,7 @@ the documented assumptions of ``towjax/presets/yoon_kim_2012.toml``)::
     [waves]                     # towjax.environment_config; an empty table is calm water
     [current]                   # speed_kn, direction_deg (flowing TO, from north)
     [simulation]
-    t_end_s = 600.0, save_dt_s = 1.0, step_fraction = 0.9 (of the line's stable step)
+    t_end_s = 600.0, save_dt_s = 1.0, step_fraction = 1.0 (of the line's stable step)
 
 The fixed RK4 step is the largest divisor of the sample period (0.5 s) not above step_fraction
 times ``towline_elastic.stable_time_step`` of the line (its fastest mode): an explicit step
@@ -50,6 +51,7 @@ from towjax.environment_config import build_current, build_waves, check_current,
 NAME = "yoon_kim_2012"
 PRESET_FILE = "yoon_kim_2012.toml"
 SAMPLE_PERIOD = 0.5  # s, the zig-zag switch's check interval
+RELATIVE_SPEED = 5.0  # m/s, the largest line speed through the water the drag's step limit allows for
 
 
 @cache
@@ -66,7 +68,8 @@ def default_config() -> dict[str, Any]:
                       "heading_change_deg": p["scenario"]["course_change_deg"], "rudder_deg": 35.0,
                       "G1": a["autopilot_G1"], "G2_s": a["autopilot_G2_s"]},
         "towline": {"length_m": p["towline"]["length_m"], "diameter_m": p["towline"]["diameter_m"],
-                    "weight_kgf_per_m": p["towline"]["weight_kgf_per_m"], "axial_stiffness_N": a["axial_stiffness_N"],
+                    "mass_per_length_kg_per_m": p["towline"]["mass_per_length_kg_per_m"],
+                    "volume_diameter_m": a["volume_diameter_m"], "axial_stiffness_N": a["axial_stiffness_N"],
                     "breaking_load_t": p["towline"]["breaking_load_t"], "elements": p["towline"]["elements"],
                     "damping_ratio": p["towline"]["damping_ratio"]},
         "tug": {"resistance_coefficient": a["tug_resistance_coefficient"],
@@ -78,7 +81,7 @@ def default_config() -> dict[str, Any]:
         "initial": {"tow_point_distance_m": a["tow_point_distance_m"]},
         "waves": {},
         "current": {"speed_kn": 0.0, "direction_deg": 90.0},
-        "simulation": {"t_end_s": 600.0, "save_dt_s": 1.0, "step_fraction": 0.9},
+        "simulation": {"t_end_s": 600.0, "save_dt_s": 1.0, "step_fraction": 1.0},
         "metrics": {"window_start_s": 0.0},
     }  # fmt: skip
 
@@ -99,7 +102,8 @@ class ManoeuvreSection(ConfigModel):
 class TowlineSection(ConfigModel):
     length_m: Positive | None = None
     diameter_m: Positive | None = None
-    weight_kgf_per_m: Finite | None = None
+    mass_per_length_kg_per_m: Positive | None = None
+    volume_diameter_m: Positive | None = None
     axial_stiffness_N: Positive | None = None
     breaking_load_t: Positive | None = None
     elements: Count | None = None
@@ -204,12 +208,31 @@ def _hydro(name: str) -> Any:
 
 @cache
 def _radiation() -> Any:
-    """The tug's heave-roll-pitch radiation memory fitted once per process (numpy/scipy)."""
+    """The tug's heave-roll-pitch radiation memory fitted once per process (numpy/scipy): ERA of
+    order <= 6 on K(t) over 30 s (the tug's heave, roll and pitch kernels have decayed to < 1 % by
+    then); cross terms below 2 % of the diagonal damping left out (the Wigley hull is symmetric
+    fore and aft, so heave-pitch and roll-pitch coupling are zero up to the mesh's noise). Fit
+    errors (damping, added mass over the energetic band, impulse response): heave 0.9 %, 3.8 %,
+    0.8 %; roll 2.1 %, 0.8 %, 1.8 %; pitch 0.9 %, 2.0 %, 1.5 %."""
     from towjax.physics.radiation import fit_radiation
 
     db = _hydro("tug_yoon_kim")
-    return fit_radiation(np.asarray(db.frequency), np.asarray(db.added_mass), np.asarray(db.damping),
-                         np.asarray(db.added_mass_inf), dofs=(2, 3, 4), order=6).model  # fmt: skip
+    import equinox as eqx
+
+    model = fit_radiation(np.asarray(db.frequency), np.asarray(db.added_mass), np.asarray(db.damping),
+                          np.asarray(db.added_mass_inf), dofs=(2, 3, 4), order=6, t_max=30.0,
+                          coupling_threshold=0.02).model  # fmt: skip
+    return eqx.tree_at(lambda m: m.added_mass_inf, model, _symmetric(np.asarray(model.added_mass_inf)))
+
+
+def _symmetric(matrix: np.ndarray) -> np.ndarray:
+    """A (3, 3) heave-roll-pitch matrix with the port-starboard antisymmetric couplings (roll with
+    heave and pitch) set to zero: they vanish for a hull symmetric about its centre plane and are
+    mesh noise in the database (a few 1e-4 of the diagonal), which would break mirror symmetry."""
+    out = np.array(matrix, dtype=float)
+    out[1, [0, 2]] = 0.0
+    out[[0, 2], 1] = 0.0
+    return out
 
 
 def _calm_waves(n: int = 10) -> Any:
@@ -263,6 +286,7 @@ def build_system(config: dict[str, Any], seed: int = 0) -> Any:
         hull=tug_hull, mass=f(m1), inertia_z=f(izz), added_mass_surge=f(td["a0"][0, 0]),
         added_mass_sway=f(td["a0"][1, 1]), added_inertia_yaw=f(td["a0"][5, 5]),
         vertical_mass=np.diag([m1, ixx, iyy]), roll_damping=f(roll_damping),
+        vertical_stiffness=_symmetric(np.asarray(db1.hydrostatic_stiffness)[2:5, 2:5]),
         tow_point_x=f(float(ct["tow_point_x_m"])), tow_point_z=f(float(ct["tow_point_z_m"])),
         hull_force_depth=f(a["hull_force_depth_over_draft"] * td["d"]), rudder_depth=f(a["rudder_depth_m"]),
     )  # fmt: skip
@@ -297,9 +321,7 @@ def build_system(config: dict[str, Any], seed: int = 0) -> Any:
     pitch = float(pitch_for_thrust(propeller(1.0), jnp.asarray(rho), jnp.asarray(V), jnp.asarray(resistance)))
     prop = propeller(pitch)
 
-    lc = config["towline"]
-    area = math.pi * lc["diameter_m"] ** 2 / 4.0
-    line = _make_line(towline_elastic, lc, rho, g, area)
+    line = _make_line(towline_elastic, config["towline"], g)
 
     mc = config["manoeuvre"]
     kind = mc["type"]
@@ -314,20 +336,23 @@ def build_system(config: dict[str, Any], seed: int = 0) -> Any:
     current = jax_np(build_current(config["current"]))
     system = YoonKimTow(rho=f(rho), tug=tug, barge=barge, propeller=prop, rudder=rudder, line=line,
                         manoeuvre_params=manoeuvre, current=current, waves=waves, tug_db=db1, radiation=radiation,
-                        manoeuvre=kind, period=SAMPLE_PERIOD)  # fmt: skip
+                        time_step=f(np.nan), manoeuvre=kind, period=SAMPLE_PERIOD)  # fmt: skip
     return system
 
 
-def _make_line(towline_elastic: Any, lc: dict[str, Any], rho: float, g: float, area: float) -> Any:
-    """The ``ElasticLine`` of the [towline] table: mass in air = weight in water / g + rho A."""
-    mass_per_length = lc["weight_kgf_per_m"] + rho * area
+def _make_line(towline_elastic: Any, lc: dict[str, Any], g: float) -> Any:
+    """The ``ElasticLine`` of the [towline] table: the seed's line (``towline_elastic.yoon_kim_2012_line``,
+    drag and added-mass coefficients from there) with the table's values."""
     f = np.asarray
-    return towline_elastic.ElasticLine(
-        unstretched_length=f(float(lc["length_m"])), axial_stiffness=f(float(lc["axial_stiffness_N"])),
-        diameter=f(float(lc["diameter_m"])), mass_per_length=f(mass_per_length),
+    line = towline_elastic.yoon_kim_2012_line(
+        int(lc["elements"]), unstretched_length=f(float(lc["length_m"])),
+        axial_stiffness=f(float(lc["axial_stiffness_N"])), diameter=f(float(lc["diameter_m"])),
+        volume_diameter=f(float(lc["volume_diameter_m"])), mass_per_length=f(float(lc["mass_per_length_kg_per_m"])),
         breaking_load=f(1e3 * g * float(lc["breaking_load_t"])), damping_ratio=f(float(lc["damping_ratio"])),
-        n_elements=int(lc["elements"]),
     )  # fmt: skip
+    import jax
+
+    return jax.tree.map(np.asarray, line)
 
 
 def time_step(system: Any, save_dt: float, fraction: float) -> float:
@@ -335,7 +360,7 @@ def time_step(system: Any, save_dt: float, fraction: float) -> float:
     stable step (``towline_elastic.stable_time_step``)."""
     from towjax.physics import towline_elastic
 
-    stable = float(towline_elastic.stable_time_step(system.line))
+    stable = float(towline_elastic.stable_time_step(system.line, relative_speed=RELATIVE_SPEED))
     n = max(1, math.ceil(SAMPLE_PERIOD / (fraction * stable) - 1e-12))
     return SAMPLE_PERIOD / n
 
@@ -346,9 +371,12 @@ def build_case(config: dict[str, Any], seed: int = 0) -> Case:
         raise ConfigError(errors)
     from towjax.systems.yoon_kim_2012.model import initial_state
 
+    import equinox as eqx
+
     system = build_system(config, seed)
     s = config["simulation"]
     dt = time_step(system, float(s["save_dt_s"]), float(s["step_fraction"]))
+    system = eqx.tree_at(lambda m: m.time_step, system, np.asarray(dt))
     y0 = initial_state(system, float(config["initial"]["tow_point_distance_m"]))
     y0 = type(y0)(**{k: np.asarray(getattr(y0, k)) for k in y0.__dataclass_fields__})
     sign = float(system.manoeuvre_params.sign)

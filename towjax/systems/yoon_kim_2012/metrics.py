@@ -3,12 +3,16 @@ and its explanatory notes MSC/Circ.1053; ITTC 7.5-04-02-01), on the saved sample
 SI units and radians. Every metric is computed for every run (NaN where its manoeuvre did not
 happen), with masks and fixed shapes (jit/vmap/grad).
 
-- ``tension_onset_time`` [s]: first saved time at which the barge-end line force exceeds 1 % of the
+- ``tension_onset_time`` [s]: first saved time at which the barge-end line force exceeds 5 % of the
   breaking load (the seed: "after about 40 seconds, the tension starts to act on the barge").
 - steady window: the 60 s before the manoeuvre's start (``start_time``; the run's end when the run
   ends earlier, as in straight running): ``distance_steady`` (tow-point distance), ``speed_steady``
   (tug surge), ``tension_*_steady`` (mean line forces); ``tension_*_peak`` over the whole run.
 - ``breaking_exceeded``, ``breaking_time``: the largest element tension reaches the breaking load.
+- ``roll_peak``: the largest |roll| of the tug after the start; ``roll_first_peak``: sign times the
+  roll when the rudder is furthest over in the 30 s after the start (> 0: heeled to the inside of
+  the turn; the seed: the roll "occurs largely inward when it starts to change its course and its
+  time series are very similar to the ones of rudder angle").
 - course change (IMO notes, "initial turning / course-changing"): ``overshoot1`` = max over
   t >= start of sign psi1 - change (first overshoot angle of the new course), ``barge_overshoot1``
   the same of psi2, ``settling_time`` from the start to the last time |psi1 - target| > 1 deg
@@ -81,7 +85,7 @@ def manoeuvre_metrics(system: Any, ts: Array, ch: dict[str, Array]) -> dict[str,
     steady = (ts >= end - 60.0) & (ts <= end)
     after = ts >= start
     out: dict[str, Array] = {
-        "tension_onset_time": _first_time(ts, ch["tension_barge"] > 0.01 * breaking),
+        "tension_onset_time": _first_time(ts, ch["tension_barge"] > 0.05 * breaking),
         "distance_steady": masked_mean(ch["tow_point_distance"], steady),
         "speed_steady": masked_mean(ch["u1"], steady),
         "tension_tug_peak": jnp.max(ch["tension_tug"]),
@@ -96,7 +100,7 @@ def manoeuvre_metrics(system: Any, ts: Array, ch: dict[str, Array]) -> dict[str,
     any_after = jnp.any(after)
     out["roll_peak"] = jnp.where(any_after, jnp.max(jnp.where(after, jnp.abs(roll), -jnp.inf)), _NAN)
     early = after & (ts <= start + 30.0)
-    j = jnp.argmax(jnp.where(early, jnp.abs(roll), -jnp.inf))
+    j = jnp.argmax(jnp.where(early, jnp.abs(ch["delta1"]), -jnp.inf))
     out["roll_first_peak"] = jnp.where(any_after, sign * roll[j], _NAN)
     nan = jnp.asarray(_NAN)
     out.update({k: nan for k in ("overshoot1", "overshoot2", "barge_overshoot1", "settling_time", "zigzag_period")})

@@ -110,6 +110,7 @@ class Tug(eqx.Module):
     added_inertia_yaw: Array
     vertical_mass: Array  # (3, 3) rigid-body mass of heave, roll, pitch about the origin
     roll_damping: Array  # [N m s / rad]
+    vertical_stiffness: Array  # (3, 3) hydrostatic stiffness of heave, roll, pitch [N/m, N m/rad]
     tow_point_x: Array
     tow_point_z: Array
     hull_force_depth: Array
@@ -143,6 +144,7 @@ class YoonKimTow(System):
     waves: WaveComponents
     tug_db: HydroDatabase
     radiation: RadiationStateSpace
+    time_step: Array  # the fixed RK4 step the case runs at [s] (recorded; the engine's step is the options')
     manoeuvre: str = eqx.field(static=True, default="straight")
     period: float = eqx.field(static=True, default=0.5)
 
@@ -200,6 +202,7 @@ class YoonKimTow(System):
             "line_length_m": np.asarray(self.line.unstretched_length, dtype=float),
             "pitch_factor_used": np.asarray(self.propeller.pitch_factor, dtype=float),
             "significant_wave_height_m": 4.0 * np.sqrt(0.5 * np.sum(np.asarray(self.waves.amplitude) ** 2, axis=-1)),
+            "time_step_s": np.asarray(self.time_step, dtype=float),
         }
 
 
@@ -284,7 +287,11 @@ def tug_forces(system: YoonKimTow, t: Array, y: YKState, f_line: Array) -> tuple
     r = v[5]
     XH, YH, NH = hull_forces(tug.hull, system.rho, u_r, v_r, r)
     XP = propeller_surge_force(system.propeller, system.rho, u_r)
-    XR, YR, NR = rudder_forces(system.rudder, system.propeller, system.rho, tug.hull.length, u_r, v_r, r,
+    # at rest (u_r = v_r = 0) the rudder's drift angle atan2(-v, u) has no derivative: the rudder sees
+    # u = 1e-6 m/s there instead (its force is nil either way), so gradients stay finite from rest
+    moving = u_r * u_r + v_r * v_r > 1e-12
+    u_rudder = jnp.where(moving, u_r, 1e-6)
+    XR, YR, NR = rudder_forces(system.rudder, system.propeller, system.rho, tug.hull.length, u_rudder, v_r, r,
                                y.rudder_angle)  # fmt: skip
     _, _, R = tug_tow_point(system, y)
     fb = R.T @ f_line
@@ -312,7 +319,7 @@ def vector_field(system: YoonKimTow, t: Array, y: YKState) -> YKState:
     # heave, roll, pitch: Cummins' equation with hydrostatics and the viscous roll damping
     eta = x[jnp.asarray(VERTICAL)]
     nu = v[jnp.asarray(VERTICAL)]
-    c = system.tug_db.hydrostatic_stiffness[jnp.asarray(VERTICAL)][:, jnp.asarray(VERTICAL)]
+    c = tug.vertical_stiffness
     f_v = (force[jnp.asarray(VERTICAL)] + restoring_force(c, eta) - memory_force(system.radiation, y.tug_memory)
            - jnp.stack([0.0, tug.roll_damping * nu[1], 0.0]))  # fmt: skip
     # the weight and buoyancy balance at rest: the line's static vertical pull is carried by the hydrostatics
@@ -358,16 +365,22 @@ def outputs(system: YoonKimTow, t: Array, y: YKState) -> dict[str, Array]:
         "X1": x[0], "Y1": x[1], "Z1": x[2], "phi1": x[3], "theta1": x[4], "psi1": x[5],
         "u1": v[0], "v1": v[1], "r1": v[5], "delta1": y.rudder_angle,
         "X2": b[0], "Y2": b[1], "psi2": b[2], "u2": b[3], "v2": b[4], "r2": b[5],
-        "tension_tug": jnp.linalg.norm(rates.force_on_end_a),
-        "tension_barge": jnp.linalg.norm(rates.force_on_end_b),
+        "tension_tug": _norm(rates.force_on_end_a),
+        "tension_barge": _norm(rates.force_on_end_b),
         "tension_max": jnp.max(rates.tension),
-        "tow_point_distance": jnp.linalg.norm(pa - pb),
+        "tow_point_distance": _norm(pa - pb),
         "line_max_depth": jnp.max(y.node_position[:, 2]),
         "line_mid_X": y.node_position[(system.line.n_elements - 1) // 2, 0],
         "line_mid_Y": y.node_position[(system.line.n_elements - 1) // 2, 1],
         "line_mid_Z": y.node_position[(system.line.n_elements - 1) // 2, 2],
         "zigzag_sign": y.zigzag_sign,
     }  # fmt: skip
+
+
+def _norm(x: Array) -> Array:
+    """|x| with a zero (not NaN) derivative at x = 0."""
+    s = jnp.sum(x * x)
+    return jnp.where(s > 0, jnp.sqrt(jnp.where(s > 0, s, 1.0)), 0.0)
 
 
 def initial_state(system: YoonKimTow, tow_point_distance: Array | float) -> YKState:

@@ -68,7 +68,7 @@ METRIC_CONVERSIONS: dict[str, tuple[str, str, float]] = {
 }
 
 _DESCRIPTIONS = {
-    "tension_onset_time": "first time the barge-end force exceeds 1 % of the breaking load",
+    "tension_onset_time": "first time the barge-end force exceeds 5 % of the breaking load (the line snaps taut)",
     "distance_steady": "mean tow-point distance over the 60 s before the manoeuvre (or the run's end)",
     "tension_tug_peak": "peak line force at the tug",
     "tension_barge_peak": "peak line force at the barge",
@@ -79,7 +79,7 @@ _DESCRIPTIONS = {
     "breaking_time": "first time an element tension reached the breaking load (NaN if never)",
     "speed_steady": "mean tug surge speed over the steady window",
     "roll_peak": "largest |roll| of the tug after the manoeuvre starts",
-    "roll_first_peak": "roll of the tug at its largest |roll| in the 30 s after the start, times the manoeuvre sign (> 0 inward)",
+    "roll_first_peak": "sign times the tug's roll when the rudder is furthest over in the 30 s after the start (> 0 inward)",
     "overshoot1": "first overshoot: course change, max sign*psi1 - change; zig-zag, beyond the first check heading",
     "overshoot2": "second zig-zag overshoot angle",
     "barge_overshoot1": "course change: max sign*psi2 - change",

@@ -1,0 +1,322 @@
+"""The seed 001 system (Yoon & Kim 2012): Kijima's derivatives, bad input, the seed's trends in
+straight running and the 45 deg course change, mirror symmetry, the step-size rule, a gradient
+against finite differences, and the CLI. Reference numbers are copied here with their source.
+
+Runs share compiled programs: one vmapped batch (straight running, port and starboard course
+changes: the same static structure, the manoeuvre's start and side are leaves) on a 4-element
+line; the seed's 11-element runs and the other manoeuvres are behind ``slow``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from towjax import scenario
+from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch
+from towjax.core import registry
+from towjax.core.registry import ConfigError
+from towjax.physics.hull_kijima import hull_forces, kijima_hull
+
+NAME = "yoon_kim_2012"
+RHO = 1025.0
+
+
+def entry():
+    return registry.get(NAME)
+
+
+def config(**sections):
+    cfg = scenario.merge(dict(entry().default_config), {})
+    for section, table in sections.items():
+        cfg[section] = {**cfg.get(section, {}), **table}
+    return cfg
+
+
+def stacked(cases):
+    systems = jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *[c.system for c in cases])
+    y0s = jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *[c.initial_state for c in cases])
+    return systems, y0s
+
+
+# ---- Kijima et al. (1990) -------------------------------------------------------------------------
+
+
+def _kijima_reference(L, B, d, volume, mx_prime):
+    """A second, independent transcription of Kijima et al. (1990) in the drift-angle form (the
+    MANSIM collection's listing, written out here again), returned as v-form derivatives: beta ~
+    -v', so Y'_v = -Y'_beta, N'_v = -N'_beta, Y'_vv|v| = -Y'_bb, Y'_vvr = Y'_bbr, Y'_vrr = -Y'_brr."""
+    cb = volume / (L * B * d)
+    k = 2 * d / L
+    m_prime = volume / (0.5 * L * L * d)
+    return {
+        "Yv": -(math.pi * d / L + 1.4 * cb * B / L), "Yr": m_prime + mx_prime - 1.5 * cb * B / L,
+        "Nv": -k, "Nr": -0.54 * k + k**2,
+        "Yvv": -(2.5 * d * (1 - cb) / B + 0.5), "Yrr": 0.343 * d * cb / B - 0.07,
+        "Yvvr": 1.5 * d * cb / B - 0.65, "Yvrr": -5.95 * d * (1 - cb) / B,
+        "Nvv": -(-0.96 * d * (1 - cb) / B + 0.066), "Nrr": 0.5 * cb * B / L - 0.09,
+        "Nvvr": -(57.5 * (cb * B / L) ** 2 - 18.4 * cb * B / L + 1.6), "Nvrr": (0.5 * d * cb / B - 0.05),
+    }  # fmt: skip
+
+
+def test_kijima_derivatives_match_an_independent_transcription_and_the_force_function():
+    """The tug and barge of Table 1 (L, B, d, displacement): every derivative equals the second
+    transcription to rounding, and the force function's Taylor coefficients at (U, 0, 0) are the
+    derivatives (finite-difference-free: by jax.jacfwd / jax.hessian)."""
+    for L, B, d, disp_t in ((20.0, 4.30, 1.02, 41.7), (48.0, 15.0, 1.0, 626.4)):
+        V = 1e3 * disp_t / RHO
+        hull = kijima_hull(L, B, d, V, -0.02, 0.01)
+        ref = _kijima_reference(L, B, d, V, 0.01)
+        assert float(hull.Yr) == pytest.approx(ref["Yr"], rel=1e-12)
+        assert float(-hull.Yb) == pytest.approx(ref["Yv"], rel=1e-12)
+        assert float(-hull.Nb) == pytest.approx(ref["Nv"], rel=1e-12)
+        assert float(hull.Nr) == pytest.approx(ref["Nr"], rel=1e-12)
+        assert float(-hull.Ybb) == pytest.approx(ref["Yvv"], rel=1e-12)
+        assert float(-hull.Nbb) == pytest.approx(ref["Nvv"], rel=1e-12)
+        assert float(-hull.Ybrr) == pytest.approx(ref["Yvrr"], rel=1e-12)
+        assert float(hull.Nbbr) == pytest.approx(ref["Nvvr"], rel=1e-12)
+        U = 2.0
+        q = 0.5 * RHO * L * d * U * U
+        jac = jax.jacfwd(lambda vr: jnp.stack(hull_forces(hull, RHO, U, vr[0], vr[1])))(jnp.zeros(2))
+        # Y = q (Y'v v' + Y'r r'), v' = v / U, r' = r L / U
+        assert float(jac[1, 0]) == pytest.approx(q * ref["Yv"] / U, rel=1e-6)
+        assert float(jac[1, 1]) == pytest.approx(q * ref["Yr"] * L / U, rel=1e-6)
+        assert float(jac[2, 0]) == pytest.approx(q * L * ref["Nv"] / U, rel=1e-6)
+        assert float(jac[2, 1]) == pytest.approx(q * L * ref["Nr"] * L / U, rel=1e-6)
+        # mirror: (u, -v, -r) gives (X, -Y, -N)
+        f = np.array(hull_forces(hull, RHO, U, 0.3, 0.02))
+        g = np.array(hull_forces(hull, RHO, U, -0.3, -0.02))
+        np.testing.assert_allclose(g, f * np.array([1, -1, -1]), rtol=1e-13)
+
+
+def test_kijima_against_published_captive_derivatives_of_kvlcc2():
+    """No published worked example of Kijima's formulae was found; the check is against captive
+    model tests of a conventional hull inside the formulae's range: KVLCC2 (L 320 m, B 58 m,
+    d 20.8 m, volume 312 600 m^3, m'_x 0.022), Yasukawa & Yoshimura (2015), J. Mar. Sci. Technol.
+    20, Table 3: Y'v = -0.315, Y'r = 0.083, N'v = -0.137, N'r = -0.049. Tolerances: an empirical
+    regression over a database of other ships, 35 % on the sway derivatives, 15 % on the yaw ones
+    (the yaw derivatives depend on k = 2d/L alone and are the formulae's best part)."""
+    hull = kijima_hull(320.0, 58.0, 20.8, 312_600.0, -0.022, 0.022)
+    assert float(-hull.Yb) == pytest.approx(-0.315, rel=0.35)
+    assert float(hull.Yr) == pytest.approx(0.083, rel=0.35)
+    assert float(-hull.Nb) == pytest.approx(-0.137, rel=0.15)
+    assert float(hull.Nr) == pytest.approx(-0.049, rel=0.15)
+
+
+# ---- bad input ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("sections", "path"),
+    [
+        ({"towline": {"axial_stiffness_N": 0.0}}, "towline.axial_stiffness_N"),
+        ({"towline": {"axial_stiffness_N": -5.0}}, "towline.axial_stiffness_N"),
+        ({"towline": {"diameter_m": 0.0}}, "towline.diameter_m"),
+        ({"towline": {"length_m": 20.0}}, "towline.length_m"),
+        ({"manoeuvre": {"type": "figure_eight"}}, "manoeuvre.type"),
+        ({"manoeuvre": {"direction": "up"}}, "manoeuvre.direction"),
+        ({"simulation": {"save_dt_s": 0.3}}, "simulation.save_dt_s"),
+        ({"waves": {"sea_state": 2, "Hs_m": -1.0}}, "waves.Hs_m"),
+    ],
+)
+def test_bad_input_is_an_error_naming_the_field(sections, path):
+    cfg = config(**sections)
+    errors = entry().check(cfg)
+    assert any(p == path for p, _ in errors), errors
+    with pytest.raises(ConfigError) as info:
+        entry().build_case(cfg, 0)
+    assert any(p == path for p, _ in info.value.errors)
+
+
+def test_a_line_shorter_than_the_start_distance_names_the_distance():
+    errors = entry().check(config(initial={"tow_point_distance_m": 130.0}))
+    [(path, message)] = errors
+    assert path == "towline.length_m" and "130" in message
+
+
+# ---- step size ---------------------------------------------------------------------------------------
+
+
+def test_the_step_follows_the_lines_fastest_mode():
+    """The fixed step is at most the line's stable RK4 step (towline_elastic.stable_time_step),
+    divides the sample period, and falls as the line gets stiffer or finer."""
+    from types import SimpleNamespace
+
+    from towjax.physics import towline_elastic
+    from towjax.systems.yoon_kim_2012.entry import time_step
+
+    c = entry().build_case(config(simulation={"t_end_s": 10.0}, towline={"elements": 4}), 0)
+    steps = []
+    for changes in ({}, {"axial_stiffness": 4 * float(c.system.line.axial_stiffness)}):
+        for n in (4, 8):
+            line = towline_elastic.yoon_kim_2012_line(n, **changes)
+            dt = time_step(SimpleNamespace(line=line), 1.0, 1.0)
+            assert dt <= float(towline_elastic.stable_time_step(line, relative_speed=5.0)) * (1 + 1e-12)
+            assert abs(0.5 / dt - round(0.5 / dt)) < 1e-9
+            steps.append(dt)
+    assert c.options.dt0 == pytest.approx(steps[0])
+    assert steps[1] < 0.7 * steps[0] and steps[2] < 0.7 * steps[0]
+
+
+def test_diverged_flags_a_runaway_case_in_its_own_row():
+    c = entry().build_case(config(simulation={"t_end_s": 10.0}), 0)
+    n = 5
+    ch = {k: np.zeros((n, 2)) for k in c.system.channels}
+    ch["tow_point_distance"][:] = 100.0
+    ch["u1"][3, 1] = 80.0  # case 1 runs away
+    flags = np.asarray(c.system.diverged({k: jnp.asarray(v) for k, v in ch.items()}))
+    assert flags.tolist() == [False, True]
+
+
+# ---- the seed's trends: straight running and the 45 deg course change (one compiled batch) -------------
+
+T_END = 130.0
+START = 70.0
+ELEMENTS = 4
+
+
+@pytest.fixture(scope="module")
+def course_batch():
+    """Three cases of one static structure (course_change, 4 elements): straight running (the
+    course change never starts), the 45 deg course change to port and to starboard at 100 s."""
+    base = {"towline": {"elements": ELEMENTS}, "simulation": {"t_end_s": T_END}}
+    cases = [
+        entry().build_case(config(manoeuvre={"type": "course_change", "start_s": 1e6}, **base), 0),
+        entry().build_case(config(manoeuvre={"type": "course_change", "start_s": START, "direction": "port"}, **base), 0),
+        entry().build_case(config(manoeuvre={"type": "course_change", "start_s": START, "direction": "starboard"},
+                                  **base), 0),
+    ]  # fmt: skip
+    systems, y0s = stacked(cases)
+    traj, metrics = simulate_and_measure_batch(systems, y0s, 0.0, cases[0].options)
+    traj = jax.tree.map(np.asarray, traj)
+    flags = np.asarray(jax.vmap(lambda s, ch: s.diverged({k: v[:, None] for k, v in ch.items()})[0])(
+        systems, traj.channels))  # fmt: skip
+    return cases, traj, {k: np.asarray(v) for k, v in metrics.items()}, flags
+
+
+def test_straight_running_reaches_the_barge_after_about_40_s_and_settles_near_the_line_length(course_batch):
+    """Seed section 3.2: "after about 40 seconds, the tension starts to act on the barge" and "the
+    distance between the tugboat and the towed barge keeps well about 115 m". Tolerances: the onset
+    within 30-55 s (the start distance of the tow points is not in the paper: towjax starts them
+    30 m apart, docs/yoon_kim_2012.md, so the onset time checks the tug's acceleration over the
+    85 m of slack, not an independent prediction); the tow-point distance over the last 60 s within
+    3 % of 115 m (the line's stretch at the steady tension is below 1 %, its sag the rest)."""
+    _, traj, m, flags = course_batch
+    assert not flags.any()
+    assert (np.asarray(traj.status) == 0).all()
+    assert 30.0 <= m["tension_onset_time"][0] <= 55.0
+    assert m["distance_steady"][0] == pytest.approx(115.0, rel=0.03)
+    # the line is taut and carries the barge's resistance; it never reaches the breaking load
+    assert m["tension_barge_steady"][0] > 1e3
+    assert m["breaking_exceeded"][0] == 0.0
+    # the tug runs free first (faster than the tow), then the line decelerates it (Fig. 4(b))
+    u1 = traj.channels["u1"][0]
+    assert u1[:35].max() > 1.05 * u1[-20:].mean()
+
+
+def test_the_tow_changes_course_as_commanded_and_the_tug_rolls_inward(course_batch):
+    """Seed section 3.3: "the towing system changes the preselected course well" and "roll of the
+    tugboat occurs largely inward when it starts to change its course". The tug's heading within
+    2 deg of 45 deg at the end (an autopilot with no integral action, a steady line pull);
+    the barge follows to the same side (more than 20 deg by the end: it is still slewing there);
+    the tug is heeled to the inside of the turn when its rudder is furthest over after the start."""
+    _, traj, m, _ = course_batch
+    for i, sign in ((1, -1.0), (2, 1.0)):
+        psi1 = traj.channels["psi1"][i]
+        assert sign * psi1[-1] == pytest.approx(math.radians(45.0), abs=math.radians(2.0))
+        assert sign * traj.channels["psi2"][i][-1] > math.radians(20.0)
+        assert m["roll_first_peak"][i] > math.radians(0.05)
+        assert m["overshoot1"][i] < math.radians(10.0)
+        assert np.isfinite(m["settling_time"][i])
+
+
+def test_a_starboard_course_change_mirrors_the_port_one(course_batch):
+    """Mirror symmetry (calm water, no current): Y, headings, rates, roll and rudder change sign,
+    X, speeds and tensions stay; to 1e-6 of each signal's range (float64 round-off in 30 000 RK4 steps)."""
+    _, traj, _, _ = course_batch
+    odd = ("Y1", "psi1", "phi1", "r1", "v1", "delta1", "Y2", "psi2", "r2", "v2", "line_mid_Y")
+    even = ("X1", "u1", "X2", "u2", "tension_tug", "tension_barge", "tow_point_distance", "line_mid_Z", "Z1", "theta1")
+    for k in odd + even:
+        a, b = traj.channels[k][1], traj.channels[k][2]
+        scale = max(np.ptp(a), 1e-9)
+        np.testing.assert_allclose(b, -a if k in odd else a, atol=1e-6 * scale, err_msg=k)
+
+
+# ---- gradient -------------------------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_gradient_of_the_steady_distance_wrt_line_length_matches_finite_differences():
+    """d(distance_steady)/d(towline length) by forward-mode autodiff through the fixed-step run
+    against a central difference (h = 1e-3 m); 3 elements, 40 s, the tow points 115 m apart at the
+    start so that the line is taut throughout (a segment going slack switches its damping force
+    on and off, a jump whose timing autodiff does not see: from a slack start the two differ by
+    0.3 %). Agreement to 1e-4 relative (float64; the
+    difference's truncation error is O(h^2))."""
+    import equinox as eqx
+
+    c = entry().build_case(config(towline={"elements": 3}, simulation={"t_end_s": 40.0},
+                                  initial={"tow_point_distance_m": 115.0},
+                                  manoeuvre={"type": "course_change", "start_s": 1e6}), 0)  # fmt: skip
+
+    def metric(length):
+        s = eqx.tree_at(lambda s: s.line.unstretched_length, c.system, length)
+        _, m = simulate_and_measure(s, c.initial_state, 0.0, c.options)
+        return m["distance_steady"]
+
+    L0 = jnp.asarray(115.0)
+    _, slope = jax.jit(lambda L: jax.jvp(metric, (L,), (jnp.ones(()),)))(L0)
+    h = 1e-3
+    values = jax.jit(jax.vmap(metric))(jnp.stack([L0 + h, L0 - h]))
+    fd = (values[0] - values[1]) / (2 * h)
+    assert float(slope) == pytest.approx(float(fd), rel=1e-4)
+    assert 0.2 < float(slope) < 1.5  # a longer line holds the barge further back
+
+
+# ---- CLI ---------------------------------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_simulate_cli_runs_the_system(tmp_path, capsys):
+    from towjax.cli import main
+
+    path = tmp_path / "s.toml"
+    path.write_text('system = "yoon_kim_2012"\n[towline]\nelements = 3\n[simulation]\nt_end_s = 20.0\n')
+    out = tmp_path / "run.parquet"
+    code = main(["simulate", str(path), "-o", str(out), "--json"])
+    assert code == 0
+    shown = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert shown["status"] == "ok"
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(out)
+    assert "tension_tug_kN" in table.column_names and table.num_rows == 21
+
+
+# ---- the seed's 11-element line and the other manoeuvres (slow) ------------------------------------------------
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["zigzag", "turning"])
+def test_zigzag_and_turning_give_their_metrics(kind):
+    """10/10 zig-zag and 35 deg turning circle after straight running, 11 elements: the metrics are
+    finite and physical (the seed shows a small zig-zag overshoot, "the tension due to barge
+    prevents changing course", and a turning tow at 1.85-2.0 m/s)."""
+    man = {"type": kind, "start_s": 100.0, "direction": "starboard"}
+    if kind == "zigzag":
+        man |= {"heading_change_deg": 10.0, "rudder_deg": 10.0}
+    c = entry().build_case(config(manoeuvre=man, simulation={"t_end_s": 700.0 if kind == "turning" else 600.0}), 0)
+    traj, m = simulate_and_measure(c.system, c.initial_state, 0.0, c.options)
+    m = {k: float(v) for k, v in m.items()}
+    assert int(traj.status) == 0
+    if kind == "zigzag":
+        assert 0.0 < m["overshoot1"] < math.radians(15.0)
+        assert 50.0 < m["zigzag_period"] < 600.0
+    else:
+        assert m["tactical_diameter1"] > 0 and m["advance1"] > 0 and m["transfer1"] > 0
+        assert m["turning_radius1"] > 20.0
