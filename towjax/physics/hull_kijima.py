@@ -107,7 +107,9 @@ def kijima_hull(length: ArrayLike, breadth: ArrayLike, draft: ArrayLike, volume:
     )  # fmt: skip
 
 
-def hull_forces(hull: KijimaHull, rho: ArrayLike, u: ArrayLike, v: ArrayLike, r: ArrayLike) -> tuple[Array, Array, Array]:
+def hull_forces(
+    hull: KijimaHull, rho: ArrayLike, u: ArrayLike, v: ArrayLike, r: ArrayLike
+) -> tuple[Array, Array, Array]:
     """(X_H, Y_H, N_H) [N, N, N m] in the ship frame for the velocity (``u``, ``v``) [m/s] through
     the water and yaw rate ``r`` [rad/s] (module docstring; beta ~ -v / U). Multiplied out so
     that U = |(u, v)| appears only in the nonlinear terms: with b = -v (= U beta), s = r L (= U r'),

@@ -140,7 +140,8 @@ class SimulationSection(ConfigModel):
     def _rules(self) -> SimulationSection:
         errors = []
         if self.step_fraction is not None and self.step_fraction > 1.0:
-            errors.append(("step_fraction", f"must be in (0, 1] (a fraction of the stable step), got {self.step_fraction!r}"))
+            errors.append(("step_fraction",
+                           f"must be in (0, 1] (a fraction of the stable step), got {self.step_fraction!r}"))
         if self.save_dt_s is not None:
             k = self.save_dt_s / SAMPLE_PERIOD
             if abs(k - round(k)) > 1e-9 or round(k) < 1:
@@ -239,8 +240,9 @@ def _calm_waves(n: int = 10) -> Any:
     from towjax.physics.wave_kinematics import GRAVITY, WaveComponents
 
     z = np.zeros(n)
-    return WaveComponents(amplitude=z, frequency=np.linspace(0.5, 1.5, n), wavenumber=np.linspace(0.5, 1.5, n) ** 2
-                          / GRAVITY, phase=z, direction=z, depth=np.asarray(np.inf), gravity=np.asarray(GRAVITY))  # fmt: skip
+    w = np.linspace(0.5, 1.5, n)
+    return WaveComponents(amplitude=z, frequency=w, wavenumber=w**2 / GRAVITY, phase=z, direction=z,
+                          depth=np.asarray(np.inf), gravity=np.asarray(GRAVITY))  # fmt: skip
 
 
 def build_system(config: dict[str, Any], seed: int = 0) -> Any:
@@ -316,7 +318,7 @@ def build_system(config: dict[str, Any], seed: int = 0) -> Any:
     from towjax.physics.hull_kijima import hull_forces
 
     V = float(config["propeller"]["design_speed_mps"])
-    resistance = -(float(hull_forces(tug_hull, rho, V, 0.0, 0.0)[0]) + float(hull_forces(barge_hull, rho, V, 0.0, 0.0)[0]))
+    resistance = -sum(float(hull_forces(h, rho, V, 0.0, 0.0)[0]) for h in (tug_hull, barge_hull))
     # X_P + rudder drag at zero rudder (X_R = 0 at delta = 0) balances both hulls' resistance
     pitch = float(pitch_for_thrust(propeller(1.0), jnp.asarray(rho), jnp.asarray(V), jnp.asarray(resistance)))
     prop = propeller(pitch)
@@ -369,9 +371,9 @@ def build_case(config: dict[str, Any], seed: int = 0) -> Case:
     errors = check(config)
     if errors:
         raise ConfigError(errors)
-    from towjax.systems.yoon_kim_2012.model import initial_state
-
     import equinox as eqx
+
+    from towjax.systems.yoon_kim_2012.model import initial_state
 
     system = build_system(config, seed)
     s = config["simulation"]

@@ -79,7 +79,9 @@ _DESCRIPTIONS = {
     "breaking_time": "first time an element tension reached the breaking load (NaN if never)",
     "speed_steady": "mean tug surge speed over the steady window",
     "roll_peak": "largest |roll| of the tug after the manoeuvre starts",
-    "roll_first_peak": "sign times the tug's roll when the rudder is furthest over in the 30 s after the start (> 0 inward)",
+    "roll_first_peak": (
+        "sign times the tug's roll when the rudder is furthest over in the 30 s after the start (> 0 inward)"
+    ),
     "overshoot1": "first overshoot: course change, max sign*psi1 - change; zig-zag, beyond the first check heading",
     "overshoot2": "second zig-zag overshoot angle",
     "barge_overshoot1": "course change: max sign*psi2 - change",
