@@ -84,7 +84,7 @@ def main() -> None:
     jax.block_until_ready(simulate_and_measure_batch(first[0], first[1], 0.0, options))
     compile_and_first_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    statuses, diverged = [], 0
+    statuses = []
     for i in range(0, len(cases), chunk):
         part = cases[i : i + chunk]
         s, y = stack(part)
@@ -101,7 +101,7 @@ def main() -> None:
         "time_step_s": dt, "steps_per_case": steps, "chunk": chunk,
         "build_s": build_s, "compile_and_first_chunk_s": compile_and_first_s, "run_s": run_s,
         "simulated_case_seconds_per_wall_second": len(cases) * args.t_end / run_s,
-        "not_ok": int(sum(1 for s in statuses if s != 0)), "diverged_status": diverged,
+        "not_ok_nan_or_diverged": int(sum(1 for s in statuses if s != 0)),
         "machine": platform.processor() or platform.machine(), "devices": [str(d) for d in jax.devices()],
         "command": "python benchmarks/seed001.py " + " ".join(
             f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items() if k != "out"),

@@ -182,15 +182,26 @@ ELEMENTS = 4
 
 @pytest.fixture(scope="module")
 def course_batch():
-    """Three cases of one static structure (course_change, 4 elements): straight running (the
-    course change never starts), the 45 deg course change to port and to starboard at 100 s."""
+    """Five cases of one static structure (course_change, 4 elements, 10 wave components): straight
+    running (the course change never starts), the 45 deg course change to port and to starboard,
+    and the same two in a sea state 2 and a 0.5 kn current, mirrored (port: waves travelling to and
+    current flowing to 90 deg, i.e. from port; starboard: 270 deg, from starboard)."""
     base = {"towline": {"elements": ELEMENTS}, "simulation": {"t_end_s": T_END}}
+
+    def disturbed(direction, to_deg):
+        return entry().build_case(config(
+            manoeuvre={"type": "course_change", "start_s": START, "direction": direction},
+            waves={"spectrum": "ittc", "sea_state": 2, "components": 10, "heading_deg": to_deg},
+            current={"speed_kn": 0.5, "direction_deg": to_deg}, **base), 3)  # fmt: skip
+
     cases = [
         entry().build_case(config(manoeuvre={"type": "course_change", "start_s": 1e6}, **base), 0),
         entry().build_case(config(manoeuvre={"type": "course_change", "start_s": START, "direction": "port"},
                                   **base), 0),
         entry().build_case(config(manoeuvre={"type": "course_change", "start_s": START, "direction": "starboard"},
                                   **base), 0),
+        disturbed("port", 90.0),
+        disturbed("starboard", 270.0),
     ]  # fmt: skip
     systems, y0s = stacked(cases)
     traj, metrics = simulate_and_measure_batch(systems, y0s, 0.0, cases[0].options)
@@ -237,16 +248,21 @@ def test_the_tow_changes_course_as_commanded_and_the_tug_rolls_inward(course_bat
         assert np.isfinite(m["settling_time"][i])
 
 
-def test_a_starboard_course_change_mirrors_the_port_one(course_batch):
-    """Mirror symmetry (calm water, no current): Y, headings, rates, roll and rudder change sign,
-    X, speeds and tensions stay; to 1e-6 of each signal's range (float64 round-off in 30 000 RK4 steps)."""
-    _, traj, _, _ = course_batch
+@pytest.mark.parametrize(("port", "starboard"), [(1, 2), (3, 4)], ids=["calm", "waves_and_current"])
+def test_a_starboard_course_change_mirrors_the_port_one(course_batch, port, starboard):
+    """Mirror symmetry, in calm water and with mirrored waves and current (the same sea, travelling
+    to 90 deg and to 270 deg): Y, headings, rates, roll and rudder change sign, X, speeds, heave,
+    pitch and tensions stay; to 1e-6 of each signal's range (float64 round-off in 8000 RK4 steps)."""
+    _, traj, _, flags = course_batch
+    assert not flags[[port, starboard]].any()
     odd = ("Y1", "psi1", "phi1", "r1", "v1", "delta1", "Y2", "psi2", "r2", "v2", "line_mid_Y")
     even = ("X1", "u1", "X2", "u2", "tension_tug", "tension_barge", "tow_point_distance", "line_mid_Z", "Z1", "theta1")
     for k in odd + even:
-        a, b = traj.channels[k][1], traj.channels[k][2]
+        a, b = traj.channels[k][port], traj.channels[k][starboard]
         scale = max(np.ptp(a), 1e-9)
         np.testing.assert_allclose(b, -a if k in odd else a, atol=1e-6 * scale, err_msg=k)
+    if port == 3:  # the disturbances do act: the disturbed run differs from the calm one
+        assert np.ptp(traj.channels["phi1"][3]) > 2 * np.ptp(traj.channels["phi1"][1])
 
 
 # ---- gradient -------------------------------------------------------------------------------------------
@@ -298,6 +314,22 @@ def test_simulate_cli_runs_the_system(tmp_path, capsys):
 
     table = pq.read_table(out)
     assert "tension_tug_kN" in table.column_names and table.num_rows == 21
+
+
+@pytest.mark.slow
+def test_sweep_cli_runs_the_quick_sweep(tmp_path):
+    """``towjax sweep sweeps/yoon_kim_quick.toml``: 4 cases, every one ok and not diverged."""
+    from pathlib import Path
+
+    import pandas as pd
+
+    from towjax.cli import main
+
+    sweep = Path(__file__).resolve().parent.parent / "sweeps" / "yoon_kim_quick.toml"
+    assert main(["sweep", str(sweep), "-o", str(tmp_path / "out")]) == 0
+    cases = pd.read_parquet(tmp_path / "out" / "cases")
+    assert len(cases) == 4 and (cases["status"] == "ok").all()
+    assert np.isfinite(cases["overshoot1_deg"]).all()
 
 
 # ---- the seed's 11-element line and the other manoeuvres (slow) ------------------------------------------------
