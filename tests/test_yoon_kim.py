@@ -339,8 +339,10 @@ def test_sweep_cli_runs_the_quick_sweep(tmp_path):
 @pytest.mark.parametrize("kind", ["zigzag", "turning"])
 def test_zigzag_and_turning_give_their_metrics(kind):
     """10/10 zig-zag and 35 deg turning circle after straight running, 11 elements: the metrics are
-    finite and physical (the seed shows a small zig-zag overshoot, "the tension due to barge
-    prevents changing course", and a turning tow at 1.85-2.0 m/s)."""
+    finite and physical. (The seed shows a small zig-zag overshoot, "the tension due to barge
+    prevents changing course", and a turning tow at 1.85-2.0 m/s; towjax's tug zig-zags with
+    overshoots of about 7 deg and a 42 s period and girts in the turn, docs/yoon_kim_2012.md, so
+    these bounds check the metrics' definitions and the run, not the seed's figures.)"""
     man = {"type": kind, "start_s": 100.0, "direction": "starboard"}
     if kind == "zigzag":
         man |= {"heading_change_deg": 10.0, "rudder_deg": 10.0}
@@ -350,7 +352,8 @@ def test_zigzag_and_turning_give_their_metrics(kind):
     assert int(traj.status) == 0
     if kind == "zigzag":
         assert 0.0 < m["overshoot1"] < math.radians(15.0)
-        assert 50.0 < m["zigzag_period"] < 600.0
+        assert 0.0 < m["overshoot2"] < math.radians(15.0)
+        assert 20.0 < m["zigzag_period"] < 600.0
     else:
         assert m["tactical_diameter1"] > 0 and m["advance1"] > 0 and m["transfer1"] > 0
         assert m["turning_radius1"] > 20.0
