@@ -271,15 +271,15 @@ def test_a_starboard_course_change_mirrors_the_port_one(course_batch, port, star
 @pytest.mark.slow
 def test_gradient_of_the_steady_distance_wrt_line_length_matches_finite_differences():
     """d(distance_steady)/d(towline length) by forward-mode autodiff through the fixed-step run
-    against a central difference (h = 1e-3 m); 3 elements, 40 s, the tow points 115 m apart at the
-    start so that the line is taut throughout (a segment going slack switches its damping force
-    on and off, a jump whose timing autodiff does not see: from a slack start the two differ by
-    0.3 %). Agreement to 1e-4 relative (float64; the
+    against a central difference (h = 1e-3 m); 3 elements, 40 s, the tow points 114.9 m apart at
+    the start so that the line is taut from its first sag on (a segment going slack switches its
+    damping force on and off, a jump whose timing autodiff does not see: from the default slack
+    start, 30 m apart, the two differ by 0.3 %). Agreement to 1e-4 relative (float64; the
     difference's truncation error is O(h^2))."""
     import equinox as eqx
 
     c = entry().build_case(config(towline={"elements": 3}, simulation={"t_end_s": 40.0},
-                                  initial={"tow_point_distance_m": 115.0},
+                                  initial={"tow_point_distance_m": 114.9},
                                   manoeuvre={"type": "course_change", "start_s": 1e6}), 0)  # fmt: skip
 
     def metric(length):
@@ -294,6 +294,33 @@ def test_gradient_of_the_steady_distance_wrt_line_length_matches_finite_differen
     fd = (values[0] - values[1]) / (2 * h)
     assert float(slope) == pytest.approx(float(fd), rel=1e-4)
     assert 0.2 < float(slope) < 1.5  # a longer line holds the barge further back
+
+
+@pytest.mark.slow
+def test_gradient_of_the_course_change_overshoot_wrt_the_autopilot_gain_matches_finite_differences():
+    """d(overshoot1)/d(G2) of a 45 deg port course change (3 elements, near-taut start, the change at
+    20 s, 100 s) by forward-mode autodiff against a central difference (h = 1e-4 s). The overshoot
+    is a maximum over the saved samples: its derivative is that of the sample where it is reached,
+    and h is small enough that this sample does not change. Agreement to 1e-3 relative; a stiffer
+    derivative action (larger G2) reduces the overshoot."""
+    import equinox as eqx
+
+    c = entry().build_case(config(towline={"elements": 3}, simulation={"t_end_s": 100.0},
+                                  initial={"tow_point_distance_m": 114.9},
+                                  manoeuvre={"type": "course_change", "start_s": 20.0}), 0)  # fmt: skip
+
+    def metric(g2):
+        s = eqx.tree_at(lambda s: s.manoeuvre_params.G2, c.system, g2)
+        _, m = simulate_and_measure(s, c.initial_state, 0.0, c.options)
+        return m["overshoot1"]
+
+    g0 = jnp.asarray(10.0)
+    _, slope = jax.jit(lambda g: jax.jvp(metric, (g,), (jnp.ones(()),)))(g0)
+    h = 1e-4
+    values = jax.jit(jax.vmap(metric))(jnp.stack([g0 + h, g0 - h]))
+    fd = (values[0] - values[1]) / (2 * h)
+    assert float(slope) == pytest.approx(float(fd), rel=1e-3)
+    assert float(slope) < 0.0
 
 
 # ---- CLI ---------------------------------------------------------------------------------------------------

@@ -186,14 +186,20 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
         errors += check_current(current)
     if errors:
         return errors
-    # cross-section rule: the line must reach between the tow points at the start
-    line, ini = config["towline"], config["initial"]
-    distance = ini["tow_point_distance_m"]
-    dz = config["barge"]["tow_point_z_m"] - config["tug"]["tow_point_z_m"]
-    chord = math.hypot(distance, dz)
-    if line["length_m"] < chord:
+    # cross-section rule: the line must reach between the tow points at the start (values left out
+    # of a partial configuration, as the sweep engine's probes are, take the defaults)
+    defaults = default_config()
+
+    def value(section: str, key: str) -> float:
+        table = config.get(section)
+        v = table.get(key) if isinstance(table, dict) else None
+        return float(defaults[section][key] if v is None else v)
+
+    length, distance = value("towline", "length_m"), value("initial", "tow_point_distance_m")
+    chord = math.hypot(distance, value("barge", "tow_point_z_m") - value("tug", "tow_point_z_m"))
+    if length < chord:
         errors.append(("towline.length_m", f"must be >= the {chord:g} m between the tow points at the start "
-                                           f"(initial.tow_point_distance_m = {distance:g}), got {line['length_m']!r}"))
+                                           f"(initial.tow_point_distance_m = {distance:g}), got {length!r}"))
     return errors
 
 
