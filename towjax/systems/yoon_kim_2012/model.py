@@ -41,9 +41,11 @@ instants), ``turning`` (rudder sign * ``rudder_order`` from ``start_time``). Bef
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jax import Array
 
 from towjax.core.system import System
@@ -189,15 +191,13 @@ class YoonKimTow(System):
 
         return manoeuvre_metrics(self, ts, dict(channels))
 
-    def metric_table(self, raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:  # noqa: F821
-        import numpy as np
-
+    def metric_table(self, raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Display columns of ``tables.METRIC_CONVERSIONS`` (degrees, kN)."""
         return {col: np.asarray(raw[key], dtype=float) * factor for col, (_, key, factor) in
                 tables.METRIC_CONVERSIONS.items()}  # fmt: skip
 
-    def derived_inputs(self, y0: YKState | None) -> dict[str, Any]:  # noqa: F821
-        import numpy as np
-
+    def derived_inputs(self, y0: YKState | None) -> dict[str, Any]:
+        """``tables.DERIVED_COLUMNS`` of a batch (numpy leaves with a leading case axis)."""
         return {
             "line_length_m": np.asarray(self.line.unstretched_length, dtype=float),
             "pitch_factor_used": np.asarray(self.propeller.pitch_factor, dtype=float),
@@ -322,14 +322,14 @@ def vector_field(system: YoonKimTow, t: Array, y: YKState) -> YKState:
     c = tug.vertical_stiffness
     f_v = (force[jnp.asarray(VERTICAL)] + restoring_force(c, eta) - memory_force(system.radiation, y.tug_memory)
            - jnp.stack([0.0, tug.roll_damping * nu[1], 0.0]))  # fmt: skip
-    # the weight and buoyancy balance at rest: the line's static vertical pull is carried by the hydrostatics
+    # weight and buoyancy balance at rest (the database's reference state); the line's vertical pull is in f_v
     acc_v = jnp.linalg.solve(tug.vertical_mass + system.radiation.added_mass_inf, f_v)
-    psi, phi, theta = x[5], x[3], x[4]
+    psi = x[5]
+    # small heave, roll and pitch: their rates are w, p, q (module docstring)
     pos_dot = jnp.stack([
         u * jnp.cos(psi) - vv * jnp.sin(psi), u * jnp.sin(psi) + vv * jnp.cos(psi), v[2],
         v[3], v[4], r,
     ])  # fmt: skip
-    del phi, theta
     vel_dot = jnp.stack([u_dot, v_dot, acc_v[0], acc_v[1], acc_v[2], r_dot])
     mem_dot = memory_derivative(system.radiation, y.tug_memory, nu)
     # barge, 3 DOF
