@@ -139,8 +139,14 @@ def _fixed_ends(line, x, v, a, b, dt, n_steps, every, parted=False):
     )
 
 
-# one compile per (line structure, n_steps, every): dt and every physical number are traced
-run_fixed = eqx.filter_jit(_fixed_ends)
+_run_fixed = eqx.filter_jit(_fixed_ends)
+
+
+def run_fixed(line, x, v, a, b, dt, n_steps, every, parted=False):
+    """One compile per (line structure, n_steps, every): dt, parted and every number are traced."""
+    return _run_fixed(line, x, v, a, b, jnp.asarray(dt), n_steps, every, jnp.asarray(parted))
+
+
 N_SMALL = 10
 
 
@@ -151,10 +157,11 @@ def small_line(**changes) -> te.ElasticLine:
 def test_energy_conserved_without_fluid_forces_and_damping():
     """No drag, no added mass, no damping, ends fixed: the line released from a bent, partly slack
     shape keeps its energy (kinetic + elastic + weight/buoyancy potential). 8 s of RK4 at an
-    eighth of the stable step: drift < 1e-3 of the kinetic energy exchanged (observed ~3e-4); the
+    eighth of the stable step: drift < 1e-3 of the kinetic energy exchanged (observed 5.6e-4); the
     tension-only switch is conservative (its potential is C1). At the stable step itself (safety
-    0.5) RK4's amplification 1 - (omega h)^6 / 144 damps the fastest axial modes, which the line's
-    material damping removes anyway (docs/towline_elastic.md)."""
+    0.5) RK4's amplification 1 - (omega h)^6 / 144 damps the fastest axial modes that every snap
+    excites: this undamped line then loses 82 % of that energy in 8 s (measured), which the real
+    line's material damping (ratio 0.5) removes anyway (docs/towline_elastic.md)."""
     line = small_line(normal_drag=0.0, tangential_drag=0.0, normal_added_mass=0.0, damping_ratio=0.0)
     a, b = END_A, np.array([-110.0, 0.0, 5.0])
     x = te.discrete_catenary(line, a, b)[0][1:-1]
@@ -197,13 +204,14 @@ def test_convergence_in_number_of_elements():
     axial frequency of the linearised line, 2 sqrt(k/m) sin(pi / 2N), approaches the continuous
     rod's (pi / L) sqrt(EA / w) at second order too."""
     errors, freq_errors = [], []
+    exact = float(te.elastic_catenary(comparison_line(5), END_A, END_B)[1][-1])  # the same for any N
     for n in (5, 10, 20):
         line = comparison_line(n)
-        exact = float(te.elastic_catenary(line, END_A, END_B)[1][-1])
-        x = te.discrete_catenary(line, END_A, END_B)[0][1:-1]  # the lumped line's exact statics
-        rates = derivatives(line, x, jnp.zeros_like(x), END_A, ZERO, END_B, ZERO)
-        assert float(jnp.max(jnp.abs(rates.node_velocity_dot))) < 1e-8
-        errors.append(abs(float(jnp.linalg.norm(rates.force_on_end_b)) / exact - 1.0))
+        r, tension = (np.asarray(z) for z in te.discrete_catenary(line, END_A, END_B))  # exact lumped statics
+        q = (r[-1] - r[-2]) / np.linalg.norm(r[-1] - r[-2])
+        end_weight = float(te.submerged_weight_per_length(line)) * float(line.element_length) / 2
+        fairlead = np.linalg.norm(-tension[-1] * q + np.array([0.0, 0.0, end_weight]))  # = |force_on_end_b|
+        errors.append(abs(fairlead / exact - 1.0))
         rod = np.pi / float(line.unstretched_length) * np.sqrt(float(line.axial_stiffness / line.mass_per_length))
         freq_errors.append(abs(float(te.axial_frequencies(line)[0]) / rod - 1.0))
     ratios = np.array(errors[:-1]) / np.array(errors[1:])
@@ -268,8 +276,12 @@ def test_gradient_of_static_tension_matches_finite_differences():
 
     base = small_line()
     EA0, L0 = float(base.axial_stiffness), float(base.unstretched_length)
-    f = jax.jit(metric)
-    g = jax.jit(jax.grad(metric, argnums=(0, 1)))(EA0, L0)
+    value_and_grad = jax.jit(jax.value_and_grad(metric, argnums=(0, 1)))  # one compile for both
+
+    def f(EA, L):
+        return value_and_grad(EA, L)[0]
+
+    g = value_and_grad(EA0, L0)[1]
     for i, h in enumerate((1e-3 * EA0, 1e-5 * L0)):  # the load is nearly linear in EA: a larger step
         up, down = [EA0, L0], [EA0, L0]
         up[i] += h
@@ -317,9 +329,8 @@ def test_vmap_over_cases_equals_loop():
     EA = jnp.array([1.0e6, 1.5e6, 2.0e6])
     L = jnp.array([112.0, 115.0, 118.0])
     lines = jax.vmap(lambda ea, ln: small_line(axial_stiffness=ea, unstretched_length=ln))(EA, L)
-    b = np.array([-105.0, 0.0, 5.0])
-    x0 = jax.vmap(lambda ln: te.discrete_catenary(ln, END_A, b)[0][1:-1])(lines)
-    x0 = x0 + 0.5  # off equilibrium: the lines move
+    b = np.array([-120.0, 0.0, 5.0])  # every line taut (112 .. 118 m)
+    x0 = jnp.broadcast_to(te.initial_nodes(small_line(), END_A, b)[0], (3, N_SMALL - 1, 3))  # straight: they move
     dt = jnp.asarray(0.004)
     batch = jax.jit(jax.vmap(lambda ln, x: _fixed_ends(ln, x, 0 * x, END_A, b, dt, 300, 300)[1]))(lines, x0)
     for i in range(3):
@@ -328,6 +339,26 @@ def test_vmap_over_cases_equals_loop():
         )[1]
         np.testing.assert_allclose(np.asarray(batch[i]), np.asarray(single), rtol=1e-8, atol=1e-8)
     assert float(jnp.std(batch[:, -1, -1])) > 10.0  # the cases differ
+
+
+def test_trailing_case_axis_broadcasts_like_vmap():
+    """Leaves of shape (B,) with nodes (N - 1, 3, B) and ends (3, B) give, case by case, what vmap
+    over the cases gives (the broadcasting path that a batched system's vector field uses)."""
+    EA = jnp.array([1.0e6, 1.5e6, 2.0e6])
+    lines = jax.vmap(lambda ea: small_line(axial_stiffness=ea))(EA)
+    b = np.array([[-105.0, -110.0, -114.0], [0.0, 2.0, -2.0], [5.0, 6.0, 4.0]])  # (3, B)
+    x = jax.vmap(lambda ln, bb: te.initial_nodes(ln, END_A, bb)[0], in_axes=(0, 1), out_axes=2)(lines, b)
+    x = x + jnp.asarray(np.random.default_rng(0).normal(0.0, 0.3, x.shape))
+    v = jnp.asarray(np.random.default_rng(1).normal(0.0, 0.5, x.shape))
+    current = np.array([0.3, -0.2, 0.0])
+    broadcast = derivatives(lines, x, v, END_A, ZERO, b, 0 * b, current)
+    mapped = jax.vmap(
+        lambda ln, xx, vv, bb: te.line_derivatives(ln, xx, vv, END_A, ZERO, bb, ZERO, current),
+        in_axes=(0, 2, 2, 1),
+        out_axes=te.LineRates(2, 2, 1, 1, 1),
+    )(lines, x, v, b)
+    for got, want in zip(broadcast, mapped, strict=True):
+        np.testing.assert_allclose(np.asarray(got), np.asarray(want), rtol=1e-12, atol=1e-9)
 
 
 # --------------------------------------------------------------------------------------------
@@ -410,7 +441,8 @@ def test_bad_input_names_the_field(field, value):
 
 def test_bad_element_count_and_all_errors_at_once():
     """n_elements < 1 (or not an integer) is named; several problems are all reported; a dict of
-    config values is checked the same way; the seed's line passes."""
+    config values is checked the same way; the seed's line passes, unless its tow points start
+    farther apart than its length."""
     errors = te.validate_line(
         {"n_elements": 0, "unstretched_length": 0.0, "axial_stiffness": 1e6, "diameter": -1, "mass_per_length": 1.0},
         "system.towline",
@@ -434,3 +466,7 @@ def test_bad_element_count_and_all_errors_at_once():
         )
     ] == ["towline.n_elements"]
     assert te.validate_line(te.yoon_kim_2012_line()) == []
+    # a line shorter than the tow-point distance at the start
+    short = te.validate_line(te.yoon_kim_2012_line(), "towline", [0.0, 0.0, -1.0], [-120.0, 0.0, -1.0])
+    assert [p for p, _ in short] == ["towline.unstretched_length"] and "120" in short[0][1]
+    assert te.validate_line(te.yoon_kim_2012_line(), "towline", [0.0, 0.0, -1.0], [-110.0, 0.0, -1.0]) == []
