@@ -199,6 +199,7 @@ chunk_size = 3
 """
 
 
+@pytest.mark.slow  # two CLI sweeps in subprocesses (about 2.5 min on 2 cores); CI runs it with -m slow
 def test_sweep_split_over_two_cpu_devices_equals_one_device(tmp_path: Path):
     """The CLI gives XLA one device per core and the engine splits each chunk over them (a chunk
     of 3 is padded to 4), for the fixed-step and the vmapped diffrax paths; the results equal a
@@ -272,6 +273,7 @@ def test_tuner_forward_mode_gradient_equals_reverse_mode():
     np.testing.assert_allclose(g_f, g_r, rtol=1e-9)
 
 
+@pytest.mark.slow  # a fixed-step and an adaptive compile of the sweep path (about 1 min); CI runs it
 def test_sweep_reruns_blown_up_fixed_step_cases_adaptively(tmp_path: Path):
     """A fixed step far above the line's stability limit (1 s at N = 30) blows every case up; the
     engine runs each again with the adaptive solver (tsit5), flags it in ``adaptive_rerun``, and

@@ -185,6 +185,7 @@ def _assert_honest(r, i, options):
     assert float(r.objective_initial[i]) == float(h[0])
 
 
+@pytest.mark.slow  # its own tuner compilation (about 2 min); the default honest-best checks cover the bookkeeping
 def test_tuner_stops_early_and_reports_the_best_point_it_evaluated():
     """patience 2 with rtol 0.5: the tuner must stop after 3 iterations (the old scan kept
     simulating to max_iterations and counted only some), report the minimum of its history as
@@ -225,6 +226,7 @@ def _heading_only(system, traj, window_start, weights):
     return {"psi1": terms["psi1"]}
 
 
+@pytest.mark.slow  # about 2 min; the generic leaf tuner runs by default on the test system (test_system_interface)
 def test_generic_leaf_tuning_with_custom_objective_and_prepare():
     c = fast_rk4_case()
     s, y = stack([c])
@@ -317,6 +319,7 @@ def test_sweep_file_with_bad_parameters_is_refused_naming_the_key():
     assert "analysis.parameters.autopilot.G1.max" in keys and "analysis.parameters.autopilot.Gx" in keys
 
 
+@pytest.mark.slow  # a second CLI tuning run (1.5 min); test_tune_cli_writes_gains_history_and_plot is default
 def test_tune_cli_generic_parameters_columns(tmp_path):
     import pandas as pd
 
