@@ -53,6 +53,21 @@ HULLS = {
         "headings_deg": (0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 180.0),
         "depth_m": float("inf"),
     },
+    "barge_2B": {
+        "description": "barge 2B of seed 003 (asymmetrical bridle, Table 1) as a box, L 61.05 m x B 21.34 m x d 2.74 m "
+        "(model 1.221 x 0.427 x 0.0548 m at 1:50; the printed breadth 0.213 m contradicts L/B = 2.86 and the volume)",
+        "shape": "box",
+        "length_m": 61.05,
+        "breadth_m": 21.34,
+        "draft_m": 2.74,
+        # coarser than barge_1B (2.0 m) to keep the run short on two shared cores: 25 x 9 x 2 panels,
+        # 361 on the hull, ~11 s; the band stops at 1.9 rad/s because at 2.1-2.15 rad/s this mesh's
+        # heave damping jumps (0.95e6, then -1.24e6 kg/s: under-resolved waves, panel > wavelength / 8)
+        "panel_target_m": 2.5,
+        "frequencies_rad_s": (0.1, 1.9, 37),
+        "headings_deg": (0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 180.0),
+        "depth_m": float("inf"),
+    },
     "barge_yoon_kim": {
         "description": "towed barge of seed 001 (Yoon & Kim 2012, Table 1) as a box, L 48 m x B 15 m x d 1.0 m",
         "shape": "box",

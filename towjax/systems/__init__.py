@@ -3,8 +3,10 @@
 Built-in systems (importing this package registers them):
 
 - ``tug_towline_barge``: Fitriadhy & Yasukawa (2011), MMG tug, lumped-mass towline, barge.
+- ``towed_barge_waves``: seeds 002/003, a barge towed in waves on a spring towline or a bridle.
 
 To add one, see ``towjax.core.registry`` (a folder here, one import line below, its tests).
 """
 
 from towjax.systems import tug_towline_barge as tug_towline_barge  # noqa: F401  (registers it)
+from towjax.systems import towed_barge_waves as towed_barge_waves  # noqa: F401,E402  (registers it)

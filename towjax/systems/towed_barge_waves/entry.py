@@ -1,0 +1,367 @@
+"""Configuration, checks, case building and the registry entry of ``towed_barge_waves``.
+
+Scenario keys (units in the names; defaults: seed 002 at model scale, symmetrical bridle)::
+
+    [barge]
+    preset = "1B"                  # "1B" (seed 002, hull barge_1B) or "2B" (seed 003, hull barge_2B)
+    scale = 50.0                   # Froude scale ratio lambda of the case: 50 model, 1 full scale
+    dofs = "surge,heave,pitch"     # the free DOFs (comma-separated names of surge..yaw, or "all")
+    kyy_over_L = 0.3266            # pitch radius of gyration / L (seed 002 Table 1)
+    kzz_over_L = 0.3266            # yaw radius of gyration / L (assumed = kyy)
+    kxx_over_B = 0.35              # roll radius of gyration / B (assumed)
+    derivatives = "barge_2B"       # MMG derivatives of seed 000's Table 2 (towjax/presets/fitriadhy_yasukawa_2011.toml)
+    initial_trim_deg = 5.0         # bow up at t = 0 (seed 002)
+    [tow]
+    speed_mps = 0.509              # the tug's constant speed
+    towline_length_over_L = 1.0    # unstretched main line / L (tug to apex, or to the tow point)
+    towline_stiffness_N_per_m = 7.347
+    towline_damping_Ns_per_m = 0.0 # single line only
+    tow_point_x_over_L = 0.5       # l'_b: bow points / tow point ahead of midship
+    tow_point_height_m = 0.0       # above the waterline (barge side), and the tug's:
+    tug_point_height_m = 0.0
+    [bridle]
+    legs = 2                       # 2: a bridle; 0: a single line to the tow point on the centreline
+    tow_angle_deg = 0.0            # apex direction from the centreline, + to starboard; 0 symmetrical
+    apex_distance_over_B = 1.0     # apex distance from the middle of the bow points / B
+    bow_spread_over_B = 1.0        # distance between the bow points / B
+    leg_length_port_m = 0.0        # the legs' unstretched lengths, given both or neither (0): given, they
+    leg_length_starboard_m = 0.0   # replace tow angle and apex distance (and must reach an apex)
+    leg_stiffness_over_towline = 1000.0   # each leg's stiffness / the main line's (large: rigid)
+    [waves]                        # one regular wave
+    wavelength_over_L = 1.0
+    height_m = 0.03
+    heading_deg = 180.0            # travel-to direction relative to the tow's course: 180 head seas
+    ramp_s = 5.0
+    [simulation]                   t_end_s, save_dt_s, solver, adaptive, dt0_s, rtol, atol, max_steps
+    [metrics]                      window_start_s
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import jax.numpy as jnp
+import numpy as np
+
+from towjax.core.registry import Case, ConfigError, SimulationOptions, SystemEntry
+from towjax.systems.towed_barge_waves.model import DOF_NAMES, TowedBargeWaves
+
+NAME = "towed_barge_waves"
+PRESET_FILE = "bridle_towline_cfd.toml"
+
+DEFAULT_CONFIG: dict[str, Any] = {
+    "barge": {"preset": "1B", "scale": 50.0, "dofs": "surge,heave,pitch", "kyy_over_L": 0.3266,
+              "kzz_over_L": 0.3266, "kxx_over_B": 0.35, "derivatives": "barge_2B", "initial_trim_deg": 5.0},
+    "tow": {"speed_mps": 0.509, "towline_length_over_L": 1.0, "towline_stiffness_N_per_m": 7.347,
+            "towline_damping_Ns_per_m": 0.0, "tow_point_x_over_L": 0.5, "tow_point_height_m": 0.0,
+            "tug_point_height_m": 0.0},
+    "bridle": {"legs": 2, "tow_angle_deg": 0.0, "apex_distance_over_B": 1.0, "bow_spread_over_B": 1.0,
+               "leg_length_port_m": 0.0, "leg_length_starboard_m": 0.0, "leg_stiffness_over_towline": 1000.0},
+    "waves": {"wavelength_over_L": 1.0, "height_m": 0.03, "heading_deg": 180.0, "ramp_s": 5.0},
+    "simulation": {"t_end_s": 40.0, "save_dt_s": 0.02, "solver": "rk4", "adaptive": False, "dt0_s": 0.01,
+                   "rtol": 1e-6, "atol": 1e-8, "max_steps": 100_000},
+    "metrics": {"window_start_s": 20.0},
+}  # fmt: skip
+
+TEXT_KEYS = {"barge.preset", "barge.dofs", "barge.derivatives", "simulation.solver"}
+BOOL_KEYS = {"simulation.adaptive"}
+
+
+def _presets() -> dict[str, Any]:
+    from towjax import presets
+
+    return presets.load(PRESET_FILE)
+
+
+def _hulls() -> dict[str, dict[str, Any]]:
+    return _presets()["barge"]
+
+
+def parse_dofs(text: str) -> tuple[int, ...]:
+    """"surge,heave,pitch" -> (0, 2, 4); "all" -> (0, ..., 5). ValueError naming a bad name."""
+    if text.strip() == "all":
+        return tuple(range(6))
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    bad = [n for n in names if n not in DOF_NAMES]
+    if bad or not names:
+        raise ValueError(f"unknown DOF {bad[0]!r}" if bad else "no DOF given")
+    if len(set(names)) != len(names):
+        raise ValueError("a DOF is named twice")
+    return tuple(sorted(DOF_NAMES.index(n) for n in names))
+
+
+def merged(config: Mapping[str, Any]) -> dict[str, Any]:
+    """The defaults overlaid with ``config``'s sections (unknown sections and keys kept, for ``check``)."""
+    out = copy.deepcopy(DEFAULT_CONFIG)
+    for section, table in config.items():
+        if section == "system":
+            continue
+        if isinstance(table, Mapping) and isinstance(out.get(section), dict):
+            out[section].update(copy.deepcopy(dict(table)))
+        else:
+            out[section] = copy.deepcopy(table)
+    return out
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def check(config: dict[str, Any]) -> list[tuple[str, str]]:
+    """Every problem of a configuration (merged over the defaults), as (path, message)."""
+    cfg = merged(config)
+    errors: list[tuple[str, str]] = []
+    for section, table in cfg.items():
+        if section not in DEFAULT_CONFIG:
+            errors.append((section, f"unknown section; expected one of {sorted(DEFAULT_CONFIG)}"))
+            continue
+        if not isinstance(table, dict):
+            errors.append((section, "must be a table"))
+            continue
+        for key, value in table.items():
+            path = f"{section}.{key}"
+            if key not in DEFAULT_CONFIG[section]:
+                errors.append((path, f"unknown key; expected one of {sorted(DEFAULT_CONFIG[section])}"))
+            elif path in TEXT_KEYS:
+                if not isinstance(value, str):
+                    errors.append((path, f"must be text, got {value!r}"))
+            elif path in BOOL_KEYS:
+                if not isinstance(value, bool):
+                    errors.append((path, f"must be true or false, got {value!r}"))
+            elif not _number(value):
+                errors.append((path, f"must be a finite number, got {value!r}"))
+    if errors:
+        return errors
+    b, t, br, w, s, m = (cfg[k] for k in ("barge", "tow", "bridle", "waves", "simulation", "metrics"))
+
+    def positive(path: str, value: float, strict: bool = True) -> None:
+        if (value <= 0) if strict else (value < 0):
+            errors.append((path, f"must be {'>' if strict else '>='} 0, got {value!r}"))
+
+    hulls = _hulls()
+    if b["preset"] not in hulls:
+        errors.append(("barge.preset", f"unknown barge {b['preset']!r}; choose one of {sorted(hulls)}"))
+    from towjax import presets
+
+    if b["derivatives"] not in presets.load()["hull_derivatives"]:
+        errors.append(("barge.derivatives", f"unknown MMG derivatives {b['derivatives']!r}; choose one of "
+                                            f"{sorted(presets.load()['hull_derivatives'])}"))  # fmt: skip
+    try:
+        parse_dofs(b["dofs"])
+    except ValueError as exc:
+        errors.append(("barge.dofs", f"{exc}; give names of {list(DOF_NAMES)} separated by commas, or 'all'"))
+    for key in ("scale", "kyy_over_L", "kzz_over_L", "kxx_over_B"):
+        positive(f"barge.{key}", b[key])
+    if abs(b["initial_trim_deg"]) >= 30.0:
+        errors.append(("barge.initial_trim_deg", f"must lie in (-30, 30) deg (small angles), got {b['initial_trim_deg']!r}"))
+    positive("tow.speed_mps", t["speed_mps"], strict=False)
+    positive("tow.towline_length_over_L", t["towline_length_over_L"])
+    positive("tow.towline_stiffness_N_per_m", t["towline_stiffness_N_per_m"], strict=False)
+    positive("tow.towline_damping_Ns_per_m", t["towline_damping_Ns_per_m"], strict=False)
+    if not 0.0 <= t["tow_point_x_over_L"] <= 0.5:
+        errors.append(("tow.tow_point_x_over_L", f"must lie on the hull, in [0, 0.5], got {t['tow_point_x_over_L']!r}"))
+    if br["legs"] not in (0, 2):
+        errors.append(("bridle.legs", f"must be 0 (single line) or 2 (bridle), got {br['legs']!r}"))
+    if not abs(br["tow_angle_deg"]) < 90.0:
+        errors.append(("bridle.tow_angle_deg", f"must lie in (-90, 90) deg (the apex ahead of the bow), got "
+                                               f"{br['tow_angle_deg']!r}"))  # fmt: skip
+    positive("bridle.apex_distance_over_B", br["apex_distance_over_B"])
+    if not 0.0 < br["bow_spread_over_B"] <= 1.0:
+        errors.append(("bridle.bow_spread_over_B", f"must lie in (0, 1] (bow points on the deck), got "
+                                                   f"{br['bow_spread_over_B']!r}"))  # fmt: skip
+    positive("bridle.leg_stiffness_over_towline", br["leg_stiffness_over_towline"])
+    legs_given = (br["leg_length_port_m"], br["leg_length_starboard_m"])
+    if (legs_given[0] == 0.0) != (legs_given[1] == 0.0):
+        errors.append(("bridle.leg_length_port_m", f"give both leg lengths or neither (0), got {legs_given}"))
+    elif legs_given[0] != 0.0 and b["preset"] in hulls and br["legs"] == 2 and b["scale"] > 0:
+        from towjax.physics.bridle import apex_error
+
+        spread = br["bow_spread_over_B"] * _dimensions(b)[1]
+        why = apex_error(spread, legs_given)
+        if why:
+            errors.append(("bridle.leg_length_port_m", why))
+    if w["wavelength_over_L"] <= 0:
+        errors.append(("waves.wavelength_over_L", f"must be > 0 (a wave length of zero has no wave), got "
+                                                  f"{w['wavelength_over_L']!r}"))  # fmt: skip
+    positive("waves.height_m", w["height_m"], strict=False)
+    positive("waves.ramp_s", w["ramp_s"], strict=False)
+    positive("simulation.t_end_s", s["t_end_s"])
+    positive("simulation.save_dt_s", s["save_dt_s"])
+    positive("simulation.dt0_s", s["dt0_s"])
+    if s["solver"] not in ("rk4", "tsit5", "dopri5", "dopri8", "bosh3", "heun", "kvaerno5"):
+        errors.append(("simulation.solver", f"unknown solver {s['solver']!r}"))
+    if not errors:
+        ratio = s["t_end_s"] / s["save_dt_s"]
+        if abs(ratio - round(ratio)) > 1e-9 * ratio:
+            errors.append(("simulation.save_dt_s", f"must divide t_end_s = {s['t_end_s']!r}"))
+        if s["solver"] == "rk4" and not s["adaptive"]:
+            q = s["save_dt_s"] / s["dt0_s"]
+            if abs(q - round(q)) > 1e-9 * q:
+                errors.append(("simulation.dt0_s", f"must divide save_dt_s = {s['save_dt_s']!r}"))
+        if not 0.0 <= m["window_start_s"] < s["t_end_s"]:
+            errors.append(("metrics.window_start_s", f"must lie in [0, t_end_s), got {m['window_start_s']!r}"))
+    if not errors:
+        errors += _check_encounter(cfg)
+    return errors
+
+
+def _dimensions(b: Mapping[str, Any]) -> tuple[float, float, float]:
+    """(L, B, d) [m] of the case's box at its scale."""
+    from towjax.hydro import database
+
+    dims = dict(database.load(_hulls()[b["preset"]]["hull"]).dimensions)
+    lam = float(b["scale"])
+    return dims["length_m"] / lam, dims["breadth_m"] / lam, dims["draft_m"] / lam
+
+
+def _wave(cfg: Mapping[str, Any]) -> tuple[float, float, float]:
+    """(omega [rad/s], k [rad/m], omega_e [rad/s]) of the case's regular wave (deep water)."""
+    from towjax.physics.wave_kinematics import GRAVITY
+
+    length = _dimensions(cfg["barge"])[0]
+    k = 2.0 * math.pi / (cfg["waves"]["wavelength_over_L"] * length)
+    omega = math.sqrt(GRAVITY * k)
+    mu = math.radians(cfg["waves"]["heading_deg"])
+    return omega, k, abs(omega - k * cfg["tow"]["speed_mps"] * math.cos(mu))
+
+
+def _check_encounter(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    from towjax.hydro import database
+
+    db = database.load(_hulls()[cfg["barge"]["preset"]]["hull"])
+    lam = float(cfg["barge"]["scale"])
+    lo, hi = (v * math.sqrt(lam) for v in db.frequency_range)
+    omega, _, omega_e = _wave(cfg)
+    if not lo <= omega_e <= hi:
+        return [("waves.wavelength_over_L", f"the encounter frequency {omega_e:.4g} rad/s (wave {omega:.4g} rad/s at "
+                 f"{cfg['tow']['speed_mps']:g} m/s) lies outside the database's range [{lo:.4g}, {hi:.4g}] rad/s "
+                 f"at scale 1:{lam:g}")]  # fmt: skip
+    return []
+
+
+def build_system(cfg: dict[str, Any]) -> TowedBargeWaves:
+    """The parameters of a checked, merged configuration (module docstring)."""
+    from towjax import presets
+    from towjax.hydro import database
+    from towjax.params import Hull
+    from towjax.physics.bridle import Bridle, legs_for_tow_angle
+    from towjax.physics.towline_spring import SpringLine
+    from towjax.physics.wave_kinematics import GRAVITY, WaveComponents
+    from towjax.systems.towed_barge_waves.hydro import fitted, scale_database
+
+    b, t, br, w = cfg["barge"], cfg["tow"], cfg["bridle"], cfg["waves"]
+    hull_name = _hulls()[b["preset"]]["hull"]
+    lam = float(b["scale"])
+    free = parse_dofs(b["dofs"])
+    db = scale_database(database.load(hull_name), lam)
+    length, breadth, draft = _dimensions(b)
+    rho = float(db.water_density)
+    mass = rho * float(db.displaced_volume)
+    inertia = np.diag([mass, mass, mass, mass * (b["kxx_over_B"] * breadth) ** 2, mass * (b["kyy_over_L"] * length) ** 2,
+                       mass * (b["kzz_over_L"] * length) ** 2])  # fmt: skip
+    derivs = presets.load()["hull_derivatives"][b["derivatives"]]
+    f = jnp.asarray
+    hull = Hull(length=f(length), breadth=f(breadth), draft=f(draft), volume=f(float(db.displaced_volume)),
+                kzz_over_L=f(float(b["kzz_over_L"])), **{k: f(float(v)) for k, v in derivs.items()})  # fmt: skip
+    omega, k, _ = _wave(cfg)
+    mu = math.radians(w["heading_deg"])
+    waves = WaveComponents(amplitude=f([0.5 * w["height_m"]]), frequency=f([omega]), wavenumber=f([k]),
+                           phase=f([0.0]), direction=f([mu]), depth=f(np.inf), gravity=f(GRAVITY))  # fmt: skip
+    x_tp = t["tow_point_x_over_L"] * length
+    z_tp = -t["tow_point_height_m"]
+    main = SpringLine(stiffness=f(float(t["towline_stiffness_N_per_m"])),
+                      length=f(t["towline_length_over_L"] * length), damping=f(float(t["towline_damping_Ns_per_m"])))
+    bridle = None
+    attach_x = x_tp  # body-frame x of the point the main line pulls on (the rigid apex for a bridle)
+    attach_y = 0.0
+    if br["legs"] == 2:
+        spread = br["bow_spread_over_B"] * breadth
+        if br["leg_length_port_m"] > 0.0:
+            legs = (float(br["leg_length_port_m"]), float(br["leg_length_starboard_m"]))
+        else:
+            legs = legs_for_tow_angle(spread, math.radians(br["tow_angle_deg"]), br["apex_distance_over_B"] * breadth)
+        bow = np.array([[x_tp, -0.5 * spread, z_tp], [x_tp, 0.5 * spread, z_tp]])
+        k_leg = br["leg_stiffness_over_towline"] * max(float(t["towline_stiffness_N_per_m"]), 1e-9)
+        bridle = Bridle(bow_points=f(bow), leg_lengths=f(np.asarray(legs)), leg_stiffness=f(np.full(2, k_leg)))
+        from towjax.physics.bridle import rigid_apex
+
+        apex = np.asarray(rigid_apex(bridle))
+        attach_x, attach_y = float(apex[0]), float(apex[1])
+    # the steady tow: the line stretched by the calm-water resistance R = -X'uu (1/2) rho L d U^2
+    resistance = -float(derivs["Xuu"]) * 0.5 * rho * length * draft * t["speed_mps"] ** 2
+    stiffness = float(t["towline_stiffness_N_per_m"])
+    stretch = resistance / stiffness if stiffness > 0 else 0.0
+    tug0 = np.array([0.0, attach_y, -t["tug_point_height_m"]])
+    origin_x = -(math.sqrt(max((main.length + stretch) ** 2 - (z_tp + t["tug_point_height_m"]) ** 2, 0.0))
+                 + attach_x)  # fmt: skip
+    if stiffness == 0.0:
+        origin_x = -(float(main.length) + attach_x)
+    return TowedBargeWaves(
+        db=db, radiation=fitted(hull_name, free, lam), waves=waves, hull=hull, mass=f(inertia),
+        speed=f(float(t["speed_mps"])), main=main, tow_point=f(np.array([x_tp, 0.0, z_tp])), tug_point0=f(tug0),
+        origin_x=f(origin_x), ramp=f(float(w["ramp_s"])), bridle=bridle, free=free,
+    )  # fmt: skip
+
+
+def options(cfg: Mapping[str, Any]) -> SimulationOptions:
+    s = cfg["simulation"]
+    return SimulationOptions(t_end=float(s["t_end_s"]), save_dt=float(s["save_dt_s"]), solver=s["solver"],
+                             adaptive=bool(s["adaptive"]), dt0=float(s["dt0_s"]), rtol=float(s["rtol"]),
+                             atol=float(s["atol"]), max_steps=int(s["max_steps"]))  # fmt: skip
+
+
+def build_case(config: dict[str, Any], seed: int = 0) -> Case:
+    """Check, then build parameters, the initial state (at rest in the moving frame, the initial trim)
+    and the run options. ``seed`` is not used (regular waves, no randomness)."""
+    errors = check(config)
+    if errors:
+        raise ConfigError(errors)
+    cfg = merged(config)
+    system = build_system(cfg)
+    y0 = system.initial_state(math.radians(cfg["barge"]["initial_trim_deg"]))
+    return Case(system, y0, options(cfg), float(cfg["metrics"]["window_start_s"]), cfg)
+
+
+def parameters(config: dict[str, Any]) -> TowedBargeWaves:
+    errors = check(config)
+    if errors:
+        raise ConfigError(errors)
+    return build_system(merged(config))
+
+
+def presets_listing() -> dict[str, list[str]]:
+    return {"barge": sorted(_hulls())}
+
+
+def summary(config: dict[str, Any]) -> str:
+    cfg = merged(config)
+    legs = "bridle" if cfg["bridle"]["legs"] == 2 else "single line"
+    return (f"barge {cfg['barge']['preset']} 1:{cfg['barge']['scale']:g}, {legs} "
+            f"{cfg['bridle']['tow_angle_deg']:g} deg, U = {cfg['tow']['speed_mps']:g} m/s, "
+            f"l' = {cfg['tow']['towline_length_over_L']:g}, lambda/L = {cfg['waves']['wavelength_over_L']:g}")
+
+
+def make_entry() -> SystemEntry:
+    return SystemEntry(
+        name=NAME,
+        description="barge towed in regular waves on a spring towline or bridle, 6-DOF Cummins + MMG (seeds 002/003)",
+        system_type=TowedBargeWaves,
+        default_config=DEFAULT_CONFIG,
+        check=check,
+        build_case=build_case,
+        static_paths=("barge.preset", "barge.dofs", "bridle.legs"),
+        integer_paths=frozenset({"bridle.legs", "simulation.max_steps"}),
+        presets=presets_listing,
+        summary=summary,
+        parameters=parameters,
+        module="towjax.systems.towed_barge_waves",
+        conventions={
+            "wave_direction": "waves.heading_deg: the direction waves travel TO relative to the tow's course "
+                              "(north); 180 = head seas",
+            "heave": "heave positive down (database axes); pitch positive bow up",
+            "scale": "barge.scale = lambda of Froude scaling (50 model, 1 full scale); SI at that scale",
+        },
+    )  # fmt: skip

@@ -1,0 +1,259 @@
+"""A barge towed in regular waves by a tug moving at constant velocity, on a single elastic towline
+or a bridle (seeds 002 and 003: Fitriadhy et al., CFD of a towed barge in head waves).
+
+Frames and state. Earth axes NED (X north, Y east, Z down); the tug's tow point moves north at
+the constant speed U [m/s] (the seeds' prescribed "sphere"), p_tug(t) = p_tug(0) + (U t, 0, 0).
+The barge's motions are the seakeeping perturbations eta = (x, y, z, phi, theta, psi) [m, rad]
+of its reference point (waterline amidships, the database's; centre of gravity there) from a
+frame moving north at U: its position is r(t) = (X_0 + U t + x, y, z), its attitude the ZYX Euler
+angles (phi roll, theta pitch bow up, psi yaw to starboard), body axes x forward, y starboard,
+z down. State ``{"eta": (6,), "nu": (6,) = d eta/dt, "x": (n,) radiation memory}``; DOFs that
+are not ``free`` stay zero (seed 002's CFD frees surge, heave and pitch only).
+
+Equation of motion (Cummins 1962, with the fitted memory model of ``physics.radiation``) over the
+free DOFs f:
+
+    (M + A_inf)_ff nu_dot_f + mu_f = f_hs + f_wave + f_hull + f_line,   mu = C_r x,  x_dot = A_r x + B_r nu_f
+
+- f_hs = -C eta: linear hydrostatics of the database (``physics.hydrostatics``);
+- f_wave: first-order excitation of the database at the encounter frequency, the phase taken at
+  the barge's actual position (``physics.wave_excitation``), ramped in over ``ramp`` seconds
+  (a half cosine) so that the start is smooth;
+- f_hull: the calm-water manoeuvring forces of the MMG hull (``physics.hull_mmg``, seed 000's
+  derivatives) at the body velocities u_b = (U + x_dot) cos psi + y_dot sin psi,
+  v_b = -(U + x_dot) sin psi + y_dot cos psi, r = psi_dot, turned into earth axes; in surge this is
+  the resistance X'uu that the mean towline tension balances, in sway and yaw the lift and Munk
+  moment that make a towed barge slew. The MMG sway equation (m + m_y) v_dot + (m + m_x) u r = Y_H,
+  written in earth axes with the database's added mass, leaves (m_y - m_x) u_b r on the right;
+- f_line: the main towline as the seeds' spring (``physics.towline_spring``) from the tug's tow
+  point to the barge's tow point, or to the apex of a bridle (``physics.bridle``) whose legs pull
+  on two bow points; forces at body points r + R p give moments (R p) x F about the reference.
+
+The database and the MMG hull are scaled together (Froude, ``hydro``): a model-scale case runs
+in model units end to end. Forward speed enters the wave loads through the encounter frequency
+only (the zero-speed radiation and diffraction coefficients at w_e: the usual low-speed
+approximation, no U-dependent radiation terms); see docs/towed_barge_waves.md for every
+assumption.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import Array
+
+from towjax.analysis.metrics import half_range, masked_max, masked_mean, window_mask
+from towjax.core import Column, System
+from towjax.core.system import angle, si
+from towjax.hydro.database import HydroDatabase
+from towjax.params import Hull
+from towjax.physics.bridle import Bridle, bridle_loads, rigid_apex
+from towjax.physics.hull_mmg import hull_forces
+from towjax.physics.hydrostatics import restoring_force
+from towjax.physics.radiation import RadiationStateSpace, memory_derivative, memory_force
+from towjax.physics.towline_spring import SpringLine, spring_force
+from towjax.physics.wave_excitation import wave_excitation_force
+from towjax.physics.wave_kinematics import WaveComponents
+
+DOF_NAMES: tuple[str, ...] = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+DEG = 180.0 / np.pi
+
+
+def rotation(phi: Array, theta: Array, psi: Array) -> Array:
+    """R (3, 3) from body to earth axes, ZYX Euler angles (Fossen 2011, eq. 2.18)."""
+    cf, sf, ct, st, cp, sp = jnp.cos(phi), jnp.sin(phi), jnp.cos(theta), jnp.sin(theta), jnp.cos(psi), jnp.sin(psi)
+    return jnp.array([
+        [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
+        [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
+        [-st, ct * sf, ct * cf],
+    ])  # fmt: skip
+
+
+class TowedBargeWaves(System):
+    """Parameters of one case (module docstring). Every number is an array leaf; ``free`` (the
+    indices of the free DOFs into surge..yaw) and the presence of ``bridle`` are structure."""
+
+    db: HydroDatabase  # scaled to the case's scale
+    radiation: RadiationStateSpace  # over the free DOFs
+    waves: WaveComponents  # one regular component (or more)
+    hull: Hull  # MMG derivatives (primed) and the scaled dimensions
+    mass: Array  # (6, 6) rigid-body mass matrix about the reference point [kg, kg m^2]
+    speed: Array  # U [m/s], the tug's constant speed north
+    main: SpringLine  # the main towline
+    tow_point: Array  # (3,) body-frame tow point of a single line [m]
+    tug_point0: Array  # (3,) earth-fixed tug tow point at t = 0 [m]
+    origin_x: Array  # X_0 [m]: the barge reference point's north position at t = 0 for x = 0
+    ramp: Array  # [s] wave ramp duration
+    bridle: Bridle | None
+    free: tuple[int, ...] = eqx.field(static=True)
+
+    channels = {
+        "surge": si("m", "surge_m", "surge x of the reference point from the frame moving at U"),
+        "sway": si("m", "sway_m", "sway y (east, starboard), earth axes"),
+        "heave": si("m", "heave_m", "heave z, positive DOWN (database axes)"),
+        "roll": angle("roll_deg", "roll phi, starboard down"),
+        "pitch": angle("pitch_deg", "pitch theta, bow up"),
+        "yaw": angle("yaw_deg", "yaw psi, bow to starboard"),
+        "tension": si("N", "tension_N", "main towline tension"),
+        "leg_tension_port": si("N", "leg_tension_port_N", "port bridle leg tension (0 for a single line)"),
+        "leg_tension_starboard": si("N", "leg_tension_starboard_N", "starboard bridle leg tension (0 single line)"),
+        "apex_offset": si("m", "apex_offset_m", "distance of the bridle apex from its rigid body-fixed position"),
+    }
+    metric_columns = {
+        "heave_amplitude_m": Column("m", "half the peak-to-peak heave in the window"),
+        "pitch_amplitude_deg": Column("deg", "half the peak-to-peak pitch in the window"),
+        "sway_amplitude_m": Column("m", "half the peak-to-peak sway in the window"),
+        "yaw_amplitude_deg": Column("deg", "half the peak-to-peak yaw in the window"),
+        "surge_amplitude_m": Column("m", "half the peak-to-peak surge in the window"),
+        "yaw_mean_deg": Column("deg", "mean yaw in the window"),
+        "sway_mean_m": Column("m", "mean sway in the window"),
+        "tension_max_N": Column("N", "largest main towline tension in the window"),
+        "tension_mean_N": Column("N", "mean main towline tension in the window"),
+        "tension_amplitude_N": Column("N", "half the peak-to-peak main towline tension in the window"),
+        "heave_over_wave_amplitude": Column("-", "heave amplitude / wave amplitude (the heave RAO)"),
+        "pitch_over_wave_slope": Column("-", "pitch amplitude / (k a) (the pitch RAO)"),
+        "encounter_frequency_rad_per_s": Column("rad/s", "w_e = w - k U cos(mu) of the first wave component"),
+    }
+    metric_units = {
+        "heave_amplitude": "m", "pitch_amplitude": "rad", "sway_amplitude": "m", "yaw_amplitude": "rad",
+        "surge_amplitude": "m", "yaw_mean": "rad", "sway_mean": "m", "tension_max": "N", "tension_mean": "N",
+        "tension_amplitude": "N",
+    }  # fmt: skip
+
+    # ---- kinematics and loads -------------------------------------------------------------------
+
+    def reference_position(self, t: Array, eta: Array) -> Array:
+        """r(t) (3,) [m], earth-fixed position of the reference point."""
+        return jnp.stack([self.origin_x + self.speed * t + eta[0], eta[1], eta[2]])
+
+    def tug_position(self, t: Array) -> Array:
+        """The tug's tow point (3,) [m] at time ``t``."""
+        return self.tug_point0 + jnp.stack([self.speed * t, 0.0 * t, 0.0 * t])
+
+    def line_loads(self, t: Array, eta: Array, nu: Array) -> tuple[Array, dict[str, Array]]:
+        """The towline's generalised force (6,) [N, N m] about the reference point (earth axes)
+        and its channels (tensions, apex offset)."""
+        rot = rotation(eta[3], eta[4], eta[5])
+        r = self.reference_position(t, eta)
+        tug = self.tug_position(t)
+        omega = nu[3:]  # small-angle body rates (earth axes)
+        if self.bridle is None:
+            arm = rot @ self.tow_point
+            v_att = jnp.stack([self.speed + nu[0], nu[1], nu[2]]) + jnp.cross(omega, arm)
+            force, tension = spring_force(self.main, tug, r + arm, jnp.stack([self.speed, 0.0, 0.0]), v_att)
+            gen = jnp.concatenate([force, jnp.cross(arm, force)])
+            zero = jnp.zeros_like(tension)
+            return gen, {"tension": tension, "leg_tension_port": zero, "leg_tension_starboard": zero,
+                         "apex_offset": zero}  # fmt: skip
+        arms = self.bridle.bow_points @ rot.T  # (2, 3)
+        guess = r + rot @ rigid_apex(self.bridle)
+        loads = bridle_loads(self.bridle, self.main, tug, r + arms, guess)
+        force = jnp.sum(loads.leg_forces, axis=0)
+        moment = jnp.sum(jnp.cross(arms, loads.leg_forces), axis=0)
+        offset = jnp.sqrt(jnp.sum((loads.apex - guess) ** 2))
+        return jnp.concatenate([force, moment]), {
+            "tension": loads.main_tension, "leg_tension_port": loads.leg_tensions[0],
+            "leg_tension_starboard": loads.leg_tensions[1], "apex_offset": offset,
+        }  # fmt: skip
+
+    def hull_loads(self, eta: Array, nu: Array) -> Array:
+        """The MMG calm-water forces (6,) in earth axes (surge, sway, yaw; module docstring)."""
+        psi = eta[5]
+        c, s = jnp.cos(psi), jnp.sin(psi)
+        xd = self.speed + nu[0]
+        u_b, v_b, r = xd * c + nu[1] * s, -xd * s + nu[1] * c, nu[5]
+        rho = self.db.water_density
+        x_h, y_h, n_h = hull_forces(self.hull, rho, u_b, v_b, r)
+        mass_scale = 0.5 * rho * self.hull.length**2 * self.hull.draft
+        y_h = y_h + (self.hull.my - self.hull.mx) * mass_scale * u_b * r
+        z = jnp.zeros_like(x_h)
+        return jnp.stack([x_h * c - y_h * s, x_h * s + y_h * c, z, z, z, n_h])
+
+    def wave_loads(self, t: Array, eta: Array) -> Array:
+        """First-order wave excitation (6,) [N, N m], ramped in over ``ramp`` seconds."""
+        r = self.reference_position(t, eta)
+        f = wave_excitation_force(self.db, self.waves, t, x=r[0], y=r[1], heading=eta[5],
+                                  velocity_north=self.speed, velocity_east=0.0)  # fmt: skip
+        ramp = jnp.where(t < self.ramp, 0.5 * (1.0 - jnp.cos(jnp.pi * t / jnp.maximum(self.ramp, 1e-9))), 1.0)
+        return ramp * f
+
+    def static_loads(self, t: Array, eta: Array, nu: Array) -> Array:
+        """Everything but the waves and the radiation memory: hydrostatics, hull, towline (6,)."""
+        line, _ = self.line_loads(t, eta, nu)
+        return restoring_force(self.db.hydrostatic_stiffness, eta) + self.hull_loads(eta, nu) + line
+
+    # ---- the System interface ---------------------------------------------------------------------
+
+    def vector_field(self, t, y):
+        eta, nu, x = y["eta"], y["nu"], y["x"]
+        f = jnp.asarray(self.free)
+        force = self.static_loads(t, eta, nu) + self.wave_loads(t, eta)
+        inertia = self.mass[f][:, f] + self.radiation.added_mass_inf
+        acc = jnp.linalg.solve(inertia, force[f] - memory_force(self.radiation, x))
+        return {"eta": nu, "nu": jnp.zeros(6).at[f].set(acc), "x": memory_derivative(self.radiation, x, nu[f])}
+
+    def outputs(self, t, y):
+        eta = y["eta"]
+        _, line = self.line_loads(t, eta, y["nu"])
+        return {**{name: eta[i] for i, name in enumerate(DOF_NAMES)}, **line}
+
+    def diverged(self, channels):
+        big = (jnp.max(jnp.abs(channels["heave"]), axis=0) > self.hull.length) | (
+            jnp.max(jnp.abs(channels["pitch"]), axis=0) > 1.0
+        )
+        return big | (jnp.max(jnp.abs(channels["yaw"]), axis=0) > 1.5)
+
+    def metrics(self, ts, channels, window_start):
+        m = window_mask(ts, window_start)
+        amp = {f"{k}_amplitude": half_range(channels[k], m) for k in ("heave", "pitch", "sway", "yaw", "surge")}
+        return {
+            **amp, "yaw_mean": masked_mean(channels["yaw"], m), "sway_mean": masked_mean(channels["sway"], m),
+            "tension_max": masked_max(channels["tension"], m), "tension_mean": masked_mean(channels["tension"], m),
+            "tension_amplitude": half_range(channels["tension"], m),
+        }  # fmt: skip
+
+    def metric_table(self, raw):
+        a = np.asarray(self.waves.amplitude)[..., 0]
+        k = np.asarray(self.waves.wavenumber)[..., 0]
+        w = np.asarray(self.waves.frequency)[..., 0]
+        mu = np.asarray(self.waves.direction)[..., 0]
+        out = {
+            "heave_amplitude_m": np.asarray(raw["heave_amplitude"]),
+            "pitch_amplitude_deg": np.asarray(raw["pitch_amplitude"]) * DEG,
+            "sway_amplitude_m": np.asarray(raw["sway_amplitude"]),
+            "yaw_amplitude_deg": np.asarray(raw["yaw_amplitude"]) * DEG,
+            "surge_amplitude_m": np.asarray(raw["surge_amplitude"]),
+            "yaw_mean_deg": np.asarray(raw["yaw_mean"]) * DEG,
+            "sway_mean_m": np.asarray(raw["sway_mean"]),
+            "tension_max_N": np.asarray(raw["tension_max"]),
+            "tension_mean_N": np.asarray(raw["tension_mean"]),
+            "tension_amplitude_N": np.asarray(raw["tension_amplitude"]),
+            "heave_over_wave_amplitude": np.asarray(raw["heave_amplitude"]) / a,
+            "pitch_over_wave_slope": np.asarray(raw["pitch_amplitude"]) / (k * a),
+            "encounter_frequency_rad_per_s": np.abs(w - k * np.asarray(self.speed) * np.cos(mu)),
+        }
+        return out
+
+    def initial_state(self, trim: float | Array = 0.0) -> dict[str, Array]:
+        """Rest in the moving frame, pitched by ``trim`` [rad] (bow up) where pitch is free."""
+        eta = jnp.zeros(6)
+        if 4 in self.free:
+            eta = eta.at[4].set(trim)
+        return {"eta": eta, "nu": jnp.zeros(6), "x": jnp.zeros(self.radiation.order)}
+
+    def equilibrium(self):
+        """The steady tow in calm water: Newton on the static loads of the free DOFs (8 steps from
+        rest), the tug at its t = 0 position. Not traceable through the structure only."""
+        f = jnp.asarray(self.free)
+        nu = jnp.zeros(6)
+
+        def residual(ef: Array) -> Array:
+            return self.static_loads(jnp.asarray(0.0), jnp.zeros(6).at[f].set(ef), nu)[f]
+
+        ef = jnp.zeros(len(self.free))
+        for _ in range(8):
+            jac = jax.jacfwd(residual)(ef)
+            ef = ef - jnp.linalg.solve(jac, residual(ef))
+        return {"eta": jnp.zeros(6).at[f].set(ef), "nu": nu, "x": jnp.zeros(self.radiation.order)}
