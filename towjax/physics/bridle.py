@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 from jax import Array
 from jax.typing import ArrayLike
@@ -124,7 +125,9 @@ def _pull_and_stiffness(stiffness: Array, length: Array, anchor: Array, apex: Ar
     taut = d > length
     t = jnp.where(taut, stiffness * (d - length), 0.0)
     uu = u[..., :, None] * u[..., None, :]
-    k = jnp.where(taut, stiffness, 0.0)
+    # the tangent takes a line as taut from just below its length, so a Newton step that starts on
+    # the kink (the rigid apex: legs exactly at length) sees the legs' stiffness
+    k = jnp.where(d > length * (1.0 - 1e-6), stiffness, 0.0)
     jac = -(k[..., None, None] * uu + (t / d)[..., None, None] * (jnp.eye(3) - uu))
     return t[..., None] * u, t, jac
 
@@ -140,16 +143,17 @@ def solve_apex(bridle: Bridle, main: SpringLine, tug_point: ArrayLike, bow_earth
     k_reg = REGULARISATION * (main.stiffness + jnp.sum(bridle.leg_stiffness))
     max_step = MAX_STEP * jnp.min(bridle.leg_lengths)
     eye = jnp.eye(3)
-    p = guess
-    for _ in range(bridle.iterations):  # unrolled: a few 3 x 3 solves
+
+    def newton(_: int, p: Array) -> Array:
         f_legs, _, j_legs = _pull_and_stiffness(bridle.leg_stiffness, bridle.leg_lengths, bow_earth, p)
         f_main, _, j_main = _pull_and_stiffness(main.stiffness, main.length, tug_point, p)
         r = f_main + jnp.sum(f_legs, axis=0) + k_reg * (guess - p)
         jac = j_main + jnp.sum(j_legs, axis=0) - k_reg * eye
         step = -jnp.linalg.solve(jac, r)
         size = jnp.sqrt(jnp.sum(step * step) + _FLOOR**2)
-        p = p + step * jnp.minimum(1.0, max_step / size)  # a trust region: slack-taut kinks cannot fling it
-    return p
+        return p + step * jnp.minimum(1.0, max_step / size)  # a trust region: slack-taut kinks cannot fling it
+
+    return jax.lax.fori_loop(0, bridle.iterations, newton, guess)
 
 
 def bridle_loads(bridle: Bridle, main: SpringLine, tug_point: ArrayLike, bow_earth: ArrayLike,

@@ -11,6 +11,7 @@ Scenario keys (units in the names; defaults: seed 002 at model scale, symmetrica
     kxx_over_B = 0.35              # roll radius of gyration / B (assumed)
     derivatives = "barge_2B"       # MMG derivatives of seed 000's Table 2 (towjax/presets/fitriadhy_yasukawa_2011.toml)
     initial_trim_deg = 5.0         # bow up at t = 0 (seed 002)
+    initial_yaw_deg = 0.0          # bow to starboard at t = 0: the disturbance that starts slewing
     [tow]
     speed_mps = 0.509              # the tug's constant speed
     towline_length_over_L = 1.0    # unstretched main line / L (tug to apex, or to the tow point)
@@ -54,7 +55,8 @@ PRESET_FILE = "bridle_towline_cfd.toml"
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "barge": {"preset": "1B", "scale": 50.0, "dofs": "surge,heave,pitch", "kyy_over_L": 0.3266,
-              "kzz_over_L": 0.3266, "kxx_over_B": 0.35, "derivatives": "barge_2B", "initial_trim_deg": 5.0},
+              "kzz_over_L": 0.3266, "kxx_over_B": 0.35, "derivatives": "barge_2B", "initial_trim_deg": 5.0,
+              "initial_yaw_deg": 0.0},
     "tow": {"speed_mps": 0.509, "towline_length_over_L": 1.0, "towline_stiffness_N_per_m": 7.347,
             "towline_damping_Ns_per_m": 0.0, "tow_point_x_over_L": 0.5, "tow_point_height_m": 0.0,
             "tug_point_height_m": 0.0},
@@ -155,8 +157,9 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
         errors.append(("barge.dofs", f"{exc}; give names of {list(DOF_NAMES)} separated by commas, or 'all'"))
     for key in ("scale", "kyy_over_L", "kzz_over_L", "kxx_over_B"):
         positive(f"barge.{key}", b[key])
-    if abs(b["initial_trim_deg"]) >= 30.0:
-        errors.append(("barge.initial_trim_deg", f"must lie in (-30, 30) deg (small angles), got {b['initial_trim_deg']!r}"))
+    for key in ("initial_trim_deg", "initial_yaw_deg"):
+        if abs(b[key]) >= 30.0:
+            errors.append((f"barge.{key}", f"must lie in (-30, 30) deg (small angles), got {b[key]!r}"))
     positive("tow.speed_mps", t["speed_mps"], strict=False)
     positive("tow.towline_length_over_L", t["towline_length_over_L"])
     positive("tow.towline_stiffness_N_per_m", t["towline_stiffness_N_per_m"], strict=False)
@@ -260,8 +263,8 @@ def build_system(cfg: dict[str, Any]) -> TowedBargeWaves:
     length, breadth, draft = _dimensions(b)
     rho = float(db.water_density)
     mass = rho * float(db.displaced_volume)
-    inertia = np.diag([mass, mass, mass, mass * (b["kxx_over_B"] * breadth) ** 2, mass * (b["kyy_over_L"] * length) ** 2,
-                       mass * (b["kzz_over_L"] * length) ** 2])  # fmt: skip
+    inertia = np.diag([mass, mass, mass, mass * (b["kxx_over_B"] * breadth) ** 2,
+                       mass * (b["kyy_over_L"] * length) ** 2, mass * (b["kzz_over_L"] * length) ** 2])  # fmt: skip
     derivs = presets.load()["hull_derivatives"][b["derivatives"]]
     f = jnp.asarray
     hull = Hull(length=f(length), breadth=f(breadth), draft=f(draft), volume=f(float(db.displaced_volume)),
@@ -321,7 +324,8 @@ def build_case(config: dict[str, Any], seed: int = 0) -> Case:
         raise ConfigError(errors)
     cfg = merged(config)
     system = build_system(cfg)
-    y0 = system.initial_state(math.radians(cfg["barge"]["initial_trim_deg"]))
+    b = cfg["barge"]
+    y0 = system.initial_state(math.radians(b["initial_trim_deg"]), math.radians(b["initial_yaw_deg"]))
     return Case(system, y0, options(cfg), float(cfg["metrics"]["window_start_s"]), cfg)
 
 

@@ -19,12 +19,10 @@ from __future__ import annotations
 
 from typing import Any
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
 from towjax.physics.wave_excitation import excitation_transfer
-from towjax.systems.towed_barge_waves.model import TowedBargeWaves
+from towjax.systems.towed_barge_waves.model import TowedBargeWaves, static_jacobians
 
 
 def _interp(table: np.ndarray, grid: np.ndarray, w: float) -> np.ndarray:
@@ -37,9 +35,7 @@ def linear_loads(system: TowedBargeWaves, eq: Any | None = None) -> tuple[np.nda
     """(K_l, B_l) (m, m) over the free DOFs at the equilibrium ``eq`` (module docstring)."""
     eq = system.equilibrium() if eq is None else eq
     f = np.asarray(system.free)
-    t0 = jnp.asarray(0.0)
-    k = jax.jacfwd(lambda e: system.static_loads(t0, e, eq["nu"]))(eq["eta"])
-    b = jax.jacfwd(lambda n: system.static_loads(t0, eq["eta"], n))(eq["nu"])
+    _, k, b = static_jacobians(system, eq["eta"], eq["nu"])
     return -np.asarray(k)[np.ix_(f, f)], -np.asarray(b)[np.ix_(f, f)]
 
 

@@ -236,24 +236,36 @@ class TowedBargeWaves(System):
         }
         return out
 
-    def initial_state(self, trim: float | Array = 0.0) -> dict[str, Array]:
-        """Rest in the moving frame, pitched by ``trim`` [rad] (bow up) where pitch is free."""
+    def initial_state(self, trim: float | Array = 0.0, yaw: float | Array = 0.0) -> dict[str, Array]:
+        """Rest in the moving frame, pitched by ``trim`` [rad] (bow up) and yawed by ``yaw`` [rad]
+        (bow to starboard) where those DOFs are free."""
         eta = jnp.zeros(6)
         if 4 in self.free:
             eta = eta.at[4].set(trim)
+        if 5 in self.free:
+            eta = eta.at[5].set(yaw)
         return {"eta": eta, "nu": jnp.zeros(6), "x": jnp.zeros(self.radiation.order)}
 
     def equilibrium(self):
         """The steady tow in calm water: Newton on the static loads of the free DOFs (8 steps from
-        rest), the tug at its t = 0 position. Not traceable through the structure only."""
-        f = jnp.asarray(self.free)
-        nu = jnp.zeros(6)
+        rest, ``static_jacobians``), the tug at its t = 0 position. Concrete parameters only."""
+        return _equilibrium(self)
 
-        def residual(ef: Array) -> Array:
-            return self.static_loads(jnp.asarray(0.0), jnp.zeros(6).at[f].set(ef), nu)[f]
 
-        ef = jnp.zeros(len(self.free))
-        for _ in range(8):
-            jac = jax.jacfwd(residual)(ef)
-            ef = ef - jnp.linalg.solve(jac, residual(ef))
-        return {"eta": jnp.zeros(6).at[f].set(ef), "nu": nu, "x": jnp.zeros(self.radiation.order)}
+@eqx.filter_jit
+def static_jacobians(system: TowedBargeWaves, eta: Array, nu: Array) -> tuple[Array, Array, Array]:
+    """(f_static (6,), d f_static / d eta (6, 6), d f_static / d nu (6, 6)) at t = 0 (jitted once per
+    structure): the Newton steps of ``equilibrium`` and the linear model (``linear``) use it."""
+    t0 = jnp.asarray(0.0)
+    k = jax.jacfwd(lambda e: system.static_loads(t0, e, nu))(eta)
+    b = jax.jacfwd(lambda n: system.static_loads(t0, eta, n))(nu)
+    return system.static_loads(t0, eta, nu), k, b
+
+
+def _equilibrium(system: TowedBargeWaves) -> dict[str, Array]:
+    f = np.asarray(system.free)
+    eta, nu = np.zeros(6), jnp.zeros(6)
+    for _ in range(8):
+        force, k, _ = static_jacobians(system, jnp.asarray(eta), nu)
+        eta[f] -= np.linalg.solve(np.asarray(k)[np.ix_(f, f)], np.asarray(force)[f])
+    return {"eta": jnp.asarray(eta), "nu": nu, "x": jnp.zeros(system.radiation.order)}

@@ -1,0 +1,294 @@
+"""The barge towed in waves on a spring towline or a bridle (issue 14; seeds 002 and 003, Fitriadhy et
+al., FLOW-3D CFD of a 1:50 barge in head waves), system ``towed_barge_waves``.
+
+Reference numbers are copied here with their source (also in towjax/presets/bridle_towline_cfd.toml).
+The CFD found trends that a low-order model need not share; where the model disagrees the test
+states the model's own result and docs/towed_barge_waves.md says why (no constant is tuned).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from towjax.analysis.simulate import simulate
+from towjax.core import registry
+from towjax.core.registry import ConfigError
+from towjax.physics.bridle import Bridle, bridle_loads, legs_for_tow_angle, rigid_apex
+from towjax.physics.towline_spring import SpringLine
+from towjax.systems.towed_barge_waves.linear import response
+from towjax.systems.towed_barge_waves.model import DOF_NAMES, rotation
+
+NAME = "towed_barge_waves"
+
+# seed 002 (symmetrical bridle, barge 1B, lambda = L, 0.509 m/s unless varied), sections 4.1, 4.2, 5:
+SEED002_HEAVE_L1_TO_L3 = 17.7  # % heave change, towline l' = 1 -> 3
+SEED002_PITCH_L1_TO_L3 = -7.4  # % pitch change, l' = 1 -> 3
+SEED002_TENSION_L1_TO_L2 = 8.5  # % max tension, "insignificant"
+SEED002_HEAVE_SPEED = 40.46  # % heave, 0.509 -> 0.728 m/s
+SEED002_PITCH_SPEED = -35.94  # % pitch, 0.509 -> 0.728 m/s
+SEED002_TENSION_SPEED = 24.0  # % tension, 0.509 -> 0.728 m/s
+# seed 003 (asymmetrical bridle, barge 2B, 25 deg unless varied), section 4.2:
+SEED003_HEAVE_0655_0728 = -2.26  # %
+SEED003_PITCH_0655_0728 = -10.2  # %
+SEED003_TENSION_0509_0582 = 19.54  # %, "tension grows with speed"
+
+LOADS = jax.jit(bridle_loads)  # one compilation for the bridle checks below
+T_END, WINDOW = 40.0, 20.0  # model-scale seconds: 40 s ~ 60 encounter periods; the window skips the 5 deg trim
+
+
+def pct(a: float, b: float) -> float:
+    return 100.0 * (b - a) / a
+
+
+def run_batch(configs: list[dict]) -> list[dict]:
+    """Build, vmap-simulate (one compilation) and measure cases of one structure."""
+    entry = registry.get(NAME)
+    cases = [entry.build_case(c) for c in configs]
+    systems = jax.tree.map(lambda *x: jnp.stack(x), *[c.system for c in cases])
+    y0 = jax.tree.map(lambda *x: jnp.stack(x), *[c.initial_state for c in cases])
+    opts = cases[0].options.kwargs()
+    traj = jax.jit(jax.vmap(lambda s, y: simulate(s, y, **opts)))(systems, y0)
+    out = []
+    for i, c in enumerate(cases):
+        ch = {k: np.asarray(v[i]) for k, v in traj.channels.items()}
+        ts = np.asarray(traj.ts[i])
+        metrics = {k: float(v) for k, v in c.system.metrics(jnp.asarray(ts), ch, c.window_start).items()}
+        out.append({"case": c, "ts": ts, "channels": ch, "metrics": metrics, "status": int(traj.status[i])})
+    return out
+
+
+SEED002_BASE = {"simulation": {"t_end_s": T_END}, "metrics": {"window_start_s": WINDOW}}
+SEED002_CASES = {
+    "l1": {}, "l2": {"tow": {"towline_length_over_L": 2.0}}, "l3": {"tow": {"towline_length_over_L": 3.0}},
+    "u0582": {"tow": {"speed_mps": 0.582}}, "u0655": {"tow": {"speed_mps": 0.655}},
+    "u0728": {"tow": {"speed_mps": 0.728}},
+    "rao_a": {"barge": {"initial_trim_deg": 0.0}},
+    "rao_b": {"barge": {"initial_trim_deg": 0.0}, "waves": {"wavelength_over_L": 2.0, "heading_deg": 150.0},
+              "tow": {"speed_mps": 0.6}},
+    "free": {"tow": {"towline_stiffness_N_per_m": 0.0}, "waves": {"height_m": 0.0}, "barge": {"initial_trim_deg": 0.0}},
+}  # fmt: skip
+
+
+def with_base(base: dict, override: dict) -> dict:
+    cfg = copy.deepcopy(base)
+    for section, table in override.items():
+        cfg.setdefault(section, {}).update(table)
+    return cfg
+
+
+@pytest.fixture(scope="module")
+def seed002() -> dict[str, dict]:
+    """All seed-002-structure cases (barge 1B at 1:50, bridle, surge-heave-pitch) in one batch."""
+    names = list(SEED002_CASES)
+    runs = run_batch([with_base(SEED002_BASE, SEED002_CASES[n]) for n in names])
+    return dict(zip(names, runs, strict=True))
+
+
+def test_all_runs_finish(seed002):
+    assert all(r["status"] == 0 for r in seed002.values()), {k: r["status"] for k, r in seed002.items()}
+
+
+def test_time_domain_settles_to_the_frequency_domain_rao_with_towline_and_speed(seed002):
+    """Heave, pitch and surge of the towed barge in regular waves (bridle attached, forward speed
+    0.509 and 0.6 m/s at model scale, head seas lambda = L and bow seas 150 deg lambda = 2 L: encounter
+    frequencies 9.7 and 6.4 rad/s), fitted at w_e over the last 20 s, against the RAO of the same
+    database linearised about the steady tow (``linear.response``): complex amplitude within 2 %
+    for heave and pitch (observed <= 0.5 %: the radiation fit's error and the 20 s window; near
+    heave resonance at 9.7 rad/s the phase is the sensitive part), 6 % for surge (observed ~1 %:
+    the lightly damped surge-spring mode excited by the ramp is still in the window)."""
+    for name in ("rao_a", "rao_b"):
+        r = seed002[name]
+        system = r["case"].system
+        xi, w_e = response(system)
+        ts = r["ts"]
+        keep = ts >= WINDOW
+        basis = np.stack([np.ones(keep.sum()), np.cos(w_e * ts[keep]), -np.sin(w_e * ts[keep])], axis=1)
+        for j, dof in enumerate(system.free):
+            coef, *_ = np.linalg.lstsq(basis, r["channels"][DOF_NAMES[dof]][keep], rcond=None)
+            z = coef[1] + 1j * coef[2]
+            tol = 0.06 if dof == 0 else 0.02
+            assert abs(z - xi[j]) < tol * abs(xi[j]), (name, DOF_NAMES[dof], z, xi[j])
+
+
+def test_seed002_towline_length(seed002):
+    """Seed 002 sec. 4.1: l' = 1 -> 3 L raises heave +17.7 % and lowers pitch -7.4 %; the max tension
+    changes "insignificantly" (+8.5 % from 1 to 2 L). The model DISAGREES on heave and pitch: they
+    change by less than 0.5 % (observed ~0.0 %), because the line is horizontal and its 7.347 N/m
+    is ~3e-3 of the heave and pitch hydrostatic stiffness, and its surge mode (0.7 rad/s) lies far
+    below the encounter frequency (9.7 rad/s): the towline length cannot reach the vertical motions
+    of a linear model (docs, "model vs CFD"). The tension agrees: within 2 % (observed 0.0 %)."""
+    m1, m2, m3 = (seed002[k]["metrics"] for k in ("l1", "l2", "l3"))
+    assert abs(pct(m1["heave_amplitude"], m3["heave_amplitude"])) < 0.5  # seed: +17.7 % (disagrees)
+    assert abs(pct(m1["pitch_amplitude"], m3["pitch_amplitude"])) < 0.5  # seed: -7.4 % (disagrees)
+    assert abs(pct(m1["tension_max"], m2["tension_max"])) < 2.0  # seed: +8.5 %, "insignificant" (agrees)
+
+
+def test_seed002_towing_speed(seed002):
+    """Seed 002 sec. 4.2 / 5, 0.509 -> 0.728 m/s: heave +40.46 %, pitch -35.94 %, tension +24 %.
+    The model: pitch falls (observed -78 %, the same direction, twice the size: the encounter
+    frequency moves from 9.7 to 10.9 rad/s, past the pitch resonance), tension rises at every step
+    (observed +103 % in the max: calm-water resistance ~ U^2, the seeds' +24 % is smaller), heave
+    FALLS (observed -29 %; the CFD's rise is not reproduced: at lambda = L the heave excitation of a
+    box nearly cancels along the hull and it falls further as w_e grows; sinkage and the trim transient, in
+    the CFD's heave, are not in a linear model; docs)."""
+    ms = [seed002[k]["metrics"] for k in ("l1", "u0582", "u0655", "u0728")]
+    pitch = [m["pitch_amplitude"] for m in ms]
+    tension = [m["tension_max"] for m in ms]
+    assert all(b < a for a, b in zip(pitch, pitch[1:], strict=False)), pitch  # seed: -35.94 % overall
+    assert -90.0 < pct(pitch[0], pitch[-1]) < -20.0  # seed -35.94 %: same sign, size within a factor 2.5
+    assert all(b > a for a, b in zip(tension, tension[1:], strict=False)), tension  # seed: +24 %
+    assert 10.0 < pct(tension[0], tension[-1]) < 150.0  # seed +24 %; U^2 alone would give +105 %
+    assert pct(ms[0]["heave_amplitude"], ms[-1]["heave_amplitude"]) < 0.0  # seed +40.46 %: disagrees (docs)
+
+
+def test_zero_spring_lets_the_barge_drift_freely(seed002):
+    """Towline stiffness 0, calm water: the line never pulls and the barge coasts down from the tug's
+    speed under its own resistance. For such a slow motion the radiation memory acts as the fitted
+    model's zero-frequency added mass A_0 and damping B_0 (on the velocity relative to the moving
+    frame; B_0 is the fit's small leak, the table's B(0) is 0), so with c = -X'uu rho L d / 2 and
+    u = U + x_dot:  (m + A_0) du/dt = -c u^2 - B_0 (u - U), integrated independently (scipy); the
+    surge x(t) behind the moving frame within 1 % of it (observed 0.1 %) over 40 s, 10 m of drift."""
+    from scipy.integrate import solve_ivp
+
+    from towjax.systems.towed_barge_waves.linear import fitted_coefficients
+
+    r = seed002["free"]
+    assert np.all(r["channels"]["tension"] == 0.0)
+    assert np.all(np.diff(r["channels"]["surge"]) <= 1e-12)  # always falling back
+    system = r["case"].system
+    u0 = float(system.speed)
+    c = -float(system.hull.Xuu) * 0.5 * float(system.db.water_density) * float(system.hull.length) * float(
+        system.hull.draft)  # fmt: skip
+    a0, b0 = (float(v[0, 0]) for v in fitted_coefficients(system, 1e-6))
+    m = float(system.mass[0, 0]) + a0
+
+    def rhs(t, y):
+        return [(-c * y[0] ** 2 - b0 * (y[0] - u0)) / m, y[0] - u0]
+
+    sol = solve_ivp(rhs, (0.0, r["ts"][-1]), [u0, 0.0], t_eval=r["ts"], rtol=1e-10, atol=1e-12)
+    x = r["channels"]["surge"]
+    assert abs(x[-1]) > 5.0
+    np.testing.assert_allclose(x[-1], sol.y[1][-1], rtol=0.01)
+    assert np.max(np.abs(x - sol.y[1])) < 0.01 * abs(sol.y[1][-1])
+
+
+def test_stiff_bridle_apex_is_a_rigid_body_point():
+    """Bridle legs 1e5 times stiffer than the main line (the "infinitely stiff" limit; the apex
+    balance is then ill-conditioned, the lines' transverse stiffness T / d being 1e-7 of the legs'
+    axial one, so 1e5 rather than more): for barge poses in the horizontal plane (yaw +-25 deg,
+    sway, surge) and a pull inside the legs' cone (between the two legs' directions, so that both
+    stay taut), the apex sits at the body-fixed rigid apex r + R p_rigid within 2e-5 of the leg
+    length (the legs' stretch T / k ~ 5e-6); with legs only 100 times stiffer it is measurably off
+    (> 1e-4), so the test can fail. The balance's residual stays below 1e-3 of the tension."""
+    spread = 0.213
+    legs = legs_for_tow_angle(spread, math.radians(15.0), 0.213)  # legs at -14 and +38 deg to the centreline
+    bow = jnp.array([[0.6095, -0.5 * spread, 0.0], [0.6095, 0.5 * spread, 0.0]])
+    main = SpringLine(jnp.asarray(7.347), jnp.asarray(1.2), jnp.asarray(0.0))
+    rng = np.random.default_rng(0)
+    for ratio, bound in ((1e5, 2e-5), (1e2, None)):
+        bridle = Bridle(bow, jnp.asarray(legs), jnp.full(2, 7.347 * ratio))
+        for _ in range(5):
+            yaw, sway, surge = rng.uniform(-0.44, 0.44), rng.uniform(-0.2, 0.2), rng.uniform(-0.1, 0.1)
+            pull = yaw + rng.uniform(-0.1, 0.4)  # inside the cone (-14, +38 deg) relative to the hull
+            rot = rotation(jnp.asarray(0.0), jnp.asarray(0.0), jnp.asarray(yaw))
+            r = jnp.array([surge, sway, 0.0])
+            rigid = r + rot @ rigid_apex(bridle)
+            tug = rigid + 1.3 * jnp.array([math.cos(pull), math.sin(pull), 0.0])
+            loads = LOADS(bridle, main, tug, r + bow @ rot.T, rigid)
+            offset = float(jnp.linalg.norm(loads.apex - rigid)) / min(legs)
+            assert float(loads.main_tension) > 0.1 and float(jnp.min(loads.leg_tensions)) > 0.0
+            assert float(loads.residual) < 1e-3 * float(loads.main_tension)
+            if bound is not None:
+                assert offset < bound, offset
+            else:
+                assert offset > 1e-4, offset
+
+
+def test_bridle_balances_the_main_line():
+    """The legs' pulls on the barge add up to the main line's pull on the apex (a massless apex), and
+    a symmetrical bridle pulled straight ahead loads both legs equally (to 1e-6 of the tension: the
+    solver's weak tie to the rigid apex, ``bridle.REGULARISATION``, carries k_reg |offset|)."""
+    spread = 0.213
+    legs = legs_for_tow_angle(spread, 0.0, 0.213)
+    assert legs[0] == pytest.approx(legs[1])
+    bow = jnp.array([[0.6, -0.5 * spread, 0.0], [0.6, 0.5 * spread, 0.0]])
+    bridle = Bridle(bow, jnp.asarray(legs), jnp.full(2, 7347.0))
+    main = SpringLine(jnp.asarray(7.347), jnp.asarray(1.2), jnp.asarray(0.0))
+    rigid = rigid_apex(bridle)
+    loads = LOADS(bridle, main, rigid + jnp.array([1.3, 0.0, 0.0]), bow, rigid)
+    np.testing.assert_allclose(np.asarray(jnp.sum(loads.leg_forces, axis=0)),
+                               np.array([float(loads.main_tension), 0.0, 0.0]), atol=1e-6 * float(loads.main_tension))
+    assert float(loads.leg_tensions[0]) == pytest.approx(float(loads.leg_tensions[1]), rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("override", "path"),
+    [
+        ({"bridle": {"leg_length_port_m": 0.05, "leg_length_starboard_m": 0.06}}, "bridle.leg_length_port_m"),
+        ({"bridle": {"leg_length_port_m": 0.5, "leg_length_starboard_m": 0.2}}, "bridle.leg_length_port_m"),
+        ({"bridle": {"tow_angle_deg": 90.0}}, "bridle.tow_angle_deg"),
+        ({"bridle": {"tow_angle_deg": 120.0}}, "bridle.tow_angle_deg"),
+        ({"waves": {"wavelength_over_L": 0.0}}, "waves.wavelength_over_L"),
+        ({"waves": {"wavelength_over_L": 0.05}}, "waves.wavelength_over_L"),  # encounter frequency off the table
+        ({"barge": {"dofs": "surge,heave,spin"}}, "barge.dofs"),
+        ({"tow": {"speed_mps": -1.0}}, "tow.speed_mps"),
+        ({"bridle": {"legs": 3}}, "bridle.legs"),
+    ],
+)
+def test_bad_input_is_rejected_naming_the_field(override, path):
+    """Legs that cannot reach an apex (too short across the bow, or differing by more than the
+    bow spread), a tow angle at or above 90 deg, a zero wavelength and others: a ConfigError naming
+    the field, before anything is built or compiled."""
+    entry = registry.get(NAME)
+    errors = entry.check(override)
+    assert any(p == path for p, _ in errors), errors
+    with pytest.raises(ConfigError) as info:
+        entry.build_case(override)
+    assert any(p == path for p, _ in info.value.errors)
+
+
+@pytest.mark.slow
+def test_full_scale_is_the_froude_scaled_model():
+    """The same case at 1:1 (speeds x sqrt(50), spring x 50^2, wave height x 50): the frequency-domain
+    heave and pitch amplitudes scale as lengths (x 50) and angles (x 1) to 1e-6 -- the database and
+    the radiation model are scaled consistently (``hydro``)."""
+    entry = registry.get(NAME)
+    model = entry.build_case({"barge": {"initial_trim_deg": 0.0}}).system
+    lam = 50.0
+    full = entry.build_case({"barge": {"scale": 1.0, "initial_trim_deg": 0.0},
+                             "tow": {"speed_mps": 0.509 * math.sqrt(lam), "towline_stiffness_N_per_m": 7.347 * lam**2},
+                             "waves": {"height_m": 0.03 * lam}}).system  # fmt: skip
+    xm, wm = response(model)
+    xf, wf = response(full)
+    assert wm == pytest.approx(wf * math.sqrt(lam), rel=1e-9)
+    scale = np.array([lam if d < 3 else 1.0 for d in model.free])
+    np.testing.assert_allclose(np.abs(xf), np.abs(xm) * scale, rtol=1e-6)
+
+
+# ---- seed 003: barge 2B, five DOFs, asymmetrical bridle (slow: two more compilations) ----------------
+
+SEED003_BASE = {"barge": {"preset": "2B", "dofs": "surge,sway,heave,pitch,yaw", "initial_trim_deg": 0.0,
+                          "initial_yaw_deg": 2.0},
+                "simulation": {"t_end_s": 80.0}, "metrics": {"window_start_s": 40.0}}  # fmt: skip
+
+
+@pytest.mark.slow
+def test_seed003_speed_trends_on_the_25_deg_bridle():
+    """Seed 003 sec. 4.2, 25 deg asymmetrical bridle: tension grows with speed (+19.54 % from 0.509 to
+    0.582 m/s), heave -2.26 % and pitch -10.2 % from 0.655 to 0.728 m/s. The model: mean tension
+    rises at every step (observed +22 % for the first, the seed's +19.54 % within a factor 2),
+    heave and pitch fall from 0.655 to 0.728 (observed -22 % and -10 %: the seed's directions)."""
+    runs = run_batch([with_base(SEED003_BASE, {"bridle": {"tow_angle_deg": 25.0}, "tow": {"speed_mps": u}})
+                      for u in (0.509, 0.582, 0.655, 0.728)])  # fmt: skip
+    ms = [r["metrics"] for r in runs]
+    tension = [m["tension_mean"] for m in ms]
+    assert all(b > a for a, b in zip(tension, tension[1:], strict=False)), tension
+    assert 0.5 * SEED003_TENSION_0509_0582 < pct(tension[0], tension[1]) < 2.0 * SEED003_TENSION_0509_0582
+    assert pct(ms[2]["heave_amplitude"], ms[3]["heave_amplitude"]) < 0.0  # seed -2.26 %
+    assert pct(ms[2]["pitch_amplitude"], ms[3]["pitch_amplitude"]) < 0.0  # seed -10.2 %
