@@ -253,6 +253,29 @@ def test_bad_input_is_rejected_naming_the_field(override, path):
     assert any(p == path for p, _ in info.value.errors)
 
 
+def test_barge_2B_database_hydrostatics_and_kramers_kronig():
+    """The new database of seed 003's barge 2B (a box 61.05 x 21.34 x 2.74 m, 2.5 m panels): its
+    dimensions, heave stiffness rho g L B within 0.5 % (panelled waterline), displaced volume L B d
+    exactly, and heave and pitch added mass consistent with the damping by Kramers-Kronig within 4 %
+    of A's range below 0.9 w_max (the same check as the shipped databases', tests/test_hydro.py)."""
+    from towjax.hydro import database
+    from towjax.physics import radiation
+
+    db = database.load("barge_2B")
+    length, breadth, draft = 61.05, 21.34, 2.74
+    assert dict(db.dimensions) == {"length_m": length, "breadth_m": breadth, "draft_m": draft}
+    rho_g = float(db.water_density * db.gravity)
+    assert float(db.hydrostatic_stiffness[2, 2]) == pytest.approx(rho_g * length * breadth, rel=5e-3)
+    assert float(db.displaced_volume) == pytest.approx(length * breadth * draft, rel=1e-9)
+    w = np.asarray(db.frequency)
+    a, a_inf = np.asarray(db.added_mass), np.asarray(db.added_mass_inf)
+    a_kk = radiation.kramers_kronig_added_mass(w, np.asarray(db.damping), a_inf)
+    for dof in (2, 4):
+        span = np.ptp(np.concatenate([a[:, dof, dof], [a_inf[dof, dof]]]))
+        err = np.max(np.abs(a_kk[:, dof, dof] - a[:, dof, dof])[w <= 0.9 * w[-1]]) / span
+        assert err < 0.04, (database.DOFS[dof], err)
+
+
 @pytest.mark.slow
 def test_full_scale_is_the_froude_scaled_model():
     """The same case at 1:1 (speeds x sqrt(50), spring x 50^2, wave height x 50): the frequency-domain
@@ -292,3 +315,21 @@ def test_seed003_speed_trends_on_the_25_deg_bridle():
     assert 0.5 * SEED003_TENSION_0509_0582 < pct(tension[0], tension[1]) < 2.0 * SEED003_TENSION_0509_0582
     assert pct(ms[2]["heave_amplitude"], ms[3]["heave_amplitude"]) < 0.0  # seed -2.26 %
     assert pct(ms[2]["pitch_amplitude"], ms[3]["pitch_amplitude"]) < 0.0  # seed -10.2 %
+
+
+@pytest.mark.slow
+def test_seed003_bridle_against_single_line_and_tow_angle():
+    """Seed 003 sec. 3.4 / 4.1: sway falls as the tow angle rises from 5 to 35 deg (0.31 m at 5 deg)
+    and the 25 deg bridle sways far less than the single line (Fig. 4). The model: barge 2B
+    (course-unstable alone, seed 000 C = -0.251) slews in a large limit cycle on the single line
+    and on every bridle with the apex one breadth ahead; the bridle cuts the YAW amplitude (observed
+    49 -> 38 deg, asserted: at least 10 % less) but NOT the sway (observed 0.35 -> 0.59 m), and the
+    sway is not monotonic in the tow angle (observed 0.59, 0.30, 0.59, 0.42 m at 5 ... 35 deg):
+    DISAGREES with the CFD (docs, "model vs CFD": the CFD's short 3-DOF runs see the transient).
+    Asserted besides: every sway amplitude is of the CFD's order (0.1 to 1 m at model scale)."""
+    single = run_batch([with_base(SEED003_BASE, {"bridle": {"legs": 0}})])[0]["metrics"]
+    angles = run_batch([with_base(SEED003_BASE, {"bridle": {"tow_angle_deg": a}}) for a in (5.0, 15.0, 25.0, 35.0)])
+    bridle25 = angles[2]["metrics"]
+    assert bridle25["yaw_amplitude"] < 0.9 * single["yaw_amplitude"], (bridle25, single)
+    sways = [r["metrics"]["sway_amplitude"] for r in angles] + [single["sway_amplitude"]]
+    assert all(0.1 < s < 1.0 for s in sways), sways  # seed: 0.31 m at 5 deg
