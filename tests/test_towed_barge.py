@@ -227,6 +227,40 @@ def test_bridle_balances_the_main_line():
     assert float(loads.leg_tensions[0]) == pytest.approx(float(loads.leg_tensions[1]), rel=1e-9)
 
 
+def test_spring_line_pulls_only_when_stretched():
+    """T = k (d - l_0) along the line when taut, 0 when slack (seeds' spring, 7.347 N/m)."""
+    from towjax.physics.towline_spring import spring_force
+
+    line = SpringLine(jnp.asarray(7.347), jnp.asarray(1.0), jnp.asarray(0.0))
+    force, tension = spring_force(line, jnp.array([1.2, 0.0, 0.0]), jnp.zeros(3))
+    assert float(tension) == pytest.approx(7.347 * 0.2, rel=1e-12)
+    np.testing.assert_allclose(np.asarray(force), [7.347 * 0.2, 0.0, 0.0], rtol=1e-12)
+    force, tension = spring_force(line, jnp.array([0.0, 0.9, 0.0]), jnp.zeros(3))
+    assert float(tension) == 0.0 and float(jnp.max(jnp.abs(force))) == 0.0
+
+
+def test_bridle_loads_differentiate_like_finite_differences():
+    """d(total leg force on the barge)/d(tug point) by forward-mode autodiff through the Newton
+    solve of the apex against central differences (step 1e-6 m): within 1e-5 relative (the
+    converged solve's derivative is the implicit function's)."""
+    spread = 0.213
+    legs = legs_for_tow_angle(spread, math.radians(20.0), 0.25)
+    bow = jnp.array([[0.6, -0.5 * spread, 0.0], [0.6, 0.5 * spread, 0.0]])
+    bridle = Bridle(bow, jnp.asarray(legs), jnp.full(2, 500.0))
+    main = SpringLine(jnp.asarray(7.347), jnp.asarray(1.2), jnp.asarray(0.0))
+    rigid = rigid_apex(bridle)
+
+    def total(tug):
+        return jnp.sum(bridle_loads(bridle, main, tug, bow, rigid).leg_forces, axis=0)
+
+    tug = rigid + jnp.array([1.3, 0.1, 0.02])
+    jac = np.asarray(jax.jit(jax.jacfwd(total))(tug))
+    f = jax.jit(total)
+    h = 1e-6
+    fd = np.stack([(np.asarray(f(tug + h * e)) - np.asarray(f(tug - h * e))) / (2 * h) for e in np.eye(3)], axis=1)
+    np.testing.assert_allclose(jac, fd, rtol=1e-5, atol=1e-5 * np.max(np.abs(fd)))
+
+
 @pytest.mark.parametrize(
     ("override", "path"),
     [
