@@ -1,0 +1,389 @@
+"""Configuration of the two-stage towfish: defaults, the check (every problem at once, paths
+named), the parameter pytree, the static equilibrium and the case.
+
+Sections and keys (units in the names; left out: the presets' values)::
+
+    [tow]        speed_mps = 2.0, catenary_length_m, catenary_drag_area_m2, depressor_mass_kg,
+                 depressor_volume_m3, depressor_drag_area_m2
+    [pigtail]    length_m = 50, reference_tension_N, normal_load_N_per_m, axial_stiffness_N, damping_ratio
+    [towfish]    mass_kg, buoyancy_fraction, r_cg_cm = [x, y, z]
+    [fins]       chord_m, span_m, x_m, stall_angle_deg
+    [actuator]   limit_deg, motor_rate_deg_per_s, gear_speedup, time_constant_s, encoder_resolution_deg
+    [controller] feedback = true, mode = "digital" | "continuous", nonlinearity = "exact" | "smooth" | "ste",
+                 sample_period_s, sensor_resolution_deg, dead_zone_deg, static_elevator_deg,
+                 static_aileron_deg, pitch_Kc, pitch_Ti_s, pitch_Td_s, roll_Kc, roll_Ti_s, roll_Td_s
+                 (gains left out: the Ziegler-Nichols gains of the presets at the nearest speed)
+    [waves]      the sea-state layer's section (towjax.environment_config), default sea state 2, head seas
+    [initial]    start = "equilibrium" | "level" (at the static trim / level at the passive equilibrium's positions)
+    [simulation] t_end_s, save_dt_s, solver, adaptive, dt0_s, rtol, atol, max_steps
+    [metrics]    window_start_s
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from towjax import presets
+from towjax.core import ConfigError, SimulationOptions, case_key
+from towjax.core.registry import Case
+from towjax.environment_config import check_waves, resolve_waves
+from towjax.physics.pigtail_spring_damper import irvine_stiffness, rest_length
+from towjax.physics.wave_kinematics import WaveComponents
+from towjax.physics.wave_realisation import realise
+from towjax.systems.towfish_two_stage import coefficients
+from towjax.systems.towfish_two_stage.model import (
+    Actuator,
+    Controller,
+    Fins,
+    Hull,
+    PIDGains,
+    Tow,
+    TowfishSystem,
+)
+
+PRESET_FILE = "two_stage_towfish_2005.toml"
+GRAVITY = 9.80665
+
+
+def preset() -> dict[str, Any]:
+    """The raw presets table (``towjax/presets/two_stage_towfish_2005.toml``)."""
+    return copy.deepcopy(presets.load(PRESET_FILE))
+
+
+def _defaults() -> dict[str, Any]:
+    p = preset()
+    tow = p["tow"]
+    return {
+        "tow": {"speed_mps": 2.0, "catenary_length_m": tow["catenary_length_m"],
+                "catenary_drag_area_m2": tow["catenary_drag_area_m2"], "depressor_mass_kg": tow["depressor_mass_kg"],
+                "depressor_volume_m3": tow["depressor_volume_m3"], "depressor_drag_area_m2": tow["depressor_drag_area_m2"]},
+        "pigtail": {k: p["pigtail"][k] for k in ("length_m", "reference_tension_N", "normal_load_N_per_m",
+                                                  "axial_stiffness_N", "damping_ratio")},
+        "towfish": {k: p["towfish"][k] for k in ("mass_kg", "buoyancy_fraction", "r_cg_cm")},
+        "fins": {k: p["fins"][k] for k in ("chord_m", "span_m", "x_m", "stall_angle_deg")},
+        "actuator": {k: p["actuator"][k] for k in ("limit_deg", "motor_rate_deg_per_s", "gear_speedup",
+                                                    "time_constant_s", "encoder_resolution_deg")},
+        "controller": {"feedback": True, "mode": "digital", "nonlinearity": "exact",
+                       "sample_period_s": p["controller"]["sample_period_s"],
+                       "sensor_resolution_deg": p["controller"]["sensor_resolution_deg"],
+                       "dead_zone_deg": p["controller"]["dead_zone_deg"], "static_elevator_deg": 0.0,
+                       "static_aileron_deg": 0.0, "pitch_Kc": None, "pitch_Ti_s": None, "pitch_Td_s": None,
+                       "roll_Kc": None, "roll_Ti_s": None, "roll_Td_s": None},
+        "waves": {"sea_state": 2, "heading_deg": 180.0, "components": 20},
+        "initial": {"start": "equilibrium"},
+        "simulation": {"t_end_s": 200.0, "save_dt_s": 0.2, "solver": "rk4", "adaptive": False, "dt0_s": 0.01,
+                       "rtol": 1e-6, "atol": 1e-8, "max_steps": 200_000},
+        "metrics": {"window_start_s": 50.0},
+    }  # fmt: skip
+
+
+DEFAULT_CONFIG: dict[str, Any] = _defaults()
+
+# path -> (lower bound, whether the bound is allowed); None: any finite number
+_BOUNDS: dict[str, tuple[float, bool] | None] = {
+    "tow.speed_mps": (0.0, False), "tow.catenary_length_m": (0.0, False), "tow.catenary_drag_area_m2": (0.0, True),
+    "tow.depressor_mass_kg": (0.0, False), "tow.depressor_volume_m3": (0.0, True),
+    "tow.depressor_drag_area_m2": (0.0, True), "pigtail.length_m": (0.0, False),
+    "pigtail.reference_tension_N": (0.0, False), "pigtail.normal_load_N_per_m": (0.0, True),
+    "pigtail.axial_stiffness_N": (0.0, False), "pigtail.damping_ratio": (0.0, True),
+    "towfish.mass_kg": (0.0, False), "towfish.buoyancy_fraction": (-0.5, False),
+    "fins.chord_m": (0.0, False), "fins.span_m": (0.0, False), "fins.x_m": None, "fins.stall_angle_deg": (0.0, False),
+    "actuator.limit_deg": (0.0, False), "actuator.motor_rate_deg_per_s": (0.0, False),
+    "actuator.gear_speedup": (0.0, False), "actuator.time_constant_s": (0.0, False),
+    "actuator.encoder_resolution_deg": (0.0, True), "controller.sample_period_s": (0.0, False),
+    "controller.sensor_resolution_deg": (0.0, True), "controller.dead_zone_deg": (0.0, True),
+    "controller.static_elevator_deg": None, "controller.static_aileron_deg": None,
+    "controller.pitch_Kc": (0.0, True), "controller.pitch_Ti_s": (0.0, False), "controller.pitch_Td_s": (0.0, True),
+    "controller.roll_Kc": (0.0, True), "controller.roll_Ti_s": (0.0, False), "controller.roll_Td_s": (0.0, True),
+    "simulation.t_end_s": (0.0, False), "simulation.save_dt_s": (0.0, False), "simulation.dt0_s": (0.0, False),
+    "simulation.rtol": (0.0, False), "simulation.atol": (0.0, False), "metrics.window_start_s": (0.0, True),
+}  # fmt: skip
+_CHOICES = {"controller.mode": ("digital", "continuous"), "controller.nonlinearity": ("exact", "smooth", "ste"),
+            "initial.start": ("equilibrium", "level")}  # fmt: skip
+_OPTIONAL = {f"controller.{c}_{k}" for c in ("pitch", "roll") for k in ("Kc", "Ti_s", "Td_s")}
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def check(config: dict[str, Any]) -> list[tuple[str, str]]:
+    """Every problem of a merged configuration as (dotted path, message naming the value)."""
+    from towjax.analysis.simulate import solver_choices
+
+    errors: list[tuple[str, str]] = []
+    for section, table in config.items():
+        if section == "system":
+            continue
+        if section not in DEFAULT_CONFIG:
+            errors.append((section, f"unknown section; expected one of {sorted(DEFAULT_CONFIG)}"))
+            continue
+        if section == "waves":
+            errors += check_waves(table, "waves")
+            continue
+        if not isinstance(table, dict):
+            errors.append((section, f"must be a table, got {table!r}"))
+            continue
+        for key, value in table.items():
+            path = f"{section}.{key}"
+            if key not in DEFAULT_CONFIG[section]:
+                errors.append((path, f"unknown key; expected one of {sorted(DEFAULT_CONFIG[section])}"))
+            elif path in _CHOICES:
+                if value not in _CHOICES[path]:
+                    errors.append((path, f"must be one of {list(_CHOICES[path])}, got {value!r}"))
+            elif path == "controller.feedback" or path == "simulation.adaptive":
+                if not isinstance(value, bool):
+                    errors.append((path, f"must be true or false, got {value!r}"))
+            elif path == "simulation.solver":
+                if value not in solver_choices():
+                    errors.append((path, f"unknown solver {value!r}; choose one of {solver_choices()}"))
+            elif path == "simulation.max_steps":
+                if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                    errors.append((path, f"must be an integer >= 1, got {value!r}"))
+            elif path == "towfish.r_cg_cm":
+                if not (isinstance(value, list | tuple) and len(value) == 3 and all(_is_number(v) for v in value)):
+                    errors.append((path, f"must be 3 finite numbers [x, y, z] in cm, got {value!r}"))
+            elif value is None and path in _OPTIONAL:
+                continue
+            elif not _is_number(value):
+                errors.append((path, f"must be a finite number, got {value!r}"))
+            else:
+                bound = _BOUNDS.get(path)
+                if bound is not None:
+                    low, inclusive = bound
+                    if value < low or (value == low and not inclusive):
+                        errors.append((path, f"must be {'>=' if inclusive else '>'} {low:g}, got {value!r}"))
+    sim = config.get("simulation", {})
+    ctrl = config.get("controller", {})
+    if isinstance(sim, dict) and isinstance(ctrl, dict) and not errors:
+        t_end, save, dt0 = sim.get("t_end_s"), sim.get("save_dt_s"), sim.get("dt0_s")
+        if abs(round(t_end / save) * save - t_end) > 1e-9 * t_end:
+            errors.append(("simulation.save_dt_s", f"must divide t_end_s = {t_end:g}, got {save!r}"))
+        period = ctrl.get("sample_period_s")
+        if ctrl.get("mode") == "digital":
+            small, large = sorted((period, save))
+            if abs(round(large / small) * small - large) > 1e-9 * large:
+                errors.append(("controller.sample_period_s",
+                               f"and simulation.save_dt_s = {save:g} must be multiples of one another, got {period!r}"))
+            if sim.get("solver") == "rk4" and abs(round(period / dt0) * dt0 - period) > 1e-9 * period:
+                errors.append(("simulation.dt0_s", f"must divide controller.sample_period_s = {period:g}, got {dt0!r}"))
+        if sim.get("solver") == "rk4" and abs(round(save / dt0) * dt0 - save) > 1e-9 * save:
+            errors.append(("simulation.dt0_s", f"must divide simulation.save_dt_s = {save:g}, got {dt0!r}"))
+    return errors
+
+
+def merged(config: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The defaults with ``config``'s sections laid over them (one level deep)."""
+    out = copy.deepcopy(DEFAULT_CONFIG)
+    for section, table in (config or {}).items():
+        if isinstance(table, dict) and isinstance(out.get(section), dict):
+            out[section] = {**out[section], **table}
+        else:
+            out[section] = table
+    return out
+
+
+def zn_gains(speed: float) -> dict[str, float]:
+    """The presets' Ziegler-Nichols gains at the tabulated speed nearest ``speed``."""
+    c = preset()["controller"]
+    i = int(np.argmin(np.abs(np.asarray(c["zn_speeds_mps"]) - speed)))
+    out = {}
+    for ch in ("pitch", "roll"):
+        kcr, pcr = c[f"zn_{ch}_Kcr"][i], c[f"zn_{ch}_Pcr_s"][i]
+        out.update({f"{ch}_Kc": 0.25 * kcr, f"{ch}_Ti_s": 0.5 * pcr, f"{ch}_Td_s": 0.12 * pcr})
+    return out
+
+
+def build_waves(config: dict[str, Any], seed: int) -> WaveComponents:
+    """The sea of the ``[waves]`` section for the case's seed (the sea-state layer)."""
+    from towjax.environment_config import build_spectrum
+
+    r = resolve_waves(config["waves"], "waves")
+    key = case_key(r["seed"] if r["seed"] is not None else seed)
+    return realise(build_spectrum(r), key, int(r["components"]), heading=math.radians(r["heading_deg"]),
+                   spreading=r["spreading_s"], depth=math.inf if r["depth_m"] == "deep" else float(r["depth_m"]),
+                   selection=r["selection"], band=(float(r["omega_min_over_peak"]), float(r["omega_max_over_peak"])))
+
+
+def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:
+    """The parameter pytree of a checked configuration (raises ``ConfigError`` if not valid)."""
+    errors = check(config)
+    if errors:
+        raise ConfigError(errors)
+    p = preset()
+    rho = float(p["water"]["density_kg_per_m3"])
+    tf, fi, ac, ct, tw, pg = (config[s] for s in ("towfish", "fins", "actuator", "controller", "tow", "pigtail"))
+    geo = {**p["towfish"], **{k: tf[k] for k in ("mass_kg", "buoyancy_fraction")}}
+    fin_geo = {**p["fins"], **{k: fi[k] for k in ("chord_m", "span_m", "x_m")}}
+    est = coefficients.estimate(geo, fin_geo, rho)
+    L, d = geo["hull_length_m"], est["diameter_m"]
+    base_radius = 0.5 * d * geo["base_diameter_over_d"]
+    pos, normal = coefficients.fin_layout(fin_geo, base_radius)
+    added = coefficients.added_mass_matrix(L, d, rho, pos, normal, est["fin_added_mass_kg"])
+    mass = float(tf["mass_kg"])
+    a, b = L / 2, d / 2
+    inertia = np.diag([0.4 * mass * b**2, 0.2 * mass * (a**2 + b**2), 0.2 * mass * (a**2 + b**2)])
+    f = np.asarray
+    hull = Hull(mass=f(mass), weight=f(mass * GRAVITY), buoyancy=f(mass * (1 + tf["buoyancy_fraction"]) * GRAVITY),
+                r_cg=f(np.asarray(tf["r_cg_cm"], dtype=float) / 100.0), inertia_cb=f(inertia), added_mass=f(added),
+                area=f(est["frontal_area_m2"]), length=f(L), cd0=f(est["cd0"]), cd_alpha=f(est["cd_alpha_per_rad2"]),
+                cl_alpha=f(est["cl_alpha_per_rad"]), cm_alpha=f(est["cm_alpha_per_rad"]),
+                tow_point=f([geo["tow_point_x_m"], 0.0, 0.0]))  # fmt: skip
+    fins = Fins(position=f(pos), normal=f(normal), area=f(fin_geo["chord_m"] * fin_geo["span_m"]),
+                cl_alpha=f(est["fin_cl_alpha_per_rad"]), aspect_ratio=f(est["fin_aspect_ratio"]),
+                span_efficiency=f(float(fin_geo["span_efficiency"])), cd0=f(float(fin_geo["cd0"])),
+                stall_angle=f(math.radians(fi["stall_angle_deg"])))  # fmt: skip
+    rad = math.radians
+    actuator = Actuator(limit=f(rad(ac["limit_deg"])), rate_limit=f(rad(ac["motor_rate_deg_per_s"] * ac["gear_speedup"])),
+                        time_constant=f(float(ac["time_constant_s"])),
+                        encoder_resolution=f(rad(ac["encoder_resolution_deg"])))  # fmt: skip
+    gains = zn_gains(float(tw["speed_mps"]))
+    g = {k: (float(ct[k]) if ct.get(k) is not None else gains[k]) for k in gains}
+
+    def pid(ch: str) -> PIDGains:
+        return PIDGains(gain=f(g[f"{ch}_Kc"]), integral_time=f(g[f"{ch}_Ti_s"]), derivative_time=f(g[f"{ch}_Td_s"]))
+
+    controller = Controller(pitch=pid("pitch"), roll=pid("roll"), feedback=f(1.0 if ct["feedback"] else 0.0),
+                            sensor_resolution=f(rad(ct["sensor_resolution_deg"])), dead_zone=f(rad(ct["dead_zone_deg"])),
+                            static_elevator=f(rad(ct["static_elevator_deg"])),
+                            static_aileron=f(rad(ct["static_aileron_deg"])))  # fmt: skip
+    k = float(irvine_stiffness(pg["length_m"], pg["reference_tension_N"], pg["normal_load_N_per_m"],
+                               pg["axial_stiffness_N"]))  # fmt: skip
+    m_surge = mass + added[0, 0]
+    dep_mass = tw["depressor_mass_kg"] + p["tow"]["depressor_added_mass_coefficient"] * rho * tw["depressor_volume_m3"]
+    tow = Tow(speed=f(float(tw["speed_mps"])), link_length=f(float(tw["catenary_length_m"])),
+              link_drag_area=f(float(tw["catenary_drag_area_m2"])), depressor_mass=f(dep_mass),
+              depressor_wet_weight=f((tw["depressor_mass_kg"] - rho * tw["depressor_volume_m3"]) * GRAVITY),
+              depressor_drag_area=f(float(tw["depressor_drag_area_m2"])), stiffness=f(k),
+              damping=f(2 * pg["damping_ratio"] * math.sqrt(k * m_surge)),
+              rest_length=f(float(rest_length(pg["length_m"], pg["reference_tension_N"], pg["normal_load_N_per_m"], k))),
+              baumgarte=f(np.asarray(p["tow"]["baumgarte_per_s"], dtype=float)))  # fmt: skip
+    waves = build_waves(config, seed)
+    period = float(ct["sample_period_s"]) if ct["mode"] == "digital" else None
+    errs = []
+    if tow.rest_length <= 0:
+        errs.append(("pigtail.length_m", f"gives a spring rest length {float(tow.rest_length):.3g} m <= 0 (the pigtail "
+                     "is too short for its reference tension and stiffness)"))
+    if errs:
+        raise ConfigError(errs)
+    return TowfishSystem(hull=hull, fins=fins, actuator=actuator, controller=controller, tow=tow,
+                         waves=jax.tree.map(np.asarray, waves), density=f(rho), gravity=f(GRAVITY), period=period,
+                         mode=ct["mode"], nonlinearity=ct["nonlinearity"])  # fmt: skip
+
+
+# -- the static equilibrium ------------------------------------------------------------------
+
+def calm(system: TowfishSystem) -> TowfishSystem:
+    """The same system in calm water (zero wave amplitudes)."""
+    return eqx.tree_at(lambda s: s.waves.amplitude, system, jnp.zeros_like(system.waves.amplitude))
+
+
+def _state(system: TowfishSystem, z: jax.Array, free: str) -> Any:
+    """A steady state of the tow from the unknowns ``z`` (9,): ``free = "attitude"``: (roll, pitch,
+    yaw, fish position - pivot (3), depressor - pivot (3)) with the planes at the static commands;
+    ``"planes"``: (elevator, aileron, yaw, ...) at level attitude."""
+    c = system.controller
+    if free == "attitude":
+        euler = z[:3]
+        de, da = c.static_elevator, c.static_aileron
+    else:
+        euler = jnp.stack([0.0 * z[0], 0.0 * z[0], z[2]])
+        de, da = z[0], z[1]
+    planes = jnp.stack([de + da, de - da])
+    from towjax.physics.rigid_body_6dof import body_to_inertial
+
+    R = body_to_inertial(euler)
+    U = system.tow.speed
+    v_inertial = jnp.stack([U, 0.0 * U, 0.0 * U])
+    zero2 = jnp.zeros(2)
+    return {
+        "fish": {"position": z[3:6], "euler": euler, "velocity": R.T @ v_inertial, "omega": jnp.zeros(3)},
+        "depressor": {"position": z[6:9], "velocity": v_inertial},
+        "planes": planes,
+        "pid": {"command": planes, "integral": zero2, "previous": zero2},
+    }
+
+
+def _residual(z: jax.Array, system: TowfishSystem, free: str) -> jax.Array:
+    y = _state(system, z, free)
+    dy = system.vector_field(jnp.zeros(()), y)
+    return jnp.concatenate([dy["fish"]["velocity"], dy["fish"]["omega"], dy["depressor"]["velocity"]])
+
+
+@eqx.filter_jit
+def _newton(system: TowfishSystem, z0: jax.Array, free: str) -> tuple[jax.Array, jax.Array]:
+    system = calm(eqx.tree_at(lambda s: s.controller.feedback, system, jnp.zeros(())))
+    limits = jnp.array([0.1, 0.1, 0.1, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0])
+
+    def step(z: jax.Array, _: Any) -> tuple[jax.Array, None]:
+        r = _residual(z, system, free)
+        J = jax.jacfwd(_residual)(z, system, free)
+        dz = -jnp.linalg.solve(J + 1e-9 * jnp.eye(9), r)
+        scale = jnp.minimum(1.0, jnp.min(limits / (jnp.abs(dz) + 1e-300)))
+        return z + scale * dz, None
+
+    z, _ = jax.lax.scan(step, z0, None, length=60)
+    return z, jnp.max(jnp.abs(_residual(z, system, free)))
+
+
+def _guess(system: TowfishSystem) -> np.ndarray:
+    l = float(system.tow.link_length)
+    dep = l * np.array([-np.sin(np.radians(35.0)), 0.0, np.cos(np.radians(35.0))])
+    chord = float(system.tow.rest_length) + 2.0
+    fish = dep + chord * np.array([-np.cos(np.radians(60.0)), 0.0, -np.sin(np.radians(60.0))])
+    return np.concatenate([np.zeros(3), fish, dep])
+
+
+def static_equilibrium(system: TowfishSystem, free: str = "attitude") -> tuple[Any, float]:
+    """(steady state at t = 0 in calm water, largest residual acceleration) of the tow at its speed:
+    ``free = "attitude"`` the passive trim (planes at the static commands, feedback off; the
+    attitude solved for), ``"planes"`` the trimmed tow (level roll and pitch; the elevator and
+    aileron solved for). Newton's method on the 9 steady-state equations (towfish forces and
+    moments, depressor forces) with the Jacobian by forward-mode autodiff."""
+    z, res = _newton(system, jnp.asarray(_guess(system)), free)
+    return _state(system, z, free), float(res)
+
+
+def initial_state(system: TowfishSystem, start: str = "equilibrium") -> Any:
+    """The case's start: with feedback, the trimmed tow with the PID integrators holding the trim
+    commands; without, the passive equilibrium; ``start = "level"``: the passive equilibrium's
+    positions with level roll and pitch (a transient, for the static-trim check)."""
+    c = system.controller
+    feedback = float(c.feedback) > 0
+    y, _ = static_equilibrium(system, "planes" if feedback and start == "equilibrium" else "attitude")
+    y = jax.tree.map(np.asarray, y)
+    if start == "level":
+        e = np.asarray(y["fish"]["euler"]).copy()
+        e[:2] = 0.0
+        y["fish"]["euler"] = e
+        R = np.asarray(__import__("towjax.physics.rigid_body_6dof", fromlist=["x"]).body_to_inertial(e))
+        y["fish"]["velocity"] = R.T @ np.array([float(system.tow.speed), 0.0, 0.0])
+    if feedback and start == "equilibrium":
+        planes = np.asarray(y["planes"])
+        de, da = 0.5 * (planes[0] + planes[1]), 0.5 * (planes[0] - planes[1])
+        u_pitch, u_roll = float(c.static_elevator) - de, float(c.static_aileron) - da
+        integral = np.array([u_pitch * float(c.pitch.integral_time) / max(float(c.pitch.gain), 1e-12),
+                             u_roll * float(c.roll.integral_time) / max(float(c.roll.gain), 1e-12)])
+        y["pid"] = {"command": planes, "integral": integral, "previous": np.zeros(2)}
+    return y
+
+
+def build_case(config: dict[str, Any], seed: int = 0) -> Case:
+    """The case of a merged configuration (``check`` first; nothing is compiled before it passes)."""
+    errors = check(config)
+    if errors:
+        raise ConfigError(errors)
+    system = parameters(config, seed)
+    y0 = initial_state(system, config["initial"]["start"])
+    s = config["simulation"]
+    options = SimulationOptions(t_end=float(s["t_end_s"]), save_dt=float(s["save_dt_s"]), solver=s["solver"],
+                                adaptive=bool(s["adaptive"]), dt0=float(s["dt0_s"]), rtol=float(s["rtol"]),
+                                atol=float(s["atol"]), max_steps=int(s["max_steps"]))  # fmt: skip
+    return Case(system, y0, options, float(config["metrics"]["window_start_s"]), config)

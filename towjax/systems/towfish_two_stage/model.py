@@ -1,0 +1,371 @@
+"""The two-stage towfish of seed 004: a 6-DOF towfish with two PID-controlled stern planes on a
+pigtail (linear spring-damper) behind a depressor on the main catenary (a translating spherical
+pendulum whose pivot follows the sea surface).
+
+Frames: inertial NED (x north = tow direction, z down); towfish body frame at its centre of
+buoyancy, x forward, y starboard, z down (``towjax.physics.rigid_body_6dof``). The water is at
+rest; the ship moves north at the tow speed U and heaves and surges with the surface (the
+waves' ``heading`` is the direction they travel TO: 180 deg = head seas).
+
+State (a dict pytree, SI and radians):
+
+- ``fish``: ``position`` (3,) [m] NED of the CB, ``euler`` (3,) [rad] roll, pitch, yaw,
+  ``velocity`` (3,) [m/s] body u, v, w, ``omega`` (3,) [rad/s] body p, q, r;
+- ``depressor``: ``position`` (3,) [m], ``velocity`` (3,) [m/s], NED;
+- ``planes`` (2,) [rad]: the stern planes' deflections (starboard, port), trailing edge down positive;
+- ``pid``: ``command`` (2,) [rad] the held plane commands, ``integral`` (2,) [rad s] (pitch,
+  roll), ``previous`` (2,) [rad] the last dead-zoned errors (pitch, roll).
+
+Controller (``towjax.physics.pid_digital``): channel errors e = 0 - (theta, phi); outputs u_pitch,
+u_roll; elevator delta_e = -u_pitch, aileron delta_a = -u_roll (a nose-up pitch needs trailing
+edges down; a starboard-down roll needs the starboard plane down), mixed as delta_s = delta_e +
+delta_a, delta_p = delta_e - delta_a, added to the static commands (the operator's trim), each
+limited to +-delta_max and quantised to the shaft encoder; zero-order hold at ``sample_period``
+(``discrete_update``). ``mode = "continuous"`` runs the same PID in continuous time (no holds,
+no quantisers, no dead zone), the limit of the digital one as T_s -> 0.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import Array
+
+from towjax.analysis.metrics import masked_max, masked_mean, window_mask
+from towjax.core import Channel, Column, System
+from towjax.core.system import DEG, angle, si
+from towjax.physics.foils import fin_force, hull_viscous_wrench
+from towjax.physics.pendulum_tow import constrained_acceleration, link_drag, surface_pivot_motion
+from towjax.physics.pid_digital import dead_zone, pid_update, quantise, rate_limited_servo, saturate
+from towjax.physics.pigtail_spring_damper import spring_damper_force
+from towjax.physics.rigid_body_6dof import (
+    body_to_inertial,
+    euler_rates_matrix,
+    generalised_inertia,
+    gravity_wrench,
+    kirchhoff_accelerations,
+)
+from towjax.physics.wave_kinematics import WaveComponents
+
+HALF_DEG = 0.5 / DEG
+ONE_DEG = 1.0 / DEG
+
+
+class Hull(eqx.Module):
+    """Rigid body and hull hydrodynamics: ``mass`` [kg], ``weight`` W and ``buoyancy`` B [N],
+    ``r_cg`` (3,) [m], ``inertia_cb`` (3, 3) [kg m^2] about the CB, ``added_mass`` (6, 6) (hull and
+    fins), ``area`` S [m^2] and ``length`` L [m] of the hull coefficients ``cd0``, ``cd_alpha``,
+    ``cl_alpha``, ``cm_alpha`` (``towjax.physics.foils.hull_viscous_wrench``), ``tow_point`` (3,) [m] body."""
+
+    mass: Array
+    weight: Array
+    buoyancy: Array
+    r_cg: Array
+    inertia_cb: Array
+    added_mass: Array
+    area: Array
+    length: Array
+    cd0: Array
+    cd_alpha: Array
+    cl_alpha: Array
+    cm_alpha: Array
+    tow_point: Array
+
+
+class Fins(eqx.Module):
+    """Four fins (starboard plane, port plane, upper and lower vertical fin): ``position`` (4, 3)
+    [m] body (centres of pressure), ``normal`` (4, 3), ``area`` [m^2], ``cl_alpha`` [1/rad],
+    ``aspect_ratio`` [-] (effective, with the hull as reflection plane), ``span_efficiency``,
+    ``cd0``, ``stall_angle`` [rad] (``towjax.physics.foils.fin_force``)."""
+
+    position: Array
+    normal: Array
+    area: Array
+    cl_alpha: Array
+    aspect_ratio: Array
+    span_efficiency: Array
+    cd0: Array
+    stall_angle: Array
+
+
+class Actuator(eqx.Module):
+    """Stern-plane servos: ``limit`` [rad], ``rate_limit`` [rad/s] (at the plane), ``time_constant``
+    [s], ``encoder_resolution`` [rad] (at the plane)."""
+
+    limit: Array
+    rate_limit: Array
+    time_constant: Array
+    encoder_resolution: Array
+
+
+class PIDGains(eqx.Module):
+    """Eq. (1): ``gain`` Kc [-], ``integral_time`` Ti [s], ``derivative_time`` Td [s]."""
+
+    gain: Array
+    integral_time: Array
+    derivative_time: Array
+
+
+class Controller(eqx.Module):
+    """``pitch``, ``roll`` gains; ``feedback`` 1.0 (closed loop) or 0.0 (static commands only);
+    ``sensor_resolution`` [rad] (vertical gyro), ``dead_zone`` [rad] (half width),
+    ``static_elevator``, ``static_aileron`` [rad] (the operator's trim)."""
+
+    pitch: PIDGains
+    roll: PIDGains
+    feedback: Array
+    sensor_resolution: Array
+    dead_zone: Array
+    static_elevator: Array
+    static_aileron: Array
+
+
+class Tow(eqx.Module):
+    """``speed`` U [m/s]; main catenary ``link_length`` [m], lumped normal ``link_drag_area`` [m^2];
+    depressor ``depressor_mass`` [kg] (added mass included), ``depressor_wet_weight`` [N],
+    ``depressor_drag_area`` [m^2]; pigtail ``stiffness`` [N/m], ``damping`` [N s/m], ``rest_length``
+    [m]; Baumgarte constants ``baumgarte`` (2,) [1/s]."""
+
+    speed: Array
+    link_length: Array
+    link_drag_area: Array
+    depressor_mass: Array
+    depressor_wet_weight: Array
+    depressor_drag_area: Array
+    stiffness: Array
+    damping: Array
+    rest_length: Array
+    baumgarte: Array
+
+
+def _mix(system: TowfishSystem, u_pitch: Array, u_roll: Array) -> Array:
+    c = system.controller
+    de = c.static_elevator - c.feedback * u_pitch
+    da = c.static_aileron - c.feedback * u_roll
+    return jnp.stack([de + da, de - da])
+
+
+class TowfishSystem(System):
+    """Parameters of the two-stage towfish (module docstring). Static: ``period`` (the sample
+    period [s], None in continuous mode), ``mode`` ("digital" | "continuous"), ``nonlinearity``
+    ("exact" | "smooth" | "ste", ``towjax.physics.pid_digital``)."""
+
+    hull: Hull
+    fins: Fins
+    actuator: Actuator
+    controller: Controller
+    tow: Tow
+    waves: WaveComponents
+    density: Array
+    gravity: Array
+    period: float | None = eqx.field(static=True, default=0.1)
+    mode: str = eqx.field(static=True, default="digital")
+    nonlinearity: str = eqx.field(static=True, default="exact")
+
+    channels = {
+        "roll": angle("roll_deg", "towfish roll phi, starboard down positive"),
+        "pitch": angle("pitch_deg", "towfish pitch theta, nose up positive"),
+        "yaw": angle("yaw_deg", "towfish yaw psi from north"),
+        "depth": si("m", "depth_m", "towfish depth (CB below the mean surface)"),
+        "plane_starboard": angle("plane_starboard_deg", "starboard stern plane, trailing edge down positive"),
+        "plane_port": angle("plane_port_deg", "port stern plane, trailing edge down positive"),
+        "pigtail_tension": si("N", "pigtail_tension_N", "pigtail spring-damper tension"),
+        "catenary_tension": si("N", "catenary_tension_N", "main catenary (pendulum link) tension"),
+        "depressor_depth": si("m", "depressor_depth_m", "depressor depth"),
+        "surge_speed": si("m/s", "surge_speed_mps", "towfish body surge velocity u"),
+    }
+    metric_units = {
+        "roll_mean": "rad", "pitch_mean": "rad", "roll_max_abs": "rad", "pitch_max_abs": "rad",
+        "roll_std": "rad", "pitch_std": "rad", "rms_tilt": "rad", "pitch_outside_half_deg": "-",
+        "roll_outside_half_deg": "-", "outside_one_deg": "-", "pitch_excursions_per_100s": "1/(100 s)",
+        "roll_excursions_per_100s": "1/(100 s)", "spec_met": "-", "plane_rms": "rad",
+    }  # fmt: skip
+    metric_columns = {
+        "roll_mean_deg": Column("deg", "mean roll in the window"),
+        "pitch_mean_deg": Column("deg", "mean pitch in the window"),
+        "roll_max_abs_deg": Column("deg", "largest |roll| in the window"),
+        "pitch_max_abs_deg": Column("deg", "largest |pitch| in the window"),
+        "roll_std_deg": Column("deg", "standard deviation of roll (the fluctuation about the bias)"),
+        "pitch_std_deg": Column("deg", "standard deviation of pitch"),
+        "rms_tilt_deg": Column("deg", "RMS of sqrt(roll^2 + pitch^2)"),
+        "pitch_outside_half_deg": Column("-", "fraction of the window with |pitch| > 0.5 deg"),
+        "roll_outside_half_deg": Column("-", "fraction of the window with |roll| > 0.5 deg"),
+        "outside_one_deg": Column("-", "fraction of the window with |roll| or |pitch| > 1 deg"),
+        "pitch_excursions_per_100s": Column("1/(100 s)", "up-crossings of |pitch| = 0.5 deg per 100 s (Fig. 14)"),
+        "roll_excursions_per_100s": Column("1/(100 s)", "up-crossings of |roll| = 0.5 deg per 100 s"),
+        "spec_met": Column("bool", "|roll| and |pitch| within 1 deg throughout the window"),
+        "plane_rms_deg": Column("deg", "RMS stern-plane deflection"),
+    }
+
+    # -- dynamics -----------------------------------------------------------------------------
+    def fish_wrench(self, t: Array, y: Any) -> tuple[Array, Array, Array, Array]:
+        """(force, moment about the CB) in the body frame on the towfish, and the pigtail force on
+        the depressor (NED) and its tension [N]."""
+        h, f = self.hull, self.fins
+        fish = y["fish"]
+        R = body_to_inertial(fish["euler"])
+        v, w = fish["velocity"], fish["omega"]
+        force, moment = hull_viscous_wrench(v, self.density, h.area, h.length, h.cd0, h.cd_alpha, h.cl_alpha,
+                                            h.cm_alpha)  # fmt: skip
+        deflection = jnp.concatenate([y["planes"], jnp.zeros(2)])
+
+        def one_fin(pos: Array, normal: Array, delta: Array) -> Array:
+            return fin_force(v + jnp.cross(w, pos), normal, delta, self.density, f.area, f.cl_alpha, f.aspect_ratio,
+                             f.span_efficiency, f.cd0, f.stall_angle)  # fmt: skip
+
+        fin_forces = jax.vmap(one_fin)(f.position, f.normal, deflection)
+        force = force + jnp.sum(fin_forces, axis=0)
+        moment = moment + jnp.sum(jnp.cross(f.position, fin_forces), axis=0)
+        fg, mg = gravity_wrench(fish["euler"], h.weight, h.buoyancy, h.r_cg)
+        nose = fish["position"] + R @ h.tow_point
+        nose_vel = R @ (v + jnp.cross(w, h.tow_point))
+        dep = y["depressor"]
+        pull = spring_damper_force(nose, nose_vel, dep["position"], dep["velocity"], self.tow.stiffness,
+                                   self.tow.damping, self.tow.rest_length)  # fmt: skip
+        pull_body = R.T @ pull
+        d = dep["position"] - nose
+        tension = pull @ (d / jnp.sqrt(d @ d))
+        return (force + fg + pull_body, moment + mg + jnp.cross(h.tow_point, pull_body), -pull, tension)
+
+    def depressor_acceleration(self, t: Array, y: Any, pigtail_force: Array) -> tuple[Array, Array]:
+        """(acceleration (3,) NED [m/s^2], catenary tension [N]) of the depressor."""
+        tw = self.tow
+        dep = y["depressor"]
+        pivot, pivot_vel, pivot_acc = surface_pivot_motion(self.waves, tw.speed, t)
+        vel = dep["velocity"]
+        d = dep["position"] - pivot
+        force = (jnp.stack([0.0 * tw.speed, 0.0 * tw.speed, tw.depressor_wet_weight])
+                 - 0.5 * self.density * tw.depressor_drag_area * jnp.sqrt(vel @ vel + 1e-12) * vel
+                 + link_drag(d, vel, self.density, tw.link_drag_area) + pigtail_force)  # fmt: skip
+        return constrained_acceleration(dep["position"], vel, pivot, pivot_vel, pivot_acc, tw.depressor_mass, force,
+                                        tw.link_length, tw.baumgarte[0], tw.baumgarte[1])  # fmt: skip
+
+    def continuous_command(self, y: Any) -> tuple[Array, Array]:
+        """(plane commands (2,), d(integral)/dt (2,)) of the continuous-time PID."""
+        c, fish = self.controller, y["fish"]
+        e = -jnp.stack([fish["euler"][1], fish["euler"][0]])
+        rates = euler_rates_matrix(fish["euler"]) @ fish["omega"]
+        e_dot = -jnp.stack([rates[1], rates[0]])
+        gains = [c.pitch, c.roll]
+        kc = jnp.stack([g.gain for g in gains])
+        ti = jnp.stack([g.integral_time for g in gains])
+        td = jnp.stack([g.derivative_time for g in gains])
+        u = kc * (e + y["pid"]["integral"] / ti + td * e_dot)
+        cmd = saturate(_mix(self, u[0], u[1]), self.actuator.limit, self.nonlinearity)
+        return cmd, c.feedback * e
+
+    def vector_field(self, t: Array, y: Any) -> Any:
+        fish = y["fish"]
+        R = body_to_inertial(fish["euler"])
+        force, moment, on_depressor, _ = self.fish_wrench(t, y)
+        inertia = generalised_inertia(self.hull.mass, self.hull.inertia_cb, self.hull.r_cg, self.hull.added_mass)
+        v_dot, w_dot = kirchhoff_accelerations(inertia, fish["velocity"], fish["omega"], force, moment)
+        dep_acc, _ = self.depressor_acceleration(t, y, on_depressor)
+        if self.mode == "continuous":
+            command, integral_dot = self.continuous_command(y)
+        else:
+            command, integral_dot = y["pid"]["command"], jnp.zeros(2)
+        a = self.actuator
+        planes_dot = rate_limited_servo(y["planes"], command, a.time_constant, a.rate_limit, self.nonlinearity)
+        return {
+            "fish": {"position": R @ fish["velocity"], "euler": euler_rates_matrix(fish["euler"]) @ fish["omega"],
+                     "velocity": v_dot, "omega": w_dot},
+            "depressor": {"position": y["depressor"]["velocity"], "velocity": dep_acc},
+            "planes": planes_dot,
+            "pid": {"command": jnp.zeros(2), "integral": integral_dot, "previous": jnp.zeros(2)},
+        }  # fmt: skip
+
+    @property
+    def sample_period(self) -> float | None:
+        return self.period if self.mode == "digital" else None
+
+    def discrete_update(self, t: Array, y: Any) -> Any:
+        """One controller sample (module docstring of ``towjax.physics.pid_digital``)."""
+        c, a, m = self.controller, self.actuator, self.nonlinearity
+        euler = y["fish"]["euler"]
+        e = -jnp.stack([euler[1], euler[0]])  # (pitch, roll)
+        gains = [c.pitch, c.roll]
+        kc = jnp.stack([g.gain for g in gains])
+        ti = jnp.stack([g.integral_time for g in gains])
+        td = jnp.stack([g.derivative_time for g in gains])
+        u, integral, e_d = pid_update(e, y["pid"]["integral"], y["pid"]["previous"], kc, ti, td, self.period,
+                                      c.sensor_resolution, c.dead_zone, a.limit, m)  # fmt: skip
+        integral = jnp.where(c.feedback > 0, integral, y["pid"]["integral"])
+        command = quantise(saturate(_mix(self, u[0], u[1]), a.limit, m), a.encoder_resolution, m)
+        return {**y, "pid": {"command": command, "integral": integral, "previous": e_d}}
+
+    def outputs(self, t: Array, y: Any) -> dict[str, Array]:
+        _, _, on_depressor, tension = self.fish_wrench(t, y)
+        _, link_tension = self.depressor_acceleration(t, y, on_depressor)
+        e = y["fish"]["euler"]
+        return {
+            "roll": e[0], "pitch": e[1], "yaw": e[2], "depth": y["fish"]["position"][2],
+            "plane_starboard": y["planes"][0], "plane_port": y["planes"][1], "pigtail_tension": tension,
+            "catenary_tension": link_tension, "depressor_depth": y["depressor"]["position"][2],
+            "surge_speed": y["fish"]["velocity"][0],
+        }  # fmt: skip
+
+    def diverged(self, channels: Any) -> Array:
+        big = (jnp.max(jnp.abs(channels["roll"]), axis=0) > 1.5) | (jnp.max(jnp.abs(channels["pitch"]), axis=0) > 1.2)
+        return big
+
+    # -- metrics ------------------------------------------------------------------------------
+    def metrics(self, ts: Array, channels: Any, window_start: Array | float) -> dict[str, Array]:
+        return tilt_metrics(ts, channels, window_start)
+
+    def metric_table(self, raw: Any) -> dict[str, np.ndarray]:
+        out = {}
+        for name, unit in self.metric_units.items():
+            value = np.asarray(raw[name])
+            if unit == "rad":
+                out[f"{name}_deg"] = value * DEG
+            elif name == "spec_met":
+                out[name] = value > 0.5
+            else:
+                out[name] = value
+        return out
+
+
+def tilt_metrics(ts: Array, channels: Any, window_start: Array | float) -> dict[str, Array]:
+    """The spec's reductions of one run (SI, radians) over t >= ``window_start`` (module tables)."""
+    m = window_mask(ts, window_start)
+    roll, pitch = channels["roll"], channels["pitch"]
+    duration = jnp.maximum(jnp.sum(m) * (ts[1] - ts[0]), 1e-9)
+
+    def std(x: Array) -> Array:
+        mean = masked_mean(x, m)
+        return jnp.sqrt(masked_mean((x - mean) ** 2, m))
+
+    def excursions(x: Array) -> Array:
+        out = jnp.abs(x) > HALF_DEG
+        up = out[1:] & ~out[:-1] & m[1:] & m[:-1]
+        return 100.0 * jnp.sum(up) / duration
+
+    outside_one = (jnp.abs(roll) > ONE_DEG) | (jnp.abs(pitch) > ONE_DEG)
+    planes = jnp.stack([channels["plane_starboard"], channels["plane_port"]])
+    return {
+        "roll_mean": masked_mean(roll, m), "pitch_mean": masked_mean(pitch, m),
+        "roll_max_abs": masked_max(jnp.abs(roll), m), "pitch_max_abs": masked_max(jnp.abs(pitch), m),
+        "roll_std": std(roll), "pitch_std": std(pitch),
+        "rms_tilt": jnp.sqrt(masked_mean(roll**2 + pitch**2, m)),
+        "pitch_outside_half_deg": masked_mean((jnp.abs(pitch) > HALF_DEG).astype(float), m),
+        "roll_outside_half_deg": masked_mean((jnp.abs(roll) > HALF_DEG).astype(float), m),
+        "outside_one_deg": masked_mean(outside_one.astype(float), m),
+        "pitch_excursions_per_100s": excursions(pitch), "roll_excursions_per_100s": excursions(roll),
+        "spec_met": (masked_mean(outside_one.astype(float), m) == 0).astype(float),
+        "plane_rms": jnp.sqrt(masked_mean(jnp.mean(planes**2, axis=0), m)),
+    }  # fmt: skip
+
+
+def with_nonlinearity(system: TowfishSystem, nonlinearity: str) -> TowfishSystem:
+    """The same system with another static nonlinearity mode (``towjax.physics.pid_digital.MODES``)."""
+    return dataclasses.replace(system, nonlinearity=nonlinearity)
+
+
+__all__ = ["Actuator", "Controller", "Fins", "Hull", "PIDGains", "Tow", "TowfishSystem", "tilt_metrics",
+           "with_nonlinearity"]  # fmt: skip
