@@ -162,11 +162,11 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
                         errors.append((path, f"must be {'>=' if inclusive else '>'} {low:g}, got {value!r}"))
     sim = config.get("simulation", {})
     ctrl = config.get("controller", {})
-    if isinstance(sim, dict) and isinstance(ctrl, dict) and not errors:
-        t_end, save, dt0 = sim.get("t_end_s"), sim.get("save_dt_s"), sim.get("dt0_s")
+    t_end, save, dt0 = (sim.get(k) if isinstance(sim, dict) else None for k in ("t_end_s", "save_dt_s", "dt0_s"))
+    period = ctrl.get("sample_period_s") if isinstance(ctrl, dict) else None
+    if not errors and all(_is_number(v) and v > 0 for v in (t_end, save, dt0, period)):
         if abs(round(t_end / save) * save - t_end) > 1e-9 * t_end:
             errors.append(("simulation.save_dt_s", f"must divide t_end_s = {t_end:g}, got {save!r}"))
-        period = ctrl.get("sample_period_s")
         if ctrl.get("mode") == "digital":
             small, large = sorted((period, save))
             if abs(round(large / small) * small - large) > 1e-9 * large:
