@@ -9,9 +9,11 @@ pigtail), the elastic catenary of Irvine (1981, Cable Structures, section 2.2: d
 
     k = 1 / (q^2 l^3 / (12 H^3) + l / EA).
 
-Its chord at that tension is l (1 - (q l)^2 / (24 H^2)) (the same theory), which sets the rest
-length of the linear spring: l_0 = chord - H / k, so the spring carries the tension H at that
-chord. Damping c = 2 zeta sqrt(k m) with a damping ratio zeta against a mass m (the towfish's
+Its chord at that tension is l (1 - (q l)^2 / (24 H^2)) to first order in the sag (the same
+theory), written here as l / (1 + (q l)^2 / (24 H^2)), equal to that order and positive for any
+length (an assumption for long pigtails, beyond the small-sag theory); it sets the rest length of
+the linear spring l_0 = chord - H / k, so that the spring carries the tension H at that chord:
+F = H + k (|d| - chord). l_0 may be negative (a soft, long pigtail): the law is that linearisation. Damping c = 2 zeta sqrt(k m) with a damping ratio zeta against a mass m (the towfish's
 mass with its surge added mass); the paper gives no number (an assumption, documented).
 """
 
@@ -32,9 +34,9 @@ def irvine_stiffness(length: ArrayLike, tension: ArrayLike, normal_load: ArrayLi
 
 
 def rest_length(length: ArrayLike, tension: ArrayLike, normal_load: ArrayLike, stiffness: ArrayLike) -> Array:
-    """l_0 [m] = l (1 - (q l)^2 / (24 H^2)) - H / k (module docstring)."""
+    """l_0 [m] = l / (1 + (q l)^2 / (24 H^2)) - H / k (module docstring; may be negative)."""
     l, H, q = jnp.asarray(length), jnp.asarray(tension), jnp.asarray(normal_load)
-    return l * (1.0 - (q * l) ** 2 / (24.0 * H**2)) - H / stiffness
+    return l / (1.0 + (q * l) ** 2 / (24.0 * H**2)) - H / stiffness
 
 
 def spring_damper_force(a: ArrayLike, a_dot: ArrayLike, b: ArrayLike, b_dot: ArrayLike, stiffness: ArrayLike,

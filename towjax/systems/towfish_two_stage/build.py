@@ -267,12 +267,6 @@ def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:
               baumgarte=f(np.asarray(p["tow"]["baumgarte_per_s"], dtype=float)))  # fmt: skip
     waves = build_waves(config, seed)
     period = float(ct["sample_period_s"]) if ct["mode"] == "digital" else None
-    errs = []
-    if tow.rest_length <= 0:
-        errs.append(("pigtail.length_m", f"gives a spring rest length {float(tow.rest_length):.3g} m <= 0 (the pigtail "
-                     "is too short for its reference tension and stiffness)"))
-    if errs:
-        raise ConfigError(errs)
     return TowfishSystem(hull=hull, fins=fins, actuator=actuator, controller=controller, tow=tow,
                          waves=jax.tree.map(np.asarray, waves), density=f(rho), gravity=f(GRAVITY), period=period,
                          mode=ct["mode"], nonlinearity=ct["nonlinearity"])  # fmt: skip
@@ -336,7 +330,8 @@ def _newton(system: TowfishSystem, z0: jax.Array, free: str) -> tuple[jax.Array,
 def _guess(system: TowfishSystem) -> np.ndarray:
     l = float(system.tow.link_length)
     dep = l * np.array([-np.sin(np.radians(35.0)), 0.0, np.cos(np.radians(35.0))])
-    chord = float(system.tow.rest_length) + 2.0
+    tw = system.tow
+    chord = float(tw.rest_length) + 115.0 / float(tw.stiffness)  # the reference tension's chord
     fish = dep + chord * np.array([-np.cos(np.radians(60.0)), 0.0, -np.sin(np.radians(60.0))])
     return np.concatenate([np.zeros(3), fish, dep])
 

@@ -1,0 +1,206 @@
+"""The two-stage towfish of seed 004 (issue 13): the paper's findings, static trim against a
+separate static solve, the digital PID's continuous limit, the surrogate gradient against finite
+differences, Ziegler-Nichols, the presets' coefficients, bad input. Reference statements are the
+paper's section VI (copied here; the tests never read ../shared):
+
+- "The passive system fails to meet the tilt performance specification, because of a roll bias
+  due to the offset CG ... the roll fluctuations are too small to be resolved" (Fig. 9), and the
+  same for pitch (Fig. 10), sea state code 2, 1-3 m/s;
+- with PID feedback "the controller clearly meets the performance specifications throughout the
+  range of towing speeds, with no roll excursions beyond +-0.5 deg" (Figs. 11, 12);
+- "While the roll performance specification is still met, even in sea state code 5 conditions,
+  the pitch specification is not" (Fig. 13); "At sea state code 3 ... the system rarely violates
+  the pitch specification" (Fig. 14).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from towjax.analysis.run import simulate_and_measure_batch
+from towjax.analysis.simulate import STATUS_OK, simulate
+from towjax.core import ConfigError, registry
+from towjax.systems.towfish_two_stage import build, coefficients, tuning
+
+DEG = 180.0 / math.pi
+SPEEDS = (1.0, 2.0, 3.0)
+T_END = 150.0
+WINDOW = 50.0
+
+
+def _config(**sections):
+    return build.merged({k: dict(v) for k, v in sections.items()})
+
+
+def _case(seed=1, **sections):
+    sections.setdefault("simulation", {})
+    sections["simulation"] = {"t_end_s": T_END, **sections["simulation"]}
+    return build.build_case(_config(**sections), seed)
+
+
+def _stack(trees):
+    return jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *trees)
+
+
+@pytest.fixture(scope="module")
+def findings():
+    """One vmapped run of every case of the findings (one compilation): sea state 2 passive and
+    PID, sea states 3 and 5 PID, at 1, 2, 3 m/s, and the calm static-trim case (level start)."""
+    labels, cases = [], []
+    for name, ss, fb in (("passive2", 2, False), ("pid2", 2, True), ("pid3", 3, True), ("pid5", 5, True)):
+        for U in SPEEDS:
+            labels.append((name, U))
+            cases.append(_case(tow={"speed_mps": U}, controller={"feedback": fb}, waves={"sea_state": ss}))
+    trim = _case(tow={"speed_mps": 2.0}, controller={"feedback": False}, initial={"start": "level"})
+    trim_system = build.calm(trim.system)
+    labels.append(("trim", 2.0))
+    systems = _stack([c.system for c in cases] + [trim_system])
+    y0s = _stack([c.initial_state for c in cases] + [trim.initial_state])
+    traj, metrics = simulate_and_measure_batch(systems, y0s, WINDOW, cases[0].options)
+    metrics = {k: np.asarray(v) for k, v in metrics.items()}
+    rows = {lab: {k: v[i] for k, v in metrics.items()} for i, lab in enumerate(labels)}
+    channels = {k: np.asarray(v) for k, v in traj.channels.items()}
+    return {"rows": rows, "status": np.asarray(traj.status), "channels": channels, "labels": labels,
+            "trim_system": trim_system}
+
+
+def test_every_findings_run_ends_ok(findings):
+    assert (findings["status"] == STATUS_OK).all()
+
+
+@pytest.mark.parametrize("speed", SPEEDS)
+def test_passive_sea_state_2_fails_the_spec_through_static_biases_with_tiny_fluctuations(findings, speed):
+    """Fig. 9 / 10: the roll bias of the port CG offset (y_cg = -0.5 cm against a 1.2 cm
+    righting arm: about -23 deg) and a pitch bias (the pigtail's pull at the nose) put the tilt
+    outside +-1 deg, while the fluctuations are small beside the biases: roll std < 0.01 deg
+    (hundreds of times below the bias), pitch std below 0.2 deg and below a fifth of its bias."""
+    r = findings["rows"][("passive2", speed)]
+    assert not r["spec_met"]
+    assert abs(r["roll_mean"]) * DEG > 5.0
+    assert abs(r["pitch_mean"]) * DEG > 0.5
+    assert r["roll_std"] * DEG < 0.01
+    assert r["pitch_std"] * DEG < 0.2 and r["pitch_std"] < 0.2 * abs(r["pitch_mean"])
+
+
+@pytest.mark.parametrize("speed", SPEEDS)
+def test_pid_meets_the_spec_at_sea_state_2_with_no_roll_excursion_beyond_half_a_degree(findings, speed):
+    """Figs. 11 / 12: with the Ziegler-Nichols PID the tilt stays within +-1 deg at every speed,
+    and roll within +-0.5 deg (the regulation band the gyro's 0.5 deg precision asks for)."""
+    r = findings["rows"][("pid2", speed)]
+    assert r["spec_met"]
+    assert r["roll_max_abs"] * DEG < 0.5
+    assert r["pitch_max_abs"] * DEG < 1.0
+
+
+def test_sea_state_5_roll_is_held_and_pitch_is_not(findings):
+    """Fig. 13: at sea state 5 the roll stays within the spec at 2 and 3 m/s (< 1 deg) while pitch
+    leaves the +-0.5 deg regulation band at 1 and 2 m/s, and at 1 m/s it leaves +-1 deg (the model
+    departs from the paper at 1 m/s: the saturated stern planes lose roll there too; see the docs)."""
+    rows = findings["rows"]
+    for U in (2.0, 3.0):
+        assert rows[("pid5", U)]["roll_max_abs"] * DEG < 1.0
+    for U in (1.0, 2.0):
+        assert rows[("pid5", U)]["pitch_max_abs"] * DEG > 0.5
+        assert rows[("pid5", U)]["pitch_excursions_per_100s"] > 0
+    assert rows[("pid5", 1.0)]["pitch_max_abs"] * DEG > 1.0
+
+
+def test_pitch_excursions_are_rare_at_sea_state_3(findings):
+    """Fig. 14: at sea state 3 the count of |pitch| > 0.5 deg excursions per 100 s is at most 2 at
+    2 and 3 m/s, fewer than at sea state 5 there. At 1 m/s this model departs from the paper: the
+    Ziegler-Nichols gains of 1 m/s limit-cycle at about 0.7 deg through the dead zone (tens of
+    excursions per 100 s, whatever the sea); the tuned gains remove it (the slow tuning test)."""
+    rows = findings["rows"]
+    ss3 = [rows[("pid3", U)]["pitch_excursions_per_100s"] for U in (2.0, 3.0)]
+    ss5 = [rows[("pid5", U)]["pitch_excursions_per_100s"] for U in (2.0, 3.0)]
+    assert max(ss3) <= 2.0 and sum(ss5) > sum(ss3)
+    assert rows[("pid3", 1.0)]["pitch_excursions_per_100s"] > 5.0  # the documented departure
+
+
+def test_static_trim_is_the_static_solve(findings):
+    """Feedback off, no waves, started level: after 150 s the towfish rests at the attitude that the
+    separate static solve (Newton on the 9 steady-state equations) gives, to 0.05 deg (the slow
+    sway-yaw mode of the tow has not quite died out)."""
+    y_eq, residual = build.static_equilibrium(findings["trim_system"], "attitude")
+    assert residual < 1e-8
+    i = findings["labels"].index(("trim", 2.0))
+    ch = findings["channels"]
+    assert abs(ch["roll"][i, -1] - float(y_eq["fish"]["euler"][0])) * DEG < 0.05
+    assert abs(ch["pitch"][i, -1] - float(y_eq["fish"]["euler"][1])) * DEG < 0.05
+    # it started level, so it did move there
+    assert abs(ch["roll"][i, 0]) < 1e-12 and abs(float(y_eq["fish"]["euler"][0])) * DEG > 5.0
+
+
+def test_bad_input_is_an_error_naming_the_field():
+    """Negative gain and sample period, a pigtail shorter than zero, a sea state outside the table:
+    each an error at its path, all reported at once, before anything is compiled."""
+    cfg = _config(controller={"pitch_Kc": -1.0, "sample_period_s": -0.1}, pigtail={"length_m": -5.0},
+                  waves={"sea_state": 9})  # fmt: skip
+    paths = {p for p, _ in build.check(cfg)}
+    assert {"controller.pitch_Kc", "controller.sample_period_s", "pigtail.length_m", "waves.sea_state"} <= paths
+    with pytest.raises(ConfigError) as info:
+        build.build_case(cfg, 0)
+    assert "pigtail.length_m" in str(info.value) and "-5.0" in str(info.value)
+    assert {p for p, _ in build.check(_config(waves={"sea_state": 1}))} == {"waves.sea_state"}
+    assert build.check(_config()) == []
+
+
+def test_presets_coefficients_are_the_documented_estimates():
+    """The hull and fin coefficients in the presets file are what coefficients.estimate computes
+    from its geometry (ITTC-1957 friction with Hoerner's form factor, slender-body base lift,
+    DATCOM fin lift slope, DNV plate added mass), to the 5 digits written there."""
+    p = build.preset()
+    est = coefficients.estimate(p["towfish"], p["fins"], p["water"]["density_kg_per_m3"])
+    for key, value in p["towfish"]["coefficients"].items():
+        assert est[key] == pytest.approx(value, rel=2e-4), key
+    # the DATCOM slope tends to the thin-aerofoil 2 pi kappa for a long fin and to pi A / 2 for a short one
+    from towjax.physics.foils import datcom_lift_slope
+
+    assert float(datcom_lift_slope(1e4, 2 * math.pi)) == pytest.approx(2 * math.pi, rel=1e-3)
+    assert float(datcom_lift_slope(1e-3, 2 * math.pi)) == pytest.approx(math.pi * 1e-3 / 2, rel=1e-3)
+
+
+def test_registered_and_entry_builds_the_default_case():
+    entry = registry.get("towfish_two_stage")
+    assert entry.system_type is type(build.parameters(build.merged()))
+    assert entry.tune is not None and set(entry.tune.parameters) == set(tuning.GAIN_PATHS)
+
+
+def _pitch_history(system, y0, t_end=20.0):
+    tr = simulate(system, y0, t_end=t_end, save_dt=0.04, solver="rk4", dt0=0.005)
+    return np.asarray(tr.channels["pitch"]), np.asarray(tr.channels["roll"])
+
+
+@pytest.mark.slow
+def test_digital_pid_tends_to_the_continuous_pid_as_the_sample_period_goes_to_zero():
+    """Quantisers and dead zone off, sea state 3, from a 1 deg pitch and roll offset: the digital
+    PID's histories approach the continuous PID's as T_s = 0.04, 0.02, 0.01 s, the error falling
+    about linearly in T_s (the zero-order hold delays by T_s / 2): each halving at least 1.6 times
+    smaller (measured 0.089, 0.043, 0.021 deg: first order), and below 0.03 deg at T_s = 0.01 s."""
+    off = {"sensor_resolution_deg": 0.0, "dead_zone_deg": 0.0}
+    base = _config(controller={**off, "mode": "continuous"}, actuator={"encoder_resolution_deg": 0.0},
+                   waves={"sea_state": 3}, simulation={"save_dt_s": 0.04, "dt0_s": 0.005})  # fmt: skip
+    cont = build.parameters(base, 3)
+    y0 = build.initial_state(cont)
+    y0["fish"]["euler"] = np.asarray(y0["fish"]["euler"]) + np.radians([1.0, 1.0, 0.0])
+    e = y0["fish"]["euler"]
+    y0["pid"]["previous"] = -np.array([e[1], e[0]])  # a bumpless start: no derivative kick at t = 0
+    p_ref, r_ref = _pitch_history(cont, y0)
+    errors = []
+    for period in (0.04, 0.02, 0.01):
+        dig = eqx.tree_at(lambda s: s.waves, build.parameters(_config(
+            controller={**off, "sample_period_s": period}, actuator={"encoder_resolution_deg": 0.0},
+            waves={"sea_state": 3}, simulation={"save_dt_s": 0.04, "dt0_s": 0.005}), 3), cont.waves)  # fmt: skip
+        dig = dataclasses.replace(dig, period=period)
+        p, r = _pitch_history(dig, y0)
+        errors.append(max(np.max(np.abs(p - p_ref)), np.max(np.abs(r - r_ref))) * DEG)
+    print("max |digital - continuous| [deg] at T_s = 0.04, 0.02, 0.01 s:", errors)
+    assert errors[0] > 1.6 * errors[1] > 1.6**2 * errors[2]
+    assert errors[2] < 0.03
