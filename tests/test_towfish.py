@@ -67,8 +67,13 @@ def findings():
     metrics = {k: np.asarray(v) for k, v in metrics.items()}
     rows = {lab: {k: v[i] for k, v in metrics.items()} for i, lab in enumerate(labels)}
     channels = {k: np.asarray(v) for k, v in traj.channels.items()}
-    return {"rows": rows, "status": np.asarray(traj.status), "channels": channels, "labels": labels,
-            "trim_system": trim_system}
+    return {
+        "rows": rows,
+        "status": np.asarray(traj.status),
+        "channels": channels,
+        "labels": labels,
+        "trim_system": trim_system,
+    }
 
 
 def test_every_findings_run_ends_ok(findings):
@@ -204,3 +209,96 @@ def test_digital_pid_tends_to_the_continuous_pid_as_the_sample_period_goes_to_ze
     print("max |digital - continuous| [deg] at T_s = 0.04, 0.02, 0.01 s:", errors)
     assert errors[0] > 1.6 * errors[1] > 1.6**2 * errors[2]
     assert errors[2] < 0.03
+
+
+def test_objective_gradient_wrt_pid_gains_matches_finite_differences_on_the_smooth_surrogate():
+    """d J / d (Kc, Ti, Td) of the pitch channel by forward-mode autodiff through the whole 20 s
+    simulation against central differences (step 1e-4 relative), both on the smooth surrogate
+    (controller.nonlinearity = "smooth": the quantisers are the identity, the dead zone and the
+    limits rounded), sea state 3 from a 1 deg pitch offset: agreement to 1e-4 relative (the
+    differences' truncation error is ~1e-8 relative; the run is float64)."""
+    from towjax.analysis import tune
+
+    cfg = _config(controller={"nonlinearity": "smooth"}, waves={"sea_state": 3},
+                  simulation={"t_end_s": 20.0}, metrics={"window_start_s": 2.0})  # fmt: skip
+    c = build.build_case(cfg, 4)
+    y0 = jax.tree.map(jnp.asarray, c.initial_state)
+    y0 = {**y0, "fish": {**y0["fish"], "euler": y0["fish"]["euler"].at[1].add(1.0 / DEG)}}
+    paths = ("controller.pitch.gain", "controller.pitch.integral_time", "controller.pitch.derivative_time")
+    x0 = jnp.array([float(tune.get_leaf(c.system, p)) for p in paths])
+
+    def loss(x):
+        return tune.leaf_objective(x, c.system, y0, c.window_start, c.options, paths, tuning.objective_terms,
+                                   tune.no_prepare, tuning.Weights())[0]  # fmt: skip
+
+    jvp = jax.jit(lambda x, v: jax.jvp(loss, (x,), (v,)))
+    J0, _ = jvp(x0, jnp.zeros(3))
+    assert np.isfinite(float(J0)) and float(J0) > 0
+    for i in range(3):
+        e = jnp.zeros(3).at[i].set(1.0)
+        _, dJ = jvp(x0, e)
+        h = 1e-4 * float(x0[i])
+        fd = (float(jvp(x0 + h * e, jnp.zeros(3))[0]) - float(jvp(x0 - h * e, jnp.zeros(3))[0])) / (2 * h)
+        assert float(dJ) == pytest.approx(fd, rel=1e-4, abs=1e-9 * abs(float(J0)) / float(x0[i])), paths[i]
+        assert abs(fd) > 1e-6 * float(J0) / float(x0[i])  # the gain matters
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("channel", ["pitch", "roll"])
+def test_ziegler_nichols_by_simulation_reproduces_the_presets_gains(channel):
+    """The automated Ziegler-Nichols procedure (P-only trials vmapped over 16 gains, then 16
+    between the bracketing two) at 2 m/s gives the presets' Kcr and Pcr (which it produced) to
+    1 %, the growth ratio is below 1 just under Kcr and at least 1 just above, and the gains follow
+    the paper's rule Kc = 0.25 Kcr, Ti = 0.5 Pcr, Td = 0.12 Pcr."""
+    system = build.parameters(_config(tow={"speed_mps": 2.0}))
+    r = tuning.ziegler_nichols(system, channel, np.geomspace(0.1, 3000, 16))
+    c = build.preset()["controller"]
+    assert r["Kcr"] == pytest.approx(c[f"zn_{channel}_Kcr"][1], rel=0.01)
+    assert r["Pcr"] == pytest.approx(c[f"zn_{channel}_Pcr_s"][1], rel=0.01)
+    assert (r["Kc"], r["Ti"], r["Td"]) == pytest.approx((0.25 * r["Kcr"], 0.5 * r["Pcr"], 0.12 * r["Pcr"]))
+    fine_g, fine_r = r["gains"][16:], r["growth"][16:]
+    assert fine_r[fine_g < 0.97 * r["Kcr"]].max() < 1.0 and fine_r[fine_g > 1.03 * r["Kcr"]][0] >= 1.0
+    gains = build.zn_gains(2.0)
+    assert gains[f"{channel}_Kc"] == pytest.approx(r["Kc"], rel=0.01)
+
+
+@pytest.mark.slow
+def test_gradient_tuned_gains_beat_ziegler_nichols_on_fresh_seas():
+    """Where the ZN gains do worst (1 m/s, sea state 3: a pitch limit cycle through the dead zone),
+    tune Kc, Ti, Td of the pitch channel by gradient descent through the simulation over three sea
+    realisations (straight-through gradients, exact hardware forward), then judge both gain sets
+    by the exact forward model on three fresh realisations (seeds not used in tuning): the tuned
+    gains have a lower mean objective and a lower mean fraction of time outside +-0.5 deg."""
+    from towjax.analysis import tune
+
+    def batch(seeds):
+        cs = [_case(seed, tow={"speed_mps": 1.0}, waves={"sea_state": 3}, simulation={"t_end_s": 80.0},
+                    metrics={"window_start_s": 20.0}) for seed in seeds]  # fmt: skip
+        return _stack([c.system for c in cs]), _stack([c.initial_state for c in cs]), cs[0]
+
+    S, Y, c0 = batch([10, 11, 12])
+    paths = tuning.GAIN_PATHS[:3]
+    res = tuning.tune_gains(S, Y, 20.0, c0.options, paths,
+                            tune.TuneOptions(learning_rate=0.08, max_iterations=15, patience=15))  # fmt: skip
+    assert float(res.objective_best) < float(res.objective_initial)
+    Sf, Yf, _ = batch([100, 101, 102])
+    tuned = tune.with_leaves(Sf, paths, [jnp.full(3, v) for v in np.asarray(res.parameters)])
+    zn_scores = tuning.exact_scores(Sf, Yf, 20.0, c0.options)
+    tuned_scores = tuning.exact_scores(tuned, Yf, 20.0, c0.options)
+    print(
+        "ZN:",
+        {k: zn_scores[k].mean() for k in ("pitch_outside_half_deg", "rms_tilt")},
+        "tuned:",
+        np.asarray(res.parameters),
+        {k: tuned_scores[k].mean() for k in ("pitch_outside_half_deg", "rms_tilt")},
+    )
+
+    def J(systems):
+        def one(s, y):
+            return tune.leaf_objective(jnp.zeros(0), s, y, 20.0, c0.options, (), tuning.objective_terms,
+                                       tune.no_prepare, tuning.Weights())[0]  # fmt: skip
+
+        return float(np.mean(np.asarray(jax.jit(jax.vmap(one))(systems, Yf))))
+
+    assert J(tuned) < J(Sf)
+    assert tuned_scores["pitch_outside_half_deg"].mean() < zn_scores["pitch_outside_half_deg"].mean()

@@ -28,8 +28,9 @@ from jax.typing import ArrayLike
 __all__ = ["datcom_lift_slope", "fin_force", "hull_viscous_wrench", "hydrodynamic_angles", "rotation_current_to_body"]
 
 
-def datcom_lift_slope(aspect_ratio: ArrayLike, section_slope: ArrayLike = 2 * jnp.pi * 0.912,
-                      sweep_half_chord: ArrayLike = 0.0) -> Array:
+def datcom_lift_slope(
+    aspect_ratio: ArrayLike, section_slope: ArrayLike = 2 * jnp.pi * 0.912, sweep_half_chord: ArrayLike = 0.0
+) -> Array:
     """CLa [1/rad] of a fin of ``aspect_ratio`` A (DATCOM 4.1.3.2-49, incompressible; module docstring)."""
     A = jnp.asarray(aspect_ratio)
     kappa = jnp.asarray(section_slope) / (2 * jnp.pi)
@@ -47,11 +48,21 @@ def rotation_current_to_body(alpha: ArrayLike, beta: ArrayLike) -> Array:
     """R_BC(alpha, beta) (3, 3) of section V.C."""
     ca, sa, cb, sb = jnp.cos(alpha), jnp.sin(alpha), jnp.cos(beta), jnp.sin(beta)
     zero = jnp.zeros_like(ca)
-    return jnp.stack([jnp.stack([ca * cb, -ca * sb, -sa]), jnp.stack([sb, cb, zero]), jnp.stack([sa * cb, -sa * sb, ca])])
+    return jnp.stack(
+        [jnp.stack([ca * cb, -ca * sb, -sa]), jnp.stack([sb, cb, zero]), jnp.stack([sa * cb, -sa * sb, ca])]
+    )
 
 
-def hull_viscous_wrench(v_rel: ArrayLike, density: ArrayLike, area: ArrayLike, length: ArrayLike, cd0: ArrayLike,
-                        cd_alpha: ArrayLike, cl_alpha: ArrayLike, cm_alpha: ArrayLike) -> tuple[Array, Array]:
+def hull_viscous_wrench(
+    v_rel: ArrayLike,
+    density: ArrayLike,
+    area: ArrayLike,
+    length: ArrayLike,
+    cd0: ArrayLike,
+    cd_alpha: ArrayLike,
+    cl_alpha: ArrayLike,
+    cm_alpha: ArrayLike,
+) -> tuple[Array, Array]:
     """(F_hull [N], M_hull [N m] about the CB), body frame, of the paper's hull model (module
     docstring); ``area`` S [m^2], ``length`` L [m], coefficients per rad (per rad^2 for CDa)."""
     alpha, beta, speed = hydrodynamic_angles(v_rel)
@@ -66,9 +77,19 @@ def _sigmoid(x: Array) -> Array:
     return 0.5 * (1.0 + jnp.tanh(0.5 * x))
 
 
-def fin_force(v_local: ArrayLike, normal: ArrayLike, deflection: ArrayLike, density: ArrayLike, area: ArrayLike,
-              cl_alpha: ArrayLike, aspect_ratio: ArrayLike, span_efficiency: ArrayLike, cd0: ArrayLike,
-              stall_angle: ArrayLike, stall_sharpness: ArrayLike = 40.0) -> Array:
+def fin_force(
+    v_local: ArrayLike,
+    normal: ArrayLike,
+    deflection: ArrayLike,
+    density: ArrayLike,
+    area: ArrayLike,
+    cl_alpha: ArrayLike,
+    aspect_ratio: ArrayLike,
+    span_efficiency: ArrayLike,
+    cd0: ArrayLike,
+    stall_angle: ArrayLike,
+    stall_sharpness: ArrayLike = 40.0,
+) -> Array:
     """Force [N] (3,), body frame, on one fin (module docstring).
 
     ``v_local`` (3,) the velocity of the fin's centre of pressure relative to the water (v_rel +

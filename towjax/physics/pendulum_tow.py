@@ -56,9 +56,18 @@ def link_drag(d: ArrayLike, velocity: ArrayLike, density: ArrayLike, drag_area_n
     return -0.5 * density * drag_area_normal * jnp.sqrt(vn @ vn + 1e-12) * vn
 
 
-def constrained_acceleration(r: ArrayLike, r_dot: ArrayLike, pivot: ArrayLike, pivot_vel: ArrayLike,
-                             pivot_acc: ArrayLike, mass: ArrayLike, force: ArrayLike, length: ArrayLike,
-                             baumgarte_a: ArrayLike = 2.0, baumgarte_b: ArrayLike = 2.0) -> tuple[Array, Array]:
+def constrained_acceleration(
+    r: ArrayLike,
+    r_dot: ArrayLike,
+    pivot: ArrayLike,
+    pivot_vel: ArrayLike,
+    pivot_acc: ArrayLike,
+    mass: ArrayLike,
+    force: ArrayLike,
+    length: ArrayLike,
+    baumgarte_a: ArrayLike = 2.0,
+    baumgarte_b: ArrayLike = 2.0,
+) -> tuple[Array, Array]:
     """(r_ddot [m/s^2] (3,), link tension [N]) of the depressor (module docstring); ``force`` (3,)
     every force but the link's [N], ``mass`` [kg] (added mass included), ``length`` l [m]."""
     d = jnp.asarray(r) - pivot

@@ -15,8 +15,10 @@ enters all three paths, as the paper places it "around the zero tilt condition":
 controller holds its output and its integral (no chatter, no limit cycle of an integral acting
 alone); outside, it drives the tilt back to the edge of the zone. (An assumption: the paper does
 not say where in the loop the dead zone sits; with it on the proportional and derivative paths
-only, the integral path alone limit-cycles at ~1 deg with the Ziegler-Nichols gains.) Actuator (stern plane, position delta): commanded
-position quantised to the shaft encoder's resolution and limited to +-delta_max; delta_dot =
+only, the integral path alone limit-cycles at ~1 deg with the Ziegler-Nichols gains.)
+
+Actuator (stern plane, position delta): commanded position quantised to the shaft encoder's
+resolution and limited to +-delta_max; delta_dot =
 clip((delta_c - delta) / tau, +-rate_max), a first-order servo with a rate limit.
 
 Nonlinearities and gradients: every nonlinearity here takes a static ``mode``:
@@ -91,9 +93,19 @@ def dead_zone(x: ArrayLike, half_width: ArrayLike, mode: str = "exact", softness
     return _combine(exact, smooth, mode)
 
 
-def pid_update(error: ArrayLike, integral: ArrayLike, previous: ArrayLike, gain: ArrayLike, integral_time: ArrayLike,
-               derivative_time: ArrayLike, period: ArrayLike, sensor_resolution: ArrayLike, dead_zone_half_width: ArrayLike,
-               output_limit: ArrayLike, mode: str = "exact") -> tuple[Array, Array, Array]:
+def pid_update(
+    error: ArrayLike,
+    integral: ArrayLike,
+    previous: ArrayLike,
+    gain: ArrayLike,
+    integral_time: ArrayLike,
+    derivative_time: ArrayLike,
+    period: ArrayLike,
+    sensor_resolution: ArrayLike,
+    dead_zone_half_width: ArrayLike,
+    output_limit: ArrayLike,
+    mode: str = "exact",
+) -> tuple[Array, Array, Array]:
     """One sample of the digital PID (module docstring), per channel (arrays broadcast).
 
     ``error`` e[k] = reference - measured [rad]; ``integral`` I[k] [rad s]; ``previous`` e_d[k-1]
@@ -108,8 +120,9 @@ def pid_update(error: ArrayLike, integral: ArrayLike, previous: ArrayLike, gain:
     return u, integral, e_d
 
 
-def rate_limited_servo(position: ArrayLike, command: ArrayLike, time_constant: ArrayLike, rate_limit: ArrayLike,
-                       mode: str = "exact") -> Array:
+def rate_limited_servo(
+    position: ArrayLike, command: ArrayLike, time_constant: ArrayLike, rate_limit: ArrayLike, mode: str = "exact"
+) -> Array:
     """delta_dot [rad/s] = clip((delta_c - delta) / tau, +-rate_limit) of a servo at ``position``
     [rad] tracking ``command`` [rad] with ``time_constant`` tau [s]."""
     return saturate((jnp.asarray(command) - position) / time_constant, rate_limit, mode)

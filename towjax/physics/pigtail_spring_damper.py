@@ -13,7 +13,8 @@ Its chord at that tension is l (1 - (q l)^2 / (24 H^2)) to first order in the sa
 theory), written here as l / (1 + (q l)^2 / (24 H^2)), equal to that order and positive for any
 length (an assumption for long pigtails, beyond the small-sag theory); it sets the rest length of
 the linear spring l_0 = chord - H / k, so that the spring carries the tension H at that chord:
-F = H + k (|d| - chord). l_0 may be negative (a soft, long pigtail): the law is that linearisation. Damping c = 2 zeta sqrt(k m) with a damping ratio zeta against a mass m (the towfish's
+F = H + k (|d| - chord). l_0 may be negative (a soft, long pigtail): the law is that linearisation.
+Damping c = 2 zeta sqrt(k m) with a damping ratio zeta against a mass m (the towfish's
 mass with its surge added mass); the paper gives no number (an assumption, documented).
 """
 
@@ -26,7 +27,9 @@ from jax.typing import ArrayLike
 __all__ = ["irvine_stiffness", "rest_length", "spring_damper_force"]
 
 
-def irvine_stiffness(length: ArrayLike, tension: ArrayLike, normal_load: ArrayLike, axial_stiffness: ArrayLike) -> Array:
+def irvine_stiffness(
+    length: ArrayLike, tension: ArrayLike, normal_load: ArrayLike, axial_stiffness: ArrayLike
+) -> Array:
     """k [N/m] (module docstring): ``length`` l [m], ``tension`` H [N], ``normal_load`` q [N/m],
     ``axial_stiffness`` EA [N]."""
     l, H, q = jnp.asarray(length), jnp.asarray(tension), jnp.asarray(normal_load)
@@ -39,8 +42,15 @@ def rest_length(length: ArrayLike, tension: ArrayLike, normal_load: ArrayLike, s
     return l / (1.0 + (q * l) ** 2 / (24.0 * H**2)) - H / stiffness
 
 
-def spring_damper_force(a: ArrayLike, a_dot: ArrayLike, b: ArrayLike, b_dot: ArrayLike, stiffness: ArrayLike,
-                        damping: ArrayLike, rest: ArrayLike) -> Array:
+def spring_damper_force(
+    a: ArrayLike,
+    a_dot: ArrayLike,
+    b: ArrayLike,
+    b_dot: ArrayLike,
+    stiffness: ArrayLike,
+    damping: ArrayLike,
+    rest: ArrayLike,
+) -> Array:
     """Force [N] (3,) on end ``a`` (position, velocity (3,)) from end ``b``: (k (|d| - l_0) + c d_hat . d_dot) d_hat,
     d = b - a (positive: a pulled towards b). Linear: it also pushes when shorter than l_0 (the paper's model)."""
     d = jnp.asarray(b) - a

@@ -92,8 +92,9 @@ def generalised_inertia(mass: ArrayLike, inertia_cb: ArrayLike, r_cg: ArrayLike,
     return rigid + jnp.asarray(added)
 
 
-def kirchhoff_accelerations(inertia: ArrayLike, v: ArrayLike, omega: ArrayLike, force: ArrayLike,
-                            moment: ArrayLike) -> tuple[Array, Array]:
+def kirchhoff_accelerations(
+    inertia: ArrayLike, v: ArrayLike, omega: ArrayLike, force: ArrayLike, moment: ArrayLike
+) -> tuple[Array, Array]:
     """(v_dot, omega_dot) of eq. (3): ``inertia`` I (6, 6), body velocities ``v``, ``omega`` (3,),
     external ``force`` [N] and ``moment`` [N m] about the CB (3,), body frame."""
     inertia = jnp.asarray(inertia)

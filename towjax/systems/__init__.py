@@ -8,5 +8,5 @@ Built-in systems (importing this package registers them):
 To add one, see ``towjax.core.registry`` (a folder here, one import line below, its tests).
 """
 
-from towjax.systems import tug_towline_barge as tug_towline_barge  # noqa: F401  (registers it)
 from towjax.systems import towfish_two_stage as towfish_two_stage  # noqa: F401, E402  (registers it)
+from towjax.systems import tug_towline_barge as tug_towline_barge  # noqa: F401  (registers it)

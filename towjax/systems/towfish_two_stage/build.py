@@ -6,7 +6,7 @@ Sections and keys (units in the names; left out: the presets' values)::
     [tow]        speed_mps = 2.0, catenary_length_m, catenary_drag_area_m2, depressor_mass_kg,
                  depressor_volume_m3, depressor_drag_area_m2
     [pigtail]    length_m = 50, reference_tension_N, normal_load_N_per_m, axial_stiffness_N, damping_ratio
-    [towfish]    mass_kg, buoyancy_fraction, r_cg_cm = [x, y, z]
+    [towfish]    mass_kg, buoyancy_fraction, r_cg_cm = [x, y, z], r_cg_scale = 1 (a factor on r_cg, a sweep axis)
     [fins]       chord_m, span_m, x_m, stall_angle_deg
     [actuator]   limit_deg, motor_rate_deg_per_s, gear_speedup, time_constant_s, encoder_resolution_deg
     [controller] feedback = true, mode = "digital" | "continuous", nonlinearity = "exact" | "smooth" | "ste",
@@ -63,10 +63,11 @@ def _defaults() -> dict[str, Any]:
     return {
         "tow": {"speed_mps": 2.0, "catenary_length_m": tow["catenary_length_m"],
                 "catenary_drag_area_m2": tow["catenary_drag_area_m2"], "depressor_mass_kg": tow["depressor_mass_kg"],
-                "depressor_volume_m3": tow["depressor_volume_m3"], "depressor_drag_area_m2": tow["depressor_drag_area_m2"]},
+                "depressor_volume_m3": tow["depressor_volume_m3"],
+                "depressor_drag_area_m2": tow["depressor_drag_area_m2"]},
         "pigtail": {k: p["pigtail"][k] for k in ("length_m", "reference_tension_N", "normal_load_N_per_m",
                                                   "axial_stiffness_N", "damping_ratio")},
-        "towfish": {k: p["towfish"][k] for k in ("mass_kg", "buoyancy_fraction", "r_cg_cm")},
+        "towfish": {**{k: p["towfish"][k] for k in ("mass_kg", "buoyancy_fraction", "r_cg_cm")}, "r_cg_scale": 1.0},
         "fins": {k: p["fins"][k] for k in ("chord_m", "span_m", "x_m", "stall_angle_deg")},
         "actuator": {k: p["actuator"][k] for k in ("limit_deg", "motor_rate_deg_per_s", "gear_speedup",
                                                     "time_constant_s", "encoder_resolution_deg")},
@@ -93,7 +94,7 @@ _BOUNDS: dict[str, tuple[float, bool] | None] = {
     "tow.depressor_drag_area_m2": (0.0, True), "pigtail.length_m": (0.0, False),
     "pigtail.reference_tension_N": (0.0, False), "pigtail.normal_load_N_per_m": (0.0, True),
     "pigtail.axial_stiffness_N": (0.0, False), "pigtail.damping_ratio": (0.0, True),
-    "towfish.mass_kg": (0.0, False), "towfish.buoyancy_fraction": (-0.5, False),
+    "towfish.mass_kg": (0.0, False), "towfish.r_cg_scale": (0.0, True), "towfish.buoyancy_fraction": (-0.5, False),
     "fins.chord_m": (0.0, False), "fins.span_m": (0.0, False), "fins.x_m": None, "fins.stall_angle_deg": (0.0, False),
     "actuator.limit_deg": (0.0, False), "actuator.motor_rate_deg_per_s": (0.0, False),
     "actuator.gear_speedup": (0.0, False), "actuator.time_constant_s": (0.0, False),
@@ -170,8 +171,12 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
         if ctrl.get("mode") == "digital":
             small, large = sorted((period, save))
             if abs(round(large / small) * small - large) > 1e-9 * large:
-                errors.append(("controller.sample_period_s",
-                               f"and simulation.save_dt_s = {save:g} must be multiples of one another, got {period!r}"))
+                errors.append(
+                    (
+                        "controller.sample_period_s",
+                        f"and simulation.save_dt_s = {save:g} must be multiples of one another, got {period!r}",
+                    )
+                )
             if sim.get("solver") == "rk4" and abs(round(period / dt0) * dt0 - period) > 1e-9 * period:
                 errors.append(("simulation.dt0_s", f"must divide controller.sample_period_s = {period:g}, got {dt0!r}"))
         if sim.get("solver") == "rk4" and abs(round(save / dt0) * dt0 - save) > 1e-9 * save:
@@ -207,9 +212,16 @@ def build_waves(config: dict[str, Any], seed: int) -> WaveComponents:
 
     r = resolve_waves(config["waves"], "waves")
     key = case_key(r["seed"] if r["seed"] is not None else seed)
-    return realise(build_spectrum(r), key, int(r["components"]), heading=math.radians(r["heading_deg"]),
-                   spreading=r["spreading_s"], depth=math.inf if r["depth_m"] == "deep" else float(r["depth_m"]),
-                   selection=r["selection"], band=(float(r["omega_min_over_peak"]), float(r["omega_max_over_peak"])))
+    return realise(
+        build_spectrum(r),
+        key,
+        int(r["components"]),
+        heading=math.radians(r["heading_deg"]),
+        spreading=r["spreading_s"],
+        depth=math.inf if r["depth_m"] == "deep" else float(r["depth_m"]),
+        selection=r["selection"],
+        band=(float(r["omega_min_over_peak"]), float(r["omega_max_over_peak"])),
+    )
 
 
 def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:
@@ -232,7 +244,8 @@ def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:
     inertia = np.diag([0.4 * mass * b**2, 0.2 * mass * (a**2 + b**2), 0.2 * mass * (a**2 + b**2)])
     f = np.asarray
     hull = Hull(mass=f(mass), weight=f(mass * GRAVITY), buoyancy=f(mass * (1 + tf["buoyancy_fraction"]) * GRAVITY),
-                r_cg=f(np.asarray(tf["r_cg_cm"], dtype=float) / 100.0), inertia_cb=f(inertia), added_mass=f(added),
+                r_cg=f(tf["r_cg_scale"] * np.asarray(tf["r_cg_cm"], dtype=float) / 100.0), inertia_cb=f(inertia),
+                added_mass=f(added),
                 area=f(est["frontal_area_m2"]), length=f(L), cd0=f(est["cd0"]), cd_alpha=f(est["cd_alpha_per_rad2"]),
                 cl_alpha=f(est["cl_alpha_per_rad"]), cm_alpha=f(est["cm_alpha_per_rad"]),
                 tow_point=f([geo["tow_point_x_m"], 0.0, 0.0]))  # fmt: skip
@@ -241,7 +254,8 @@ def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:
                 span_efficiency=f(float(fin_geo["span_efficiency"])), cd0=f(float(fin_geo["cd0"])),
                 stall_angle=f(math.radians(fi["stall_angle_deg"])))  # fmt: skip
     rad = math.radians
-    actuator = Actuator(limit=f(rad(ac["limit_deg"])), rate_limit=f(rad(ac["motor_rate_deg_per_s"] * ac["gear_speedup"])),
+    actuator = Actuator(limit=f(rad(ac["limit_deg"])),
+                        rate_limit=f(rad(ac["motor_rate_deg_per_s"] * ac["gear_speedup"])),
                         time_constant=f(float(ac["time_constant_s"])),
                         encoder_resolution=f(rad(ac["encoder_resolution_deg"])))  # fmt: skip
     gains = zn_gains(float(tw["speed_mps"]))
@@ -251,7 +265,8 @@ def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:
         return PIDGains(gain=f(g[f"{ch}_Kc"]), integral_time=f(g[f"{ch}_Ti_s"]), derivative_time=f(g[f"{ch}_Td_s"]))
 
     controller = Controller(pitch=pid("pitch"), roll=pid("roll"), feedback=f(1.0 if ct["feedback"] else 0.0),
-                            sensor_resolution=f(rad(ct["sensor_resolution_deg"])), dead_zone=f(rad(ct["dead_zone_deg"])),
+                            sensor_resolution=f(rad(ct["sensor_resolution_deg"])),
+                            dead_zone=f(rad(ct["dead_zone_deg"])),
                             static_elevator=f(rad(ct["static_elevator_deg"])),
                             static_aileron=f(rad(ct["static_aileron_deg"])))  # fmt: skip
     k = float(irvine_stiffness(pg["length_m"], pg["reference_tension_N"], pg["normal_load_N_per_m"],
@@ -263,7 +278,8 @@ def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:
               depressor_wet_weight=f((tw["depressor_mass_kg"] - rho * tw["depressor_volume_m3"]) * GRAVITY),
               depressor_drag_area=f(float(tw["depressor_drag_area_m2"])), stiffness=f(k),
               damping=f(2 * pg["damping_ratio"] * math.sqrt(k * m_surge)),
-              rest_length=f(float(rest_length(pg["length_m"], pg["reference_tension_N"], pg["normal_load_N_per_m"], k))),
+              rest_length=f(float(rest_length(pg["length_m"], pg["reference_tension_N"], pg["normal_load_N_per_m"],
+                                              k))),
               baumgarte=f(np.asarray(p["tow"]["baumgarte_per_s"], dtype=float)))  # fmt: skip
     waves = build_waves(config, seed)
     period = float(ct["sample_period_s"]) if ct["mode"] == "digital" else None
@@ -273,6 +289,7 @@ def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:
 
 
 # -- the static equilibrium ------------------------------------------------------------------
+
 
 def calm(system: TowfishSystem) -> TowfishSystem:
     """The same system in calm water (zero wave amplitudes)."""
@@ -364,8 +381,12 @@ def initial_state(system: TowfishSystem, start: str = "equilibrium") -> Any:
         planes = np.asarray(y["planes"])
         de, da = 0.5 * (planes[0] + planes[1]), 0.5 * (planes[0] - planes[1])
         u_pitch, u_roll = float(c.static_elevator) - de, float(c.static_aileron) - da
-        integral = np.array([u_pitch * float(c.pitch.integral_time) / max(float(c.pitch.gain), 1e-12),
-                             u_roll * float(c.roll.integral_time) / max(float(c.roll.gain), 1e-12)])
+        integral = np.array(
+            [
+                u_pitch * float(c.pitch.integral_time) / max(float(c.pitch.gain), 1e-12),
+                u_roll * float(c.roll.integral_time) / max(float(c.roll.gain), 1e-12),
+            ]
+        )
         y["pid"] = {"command": planes, "integral": integral, "previous": np.zeros(2)}
     return y
 

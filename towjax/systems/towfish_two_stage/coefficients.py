@@ -85,8 +85,9 @@ def fin_layout(fins: dict[str, Any], base_radius: float) -> tuple[np.ndarray, np
     return pos, normal
 
 
-def added_mass_matrix(length: float, diameter: float, density: float, positions: np.ndarray, normals: np.ndarray,
-                      fin_added_mass: float) -> np.ndarray:
+def added_mass_matrix(
+    length: float, diameter: float, density: float, positions: np.ndarray, normals: np.ndarray, fin_added_mass: float
+) -> np.ndarray:
     """(6, 6) added mass about the CB: the spheroid's diagonal (``spheroid_added_mass``) plus each
     fin's m_a g g^T with g = [n, r_f x n] (its normal velocity n . (v + omega x r_f) = g . [v; omega]),
     which gives the fins' heave, pitch, roll and the heave-pitch coupling terms."""

@@ -55,12 +55,21 @@ def make_entry() -> SystemEntry:
         default_config=build.DEFAULT_CONFIG,
         check=build.check,
         build_case=build.build_case,
-        static_paths=("controller.mode", "controller.nonlinearity", "controller.sample_period_s",
-                      "initial.start", *WAVES_STATIC_PATHS),  # fmt: skip
+        static_paths=(
+            "controller.mode",
+            "controller.nonlinearity",
+            "controller.sample_period_s",
+            "initial.start",
+            *WAVES_STATIC_PATHS,
+        ),  # fmt: skip
         integer_paths=frozenset({"simulation.max_steps", *WAVES_INTEGER_PATHS}),
         presets=lambda: {"towfish": ["hokiestone_2005"]},
-        tune=TuneSpec(objective_terms=tuning.objective_terms, weights=tuning.Weights(), prepare=tuning.prepare,
-                      parameters=tuning.default_parameters()),
+        tune=TuneSpec(
+            objective_terms=tuning.objective_terms,
+            weights=tuning.Weights(),
+            prepare=tuning.prepare,
+            parameters=tuning.default_parameters(),
+        ),
         summary=summary,
         plots={"run": plot_run},
         conventions={

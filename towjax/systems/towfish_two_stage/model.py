@@ -37,11 +37,11 @@ import numpy as np
 from jax import Array
 
 from towjax.analysis.metrics import masked_max, masked_mean, window_mask
-from towjax.core import Channel, Column, System
+from towjax.core import Column, System
 from towjax.core.system import DEG, angle, si
 from towjax.physics.foils import fin_force, hull_viscous_wrench
 from towjax.physics.pendulum_tow import constrained_acceleration, link_drag, surface_pivot_motion
-from towjax.physics.pid_digital import dead_zone, pid_update, quantise, rate_limited_servo, saturate
+from towjax.physics.pid_digital import pid_update, quantise, rate_limited_servo, saturate
 from towjax.physics.pigtail_spring_damper import spring_damper_force
 from towjax.physics.rigid_body_6dof import (
     body_to_inertial,

@@ -5,13 +5,13 @@ feedback in one channel (the other held at its trim), the gain raised until the 
 its oscillation; then Kc = 0.25 Kcr, Ti = 0.5 Pcr, Td = 0.12 Pcr (the paper's factors). Here it
 is found by simulation vmapped over trial gains: from the trimmed tow in calm water, with the
 quantisers, the dead zone and the servo's rate limit off (a linear loop apart from the hold, the
-servo lag and the foils), a 0.2 deg step
-of the channel's angle; the growth ratio of the oscillation (peak-to-peak range of
-the angle's sample-to-sample change, which leaves out the slow sway-yaw drift of the tow, in the
-last third of the run over that in the middle third; 0 where it has decayed below 2 % of the first third) crosses 1 at Kcr (interpolated in
-log gain between trial gains, refined by a second pass of as many gains between the bracketing
-two), and Pcr is the mean period between upward zero crossings of the angle's rate in the first
-oscillating trial of that pass.
+servo lag and the foils), a 0.2 deg step of the channel's angle; the growth ratio of the
+oscillation (peak-to-peak range of the angle's sample-to-sample change, which leaves out the slow
+sway-yaw drift of the tow, in the last third of the run over that in the middle third; 0 where it
+has decayed below 2 % of the first third) crosses 1 at Kcr (interpolated in log gain between trial
+gains, refined by a second pass of as many gains between the bracketing two), and Pcr is the mean
+period between upward zero crossings of the angle's rate in the first oscillating trial of that
+pass.
 
 Objective (``objective_terms``, the ``TuneSpec`` of the registry entry): the spec as smooth
 terms over the metrics window, J = w_half * T(0.5 deg) + w_one * T(1 deg) + w_rms * RMS tilt /
@@ -80,7 +80,9 @@ def prepare(system: Any) -> Any:
     return dataclasses.replace(system, nonlinearity="ste")
 
 
-GAIN_PATHS = tuple(f"controller.{ch}.{k}" for ch in ("pitch", "roll") for k in ("gain", "integral_time", "derivative_time"))
+GAIN_PATHS = tuple(
+    f"controller.{ch}.{k}" for ch in ("pitch", "roll") for k in ("gain", "integral_time", "derivative_time")
+)
 GAIN_BOUNDS = {"gain": (0.01, 20.0), "integral_time": (0.2, 60.0), "derivative_time": (0.0, 5.0)}
 
 
@@ -91,6 +93,7 @@ def default_parameters() -> dict[str, tuple[float, float]]:
 
 # -- Ziegler-Nichols --------------------------------------------------------------------------
 
+
 def _linear_loop(system: Any) -> Any:
     from towjax.systems.towfish_two_stage.build import calm
 
@@ -98,8 +101,9 @@ def _linear_loop(system: Any) -> Any:
     c = s.controller
     zero = jnp.zeros(())
     c = eqx.tree_at(lambda c: (c.sensor_resolution, c.dead_zone, c.feedback), c, (zero, zero, jnp.ones(())))
-    s = eqx.tree_at(lambda s: (s.controller, s.actuator.encoder_resolution, s.actuator.rate_limit), s,
-                    (c, zero, jnp.asarray(1e3)))
+    s = eqx.tree_at(
+        lambda s: (s.controller, s.actuator.encoder_resolution, s.actuator.rate_limit), s, (c, zero, jnp.asarray(1e3))
+    )
     return dataclasses.replace(s, nonlinearity="exact", mode="digital")
 
 
@@ -116,8 +120,9 @@ def _p_only(system: Any, channel: str, gain: jax.Array) -> Any:
     return eqx.tree_at(lambda s: s.controller, system, c)
 
 
-def ziegler_nichols(system: Any, channel: str, gains: np.ndarray, t_end: float = 30.0, dt: float = 0.01,
-                    step_deg: float = 0.2) -> dict[str, Any]:
+def ziegler_nichols(
+    system: Any, channel: str, gains: np.ndarray, t_end: float = 30.0, dt: float = 0.01, step_deg: float = 0.2
+) -> dict[str, Any]:
     """Kcr, Pcr and the ZN gains of ``channel`` ("pitch" | "roll") of ``system`` (module docstring),
     trying ``gains`` (increasing, (n,)) in one vmapped simulation. Returns {Kcr, Pcr, Kc, Ti, Td,
     gains, growth} (growth: the envelope ratio per trial gain)."""
@@ -146,16 +151,18 @@ def ziegler_nichols(system: Any, channel: str, gains: np.ndarray, t_end: float =
         x = np.asarray(jax.vmap(run)(jnp.asarray(trial, dtype=float)))
         n = x.shape[1]
         dx = np.diff(x, axis=1)  # the oscillation without the slow (sway-yaw) drift of the tow
-        mid = np.ptp(dx[:, n // 3: 2 * n // 3], axis=1)
-        late = np.ptp(dx[:, 2 * n // 3:], axis=1)
+        mid = np.ptp(dx[:, n // 3 : 2 * n // 3], axis=1)
+        late = np.ptp(dx[:, 2 * n // 3 :], axis=1)
         decayed = mid < 0.02 * np.ptp(dx[:, : n // 3], axis=1)
         return np.where(decayed, 0.0, late / np.maximum(mid, 1e-300)), x
 
     def crossing(trial: np.ndarray, growth: np.ndarray) -> int:
         unstable = np.nonzero(growth >= 1.0)[0]
         if len(unstable) == 0 or unstable[0] == 0:
-            raise ValueError(f"ziegler_nichols: no crossing of sustained oscillation in the trial gains "
-                             f"[{trial[0]:g}, {trial[-1]:g}] (growth {growth.min():.3g} ... {growth.max():.3g})")
+            raise ValueError(
+                f"ziegler_nichols: no crossing of sustained oscillation in the trial gains "
+                f"[{trial[0]:g}, {trial[-1]:g}] (growth {growth.min():.3g} ... {growth.max():.3g})"
+            )
         return int(unstable[0])
 
     gains = np.asarray(gains, dtype=float)
@@ -169,9 +176,55 @@ def ziegler_nichols(system: Any, channel: str, gains: np.ndarray, t_end: float =
     kcr = float(np.exp(lg[i - 1] + (0 - lr[i - 1]) * (lg[i] - lg[i - 1]) / (lr[i] - lr[i - 1] + 1e-300)))
     kcr = min(max(kcr, fine[i - 1]), fine[i])
     n = x.shape[1]
-    xs = np.diff(x[i, n // 3:])  # the rate's zero crossings: the same period, without the drift
+    xs = np.diff(x[i, n // 3 :])  # the rate's zero crossings: the same period, without the drift
     crossings = np.nonzero((xs[1:] > 0) & (xs[:-1] <= 0))[0]
     times = (crossings + xs[crossings] / (xs[crossings] - xs[crossings + 1])) * save_dt  # interpolated
     pcr = float(np.mean(np.diff(times))) if len(crossings) > 1 else float("nan")
-    return {"Kcr": kcr, "Pcr": pcr, "Kc": 0.25 * kcr, "Ti": 0.5 * pcr, "Td": 0.12 * pcr,
-            "gains": np.concatenate([gains, fine]), "growth": np.concatenate([growth, growth_fine])}
+    return {
+        "Kcr": kcr,
+        "Pcr": pcr,
+        "Kc": 0.25 * kcr,
+        "Ti": 0.5 * pcr,
+        "Td": 0.12 * pcr,
+        "gains": np.concatenate([gains, fine]),
+        "growth": np.concatenate([growth, growth_fine]),
+    }
+
+
+# -- gradient tuning over a batch of seas and speeds ------------------------------------------
+
+
+def tune_gains(
+    systems: Any,
+    y0s: Any,
+    window_start: float,
+    sim_options: Any,
+    paths: tuple[str, ...] = GAIN_PATHS,
+    options: Any = None,
+    weights: Weights | None = None,
+) -> Any:
+    """One set of the leaves at ``paths`` (default Kc, Ti, Td of both channels) minimising the mean
+    objective over the batch (``systems``, ``y0s`` stacked on a leading axis: sea realisations,
+    speeds), starting from the first case's values, with the tuning engine
+    (``towjax.analysis.tune.tune_leaves_robust``; forward-mode gradients on the fixed-step path).
+    The forward runs keep the exact hardware (``prepare``: straight-through surrogate gradients)."""
+    from towjax.analysis import tune
+
+    bounds = default_parameters()
+    first = jax.tree.map(lambda x: x[0], systems)
+    initial = jnp.array([float(tune.get_leaf(first, p)) for p in paths])
+    lower = jnp.array([bounds[p][0] for p in paths])
+    upper = jnp.array([bounds[p][1] for p in paths])
+    return tune.tune_leaves_robust(systems, y0s, window_start, sim_options, paths, initial, lower, upper,
+                                   objective_terms, prepare, weights if weights is not None else Weights(),
+                                   options)  # fmt: skip
+
+
+def exact_scores(systems: Any, y0s: Any, window_start: float, sim_options: Any) -> dict[str, np.ndarray]:
+    """The spec's exact measures per case (``model.tilt_metrics``: the exact fractions of the
+    window outside +-0.5 and +-1 deg, RMS tilt, excursions), by the exact forward model (the
+    systems' own ``nonlinearity``, "exact" from the configuration)."""
+    from towjax.analysis.run import simulate_and_measure_batch
+
+    _, metrics = simulate_and_measure_batch(systems, y0s, window_start, sim_options)
+    return {k: np.asarray(v) for k, v in metrics.items()}
