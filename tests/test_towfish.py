@@ -264,7 +264,7 @@ def test_ziegler_nichols_by_simulation_reproduces_the_presets_gains(channel):
 
 @pytest.mark.slow
 def test_gradient_tuned_gains_beat_ziegler_nichols_on_fresh_seas():
-    """Where the ZN gains do worst (1 m/s, sea state 3: a pitch limit cycle through the dead zone),
+    """Where the waves beat the ZN gains (2 m/s, sea state 5: pitch beyond +-0.5 deg, Fig. 13),
     tune Kc, Ti, Td of the pitch channel by gradient descent through the simulation over three sea
     realisations (straight-through gradients, exact hardware forward), then judge both gain sets
     by the exact forward model on three fresh realisations (seeds not used in tuning): the tuned
@@ -272,7 +272,7 @@ def test_gradient_tuned_gains_beat_ziegler_nichols_on_fresh_seas():
     from towjax.analysis import tune
 
     def batch(seeds):
-        cs = [_case(seed, tow={"speed_mps": 1.0}, waves={"sea_state": 3}, simulation={"t_end_s": 80.0},
+        cs = [_case(seed, tow={"speed_mps": 2.0}, waves={"sea_state": 5}, simulation={"t_end_s": 80.0},
                     metrics={"window_start_s": 20.0}) for seed in seeds]  # fmt: skip
         return _stack([c.system for c in cs]), _stack([c.initial_state for c in cs]), cs[0]
 
