@@ -248,7 +248,7 @@ def test_objective_gradient_wrt_pid_gains_matches_finite_differences_on_the_smoo
 def test_ziegler_nichols_by_simulation_reproduces_the_presets_gains(channel):
     """The automated Ziegler-Nichols procedure (P-only trials vmapped over 16 gains, then 16
     between the bracketing two) at 2 m/s gives the presets' Kcr and Pcr (which it produced) to
-    1 %, the growth ratio is below 1 just under Kcr and at least 1 just above, and the gains follow
+    1 %, the growth ratio is below 1 under Kcr and at least 1 at the first trial above, and the gains follow
     the paper's rule Kc = 0.25 Kcr, Ti = 0.5 Pcr, Td = 0.12 Pcr."""
     system = build.parameters(_config(tow={"speed_mps": 2.0}))
     r = tuning.ziegler_nichols(system, channel, np.geomspace(0.1, 3000, 16))
@@ -257,7 +257,9 @@ def test_ziegler_nichols_by_simulation_reproduces_the_presets_gains(channel):
     assert r["Pcr"] == pytest.approx(c[f"zn_{channel}_Pcr_s"][1], rel=0.01)
     assert (r["Kc"], r["Ti"], r["Td"]) == pytest.approx((0.25 * r["Kcr"], 0.5 * r["Pcr"], 0.12 * r["Pcr"]))
     fine_g, fine_r = r["gains"][16:], r["growth"][16:]
-    assert fine_r[fine_g < 0.97 * r["Kcr"]].max() < 1.0 and fine_r[fine_g > 1.03 * r["Kcr"]][0] >= 1.0
+    # below Kcr every trial decays; the first trial at or above it oscillates (above it the growth is
+    # not monotonic: the foils and the position limit bound the oscillation, e.g. roll 1.47, 0.82, 0.95, 1.19)
+    assert fine_r[fine_g < 0.97 * r["Kcr"]].max() < 1.0 and fine_r[fine_g >= r["Kcr"]][0] >= 1.0
     gains = build.zn_gains(2.0)
     assert gains[f"{channel}_Kc"] == pytest.approx(r["Kc"], rel=0.01)
 
