@@ -135,6 +135,7 @@ def test_section_4_3_2B_slews_with_autopilot_and_veers_without(paper_runs):
     assert np.max(np.abs(traj.channels["Y1"][5])) > 100.0  # without autopilot it drifts away
 
 
+@pytest.mark.slow  # three node counts, three compilations (about 40 s); CI runs it with -m slow
 def test_section_4_4_tension_converges_in_node_count():
     """N = 20, 30, 40 (l' = 1, as Fig. 6): tension histories at the tug agree to 0.5 % rms of
     the mean tension and 2 % at worst (the paper: "already N = 20 gave rather good results")."""

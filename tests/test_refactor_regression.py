@@ -62,6 +62,7 @@ def test_stability_margins_unchanged():
     _close(mod.stability(base=mod.FIRST_PROPULSION), REFERENCE["stability_12x12"], "stability")
 
 
+@pytest.mark.slow  # a tuning run against the stored reference (about 1.5 min); CI runs it with -m slow
 def test_tuning_objective_and_history_unchanged():
     mod = _script()
     _close(mod.tuning(base=mod.FIRST_PROPULSION), REFERENCE["tuning"], "tuning")

@@ -57,8 +57,9 @@ def test_no_retrace_on_second_call():
 
 @pytest.mark.parametrize(
     ("metric", "lp"),
-    [pytest.param("tension_tug_mean", 2.0, marks=pytest.mark.slow), ("psi1_amplitude", 3.0)],
-)  # the tension case is the slower of the two (a minute): CI runs it with -m slow
+    [pytest.param("tension_tug_mean", 2.0, marks=pytest.mark.slow),
+     pytest.param("psi1_amplitude", 3.0, marks=pytest.mark.slow)],
+)  # a minute or more each: CI runs them with -m slow; test_tune's gradient check (through diffrax) is default
 def test_grad_wrt_G1_matches_finite_differences(metric, lp):
     """d(metric)/dG1 by reverse mode through diffrax against central differences.
 
@@ -79,6 +80,7 @@ def test_grad_wrt_G1_matches_finite_differences(metric, lp):
     assert float(g) == pytest.approx(float(fd), rel=1e-4)
 
 
+@pytest.mark.slow  # the fixed-step (test_fixed_step) and sweep-level (test_sweep) divergence checks run by default
 def test_divergent_case_flagged_without_poisoning_the_batch():
     """An absurd propeller speed (30,000 rpm) drives the tow past 50 m/s: that case alone gets
     status 'diverged'; its neighbours equal runs made without it."""

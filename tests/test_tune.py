@@ -93,6 +93,7 @@ def test_per_case_batch_equals_tuning_each_alone():
     assert abs(float(batch.G1[0] - batch.G1[1])) > 1e-3  # the two cases went their own ways
 
 
+@pytest.mark.slow  # a batch-of-two tuner compilation (about 1 min); CI runs it with -m slow
 def test_divergent_case_reported_and_others_unaffected():
     good = fast_rk4_case()
     bad = runaway_case(*FAST, **dict(OPTS, solver="rk4"))
@@ -204,6 +205,7 @@ def test_tuner_stops_early_and_reports_the_best_point_it_evaluated():
     assert r.paths == T.GAIN_PATHS
 
 
+@pytest.mark.slow  # shares the batch-of-two tuner of the test above
 def test_divergent_case_counts_every_simulation_it_ran():
     good = fast_rk4_case()
     bad = runaway_case(*FAST, **dict(OPTS, solver="rk4"))

@@ -31,12 +31,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from towjax import presets
-from towjax.core import ConfigError, SimulationOptions, case_key
+from towjax.core import ConfigError, SimulationOptions
 from towjax.core.registry import Case
-from towjax.environment_config import check_waves, resolve_waves
+from towjax.environment_config import check_waves
 from towjax.physics.pigtail_spring_damper import irvine_stiffness, rest_length
 from towjax.physics.wave_kinematics import WaveComponents
-from towjax.physics.wave_realisation import realise
 from towjax.systems.towfish_two_stage import coefficients
 from towjax.systems.towfish_two_stage.model import (
     Actuator,
@@ -207,21 +206,11 @@ def zn_gains(speed: float) -> dict[str, float]:
 
 
 def build_waves(config: dict[str, Any], seed: int) -> WaveComponents:
-    """The sea of the ``[waves]`` section for the case's seed (the sea-state layer)."""
-    from towjax.environment_config import build_spectrum
+    """The sea of the ``[waves]`` section for the case's seed (the sea-state layer,
+    ``environment_config.build_waves``)."""
+    from towjax.environment_config import build_waves as build
 
-    r = resolve_waves(config["waves"], "waves")
-    key = case_key(r["seed"] if r["seed"] is not None else seed)
-    return realise(
-        build_spectrum(r),
-        key,
-        int(r["components"]),
-        heading=math.radians(r["heading_deg"]),
-        spreading=r["spreading_s"],
-        depth=math.inf if r["depth_m"] == "deep" else float(r["depth_m"]),
-        selection=r["selection"],
-        band=(float(r["omega_min_over_peak"]), float(r["omega_max_over_peak"])),
-    )
+    return build(config["waves"], seed, "waves")
 
 
 def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:

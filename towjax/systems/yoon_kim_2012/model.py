@@ -57,6 +57,7 @@ from towjax.physics.hull_kijima import KijimaHull, hull_forces
 from towjax.physics.hydrostatics import restoring_force
 from towjax.physics.propeller import propeller_surge_force
 from towjax.physics.radiation import RadiationStateSpace, memory_derivative, memory_force
+from towjax.physics.rigid_body_6dof import body_to_inertial
 from towjax.physics.rudder import rudder_forces
 from towjax.physics.wave_excitation import wave_excitation_force
 from towjax.physics.wave_kinematics import WaveComponents
@@ -210,13 +211,9 @@ class YoonKimTow(System):
 
 
 def rotation(phi: Array, theta: Array, psi: Array) -> Array:
-    """R (3, 3) from body to earth, zyx Euler angles (Fossen 2011, eq. 2.18)."""
-    cf, sf, ct, st, cp, sp = jnp.cos(phi), jnp.sin(phi), jnp.cos(theta), jnp.sin(theta), jnp.cos(psi), jnp.sin(psi)
-    return jnp.array([
-        [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
-        [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
-        [-st, ct * sf, ct * cf],
-    ])  # fmt: skip
+    """R (3, 3) from body to earth axes, ZYX Euler angles (Fossen 2011, eq. 2.18):
+    ``physics.rigid_body_6dof.body_to_inertial``."""
+    return body_to_inertial(jnp.stack([phi, theta, psi]))
 
 
 def tug_tow_point(system: YoonKimTow, y: YKState) -> tuple[Array, Array, Array]:
