@@ -133,6 +133,7 @@ def test_rk4_converges_at_fourth_order():
     assert np.all((orders > 3.6) & (orders < 4.4)), orders
 
 
+@pytest.mark.slow  # two 650 s solves (about 25 s); the fourth-order convergence test covers RK4 by default
 def test_rk4_metrics_agree_with_adaptive_tsit5():
     """RK4 at 0.1 s against the adaptive default (rtol = atol = 1e-6) over 100 s of the default
     case: the metrics agree to 1e-4 relative (observed ~1e-5 at 650 s; the tension peak carries

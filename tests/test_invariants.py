@@ -67,6 +67,7 @@ def test_port_starboard_mirror_symmetry(mirrored_pair):
     assert np.max(np.abs(ch["psi2"][0])) > math.radians(20)  # the run is not trivially symmetric
 
 
+@pytest.mark.slow  # 20 s; test_equations' straight-towing equilibrium check runs by default
 def test_straight_towing_of_2Bs_stays_straight():
     c = case('barge.preset="2Bs"', "initial.line_angle_deg=0.0", t_end=300.0, save_dt=5.0)
     traj, _ = run_batch([c])

@@ -51,6 +51,7 @@ def test_table5_metrics_unchanged_adaptive():
            rtol=RTOL_ADAPTIVE_AFTER_ISSUE_15)  # fmt: skip
 
 
+@pytest.mark.slow  # the fixed-step regression guard (15 s); the stability guard stays default
 def test_table5_metrics_unchanged_rk4():
     mod = _script()
     rk4 = ("simulation.solver=rk4", "simulation.dt0_s=0.1")
