@@ -40,6 +40,8 @@ def _J(G1, G2, system, y0):
 _GRAD = jax.jit(jax.grad(_J, argnums=(0, 1)))
 
 
+@pytest.mark.slow  # a reverse-mode compile through diffrax (1.5 min); by default the towfish PID gains' and the
+# elastic line's gradients are checked against finite differences (tests/test_towfish.py, test_towline_elastic.py)
 @pytest.mark.parametrize(("G1", "G2", "lp"), [(5.0, 10.0, 2.0), (2.0, 8.0, 3.0)])
 def test_objective_gradient_matches_central_differences(G1, G2, lp):
     """dJ/dG1 and dJ/dG2 through diffrax (fixed steps, so both differentiate one discrete
@@ -147,6 +149,7 @@ max_iterations = 2
 """
 
 
+@pytest.mark.slow  # a CLI tuning run (1 min); tune_run through the engine runs by default (test_engine_commands)
 def test_tune_cli_writes_gains_history_and_plot(tmp_path, capsys):
     import pandas as pd
 
