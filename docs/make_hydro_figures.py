@@ -2,7 +2,7 @@
 
     python docs/make_hydro_figures.py
 
-- rao.png: heave and pitch RAOs in head seas of the three hulls of towjax/presets/hydro
+- rao.png: heave and pitch RAOs in head seas of the hulls of towjax/presets/hydro
   (frequency domain: [-w^2 (M + A(w)) + i w B(w) + C] xi = F(w, pi), mass rho V, pitch radius of
   gyration 0.25 L), and for the barge 1B the amplitudes that a time-domain run settles to
   (Cummins' equation with the fitted state-space radiation, RK4 at 0.05 s for 240 s, amplitude
