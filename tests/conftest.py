@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from pathlib import Path
 
 # no persistent compilation cache in the tests (they would write into the user's cache folder);
 # tests/test_sweep.py checks the cache itself in a folder of its own
@@ -12,6 +13,7 @@ os.environ.setdefault("TOWJAX_COMPILATION_CACHE", "off")
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
 from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch  # noqa: E402
@@ -65,3 +67,15 @@ def run_batch(cases: list[Case]):
 @pytest.fixture(scope="session")
 def default_case() -> Case:
     return case()
+
+
+def write_sweep(tmp_path: Path, text: str, name: str = "sweep.toml") -> Path:
+    p = tmp_path / name  # a sweep file written for a test
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def assert_frames_equal(a: pd.DataFrame, b: pd.DataFrame) -> None:
+    """Bitwise equality of two tables (NaN equal to NaN)."""
+    assert list(a.columns) == list(b.columns)
+    pd.testing.assert_frame_equal(a.reset_index(drop=True), b.reset_index(drop=True), check_exact=True)

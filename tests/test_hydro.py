@@ -82,12 +82,12 @@ def test_database_records_its_provenance_and_hydrostatics(db):
 
 @pytest.mark.parametrize(
     ("hull", "length", "breadth", "draft", "shape"),
-    [("barge_1B", 60.96, 10.67, 2.74, "box"), ("barge_yoon_kim", 48.0, 15.0, 1.0, "box"),
-     ("tug_yoon_kim", 20.0, 4.30, 1.02, "wigley")],
+    [("barge_1B", 60.96, 10.67, 2.74, "box"), ("barge_2B", 61.05, 21.34, 2.74, "box"),
+     ("barge_yoon_kim", 48.0, 15.0, 1.0, "box"), ("tug_yoon_kim", 20.0, 4.30, 1.02, "wigley")],
 )  # fmt: skip
 def test_every_database_loads_with_its_hydrostatics_and_heave_pitch_kramers_kronig(hull, length, breadth, draft, shape):
-    """Dimensions as transcribed (seed 002 Table 1; seed 001 Table 1), the heave stiffness of the
-    waterplane (box L B; Wigley 2/3 L B) within 0.5 % (panelled waterline), the displaced volume
+    """Dimensions as transcribed (seed 002 Table 1; seed 003's 2B, 2.5 m panels; seed 001 Table 1), the heave
+    stiffness of the waterplane (box L B; Wigley 2/3 L B) within 0.5 % (panelled waterline), the displaced volume
     (box exact; Wigley 4/9 L B d within 2 %: flat panels on curved sections, observed -1.1 %), and
     heave and pitch Kramers-Kronig within 4 % of A's range below 0.9 w_max (observed <= 2.9 %)."""
     db = database.load(hull)

@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from conftest import assert_frames_equal, write_sweep
 
 from towjax import cli
 from towjax.sweep import parse, read_cases, read_metadata, read_timeseries, run_sweep
@@ -70,16 +71,6 @@ FLOAT_OUTPUTS = list(METRIC_COLUMNS)
 INT_OUTPUTS = ["num_steps", "num_accepted_steps", "num_rejected_steps"]
 
 
-def write_sweep(tmp_path: Path, text: str, name: str = "sweep.toml") -> Path:
-    p = tmp_path / name
-    p.write_text(text, encoding="utf-8")
-    return p
-
-
-def assert_frames_equal(a: pd.DataFrame, b: pd.DataFrame) -> None:
-    """Bitwise equality of two tables (NaN equal to NaN)."""
-    assert list(a.columns) == list(b.columns)
-    pd.testing.assert_frame_equal(a.reset_index(drop=True), b.reset_index(drop=True), check_exact=True)
 
 
 @pytest.fixture(scope="module")

@@ -10,8 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
+from conftest import assert_frames_equal, write_sweep
 
 from towjax import cli
 from towjax.sweep import SweepError, parse, read_cases, run_sweep
@@ -21,16 +21,6 @@ REPO = Path(__file__).resolve().parents[1]
 INT_OUTPUTS = ["num_steps", "num_accepted_steps", "num_rejected_steps"]
 
 
-def write_sweep(tmp_path: Path, text: str, name: str = "sweep.toml") -> Path:
-    p = tmp_path / name
-    p.write_text(text, encoding="utf-8")
-    return p
-
-
-def assert_frames_equal(a: pd.DataFrame, b: pd.DataFrame) -> None:
-    """Bitwise equality of two tables (NaN equal to NaN)."""
-    assert list(a.columns) == list(b.columns)
-    pd.testing.assert_frame_equal(a.reset_index(drop=True), b.reset_index(drop=True), check_exact=True)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -287,29 +287,6 @@ def test_bad_input_is_rejected_naming_the_field(override, path):
     assert any(p == path for p, _ in info.value.errors)
 
 
-def test_barge_2B_database_hydrostatics_and_kramers_kronig():
-    """The new database of seed 003's barge 2B (a box 61.05 x 21.34 x 2.74 m, 2.5 m panels): its
-    dimensions, heave stiffness rho g L B within 0.5 % (panelled waterline), displaced volume L B d
-    exactly, and heave and pitch added mass consistent with the damping by Kramers-Kronig within 4 %
-    of A's range below 0.9 w_max (the same check as the shipped databases', tests/test_hydro.py)."""
-    from towjax.hydro import database
-    from towjax.physics import radiation
-
-    db = database.load("barge_2B")
-    length, breadth, draft = 61.05, 21.34, 2.74
-    assert dict(db.dimensions) == {"length_m": length, "breadth_m": breadth, "draft_m": draft}
-    rho_g = float(db.water_density * db.gravity)
-    assert float(db.hydrostatic_stiffness[2, 2]) == pytest.approx(rho_g * length * breadth, rel=5e-3)
-    assert float(db.displaced_volume) == pytest.approx(length * breadth * draft, rel=1e-9)
-    w = np.asarray(db.frequency)
-    a, a_inf = np.asarray(db.added_mass), np.asarray(db.added_mass_inf)
-    a_kk = radiation.kramers_kronig_added_mass(w, np.asarray(db.damping), a_inf)
-    for dof in (2, 4):
-        span = np.ptp(np.concatenate([a[:, dof, dof], [a_inf[dof, dof]]]))
-        err = np.max(np.abs(a_kk[:, dof, dof] - a[:, dof, dof])[w <= 0.9 * w[-1]]) / span
-        assert err < 0.04, (database.DOFS[dof], err)
-
-
 @pytest.mark.slow
 def test_full_scale_is_the_froude_scaled_model():
     """The same case at 1:1 (speeds x sqrt(50), spring x 50^2, wave height x 50): the frequency-domain
