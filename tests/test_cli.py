@@ -18,6 +18,7 @@ SHORT = ["--set", "simulation.t_end_s=20", "--set", "metrics.window_start_s=0"]
 EXPECTED_COLUMNS = [
     "t_s", "X1_m", "Y1_m", "psi1_deg", "u1_mps", "v1_mps", "r1_degps", "delta1_deg", "X2_m", "Y2_m",
     "psi2_deg", "u2_mps", "v2_mps", "r2_degps", "tension_tug_kN", "tension_barge_kN", "propeller_power_kW",
+    "leg_tension_port_kN", "leg_tension_starboard_kN", "bridle_leg_slack",
 ]  # fmt: skip
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -91,7 +92,7 @@ def test_display_metrics_units():
         "u1_mean": 2.5, "psi1_amplitude": math.pi / 180, "psi2_amplitude": math.pi / 18,
         "delta1_amplitude": math.pi / 6, "Y1_amplitude": 8.0, "Y2_amplitude": 30.0, "psi2_period": 60.0,
         "tension_tug_peak": 5.0e4, "tension_tug_mean": 4.0e4, "tension_barge_peak": 4.5e4,
-        "tension_barge_mean": 3.5e4,
+        "tension_barge_mean": 3.5e4, "leg_tension_peak": 2.0e4, "bridle_slack_fraction": 0.25,
     }  # fmt: skip
     d = display_metrics(si, tug_length=40.0, barge_length=60.0)
     assert set(d) == set(DISPLAY_METRICS)
@@ -104,6 +105,7 @@ def test_display_metrics_units():
     assert d["psi2_period_s"] == 60.0
     assert d["tension_tug_peak_kN"] == pytest.approx(50.0)
     assert d["tension_barge_mean_kN"] == pytest.approx(35.0)
+    assert d["leg_tension_peak_kN"] == pytest.approx(20.0) and d["bridle_slack_fraction"] == 0.25
     assert math.isnan(display_metrics({**si, "psi2_period": float("nan")}, 40.0, 60.0)["psi2_period_s"])
 
 
@@ -114,6 +116,7 @@ def test_columns_cover_all_channels():
     assert set(METRIC_UNITS) == {
         "u1_mean", "psi1_amplitude", "psi2_amplitude", "delta1_amplitude", "Y1_amplitude", "Y2_amplitude",
         "psi2_period", "tension_tug_peak", "tension_tug_mean", "tension_barge_peak", "tension_barge_mean",
+        "leg_tension_peak", "bridle_slack_fraction",
     }  # fmt: skip
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from functools import cache
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationInfo, create_model, field_validator, model_validator
 
@@ -179,6 +179,24 @@ class TowPoints(ConfigModel):
     barge_over_L2: OnHullOrBridle = None  # on the barge, or a bridle's apex ahead of its bow
 
 
+# a bridle's apex direction from the barge's centreline: at 90 deg the apex would lie abeam of the bow
+TowAngle = Annotated[float, Field(gt=-90.0, lt=90.0)]
+# the bow points' spread over the barge's breadth: on the deck
+BowSpread = Annotated[float, Field(gt=0.0, le=1.0)]
+
+
+class BridleSection(ConfigModel):
+    """[bridle] (seed 000 section 6; seeds 002/003): ``legs`` 0 (the line ends at the tow point)
+    or 2 (a bridle of two inextensible legs from bow points at x = l'_B L2, ``bow_spread_over_B``
+    B2 apart, to an apex ``apex_distance_over_B`` B2 from their middle at ``tow_angle_deg`` from
+    the centreline, positive to starboard; ``physics.bridle.ChainBridle``)."""
+
+    legs: Literal[0, 2] = None
+    apex_distance_over_B: Positive = None
+    bow_spread_over_B: BowSpread = None
+    tow_angle_deg: TowAngle = None
+
+
 class AutopilotSection(ConfigModel):
     """[autopilot] (section 4.3)."""
 
@@ -250,6 +268,7 @@ class Scenario(ConfigModel):
     rudder: RudderSection = None
     towline: TowlineSection = None
     tow_points: TowPoints = None
+    bridle: BridleSection = None
     autopilot: AutopilotSection = None
     water: Water = None
     initial: Initial = None
@@ -266,10 +285,21 @@ class Scenario(ConfigModel):
             raise field_errors(("window_start_s", f"must be < simulation.t_end_s = {t_end}, got {window}"))
         return metrics
 
+    @model_validator(mode="after")
+    def _bow_points_on_the_barge(self) -> Scenario:
+        legs = self.bridle.legs if self.bridle is not None else None
+        x = self.tow_points.barge_over_L2 if self.tow_points is not None else None
+        if legs == 2 and x is not None and not -0.5 <= x <= 0.5:
+            raise field_errors(("tow_points.barge_over_L2", "with a bridle (bridle.legs = 2) this is the bow points' x "
+                                f"and must lie on the barge, within [-0.5, 0.5], got {x}"))  # fmt: skip
+        return self
+
 
 SECTIONS: tuple[str, ...] = tuple(k for k in Scenario.model_fields if k != "system")
 # the sections that become leaves of the parameter pytree (the others: initial state, run options)
-PARAMETER_SECTIONS: tuple[str, ...] = tuple(s for s in SECTIONS if s not in ("initial", "simulation", "metrics"))
+# (the bridle's keys are not leaves: they become the ChainBridle's geometry, checked here)
+_NOT_LEAVES = ("initial", "simulation", "metrics", "bridle")
+PARAMETER_SECTIONS: tuple[str, ...] = tuple(s for s in SECTIONS if s not in _NOT_LEAVES)
 
 # config key -> (parameter-pytree leaf, the factor from the key's unit to the leaf's), where they
 # differ. A ratio times a ship length has no fixed factor (None): a bound at zero carries over (a

@@ -234,7 +234,7 @@ def validate(system: TowingSystem) -> TowingSystem:
     bounds = leaf_bounds()
     errors: list[tuple[str, str]] = []
     for path, value in iter_leaves(system):
-        if isinstance(value, bool):
+        if isinstance(value, bool) or value is None:  # static flags; an absent optional part (bridle)
             continue
         if isinstance(value, int):
             if value < 1:

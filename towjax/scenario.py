@@ -15,7 +15,10 @@ are in the key names where they are not SI; ratios are to ship lengths as in the
                  kappa, max_angle_deg, max_rate_deg_per_s, time_constant_s,
                  inflow ("propeller_race" | "hull_wake")
     [towline]    length_over_L2, nodes, CD, CF, kF, diameter, mass_per_length
-    [tow_points] tug_over_L1 (l'_T, negative aft of the tug's CG), barge_over_L2 (l'_B)
+    [tow_points] tug_over_L1 (l'_T, negative aft of the tug's CG), barge_over_L2 (l'_B; with a
+                 bridle, the bow points' x)
+    [bridle]     legs (0: none, the default; 2: a bridle), apex_distance_over_B, bow_spread_over_B,
+                 tow_angle_deg (``config_schema.BridleSection``, ``physics.bridle.ChainBridle``)
     [autopilot]  engaged (bool), G1, G2_s, psi_target_deg
     [water]      rho
     [initial]    line_angle_deg, speed_mps (a number or "equilibrium"), psi1_deg, psi2_deg
@@ -63,6 +66,7 @@ from towjax.params import (
     knots,
     validate,
 )
+from towjax.physics.bridle import ChainBridle, chain_bridle_for_tow_angle
 from towjax.physics.propeller import calibrate_pitch
 from towjax.systems import tug_towline_barge as ttb
 from towjax.systems.tug_towline_barge import propulsion
@@ -97,6 +101,12 @@ DEFAULT_SCENARIO: dict[str, dict[str, Any]] = {
         "dt0_s": 0.05, "rtol": 1e-6, "atol": 1e-6, "max_steps": 100_000,
     },
     "metrics": {"window_start_s": 1.0},
+}  # fmt: skip
+
+
+# [bridle] left out: no bridle; with legs = 2, the apex one breadth ahead of bow points at the sides
+DEFAULT_BRIDLE: dict[str, Any] = {
+    "legs": 0, "apex_distance_over_B": 1.0, "bow_spread_over_B": 1.0, "tow_angle_deg": 0.0,
 }  # fmt: skip
 
 
@@ -254,10 +264,17 @@ def build_system(config: dict[str, dict[str, Any]]) -> TowingSystem:
         CD=_a(tf["CD"]), CF=_a(tf["CF"]), kF=_a(tf["kF"]), n_nodes=int(tf["nodes"]),
     )  # fmt: skip
     tp = config["tow_points"]
+    bf = {**DEFAULT_BRIDLE, **config.get("bridle", {})}
+    bridle = None
+    if bf["legs"] == 2:
+        breadth = barge_fields["breadth"]
+        geometry = chain_bridle_for_tow_angle(bf["bow_spread_over_B"] * breadth, math.radians(bf["tow_angle_deg"]),
+                                              bf["apex_distance_over_B"] * breadth)  # fmt: skip
+        bridle = ChainBridle(**{k: _a(v) for k, v in geometry.items()})
     system = TowingSystem(
         rho=rho, tug=tug, barge=barge, propeller=prop, rudder=rudder, autopilot=autopilot,
         towline=towline, tow_point_tug=_a(tp["tug_over_L1"] * tug_fields["length"]),
-        tow_point_barge=_a(tp["barge_over_L2"] * barge_fields["length"]),
+        tow_point_barge=_a(tp["barge_over_L2"] * barge_fields["length"]), bridle=bridle,
     )  # fmt: skip
     if pitch is None:
         canonical = ttb.canonical_for_straight_towing(system)  # one program for every node count

@@ -47,7 +47,11 @@ from jax.typing import ArrayLike
 
 from towjax.physics.towline_spring import SpringLine
 
-__all__ = ["Bridle", "BridleLoads", "apex_error", "bridle_loads", "legs_for_tow_angle", "rigid_apex", "solve_apex"]
+__all__ = [
+    "Bridle", "BridleLoads", "ChainBridle", "apex_error", "bridle_loads", "chain_angle_inverse", "chain_angle_map",
+    "chain_attachment", "chain_bridle_for_tow_angle",
+    "chain_leg_lengths", "chain_leg_tensions", "legs_for_tow_angle", "rigid_apex", "solve_apex",
+]
 
 _FLOOR = 1e-12
 REGULARISATION = 1e-7  # a spring k_reg = 1e-7 (k_0 + k_1 + k_2) ties the apex to the rigid apex: it keeps the
@@ -167,3 +171,132 @@ def bridle_loads(bridle: Bridle, main: SpringLine, tug_point: ArrayLike, bow_ear
     residual = jnp.sqrt(jnp.sum((pull + jnp.sum(on_apex, axis=0)) ** 2))
     return BridleLoads(leg_forces=-on_apex, leg_tensions=tensions, main_tension=main_tension, apex=apex,
                        residual=residual)  # fmt: skip
+
+
+# ---- the bridle of a planar chain towline (seed 000's rigid lumped-mass line) ------------------------
+
+
+class ChainBridle(eqx.Module):
+    """A bridle of two inextensible, massless legs in the horizontal plane, for the rigid-segment
+    towline of seed 000 (``towjax.systems.tug_towline_barge``). Body axes of the towed ship (x
+    forward from its CG, y to starboard); every leaf a scalar [m] (a batch: (B,)):
+
+    ``apex_dx`` the apex's x ahead of the bow points (which sit at the ship's ``tow_point_barge``
+    x), ``apex_y`` the apex's y, ``bow_y_port``, ``bow_y_starboard`` the bow points' y. The legs'
+    lengths follow: l_i = hypot(apex_dx, apex_y - y_i).
+
+    The apex is massless and the legs pull only when taut, so the apex sits where the main line's
+    pull T e (e the unit vector of the line's last segment, towards the tug) is balanced by the
+    legs' pulls: T e = t_p u_p + t_s u_s with t >= 0, u_i the unit vector from bow point i to the
+    apex. In the ship's frame, with gamma the angle of e from the ship's x axis and
+    beta_i = atan2(apex_y - y_i, apex_dx) the legs' angles (beta_s < beta_p):
+
+    - beta_s <= gamma <= beta_p: both legs taut, the apex is a body point (the effective tow point
+      of seed 000's section 6) and the legs carry the 2 x 2 decomposition of T e;
+    - gamma > beta_p: the starboard leg is slack; the port leg is a two-force member meeting the
+      main line at a massless pin, so it is collinear with the line's last segment: the chain's
+      last link is that segment plus the leg (length l_s + l_p), ending at the port bow point;
+    - gamma < beta_s: the same with the starboard leg.
+
+    The chain's geometry is then piecewise: the switch is continuous in position and velocity (at
+    gamma = beta_i both forms put the apex at the same point), with a kink in the acceleration.
+    The legs' own mass, drag and stretch are neglected (``bridle.Bridle`` is the elastic form).
+    """
+
+    apex_dx: Array
+    apex_y: Array
+    bow_y_port: Array
+    bow_y_starboard: Array
+
+
+def chain_leg_lengths(bridle: ChainBridle) -> tuple[Array, Array]:
+    """(l_port, l_starboard) [m] of a ``ChainBridle``."""
+    lp = jnp.sqrt(bridle.apex_dx**2 + (bridle.apex_y - bridle.bow_y_port) ** 2)
+    ls = jnp.sqrt(bridle.apex_dx**2 + (bridle.apex_y - bridle.bow_y_starboard) ** 2)
+    return lp, ls
+
+
+def chain_attachment(bridle: ChainBridle, bow_x: Array, cos_gamma: Array,
+                     sin_gamma: Array) -> tuple[Array, Array, Array]:  # fmt: skip
+    """Where the chain towline ends on the ship and how much longer its last link is.
+
+    ``bow_x`` [m] the bow points' x; (``cos_gamma``, ``sin_gamma``) of the angle gamma of the
+    line's last segment from the ship's x axis (towards the tug). Returns (x_p, y_p, extra)
+    [m]: the body point where the last link ends (the apex while both legs are taut, else the
+    taut leg's bow point) and the length the taut leg adds to the last link (0 while both are
+    taut); ``ChainBridle`` docstring. Broadcasts.
+    """
+    dx = bridle.apex_dx
+    rel_p, rel_s = bridle.apex_y - bridle.bow_y_port, bridle.apex_y - bridle.bow_y_starboard
+    lp, ls = chain_leg_lengths(bridle)
+    # gamma > beta_p  <=>  sin(gamma - beta_p) > 0 (angles within (-pi/2, pi/2) of the legs; the
+    # line pulling from aft of the beam is outside the model: both tests then pick one leg)
+    port = sin_gamma * dx - cos_gamma * rel_p > 0.0
+    starboard = sin_gamma * dx - cos_gamma * rel_s < 0.0
+    xp = jnp.where(port | starboard, bow_x, bow_x + dx)
+    yp = jnp.where(port, bridle.bow_y_port, jnp.where(starboard, bridle.bow_y_starboard, bridle.apex_y))
+    extra = jnp.where(port, lp, jnp.where(starboard, ls, 0.0))
+    return xp, yp, extra
+
+
+def chain_leg_tensions(bridle: ChainBridle, tension: Array, cos_gamma: Array,
+                       sin_gamma: Array) -> tuple[Array, Array]:  # fmt: skip
+    """(t_port, t_starboard) [N] of the legs for the main line's tension ``tension`` [N] at the
+    apex and its direction gamma (``chain_attachment``): T e = t_p u_p + t_s u_s while both are
+    taut (Cramer's rule), else the taut leg carries T and the other none."""
+    dx = bridle.apex_dx
+    rel_p, rel_s = bridle.apex_y - bridle.bow_y_port, bridle.apex_y - bridle.bow_y_starboard
+    lp, ls = chain_leg_lengths(bridle)
+    upx, upy, usx, usy = dx / lp, rel_p / lp, dx / ls, rel_s / ls
+    det = upx * usy - upy * usx
+    tp = tension * (cos_gamma * usy - sin_gamma * usx) / det
+    ts = tension * (upx * sin_gamma - upy * cos_gamma) / det
+    port = sin_gamma * dx - cos_gamma * rel_p > 0.0
+    starboard = sin_gamma * dx - cos_gamma * rel_s < 0.0
+    tp = jnp.where(port, tension, jnp.where(starboard, 0.0, tp))
+    ts = jnp.where(starboard, tension, jnp.where(port, 0.0, ts))
+    return tp, ts
+
+
+def chain_bridle_for_tow_angle(bow_spread: float, tow_angle: float, apex_distance: float) -> dict[str, float]:
+    """The ``ChainBridle`` fields (plain floats) of a bridle whose apex lies ``apex_distance`` D
+    [m] from the middle of bow points ``bow_spread`` [m] apart, at ``tow_angle`` [rad] from the
+    centreline (positive to starboard; ``legs_for_tow_angle``'s convention)."""
+    return {"apex_dx": apex_distance * math.cos(tow_angle), "apex_y": apex_distance * math.sin(tow_angle),
+            "bow_y_port": -0.5 * bow_spread, "bow_y_starboard": 0.5 * bow_spread}  # fmt: skip
+
+
+def chain_angle_map(bridle: ChainBridle, segment_length: Array, chi: Array) -> tuple[Array, Array]:
+    """gamma(chi) and d gamma / d chi: the line's last-segment angle gamma from the ship's x axis as a
+    function of the coordinate chi [rad] that the chain model integrates in its place.
+
+    With gamma itself as the coordinate, the map from the coordinates to the positions of the
+    nodes and the ship has a kink where a leg goes slack: node N sits at p_apex + l_s u(gamma)
+    (both taut) or at b_i + (l_s + l_i) u(gamma) (one taut), whose derivatives l_s u' and
+    (l_s + l_i) u' differ in size, so continuous rates would mean jumping velocities. chi is the
+    angle scaled by the last link's length: gamma = chi between the legs' angles
+    (beta_s <= chi <= beta_p), and beyond them gamma = beta_i + (chi - beta_i) l_s / (l_s + l_i),
+    which makes the positions C^1 in chi (d/dchi = l_s u' on both sides): the switch is then
+    continuous in every massive point's velocity, as the massless apex requires (no impulse).
+    ``segment_length`` l_s [m]; broadcasts; chi, gamma in (-pi, pi].
+    """
+    dx = bridle.apex_dx
+    beta_p = jnp.arctan2(bridle.apex_y - bridle.bow_y_port, dx)
+    beta_s = jnp.arctan2(bridle.apex_y - bridle.bow_y_starboard, dx)
+    lp, ls = chain_leg_lengths(bridle)
+    kp, ks = segment_length / (segment_length + lp), segment_length / (segment_length + ls)
+    port, starboard = chi > beta_p, chi < beta_s
+    gamma = jnp.where(port, beta_p + (chi - beta_p) * kp, jnp.where(starboard, beta_s + (chi - beta_s) * ks, chi))
+    slope = jnp.where(port, kp, jnp.where(starboard, ks, 1.0))
+    return gamma, slope
+
+
+def chain_angle_inverse(bridle: ChainBridle, segment_length: Array, gamma: Array) -> Array:
+    """chi(gamma), the inverse of ``chain_angle_map`` (both monotone; the legs' angles fixed)."""
+    dx = bridle.apex_dx
+    beta_p = jnp.arctan2(bridle.apex_y - bridle.bow_y_port, dx)
+    beta_s = jnp.arctan2(bridle.apex_y - bridle.bow_y_starboard, dx)
+    lp, ls = chain_leg_lengths(bridle)
+    kp, ks = segment_length / (segment_length + lp), segment_length / (segment_length + ls)
+    return jnp.where(gamma > beta_p, beta_p + (gamma - beta_p) / kp,
+                     jnp.where(gamma < beta_s, beta_s + (gamma - beta_s) / ks, gamma))  # fmt: skip

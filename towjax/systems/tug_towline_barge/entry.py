@@ -49,7 +49,28 @@ def stability(system: TowingSystem, settings: Mapping[str, Any]) -> dict[str, An
     from towjax.systems.tug_towline_barge.linear import stability_metrics
 
     rd = settings.get("rudder_derivatives", "model")
-    return stability_metrics(system, rudder_derivatives=rd, autodiff=bool(settings.get("autodiff", False)))
+    if system.bridle is None:
+        return stability_metrics(system, rudder_derivatives=rd, autodiff=bool(settings.get("autodiff", False)))
+    # eq. (50) linearises about straight towing on the centreline, which an asymmetric bridle (apex
+    # off the centreline) does not have: an error where the values are known, NaN (status "nan")
+    # inside a traced sweep chunk
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    off, length = system.bridle.apex_y, system.barge.length
+    if not isinstance(off, jax.core.Tracer):
+        offset = np.abs(np.asarray(off, float))
+        if np.any(offset > 1e-9 * np.asarray(length, float)):
+            from towjax import scenario
+
+            raise scenario.ScenarioError([("bridle.tow_angle_deg", "the linear analysis (eq. (50)) linearises about "
+                                           "straight towing on the centreline; an asymmetric bridle (apex off the "
+                                           f"centreline by {float(np.max(offset)):g} m) has no such equilibrium: "
+                                           "use 0 here, or simulate")])  # fmt: skip
+    out = stability_metrics(system, rudder_derivatives=rd, autodiff=bool(settings.get("autodiff", False)))
+    asymmetric = jnp.abs(off) > 1e-9 * length
+    return {k: jnp.where(asymmetric, False if v.dtype == bool else jnp.nan, v) for k, v in out.items()}
 
 
 def build_case(config: dict[str, Any], seed: int = 0) -> Case:
@@ -123,8 +144,13 @@ def validate_parameters(systems: TowingSystem) -> TowingSystem:
 
 
 def summary(config: dict[str, Any]) -> str:
+    bridle = config.get("bridle", {})
+    tail = ""
+    if bridle.get("legs", 0) == 2:
+        tail = (f", bridle apex {bridle.get('apex_distance_over_B', 1.0):g} B ahead at "
+                f"{bridle.get('tow_angle_deg', 0.0):g} deg")  # fmt: skip
     return (f"tug {config['tug'].get('preset')}, barge {config['barge'].get('preset')}, "
-            f"l' = {config['towline'].get('length_over_L2', float('nan')):g}")  # fmt: skip
+            f"l' = {config['towline'].get('length_over_L2', float('nan')):g}{tail}")  # fmt: skip
 
 
 def make_entry() -> SystemEntry:
@@ -139,9 +165,10 @@ def make_entry() -> SystemEntry:
         default_config=scenario.DEFAULT_SCENARIO,
         check=check,
         build_case=build_case,
-        static_paths=("towline.nodes",),
-        static_defaults={"towline.nodes": presets_module.towline_fields()["nodes"]},  # the line preset's
-        integer_paths=frozenset({"towline.nodes", "simulation.max_steps"}),
+        static_paths=("towline.nodes", "bridle.legs"),
+        static_defaults={"towline.nodes": presets_module.towline_fields()["nodes"],  # the line preset's
+                         "bridle.legs": scenario.DEFAULT_BRIDLE["legs"]},  # fmt: skip
+        integer_paths=frozenset({"towline.nodes", "simulation.max_steps", "bridle.legs"}),
         presets=presets,
         tune=TuneSpec(
             objective_terms=tune.objective_terms,

@@ -77,7 +77,7 @@ from jax import Array
 from towjax.params import Hull
 from towjax.physics.rudder import rudder_forces
 from towjax.systems.tug_towline_barge import model as ttb
-from towjax.systems.tug_towline_barge.model import TowingSystem
+from towjax.systems.tug_towline_barge.model import TowingSystem, effective_tow_point_barge
 
 # Table 2 of Fitriadhy & Yasukawa (2011): the tug's linear rudder derivatives (non-dimensional by
 # (1/2) rho L1 d1 U^2 and (1/2) rho L1^2 d1 U^2, Table 4). Not in the Hull pytree.
@@ -305,7 +305,7 @@ def linear_tow(
         raise ValueError(f"rudder_derivatives: expected 'model' or 'table2', got {rudder_derivatives!r}")
     ap = system.autopilot
     return LinearTow(
-        U=U, l=system.towline.length, lT=system.tow_point_tug, lB=system.tow_point_barge,
+        U=U, l=system.towline.length, lT=system.tow_point_tug, lB=effective_tow_point_barge(system),
         Mx1=Mx1, My1=My1, Iz1=Iz1, Yv1=Yv1, Yr1=Yr1, Nv1=Nv1, Nr1=Nr1, Ydelta1=Yd, Ndelta1=Nd,
         G1=ap.engaged * ap.G1, G2=ap.engaged * ap.G2, T_delta=system.rudder.time_constant,
         Mx2=Mx2, My2=My2, Iz2=Iz2, Yv2=Yv2, Yr2=Yr2, Nv2=Nv2, Nr2=Nr2,
@@ -594,7 +594,8 @@ def stability_metrics(
     of eq. (50) (instantaneous autopilot, neutral heading mode excluded without heading feedback);
     ``margin_eq50_steering`` [1/s] the same with the 1st-order steering machine;
     ``D0``..``D4``, ``D_hurwitz`` [-] and ``stable_towed_alone`` of section 3.1 at
-    l' = towline.length / L2, l'_B = tow_point_barge / L2, X0'' = 0. With ``autodiff=True`` also
+    l' = towline.length / L2, l'_B = the effective tow point / L2 (a bridle's apex), X0'' = 0.
+    With ``autodiff=True`` also
     ``margin_autodiff`` and ``margin_autodiff_ships`` [1/s] of the Jacobian of the nonlinear
     model (``autodiff_modes``; costs an eigen-decomposition of a (2N+9)^2 matrix per case).
     """
@@ -602,7 +603,7 @@ def stability_metrics(
     margin, _ = eq50_margin(system, U, rudder_derivatives=rudder_derivatives)
     margin_s, _ = eq50_margin(system, U, rudder_derivatives=rudder_derivatives, steering=True)
     L2 = system.barge.length
-    D = towed_ship_coefficients(system.barge, system.towline.length / L2, system.tow_point_barge / L2)
+    D = towed_ship_coefficients(system.barge, system.towline.length / L2, effective_tow_point_barge(system) / L2)
     out = {"speed": U, "margin_eq50": margin, "stable_eq50": margin < 0, "margin_eq50_steering": margin_s}
     out.update(D)
     out["stable_towed_alone"] = towed_ship_stable(D)

@@ -14,6 +14,9 @@ t = 650 s" (section 5). Definitions, on the saved samples (uniform spacing):
   NaN when fewer than three crossings fall in the window (less than one full period).
 - ``tension_tug_peak``, ``tension_tug_mean``, ``tension_barge_peak``, ``tension_barge_mean`` [N]:
   maximum and mean of the line force magnitude at each tow point.
+- ``leg_tension_peak`` [N]: the larger bridle leg's peak tension; ``bridle_slack_fraction`` [-]:
+  the fraction of the window's samples with one leg slack (both 0 without a bridle, or when the
+  saved channels lack the bridle's).
 
 Everything is jit/vmap/grad-compatible (masks instead of slicing, fixed shapes).
 """
@@ -41,12 +44,20 @@ METRIC_UNITS: dict[str, str] = {
     "tension_tug_mean": "N",
     "tension_barge_peak": "N",
     "tension_barge_mean": "N",
+    "leg_tension_peak": "N",
+    "bridle_slack_fraction": "-",
 }
 
 
 def towing_metrics(ts: Array, channels: dict[str, Array], window_start: Array | float = 1.0) -> dict[str, Array]:
     """Table 5 metrics of one run (see module docstring); ``channels`` as saved by ``simulate``."""
     m = window_mask(ts, window_start)
+    if "bridle_leg_slack" in channels:
+        legs = jnp.maximum(channels["leg_tension_port"], channels["leg_tension_starboard"])
+        leg_peak = jnp.max(jnp.where(m, legs, -jnp.inf))
+        slack = masked_mean(channels["bridle_leg_slack"], m)
+    else:
+        leg_peak = slack = jnp.zeros_like(ts[0])
     return {
         "u1_mean": masked_mean(channels["u1"], m),
         "psi1_amplitude": half_range(channels["psi1"], m),
@@ -59,6 +70,8 @@ def towing_metrics(ts: Array, channels: dict[str, Array], window_start: Array | 
         "tension_tug_mean": masked_mean(channels["tension_tug"], m),
         "tension_barge_peak": jnp.max(jnp.where(m, channels["tension_barge"], -jnp.inf)),
         "tension_barge_mean": masked_mean(channels["tension_barge"], m),
+        "leg_tension_peak": leg_peak,
+        "bridle_slack_fraction": slack,
     }
 
 

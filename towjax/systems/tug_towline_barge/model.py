@@ -40,6 +40,13 @@ from jax import Array
 
 from towjax.core.system import System
 from towjax.params import Autopilot, Hull, Propeller, Rudder, Towline
+from towjax.physics.bridle import (
+    ChainBridle,
+    chain_angle_inverse,
+    chain_angle_map,
+    chain_attachment,
+    chain_leg_tensions,
+)
 from towjax.physics.controllers import autopilot_command, steering_rate
 from towjax.physics.hull_mmg import hull_forces, munk_correction
 from towjax.physics.numerics import prefix_sum, sincos, sincos_stored, solve_symmetric_tridiagonal
@@ -74,6 +81,10 @@ class TowingSystem(System):
 
     ``tow_point_tug`` = l_T [m] (x1 of the tow point, negative aft of the tug's CG),
     ``tow_point_barge`` = l_B [m] (x2 of the tow point, positive forward of the barge's CG).
+    ``bridle``: None (the line ends at the tow point) or a ``physics.bridle.ChainBridle`` whose
+    bow points sit at x2 = l_B: the line then ends at the apex while both legs are taut (the
+    effective tow point l_B + apex_dx, off the centreline by apex_y), and runs on through the taut
+    leg to its bow point while the other is slack (the chain's last link longer by that leg).
     ``hydrodynamics=False`` leaves an ideal fluid: the added masses stay (with Kirchhoff's Munk
     moment, which the MMG derivatives otherwise carry), every hull, propeller, rudder and drag
     force is off. A static flag, used for the energy invariant.
@@ -88,6 +99,7 @@ class TowingSystem(System):
     towline: Towline
     tow_point_tug: Array
     tow_point_barge: Array
+    bridle: ChainBridle | None = None
     hydrodynamics: bool = eqx.field(static=True, default=True)
 
     channels = tables.CHANNELS
@@ -135,6 +147,7 @@ class TowingSystem(System):
             "towline_length_m": np.asarray(self.towline.length, dtype=float),
             "tow_point_tug_m": np.asarray(self.tow_point_tug, dtype=float),
             "tow_point_barge_m": np.asarray(self.tow_point_barge, dtype=float),
+            "tow_point_effective_m": np.asarray(effective_tow_point_barge(self), dtype=float),
             "pitch_factor_used": np.asarray(self.propeller.pitch_factor, dtype=float),
             "speed0_mps": speed0,
         }
@@ -142,6 +155,14 @@ class TowingSystem(System):
     def equilibrium(self) -> TowState:
         """Straight towing at ``straight_towing_speed``: line straight behind the tug, rudder amidships."""
         return initial_state(self, straight_towing_speed(self), 0.0)
+
+
+def effective_tow_point_barge(system: TowingSystem) -> Array:
+    """x2 [m] of the point the line pulls on in straight towing: l_B, or with a bridle its apex
+    l_B + apex_dx (both legs taut: seed 000 section 6's effective tow point)."""
+    if system.bridle is None:
+        return system.tow_point_barge
+    return system.tow_point_barge + system.bridle.apex_dx
 
 
 def n_coordinates(system: TowingSystem) -> int:
@@ -154,16 +175,54 @@ def _split(system: TowingSystem, q: Array) -> tuple[Array, Array, Array, Array, 
     return q[0], q[1], q[2], q[3 : 4 + N], q[4 + N]
 
 
+def segment_angles(system: TowingSystem, q: Array, q_dot: Array | None = None) -> tuple[Array, Array | None, Array]:
+    """(q, q_dot, slope) with the last coordinate the segment angle theta_{N+1} [rad] and its rate.
+
+    Without a bridle q[N + 3] is theta_{N+1} itself (slope 1). With one it is psi2 + chi, the
+    coordinate of ``physics.bridle.chain_angle_map`` (theta_{N+1} - psi2 = gamma(chi), equal to
+    chi while both legs are taut), which keeps every massive point's velocity continuous where a
+    leg goes slack or taut; theta_dot_{N+1} = r2 + slope (q_dot[N + 3] - r2). Broadcasts.
+    """
+    if system.bridle is None:
+        return q, q_dot, jnp.ones(())
+    N = system.towline.n_nodes
+    q = jnp.asarray(q)
+    psi2, last = q[4 + N], q[3 + N]
+    chi = jnp.arctan2(jnp.sin(last - psi2), jnp.cos(last - psi2))
+    gamma, slope = chain_angle_map(system.bridle, segment_length(system.towline), chi)
+    q_t = q.at[3 + N].set(last + (gamma - chi))
+    if q_dot is None:
+        return q_t, None, slope
+    q_dot = jnp.asarray(q_dot)
+    return q_t, q_dot.at[3 + N].set(q_dot[4 + N] + slope * (q_dot[3 + N] - q_dot[4 + N])), slope
+
+
 def positions(system: TowingSystem, q: Array) -> dict[str, Array]:
     """Earth-frame positions [m]: tug CG, tow points, line nodes (N+1,), barge CG."""
+    q = segment_angles(system, q)[0]
     X1, Y1, psi1, theta, psi2 = _split(system, q)
     X0 = X1 + system.tow_point_tug * jnp.cos(psi1)
     Y0 = Y1 + system.tow_point_tug * jnp.sin(psi1)
     Xn, Yn = node_positions(system.towline, X0, Y0, theta)
     N = system.towline.n_nodes
+    if system.bridle is not None:  # the apex ends the line's last segment; the chain may run on through a leg
+        c2, s2 = jnp.cos(psi2), jnp.sin(psi2)
+        ct, st = jnp.cos(theta[N]), jnp.sin(theta[N])
+        xp, yp, extra = _attachment(system, ct, st, c2, s2)
+        X_end, Y_end = Xn[N] - extra * ct, Yn[N] - extra * st
+        X2, Y2 = X_end - (xp * c2 - yp * s2), Y_end - (xp * s2 + yp * c2)
+        return {"X1": X1, "Y1": Y1, "X0": X0, "Y0": Y0, "X_nodes": Xn, "Y_nodes": Yn, "X2": X2, "Y2": Y2,
+                "X_apex": Xn[N], "Y_apex": Yn[N], "X_end": X_end, "Y_end": Y_end}  # fmt: skip
     X2 = Xn[N] - system.tow_point_barge * jnp.cos(psi2)
     Y2 = Yn[N] - system.tow_point_barge * jnp.sin(psi2)
     return {"X1": X1, "Y1": Y1, "X0": X0, "Y0": Y0, "X_nodes": Xn, "Y_nodes": Yn, "X2": X2, "Y2": Y2}
+
+
+def _attachment(system: TowingSystem, ct: Array, st: Array, c2: Array, s2: Array) -> tuple[Array, Array, Array]:
+    """(x_p, y_p, extra) of the bridle (``physics.bridle.chain_attachment``) from (cos, sin) of the
+    last segment's angle theta_{N+1} and of psi2: gamma = theta_{N+1} - psi2."""
+    cg, sg = ct * c2 + st * s2, st * c2 - ct * s2
+    return chain_attachment(system.bridle, system.tow_point_barge, cg, sg)
 
 
 def _velocities(system: TowingSystem, q_dot: Array, trig: tuple[tuple[Array, Array], ...]) -> tuple[Array, ...]:
@@ -179,6 +238,11 @@ def _velocities(system: TowingSystem, q_dot: Array, trig: tuple[tuple[Array, Arr
     Yd = Yd1 + lT * c1 * r1 - ls * sum_c
     ce, se = ct[:N], st[:N]  # node i's own segment
     U_C, V_C = Xd[:N] * ce + Yd[:N] * se, -Xd[:N] * se + Yd[:N] * ce
+    if system.bridle is not None:  # the chain's end (the apex, or a bow point through a taut leg)
+        xp, yp, extra = _attachment(system, ct[N], st[N], c2, s2)
+        Xd_end, Yd_end = Xd[N] + extra * st[N] * theta_dot[N], Yd[N] - extra * ct[N] * theta_dot[N]
+        Xd2, Yd2 = Xd_end + r2 * (xp * s2 + yp * c2), Yd_end - r2 * (xp * c2 - yp * s2)
+        return u1, v1, Xd2 * c2 + Yd2 * s2, -Xd2 * s2 + Yd2 * c2, U_C, V_C
     Xd2, Yd2 = Xd[N] + lB * s2 * r2, Yd[N] - lB * c2 * r2
     return u1, v1, Xd2 * c2 + Yd2 * s2, -Xd2 * s2 + Yd2 * c2, U_C, V_C
 
@@ -189,6 +253,7 @@ def quasi_velocities(system: TowingSystem, q: Array, q_dot: Array) -> Array:
     Ship-frame surge and sway velocities of each CG and yaw rates; axial and normal velocities of
     the towline nodes in their segments' frames. Linear in ``q_dot``.
     """
+    q, q_dot, _ = segment_angles(system, q, q_dot)
     _, _, psi1, theta, psi2 = _split(system, q)
     u1, v1, u2, v2, U_C, V_C = _velocities(system, q_dot, (sincos(theta), sincos(psi1), sincos(psi2)))
     r1, r2 = q_dot[2], q_dot[-1]
@@ -278,6 +343,19 @@ def _ship_free_acceleration(
     return cos_psi * ax - sin_psi * ay, sin_psi * ax + cos_psi * ay
 
 
+def _ship_free_acceleration_at(
+    masses: tuple[Array, Array, Array], forces: Array, u: Array, v: Array, r: Array, px: Array, py: Array,
+    cos_psi: Array, sin_psi: Array,
+) -> tuple[Array, Array]:  # fmt: skip
+    """``_ship_free_acceleration`` of the body point (px, py) [m] (py to starboard):
+    a_p = a_G + r_dot k x p - r^2 p in the ship's frame, then earth axes."""
+    Mx, My, Iz = masses
+    rd = forces[2] / Iz
+    ax = (forces[0] + My * v * r) / Mx - r * v - px * r * r - py * rd
+    ay = (forces[1] - Mx * u * r) / My + r * u - py * r * r + px * rd
+    return cos_psi * ax - sin_psi * ay, sin_psi * ax + cos_psi * ay
+
+
 def accelerations(system: TowingSystem, state: TowState) -> tuple[Array, Array]:
     """(q_ddot, tensions): accelerations by the towline's constraint forces, O(N).
 
@@ -302,6 +380,8 @@ def accelerations(system: TowingSystem, state: TowState) -> tuple[Array, Array]:
     line = system.towline
     N = line.n_nodes
     q, qd = state.q, state.q_dot
+    if system.bridle is not None:
+        q, qd, slope = segment_angles(system, q, qd)
     psi1, theta, psi2 = q[2], q[3 : 4 + N], q[4 + N]
     r1, theta_dot, r2 = qd[2], qd[3 : 4 + N], qd[4 + N]
     lT, lB = system.tow_point_tug, system.tow_point_barge
@@ -350,12 +430,20 @@ def accelerations(system: TowingSystem, state: TowState) -> tuple[Array, Array]:
 
     # tow points: a = A + T B (line force -T_1 e_1 on the tug, +T_{N+1} e_{N+1} on the barge)
     A0x, A0y = _ship_free_acceleration(m1, f1, u1, v1, r1, lT, c1, s1)
-    ABx, ABy = _ship_free_acceleration(m2, f2, u2, v2, r2, lB, c2, s2)
     e1x1, e1y1 = ct[0] * c1 + st[0] * s1, -ct[0] * s1 + st[0] * c1  # e_1 in the tug frame
     k1x, k1y = e1x1 / m1[0], e1y1 * (1.0 / m1[1] + lT * lT / m1[2])
     B0x, B0y = -(k1x * c1 - k1y * s1), -(k1x * s1 + k1y * c1)
     eNx2, eNy2 = ct[N] * c2 + st[N] * s2, -ct[N] * s2 + st[N] * c2  # e_{N+1} in the barge frame
-    k2x, k2y = eNx2 / m2[0], eNy2 * (1.0 / m2[1] + lB * lB / m2[2])
+    if system.bridle is None:
+        ABx, ABy = _ship_free_acceleration(m2, f2, u2, v2, r2, lB, c2, s2)
+        k2x, k2y = eNx2 / m2[0], eNy2 * (1.0 / m2[1] + lB * lB / m2[2])
+        last_length = ls
+    else:  # the line ends at the body point (xp, yp); its last link is longer by ``extra``
+        xp, yp, extra = chain_attachment(system.bridle, lB, eNx2, eNy2)
+        ABx, ABy = _ship_free_acceleration_at(m2, f2, u2, v2, r2, xp, yp, c2, s2)
+        arm = (xp * eNy2 - yp * eNx2) / m2[2]  # the yaw acceleration per unit tension
+        k2x, k2y = eNx2 / m2[0] - yp * arm, eNy2 / m2[1] + xp * arm
+        last_length = ls + extra
     BBx, BBy = k2x * c2 - k2y * s2, k2x * s2 + k2y * c2
 
     # tridiagonal system, row j = 1..N+1 (index k = j - 1)
@@ -369,7 +457,11 @@ def accelerations(system: TowingSystem, state: TowState) -> tuple[Array, Array]:
     MFx, MFy = (Fx + c * nF * se) * inv_m, (Fy - c * nF * ce) * inv_m  # M_i^-1 F_i
     const_prev = jnp.concatenate([(ct[0] * A0x + st[0] * A0y)[None], ct[1:] * MFx + st[1:] * MFy])
     const_next = jnp.concatenate([-(ce * Fx + se * Fy) * inv_m, -(ct[N] * ABx + st[N] * ABy)[None]])
-    rhs = -(ls * theta_dot * theta_dot + const_prev + const_next)
+    if system.bridle is None:
+        rhs = -(ls * theta_dot * theta_dot + const_prev + const_next)
+    else:
+        lengths = jnp.concatenate([jnp.broadcast_to(ls, theta_dot[:N].shape), last_length[None]])
+        rhs = -(lengths * theta_dot * theta_dot + const_prev + const_next)
     T = solve_symmetric_tridiagonal(off, diag, rhs)
 
     # accelerations of every point of the chain, then the angles
@@ -381,13 +473,19 @@ def accelerations(system: TowingSystem, state: TowState) -> tuple[Array, Array]:
     ax_all = jnp.concatenate([(A0x + T[0] * B0x)[None], anx, (ABx + T[N] * BBx)[None]])  # (N+2,)
     ay_all = jnp.concatenate([(A0y + T[0] * B0y)[None], any_, (ABy + T[N] * BBy)[None]])
     theta_ddot = (-st * (ax_all[:-1] - ax_all[1:]) + ct * (ay_all[:-1] - ay_all[1:])) * inv_ls
+    if system.bridle is not None:
+        theta_ddot = theta_ddot.at[N].multiply(ls / last_length)
 
     # ships: CG accelerations and yaw accelerations with the line force (-T_1 e_1 on the tug)
     fl_x1, fl_y1 = -T[0] * e1x1, -T[0] * e1y1
     r1_dot = (f1[2] + lT * fl_y1) / m1[2]
     ax1 = (f1[0] + m1[1] * v1 * r1 + fl_x1) / m1[0] - r1 * v1
     ay1 = (f1[1] - m1[0] * u1 * r1 + fl_y1) / m1[1] + r1 * u1
-    r2_dot = (f2[2] + lB * T[N] * eNy2) / m2[2]
+    if system.bridle is None:
+        r2_dot = (f2[2] + lB * T[N] * eNy2) / m2[2]
+    else:
+        r2_dot = (f2[2] + T[N] * (xp * eNy2 - yp * eNx2)) / m2[2]
+        theta_ddot = theta_ddot.at[N].set(r2_dot + (theta_ddot[N] - r2_dot) / slope)  # chi's (segment_angles)
     qdd = jnp.concatenate([
         jnp.stack([c1 * ax1 - s1 * ay1, s1 * ax1 + c1 * ay1, r1_dot]), theta_ddot, r2_dot[None],
     ])  # fmt: skip
@@ -443,11 +541,22 @@ def outputs(system: TowingSystem, state: TowState) -> dict[str, Array]:
     X1, Y1, psi1, u1, v1, r1, delta1 (tug); X2, Y2, psi2, u2, v2, r2 (barge);
     tension_tug, tension_barge [N]: tension of the first and last segment (positive = taut; the
     rigid-segment model can also carry compression, which shows as a negative value);
-    propeller_power [W]: power absorbed by both propellers (``physics.propeller.propeller_power``).
+    propeller_power [W]: power absorbed by both propellers (``physics.propeller.propeller_power``);
+    leg_tension_port, leg_tension_starboard [N] and bridle_leg_slack (1 while one leg is slack)
+    of the bridle (``physics.bridle.chain_leg_tensions``), all 0 without one.
     """
     pos = positions(system, state.q)
     w = quasi_velocities(system, state.q, state.q_dot)
     _, tension = accelerations(system, state)
+    N = system.towline.n_nodes
+    if system.bridle is None:
+        leg_port = leg_starboard = slack = jnp.zeros_like(tension[-1])
+    else:
+        psi2, theta = state.q[-1], segment_angles(system, state.q)[0][3 + N]
+        c2, s2, ct, st = jnp.cos(psi2), jnp.sin(psi2), jnp.cos(theta), jnp.sin(theta)
+        cg, sg = ct * c2 + st * s2, st * c2 - ct * s2
+        leg_port, leg_starboard = chain_leg_tensions(system.bridle, tension[-1], cg, sg)
+        slack = jnp.where(_attachment(system, ct, st, c2, s2)[2] > 0.0, 1.0, 0.0)
     return {
         "X1": pos["X1"], "Y1": pos["Y1"], "psi1": state.q[2],
         "u1": w[0], "v1": w[1], "r1": w[2], "delta1": state.rudder_angle,
@@ -456,6 +565,7 @@ def outputs(system: TowingSystem, state: TowState) -> dict[str, Array]:
         "tension_tug": tension[0],
         "tension_barge": tension[-1],
         "propeller_power": propeller_power(system.propeller, system.rho, w[0]),
+        "leg_tension_port": leg_port, "leg_tension_starboard": leg_starboard, "bridle_leg_slack": slack,
     }  # fmt: skip
 
 
@@ -514,6 +624,11 @@ def initial_state(
     n = n_coordinates(system)
     N = system.towline.n_nodes
     theta = jnp.full((N + 1,), jnp.asarray(line_angle, dtype=float))
+    if system.bridle is not None:  # the last coordinate is psi2 + chi (segment_angles)
+        psi2_ = jnp.asarray(psi2, dtype=float)
+        gamma = jnp.arctan2(jnp.sin(theta[N] - psi2_), jnp.cos(theta[N] - psi2_))
+        chi = chain_angle_inverse(system.bridle, segment_length(system.towline), gamma)
+        theta = theta.at[N].set(theta[N] + (chi - gamma))
     q = jnp.concatenate([jnp.zeros((2,)), jnp.reshape(jnp.asarray(psi1, dtype=float), (1,)), theta,
                          jnp.reshape(jnp.asarray(psi2, dtype=float), (1,))])  # fmt: skip
     q_dot = jnp.zeros((n,)).at[0].set(jnp.asarray(speed, dtype=float))

@@ -27,6 +27,12 @@ CHANNELS: dict[str, Channel] = {
     "tension_tug": Channel("N", "tension_tug_kN", 1e-3, "kN", "tension of the first segment (tug end)"),
     "tension_barge": Channel("N", "tension_barge_kN", 1e-3, "kN", "tension of the last segment (barge end)"),
     "propeller_power": Channel("W", "propeller_power_kW", 1e-3, "kW", "power absorbed by the tug's propellers"),
+    "leg_tension_port": Channel("N", "leg_tension_port_kN", 1e-3, "kN",
+                                "tension of the bridle's port leg (0 without one)"),
+    "leg_tension_starboard": Channel("N", "leg_tension_starboard_kN", 1e-3, "kN",
+                                     "tension of the bridle's starboard leg (0 without one)"),
+    "bridle_leg_slack": Channel("-", "bridle_leg_slack", 1.0, "-",
+                                "1 while one bridle leg is slack (the line runs on through the other), else 0"),
 }
 
 _DEG = 180.0 / 3.141592653589793
@@ -46,6 +52,8 @@ METRIC_CONVERSIONS: dict[str, tuple[str, str, float, str | None]] = {
     "tension_tug_mean_kN": ("kN", "tension_tug_mean", 1e-3, None),
     "tension_barge_peak_kN": ("kN", "tension_barge_peak", 1e-3, None),
     "tension_barge_mean_kN": ("kN", "tension_barge_mean", 1e-3, None),
+    "leg_tension_peak_kN": ("kN", "leg_tension_peak", 1e-3, None),
+    "bridle_slack_fraction": ("-", "bridle_slack_fraction", 1.0, None),
 }
 
 _METRIC_DESCRIPTIONS = {
@@ -60,6 +68,8 @@ _METRIC_DESCRIPTIONS = {
     "tension_tug_mean": "mean tension at the tug",
     "tension_barge_peak": "peak tension at the towed ship",
     "tension_barge_mean": "mean tension at the towed ship",
+    "leg_tension_peak": "peak tension of either bridle leg (0 without a bridle)",
+    "bridle_slack_fraction": "fraction of the window with one bridle leg slack (0 without a bridle)",
 }
 
 METRIC_COLUMNS: dict[str, Column] = {
@@ -73,6 +83,7 @@ DERIVED_COLUMNS: dict[str, Column] = {
     "towline_length_m": Column("m", "towline length l"),
     "tow_point_tug_m": Column("m", "l_T, x of the tow point on the tug (negative aft of its CG)"),
     "tow_point_barge_m": Column("m", "l_B, x of the tow point on the towed ship"),
+    "tow_point_effective_m": Column("m", "x of the point the line pulls on in straight towing: l_B or a bridle's apex"),
     "pitch_factor_used": Column("-", "propeller pitch factor (calibrated unless given)"),
     "speed0_mps": Column("m/s", "initial speed of all bodies"),
 }

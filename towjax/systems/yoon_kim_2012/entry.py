@@ -77,6 +77,8 @@ def default_config() -> dict[str, Any]:
                 "roll_damping_ratio": a["roll_damping_ratio"]},
         "barge": {"resistance_coefficient": a["barge_resistance_coefficient"],
                   "tow_point_x_m": p["barge"]["tow_point_x_m"], "tow_point_z_m": p["barge"]["tow_point_z_m"]},
+        "bridle": {"legs": 0, "apex_distance_over_B": 1.0, "bow_spread_over_B": 1.0, "tow_angle_deg": 0.0,
+                   "leg_axial_stiffness_N": a["axial_stiffness_N"]},
         "propeller": {"design_speed_mps": a["design_speed_mps"]},
         "initial": {"tow_point_distance_m": a["tow_point_distance_m"]},
         "waves": {},
@@ -123,6 +125,34 @@ class BargeSection(ConfigModel):
     tow_point_z_m: Finite | None = None
 
 
+class BridleSection(ConfigModel):
+    """[bridle] (issue 14): ``legs`` 0 (the line ends at the barge's tow point) or 2 (a bridle of
+    two elastic legs from bow points at the tow point's x and height, ``bow_spread_over_B``
+    breadths apart, to an apex ``apex_distance_over_B`` breadths from their middle at
+    ``tow_angle_deg`` from the centreline, + starboard); each leg of axial stiffness
+    ``leg_axial_stiffness_N`` (default: the towline's EA, the same rope), pulling only when taut
+    (``physics.bridle.Bridle``)."""
+
+    legs: Literal[0, 2] | None = None
+    apex_distance_over_B: Positive | None = None
+    bow_spread_over_B: Positive | None = None
+    tow_angle_deg: Finite | None = None
+    leg_axial_stiffness_N: Positive | None = None
+
+    @model_validator(mode="after")
+    def _rules(self) -> BridleSection:
+        errors = []
+        if self.tow_angle_deg is not None and not -90.0 < self.tow_angle_deg < 90.0:
+            errors.append(("tow_angle_deg", f"must lie in (-90, 90) deg (the apex ahead of the bow), got "
+                                            f"{self.tow_angle_deg!r}"))  # fmt: skip
+        if self.bow_spread_over_B is not None and self.bow_spread_over_B > 1.0:
+            errors.append(("bow_spread_over_B", f"must lie in (0, 1] (bow points on the deck), got "
+                                                f"{self.bow_spread_over_B!r}"))  # fmt: skip
+        if errors:
+            raise field_errors(*errors)
+        return self
+
+
 class PropellerSection(ConfigModel):
     design_speed_mps: Positive | None = None
 
@@ -167,6 +197,7 @@ class Scenario(ConfigModel):
     towline: TowlineSection | None = None
     tug: TugSection | None = None
     barge: BargeSection | None = None
+    bridle: BridleSection | None = None
     propeller: PropellerSection | None = None
     initial: InitialSection | None = None
     waves: dict | None = None
@@ -196,6 +227,15 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
         return float(defaults[section][key] if v is None else v)
 
     length, distance = value("towline", "length_m"), value("initial", "tow_point_distance_m")
+    legs = (config.get("bridle") or {}).get("legs", 0)
+    if legs == 2:  # the line runs from the tug to the apex, which lies ahead of the bow points
+        reach = value("bridle", "apex_distance_over_B") * preset()["barge"]["breadth_m"]
+        if reach >= distance:
+            errors.append(("bridle.apex_distance_over_B", f"puts the apex {reach:g} m ahead of the bow points, at or "
+                                                          "past "
+                                                          f"the tug's tow point {distance:g} m ahead "
+                                                          "(initial.tow_point_distance_m)"))  # fmt: skip
+            return errors
     chord = math.hypot(distance, value("barge", "tow_point_z_m") - value("tug", "tow_point_z_m"))
     if length < chord:
         errors.append(("towline.length_m", f"must be >= the {chord:g} m between the tow points at the start "
@@ -342,10 +382,27 @@ def build_system(config: dict[str, Any], seed: int = 0) -> Any:
     waves = build_waves(waves_cfg, seed) if waves_cfg else _calm_waves()
     waves = jax_np(waves)
     current = jax_np(build_current(config["current"]))
+    bridle = _make_bridle(config["bridle"], cb, bd["B"])
     system = YoonKimTow(rho=f(rho), tug=tug, barge=barge, propeller=prop, rudder=rudder, line=line,
                         manoeuvre_params=manoeuvre, current=current, waves=waves, tug_db=db1, radiation=radiation,
-                        time_step=f(np.nan), manoeuvre=kind, period=SAMPLE_PERIOD)  # fmt: skip
+                        time_step=f(np.nan), manoeuvre=kind, period=SAMPLE_PERIOD, bridle=bridle)  # fmt: skip
     return system
+
+
+def _make_bridle(bc: dict[str, Any], barge: dict[str, Any], breadth: float) -> Any:
+    """The ``physics.bridle.Bridle`` of the [bridle] table (None for ``legs = 0``): bow points at the
+    barge's tow point x and height (body axes, z down), legs of stiffness EA_leg / l_i."""
+    if int(bc.get("legs", 0)) != 2:
+        return None
+    from towjax.physics.bridle import Bridle, legs_for_tow_angle
+
+    spread = float(bc["bow_spread_over_B"]) * breadth
+    angle, distance = math.radians(float(bc["tow_angle_deg"])), float(bc["apex_distance_over_B"]) * breadth
+    legs = legs_for_tow_angle(spread, angle, distance)
+    x, z = float(barge["tow_point_x_m"]), -float(barge["tow_point_z_m"])
+    ea = float(bc["leg_axial_stiffness_N"])
+    return Bridle(bow_points=np.array([[x, -0.5 * spread, z], [x, 0.5 * spread, z]]), leg_lengths=np.asarray(legs),
+                  leg_stiffness=np.array([ea / legs[0], ea / legs[1]]))  # fmt: skip
 
 
 def _make_line(towline_elastic: Any, lc: dict[str, Any], g: float) -> Any:
@@ -413,8 +470,9 @@ def make_entry() -> SystemEntry:
         default_config=default_config(),
         check=check,
         build_case=build_case,
-        static_paths=("manoeuvre.type", "towline.elements", "waves.components", "waves.spectrum"),
-        integer_paths=frozenset({"towline.elements", "waves.sea_state", "waves.components", "waves.seed"}),
+        static_paths=("manoeuvre.type", "towline.elements", "waves.components", "waves.spectrum", "bridle.legs"),
+        integer_paths=frozenset({"towline.elements", "waves.sea_state", "waves.components", "waves.seed",
+                                 "bridle.legs"}),
         presets=presets,
         summary=summary,
         plots=_plots(),

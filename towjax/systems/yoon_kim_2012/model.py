@@ -52,6 +52,7 @@ from towjax.core.system import System
 from towjax.hydro.database import HydroDatabase
 from towjax.params import Propeller, Rudder
 from towjax.physics import towline_elastic
+from towjax.physics.bridle import Bridle, bridle_loads, rigid_apex, solve_apex
 from towjax.physics.current import Current, current_velocity, relative_velocity_ship
 from towjax.physics.hull_kijima import KijimaHull, hull_forces
 from towjax.physics.hydrostatics import restoring_force
@@ -59,6 +60,7 @@ from towjax.physics.propeller import propeller_surge_force
 from towjax.physics.radiation import RadiationStateSpace, memory_derivative, memory_force
 from towjax.physics.rigid_body_6dof import body_to_inertial
 from towjax.physics.rudder import rudder_forces
+from towjax.physics.towline_spring import SpringLine
 from towjax.physics.wave_excitation import wave_excitation_force
 from towjax.physics.wave_kinematics import WaveComponents
 from towjax.systems.yoon_kim_2012 import tables
@@ -148,6 +150,7 @@ class YoonKimTow(System):
     tug_db: HydroDatabase
     radiation: RadiationStateSpace
     time_step: Array  # the fixed RK4 step the case runs at [s] (recorded; the engine's step is the options')
+    bridle: Bridle | None = None
     manoeuvre: str = eqx.field(static=True, default="straight")
     period: float = eqx.field(static=True, default=0.5)
 
@@ -227,7 +230,11 @@ def tug_tow_point(system: YoonKimTow, y: YKState) -> tuple[Array, Array, Array]:
 
 
 def barge_tow_point(system: YoonKimTow, y: YKState) -> tuple[Array, Array]:
-    """(position (3,), velocity (3,)) of the barge's tow point, earth frame (the barge stays level)."""
+    """(position (3,), velocity (3,)) of the barge's end of the line, earth frame (the barge stays
+    level): its tow point, or with a bridle the apex (``bridle_apex``)."""
+    if system.bridle is not None:
+        apex, vel, _ = bridle_apex(system, y)
+        return apex, vel
     X2, Y2, psi2, u2, v2, r2 = (y.barge[i] for i in range(6))
     c, s = jnp.cos(psi2), jnp.sin(psi2)
     xb, zb = system.barge.tow_point_x, system.barge.tow_point_z
@@ -235,6 +242,52 @@ def barge_tow_point(system: YoonKimTow, y: YKState) -> tuple[Array, Array]:
     Xd, Yd = u2 * c - v2 * s, u2 * s + v2 * c
     vel = jnp.stack([Xd - xb * s * r2, Yd + xb * c * r2, 0.0 * Xd])
     return pos, vel
+
+
+def _bridle_geometry(system: YoonKimTow, y: YKState) -> tuple[Array, Array, SpringLine, Array]:
+    """(bow points (2, 3) and the rigid apex (3,) in earth axes, the last element as a spring, the
+    barge's origin (3,)) of ``bridle_apex``."""
+    X2, Y2, psi2 = y.barge[0], y.barge[1], y.barge[2]
+    c, s = jnp.cos(psi2), jnp.sin(psi2)
+    R = jnp.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    origin = jnp.stack([X2, Y2, 0.0 * X2])
+    bow = origin + system.bridle.bow_points @ R.T
+    guess = origin + R @ rigid_apex(system.bridle)
+    line = system.line
+    le = line.unstretched_length / line.n_elements
+    last = SpringLine(stiffness=line.axial_stiffness / le, length=le, damping=0.0 * le)
+    return bow, guess, last, origin
+
+
+def bridle_apex(system: YoonKimTow, y: YKState) -> tuple[Array, Array, Array]:
+    """(apex (3,), its velocity (3,), its position relative to the barge's origin in body axes
+    (3,)) of the bridle, earth frame.
+
+    The apex is the line's end node, massless: it sits where the line's last element (a spring of
+    the line's EA over its unstretched element length, from the last interior node) and the two
+    legs balance (``physics.bridle.solve_apex``; the element's material damping is left out of
+    this balance). Its velocity, for the last element's damping and drag, is the barge's velocity
+    at that point: exact while both legs are taut (the apex then moves with the barge), leaving
+    out the apex's swing about the taut leg's bow point while the other is slack. The line's pull
+    at the apex is the barge's load, applied there: both legs' lines of action pass through the
+    apex, so their moment about the barge's origin is that of their resultant at the apex.
+    """
+    bow, guess, last, origin = _bridle_geometry(system, y)
+    apex = solve_apex(system.bridle, last, y.node_position[-1], bow, guess)
+    psi2, u2, v2, r2 = y.barge[2], y.barge[3], y.barge[4], y.barge[5]
+    c, s = jnp.cos(psi2), jnp.sin(psi2)
+    rel = apex - origin
+    Xd, Yd = u2 * c - v2 * s, u2 * s + v2 * c
+    vel = jnp.stack([Xd - r2 * rel[1], Yd + r2 * rel[0], 0.0 * Xd])
+    body = jnp.stack([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]])
+    return apex, vel, body
+
+
+def bridle_leg_tensions(system: YoonKimTow, y: YKState) -> tuple[Array, Array]:
+    """(port, starboard) leg tensions [N] at the solved apex (``physics.bridle.bridle_loads``)."""
+    bow, guess, last, _ = _bridle_geometry(system, y)
+    loads = bridle_loads(system.bridle, last, y.node_position[-1], bow, guess)
+    return loads.leg_tensions[0], loads.leg_tensions[1]
 
 
 def water_velocity(system: YoonKimTow) -> Array:
@@ -342,7 +395,7 @@ def vector_field(system: YoonKimTow, t: Array, y: YKState) -> YKState:
         u2 * c2 - v2 * s2, u2 * s2 + v2 * c2, r2,
         (XH2 + fx2 + My2 * v2 * r2) / Mx2,
         (YH2 + fy2 - Mx2 * u2 * r2) / My2,
-        (NH2 + barge.tow_point_x * fy2) / Iz2,
+        (NH2 + _barge_moment_arm(system, y, fx2, fy2)) / Iz2,
     ])  # fmt: skip
     delta_dot = steering_rate(system.rudder, y.rudder_angle, rudder_command(system, t, y))
     return YKState(
@@ -350,6 +403,15 @@ def vector_field(system: YoonKimTow, t: Array, y: YKState) -> YKState:
         node_position=rates.node_position_dot, node_velocity=rates.node_velocity_dot,
         rudder_angle=delta_dot, zigzag_sign=jnp.zeros_like(y.zigzag_sign),
     )  # fmt: skip
+
+
+def _barge_moment_arm(system: YoonKimTow, y: YKState, fx: Array, fy: Array) -> Array:
+    """Yaw moment [N m] of the line's pull (fx, fy) (barge axes) at its end: the tow point x_B on the
+    centreline, or a bridle's apex (``bridle_apex``)."""
+    if system.bridle is None:
+        return system.barge.tow_point_x * fy
+    _, _, body = bridle_apex(system, y)
+    return body[0] * fy - body[1] * fx
 
 
 def outputs(system: YoonKimTow, t: Array, y: YKState) -> dict[str, Array]:
@@ -371,7 +433,17 @@ def outputs(system: YoonKimTow, t: Array, y: YKState) -> dict[str, Array]:
         "line_mid_Y": y.node_position[(system.line.n_elements - 1) // 2, 1],
         "line_mid_Z": y.node_position[(system.line.n_elements - 1) // 2, 2],
         "zigzag_sign": y.zigzag_sign,
+        **_leg_channels(system, y),
     }  # fmt: skip
+
+
+def _leg_channels(system: YoonKimTow, y: YKState) -> dict[str, Array]:
+    """leg_tension_port, leg_tension_starboard [N] (0 without a bridle)."""
+    if system.bridle is None:
+        zero = jnp.zeros_like(y.rudder_angle)
+        return {"leg_tension_port": zero, "leg_tension_starboard": zero}
+    port, starboard = bridle_leg_tensions(system, y)
+    return {"leg_tension_port": port, "leg_tension_starboard": starboard}
 
 
 def _norm(x: Array) -> Array:
@@ -390,6 +462,8 @@ def initial_state(system: YoonKimTow, tow_point_distance: Array | float) -> YKSt
     pa = jnp.stack([xt, 0.0 * xt, -zt])
     X2 = xt - d - xb
     pb = jnp.stack([X2 + xb, 0.0 * xb, -zb])
+    if system.bridle is not None:  # the line starts at the rigid apex (both legs at their lengths)
+        pb = jnp.stack([X2, 0.0 * X2, 0.0 * X2]) + rigid_apex(system.bridle)
     nodes, node_vel = towline_elastic.initial_nodes(system.line, pa, pb)
     z6 = jnp.zeros(6)
     barge = z6.at[0].set(X2)

@@ -34,6 +34,10 @@ CHANNELS: dict[str, Channel] = {
     "line_mid_Y": si("m", "line_mid_Y_m", "middle line node, earth Y"),
     "line_mid_Z": si("m", "line_mid_Z_m", "middle line node, depth (positive down)"),
     "zigzag_sign": si("-", "zigzag_sign", "side of the zig-zag rudder (+1 starboard)"),
+    "leg_tension_port": Channel("N", "leg_tension_port_kN", _KN, "kN",
+                                "tension of the bridle's port leg (0 without one)"),
+    "leg_tension_starboard": Channel("N", "leg_tension_starboard_kN", _KN, "kN",
+                                     "tension of the bridle's starboard leg (0 without one)"),
 }
 
 # display column -> (unit, SI metric key, factor)
