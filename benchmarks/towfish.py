@@ -12,9 +12,12 @@ controller, RK4 at 0.01 s), each after its compilation (reported separately):
    the ratio measures the one-case-at-a-time driver against the batched array program (not a
    NumPy rewrite of the physics); a few cases, timed and scaled;
 3. one tuning gradient (forward mode, 6 tangents: Kc, Ti, Td of both channels,
-   ``towjax.analysis.tune.value_and_gradient``) against one forward run of the objective.
+   ``towjax.analysis.tune.value_and_gradient``) against one forward run of the objective;
+4. the same default case with the elastic pigtail (``pigtail.model = "elastic"``, 5 elements,
+   the RK4 step cut to the line's stable step, 0.01 / 3 s) at batch 1 and at batch
+   ``--elastic-batch`` (0: skipped), against the spring-damper rows of item 1.
 
-    python benchmarks/towfish.py [--batch 1000] [--t-end 60] [--scipy-cases 2]
+    python benchmarks/towfish.py [--batch 1000] [--t-end 60] [--scipy-cases 2] [--elastic-batch 100]
 
 Writes benchmarks/results/towfish.json and towfish.md.
 """
@@ -40,9 +43,26 @@ from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch
 from towjax.systems.towfish_two_stage import build, tuning  # noqa: E402
 
 
-def cases(n: int, t_end: float):
-    return [build.build_case(build.merged({"simulation": {"t_end_s": t_end}, "metrics": {"window_start_s": 10.0}}),
-                             seed) for seed in range(n)]  # fmt: skip
+def cases(n: int, t_end: float, pigtail: str = "spring"):
+    cfg = {"simulation": {"t_end_s": t_end}, "metrics": {"window_start_s": 10.0}, "pigtail": {"model": pigtail}}
+    return [build.build_case(build.merged(cfg), seed) for seed in range(n)]
+
+
+def throughput(all_cases, batch: int) -> dict[str, float]:
+    """Compile and run times of one case and of a batch of ``batch`` (module docstring, item 1)."""
+    c0 = all_cases[0]
+    opts, window = c0.options, c0.window_start
+    single = jax.jit(lambda s, y: simulate_and_measure(s, y, window, opts)[1])
+    t = time.perf_counter()
+    jax.block_until_ready(single(c0.system, c0.initial_state))
+    compile_1 = time.perf_counter() - t
+    run_1 = timed(lambda: single(c0.system, c0.initial_state))
+    S, Y = stack([c.system for c in all_cases[:batch]]), stack([c.initial_state for c in all_cases[:batch]])
+    t = time.perf_counter()
+    jax.block_until_ready(simulate_and_measure_batch(S, Y, window, opts)[1])
+    compile_b = time.perf_counter() - t  # includes the first run
+    run_b = timed(lambda: simulate_and_measure_batch(S, Y, window, opts)[1], repeat=2)
+    return {"compile_1": compile_1, "run_1": run_1, "compile_b": compile_b, "run_b": run_b, "dt": opts.dt0}
 
 
 def stack(trees):
@@ -84,23 +104,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--batch", type=int, default=100)
     ap.add_argument("--t-end", type=float, default=60.0)
     ap.add_argument("--scipy-cases", type=int, default=2)
+    ap.add_argument("--elastic-batch", type=int, default=100, help="batch of the elastic-pigtail rows (0: skip them)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "towfish"))
     args = ap.parse_args(argv)
 
     all_cases = cases(max(args.batch, args.scipy_cases), args.t_end)
     c0 = all_cases[0]
     opts, window = c0.options, c0.window_start
-    single = jax.jit(lambda s, y: simulate_and_measure(s, y, window, opts)[1])
-    t = time.perf_counter()
-    jax.block_until_ready(single(c0.system, c0.initial_state))
-    compile_1 = time.perf_counter() - t
-    run_1 = timed(lambda: single(c0.system, c0.initial_state))
-
-    S, Y = stack([c.system for c in all_cases[: args.batch]]), stack([c.initial_state for c in all_cases[: args.batch]])
-    t = time.perf_counter()
-    jax.block_until_ready(simulate_and_measure_batch(S, Y, window, opts)[1])
-    compile_b = time.perf_counter() - t  # includes the first run
-    run_b = timed(lambda: simulate_and_measure_batch(S, Y, window, opts)[1], repeat=2)
+    spring = throughput(all_cases, args.batch)
+    compile_1, run_1, compile_b, run_b = (spring[k] for k in ("compile_1", "run_1", "compile_b", "run_b"))
+    elastic = None
+    if args.elastic_batch:
+        elastic = throughput(cases(args.elastic_batch, args.t_end, "elastic"), args.elastic_batch)
 
     scipy_times = [scipy_case(c)[0] for c in all_cases[: args.scipy_cases]]
     run_scipy = float(np.mean(scipy_times))
@@ -131,6 +146,12 @@ def main(argv: list[str] | None = None) -> int:
         "speedup_batch1_over_scipy": run_scipy / run_1,
         "tuning": {"forward_s": run_fwd, "gradient_s": run_grad, "gradient_over_forward": run_grad / run_fwd,
                    "tangents": len(paths)},
+        "elastic_pigtail": None if elastic is None else {
+            "batch": args.elastic_batch, "elements": 5, "dt_s": elastic["dt"],
+            "batch1": {"compile_s": elastic["compile_1"], "run_s": elastic["run_1"],
+                       "case_seconds_per_s": T / elastic["run_1"]},
+            "batchB": {"compile_and_first_run_s": elastic["compile_b"], "run_s": elastic["run_b"],
+                       "case_seconds_per_s": args.elastic_batch * T / elastic["run_b"]}},
     }  # fmt: skip
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -138,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     md = [
         f"# towfish_two_stage benchmark ({T:g} s runs, RK4 dt = {opts.dt0} s, T_s = {result['sample_period_s']} s)",
         "",
-        f"`python benchmarks/towfish.py --batch {args.batch} --t-end {T:g} --scipy-cases {args.scipy_cases}`",
+        f"`python benchmarks/towfish.py --batch {args.batch} --t-end {T:g} --scipy-cases {args.scipy_cases} "
+        f"--elastic-batch {args.elastic_batch}`",
         f"on {result['machine']['platform']}, {result['machine']['cpu_count']} CPUs, jax {jax.__version__}",
         "",
         "| path | run [s] | case-seconds / s | compile [s] |",
@@ -146,6 +168,16 @@ def main(argv: list[str] | None = None) -> int:
         f"| towjax batch 1 | {run_1:.3g} | {T / run_1:.4g} | {compile_1:.3g} |",
         f"| towjax batch {args.batch} | {run_b:.3g} | {args.batch * T / run_b:.4g} | {compile_b:.3g} (with 1st run) |",
         f"| SciPy solve_ivp per case (mean of {args.scipy_cases}) | {run_scipy:.3g} | {T / run_scipy:.4g} | - |",
+    ]
+    if elastic is not None:
+        e, B = elastic, args.elastic_batch
+        md += [
+            f"| towjax batch 1, elastic pigtail (5 elements, dt = {e['dt']:.3g} s) | {e['run_1']:.3g} | "
+            f"{T / e['run_1']:.4g} | {e['compile_1']:.3g} |",
+            f"| towjax batch {B}, elastic pigtail | {e['run_b']:.3g} | {B * T / e['run_b']:.4g} | "
+            f"{e['compile_b']:.3g} (with 1st run) |",
+        ]
+    md += [
         "",
         f"Batch {args.batch} over SciPy per case: {result['speedup_batchB_over_scipy']:.3g}x; batch 1 over SciPy: "
         f"{result['speedup_batch1_over_scipy']:.3g}x.",

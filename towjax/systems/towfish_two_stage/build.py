@@ -5,7 +5,10 @@ Sections and keys (units in the names; left out: the presets' values)::
 
     [tow]        speed_mps = 2.0, catenary_length_m, catenary_drag_area_m2, depressor_mass_kg,
                  depressor_volume_m3, depressor_drag_area_m2
-    [pigtail]    length_m = 50, reference_tension_N, normal_load_N_per_m, axial_stiffness_N, damping_ratio
+    [pigtail]    length_m = 50, reference_tension_N, normal_load_N_per_m, axial_stiffness_N, damping_ratio,
+                 model = "spring" | "elastic" (the paper's spring-damper / the elastic lumped-mass line),
+                 and for the elastic line: elements, diameter_m, mass_per_length_kg_per_m,
+                 submerged_weight_N_per_m, normal_drag, tangential_drag, normal_added_mass, line_damping_ratio
     [towfish]    mass_kg, buoyancy_fraction, r_cg_cm = [x, y, z], r_cg_scale = 1 (a factor on r_cg, a sweep axis)
     [fins]       chord_m, span_m, x_m, stall_angle_deg
     [actuator]   limit_deg, motor_rate_deg_per_s, gear_speedup, time_constant_s, encoder_resolution_deg
@@ -17,11 +20,20 @@ Sections and keys (units in the names; left out: the presets' values)::
     [initial]    start = "equilibrium" | "level" (at the static trim / level at the passive equilibrium's positions)
     [simulation] t_end_s, save_dt_s, solver, adaptive, dt0_s, rtol, atol, max_steps
     [metrics]    window_start_s
+
+With the elastic pigtail the fixed RK4 step is dt0_s / n, the largest such step not above the
+line's stable step (``towline_elastic.stable_time_step`` for a line speed through the water of
+``ELASTIC_RELATIVE_SPEED``), as the yoon_kim_2012 system chooses its step: a finer or stiffer line
+gets a smaller step, and the step still divides the sample and save periods. It depends on the
+line's elements, length and material, not on the speed or the sea: a sweep over those with the
+elastic pigtail sets a ``simulation.dt0_s`` below every case's stable step so that all its cases
+share one step (one compiled program).
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from typing import Any
 
@@ -34,7 +46,9 @@ from towjax import presets
 from towjax.core import ConfigError, SimulationOptions
 from towjax.core.registry import Case
 from towjax.environment_config import check_waves
+from towjax.physics import towline_elastic
 from towjax.physics.pigtail_spring_damper import irvine_stiffness, rest_length
+from towjax.physics.rigid_body_6dof import body_to_inertial
 from towjax.physics.wave_kinematics import WaveComponents
 from towjax.systems.towfish_two_stage import coefficients
 from towjax.systems.towfish_two_stage.model import (
@@ -49,6 +63,9 @@ from towjax.systems.towfish_two_stage.model import (
 
 PRESET_FILE = "two_stage_towfish_2005.toml"
 GRAVITY = 9.80665
+ELASTIC_RELATIVE_SPEED = 5.0  # m/s, the largest pigtail speed through the water the drag's step limit allows for
+ELASTIC_KEYS = ("elements", "diameter_m", "mass_per_length_kg_per_m", "submerged_weight_N_per_m", "normal_drag",
+                "tangential_drag", "normal_added_mass", "line_damping_ratio")  # fmt: skip
 
 
 def preset() -> dict[str, Any]:
@@ -64,8 +81,9 @@ def _defaults() -> dict[str, Any]:
                 "catenary_drag_area_m2": tow["catenary_drag_area_m2"], "depressor_mass_kg": tow["depressor_mass_kg"],
                 "depressor_volume_m3": tow["depressor_volume_m3"],
                 "depressor_drag_area_m2": tow["depressor_drag_area_m2"]},
-        "pigtail": {k: p["pigtail"][k] for k in ("length_m", "reference_tension_N", "normal_load_N_per_m",
-                                                  "axial_stiffness_N", "damping_ratio")},
+        "pigtail": {**{k: p["pigtail"][k] for k in ("length_m", "reference_tension_N", "normal_load_N_per_m",
+                                                     "axial_stiffness_N", "damping_ratio")},
+                    "model": "spring", **{k: p["pigtail"]["elastic"][k] for k in ELASTIC_KEYS}},
         "towfish": {**{k: p["towfish"][k] for k in ("mass_kg", "buoyancy_fraction", "r_cg_cm")}, "r_cg_scale": 1.0},
         "fins": {k: p["fins"][k] for k in ("chord_m", "span_m", "x_m", "stall_angle_deg")},
         "actuator": {k: p["actuator"][k] for k in ("limit_deg", "motor_rate_deg_per_s", "gear_speedup",
@@ -93,6 +111,10 @@ _BOUNDS: dict[str, tuple[float, bool] | None] = {
     "tow.depressor_drag_area_m2": (0.0, True), "pigtail.length_m": (0.0, False),
     "pigtail.reference_tension_N": (0.0, False), "pigtail.normal_load_N_per_m": (0.0, True),
     "pigtail.axial_stiffness_N": (0.0, False), "pigtail.damping_ratio": (0.0, True),
+    "pigtail.diameter_m": (0.0, False), "pigtail.mass_per_length_kg_per_m": (0.0, False),
+    "pigtail.submerged_weight_N_per_m": None, "pigtail.normal_drag": (0.0, True),
+    "pigtail.tangential_drag": (0.0, True),
+    "pigtail.normal_added_mass": (0.0, True), "pigtail.line_damping_ratio": (0.0, True),
     "towfish.mass_kg": (0.0, False), "towfish.r_cg_scale": (0.0, True), "towfish.buoyancy_fraction": (-0.5, False),
     "fins.chord_m": (0.0, False), "fins.span_m": (0.0, False), "fins.x_m": None, "fins.stall_angle_deg": (0.0, False),
     "actuator.limit_deg": (0.0, False), "actuator.motor_rate_deg_per_s": (0.0, False),
@@ -106,7 +128,7 @@ _BOUNDS: dict[str, tuple[float, bool] | None] = {
     "simulation.rtol": (0.0, False), "simulation.atol": (0.0, False), "metrics.window_start_s": (0.0, True),
 }  # fmt: skip
 _CHOICES = {"controller.mode": ("digital", "continuous"), "controller.nonlinearity": ("exact", "smooth", "ste"),
-            "initial.start": ("equilibrium", "level")}  # fmt: skip
+            "initial.start": ("equilibrium", "level"), "pigtail.model": ("spring", "elastic")}  # fmt: skip
 _OPTIONAL = {f"controller.{c}_{k}" for c in ("pitch", "roll") for k in ("Kc", "Ti_s", "Td_s")}
 
 
@@ -147,6 +169,9 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
             elif path == "simulation.max_steps":
                 if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                     errors.append((path, f"must be an integer >= 1, got {value!r}"))
+            elif path == "pigtail.elements":
+                if isinstance(value, bool) or not isinstance(value, int) or value < 2:
+                    errors.append((path, f"must be an integer >= 2 (one interior node at least), got {value!r}"))
             elif path == "towfish.r_cg_cm":
                 if not (isinstance(value, list | tuple) and len(value) == 3 and all(_is_number(v) for v in value)):
                     errors.append((path, f"must be 3 finite numbers [x, y, z] in cm, got {value!r}"))
@@ -160,6 +185,13 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
                     low, inclusive = bound
                     if value < low or (value == low and not inclusive):
                         errors.append((path, f"must be {'>=' if inclusive else '>'} {low:g}, got {value!r}"))
+    pg = config.get("pigtail", {})
+    if isinstance(pg, dict) and not any(p.startswith("pigtail.") for p, _ in errors):
+        w, ws = pg.get("mass_per_length_kg_per_m"), pg.get("submerged_weight_N_per_m")
+        if _is_number(w) and _is_number(ws) and ws >= w * GRAVITY:
+            errors.append(("pigtail.submerged_weight_N_per_m",
+                           f"must be below the weight in air, mass_per_length_kg_per_m x g = {w * GRAVITY:.4g} N/m "
+                           f"(the line would displace no water), got {ws!r}"))  # fmt: skip
     sim = config.get("simulation", {})
     ctrl = config.get("controller", {})
     t_end, save, dt0 = (sim.get(k) if isinstance(sim, dict) else None for k in ("t_end_s", "save_dt_s", "dt0_s"))
@@ -272,9 +304,40 @@ def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:
               baumgarte=f(np.asarray(p["tow"]["baumgarte_per_s"], dtype=float)))  # fmt: skip
     waves = build_waves(config, seed)
     period = float(ct["sample_period_s"]) if ct["mode"] == "digital" else None
+    line = elastic_pigtail(pg, rho) if pg["model"] == "elastic" else None
     return TowfishSystem(hull=hull, fins=fins, actuator=actuator, controller=controller, tow=tow,
-                         waves=jax.tree.map(np.asarray, waves), density=f(rho), gravity=f(GRAVITY), period=period,
-                         mode=ct["mode"], nonlinearity=ct["nonlinearity"])  # fmt: skip
+                         waves=jax.tree.map(np.asarray, waves), density=f(rho), gravity=f(GRAVITY), pigtail_line=line,
+                         period=period, mode=ct["mode"], nonlinearity=ct["nonlinearity"],
+                         pigtail_model=pg["model"])  # fmt: skip
+
+
+def elastic_pigtail(pg: dict[str, Any], density: float) -> towline_elastic.ElasticLine:
+    """The elastic pigtail (``towline_elastic.ElasticLine``) of a checked ``[pigtail]`` table: the
+    volume-equivalent diameter d_b = sqrt(4 (w - w_s / g) / (pi rho)) gives the table's submerged
+    weight w_s [N/m] (0: the paper's neutrally buoyant, float-buoyed pigtail); axial stiffness
+    ``axial_stiffness_N`` (the same EA as the spring model's elastic part); no breaking."""
+    w = float(pg["mass_per_length_kg_per_m"])
+    displaced = w - float(pg["submerged_weight_N_per_m"]) / GRAVITY  # kg/m of water displaced
+    f = np.asarray
+    line = towline_elastic.ElasticLine(
+        int(pg["elements"]), unstretched_length=f(float(pg["length_m"])),
+        axial_stiffness=f(float(pg["axial_stiffness_N"])),
+        diameter=f(float(pg["diameter_m"])), mass_per_length=f(w),
+        volume_diameter=f(math.sqrt(4.0 * displaced / (math.pi * density))),
+        damping_ratio=f(float(pg["line_damping_ratio"])), normal_drag=f(float(pg["normal_drag"])),
+        tangential_drag=f(float(pg["tangential_drag"])), normal_added_mass=f(float(pg["normal_added_mass"])),
+        tangential_added_mass=f(0.0), water_density=f(density), gravity=f(GRAVITY), breaking_load=f(1e12),
+    )  # fmt: skip
+    return jax.tree.map(np.asarray, line)
+
+
+def elastic_time_step(system: TowfishSystem, dt0: float) -> float:
+    """The fixed RK4 step [s] with the elastic pigtail: dt0 / n, the largest not above the line's
+    stable step (module docstring); ``dt0`` with the spring pigtail."""
+    if system.pigtail_model != "elastic":
+        return dt0
+    stable = float(towline_elastic.stable_time_step(system.pigtail_line, relative_speed=ELASTIC_RELATIVE_SPEED))
+    return dt0 / max(1, math.ceil(dt0 / stable - 1e-12))
 
 
 # -- the static equilibrium ------------------------------------------------------------------
@@ -297,35 +360,41 @@ def _state(system: TowfishSystem, z: jax.Array, free: str) -> Any:
         euler = jnp.stack([0.0 * z[0], 0.0 * z[0], z[2]])
         de, da = z[0], z[1]
     planes = jnp.stack([de + da, de - da])
-    from towjax.physics.rigid_body_6dof import body_to_inertial
 
     R = body_to_inertial(euler)
     U = system.tow.speed
     v_inertial = jnp.stack([U, 0.0 * U, 0.0 * U])
     zero2 = jnp.zeros(2)
-    return {
+    y = {
         "fish": {"position": z[3:6], "euler": euler, "velocity": R.T @ v_inertial, "omega": jnp.zeros(3)},
         "depressor": {"position": z[6:9], "velocity": v_inertial},
         "planes": planes,
         "pid": {"command": planes, "integral": zero2, "previous": zero2},
     }
+    if system.pigtail_model == "elastic":  # the interior nodes z[9:], moving with the tow
+        nodes = z[9:].reshape(-1, 3)
+        y["pigtail"] = {"position": nodes, "velocity": jnp.broadcast_to(v_inertial, nodes.shape)}
+    return y
 
 
 def _residual(z: jax.Array, system: TowfishSystem, free: str) -> jax.Array:
     y = _state(system, z, free)
     dy = system.vector_field(jnp.zeros(()), y)
-    return jnp.concatenate([dy["fish"]["velocity"], dy["fish"]["omega"], dy["depressor"]["velocity"]])
+    r = [dy["fish"]["velocity"], dy["fish"]["omega"], dy["depressor"]["velocity"]]
+    if system.pigtail_model == "elastic":
+        r.append(dy["pigtail"]["velocity"].reshape(-1))
+    return jnp.concatenate(r)
 
 
 @eqx.filter_jit
 def _newton(system: TowfishSystem, z0: jax.Array, free: str) -> tuple[jax.Array, jax.Array]:
     system = calm(eqx.tree_at(lambda s: s.controller.feedback, system, jnp.zeros(())))
-    limits = jnp.array([0.1, 0.1, 0.1, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0])
+    limits = jnp.concatenate([jnp.array([0.1, 0.1, 0.1]), jnp.full(z0.size - 3, 5.0)])
 
     def step(z: jax.Array, _: Any) -> tuple[jax.Array, None]:
         r = _residual(z, system, free)
         J = jax.jacfwd(_residual)(z, system, free)
-        dz = -jnp.linalg.solve(J + 1e-9 * jnp.eye(9), r)
+        dz = -jnp.linalg.solve(J + 1e-9 * jnp.eye(z0.size), r)
         scale = jnp.minimum(1.0, jnp.min(limits / (jnp.abs(dz) + 1e-300)))
         return z + scale * dz, None
 
@@ -347,8 +416,29 @@ def static_equilibrium(system: TowfishSystem, free: str = "attitude") -> tuple[A
     ``free = "attitude"`` the passive trim (planes at the static commands, feedback off; the
     attitude solved for), ``"planes"`` the trimmed tow (level roll and pitch; the elevator and
     aileron solved for). Newton's method on the 9 steady-state equations (towfish forces and
-    moments, depressor forces) with the Jacobian by forward-mode autodiff."""
-    z, res = _newton(system, jnp.asarray(_guess(system)), free)
+    moments, depressor forces; with the elastic pigtail also its interior nodes' forces, 3 (N - 1)
+    more) with the Jacobian by forward-mode autodiff. The elastic pigtail starts from the tow with
+    a straight elastic spring (k = EA / l, rest length l) in its place, its nodes along that chord,
+    and runs up to five rounds of 60 step-limited Newton steps."""
+    if system.pigtail_model == "elastic":
+        line = system.pigtail_line
+        L = float(line.unstretched_length)
+        straight = eqx.tree_at(lambda s: (s.tow.stiffness, s.tow.damping, s.tow.rest_length), system,
+                               (np.asarray(float(line.axial_stiffness) / L), np.asarray(0.0), np.asarray(L)))
+        straight = dataclasses.replace(straight, pigtail_model="spring", pigtail_line=None)
+        z, _ = _newton(straight, jnp.asarray(_guess(straight)), free)
+        y = _state(straight, z, free)
+        nose = y["fish"]["position"] + body_to_inertial(y["fish"]["euler"]) @ system.hull.tow_point
+        dep = y["depressor"]["position"]
+        n = line.n_elements
+        nodes = dep + (jnp.arange(1, n) / n)[:, None] * (nose - dep)
+        z, res = _newton(system, jnp.concatenate([z, nodes.reshape(-1)]), free)
+        for _ in range(4):  # the step-limited Newton may need more than one round of 60 from the straight start
+            if float(res) < 1e-8:
+                break
+            z, res = _newton(system, z, free)
+    else:
+        z, res = _newton(system, jnp.asarray(_guess(system)), free)
     return _state(system, z, free), float(res)
 
 
@@ -388,7 +478,8 @@ def build_case(config: dict[str, Any], seed: int = 0) -> Case:
     system = parameters(config, seed)
     y0 = initial_state(system, config["initial"]["start"])
     s = config["simulation"]
+    dt = elastic_time_step(system, float(s["dt0_s"]))
     options = SimulationOptions(t_end=float(s["t_end_s"]), save_dt=float(s["save_dt_s"]), solver=s["solver"],
-                                adaptive=bool(s["adaptive"]), dt0=float(s["dt0_s"]), rtol=float(s["rtol"]),
+                                adaptive=bool(s["adaptive"]), dt0=dt, rtol=float(s["rtol"]),
                                 atol=float(s["atol"]), max_steps=int(s["max_steps"]))  # fmt: skip
     return Case(system, y0, options, float(config["metrics"]["window_start_s"]), config)

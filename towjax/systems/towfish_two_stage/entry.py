@@ -17,7 +17,7 @@ def summary(config: dict[str, Any]) -> str:
     c, w = config["controller"], config["waves"]
     mode = "PID" if c.get("feedback") else "passive"
     return (f"towfish {mode}, U = {config['tow']['speed_mps']:g} m/s, sea state {w.get('sea_state', '-')}, "
-            f"pigtail {config['pigtail']['length_m']:g} m")  # fmt: skip
+            f"pigtail {config['pigtail']['length_m']:g} m ({config['pigtail'].get('model', 'spring')})")  # fmt: skip
 
 
 def plot_run(ts: Any, channels: Mapping[str, Any], title: str = "") -> Any:
@@ -60,9 +60,11 @@ def make_entry() -> SystemEntry:
             "controller.nonlinearity",
             "controller.sample_period_s",
             "initial.start",
+            "pigtail.model",
+            "pigtail.elements",
             *WAVES_STATIC_PATHS,
         ),  # fmt: skip
-        integer_paths=frozenset({"simulation.max_steps", *WAVES_INTEGER_PATHS}),
+        integer_paths=frozenset({"simulation.max_steps", "pigtail.elements", *WAVES_INTEGER_PATHS}),
         presets=lambda: {"towfish": ["hokiestone_2005"]},
         tune=TuneSpec(
             objective_terms=tuning.objective_terms,

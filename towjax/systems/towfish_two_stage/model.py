@@ -1,6 +1,7 @@
 """The two-stage towfish of seed 004: a 6-DOF towfish with two PID-controlled stern planes on a
-pigtail (linear spring-damper) behind a depressor on the main catenary (a translating spherical
-pendulum whose pivot follows the sea surface).
+pigtail (a linear spring-damper, the paper's model, or as an option the elastic lumped-mass line
+of ``towjax.physics.towline_elastic``) behind a depressor on the main catenary (a translating
+spherical pendulum whose pivot follows the sea surface).
 
 Frames: inertial NED (x north = tow direction, z down); towfish body frame at its centre of
 buoyancy, x forward, y starboard, z down (``towjax.physics.rigid_body_6dof``). The water is at
@@ -14,7 +15,17 @@ State (a dict pytree, SI and radians):
 - ``depressor``: ``position`` (3,) [m], ``velocity`` (3,) [m/s], NED;
 - ``planes`` (2,) [rad]: the stern planes' deflections (starboard, port), trailing edge down positive;
 - ``pid``: ``command`` (2,) [rad] the held plane commands, ``integral`` (2,) [rad s] (pitch,
-  roll), ``previous`` (2,) [rad] the last dead-zoned errors (pitch, roll).
+  roll), ``previous`` (2,) [rad] the last dead-zoned errors (pitch, roll);
+- ``pigtail`` (only with ``pigtail_model = "elastic"``): ``position``, ``velocity`` (N - 1, 3)
+  [m, m/s] NED, the elastic pigtail's interior nodes (node 0 at the depressor, node N at the
+  towfish's nose).
+
+Pigtail (static ``pigtail_model``): ``"spring"`` the paper's linear spring-damper along the chord
+from the nose to the depressor (``towjax.physics.pigtail_spring_damper``); ``"elastic"`` the
+3-D lumped-mass elastic line (``towjax.physics.towline_elastic``, MoorDyn's equations): end a is
+the depressor, end b the nose, both end kinematics in, both end forces out (each end force
+includes the weight, buoyancy and drag of the half element lumped on the end node); its drag is
+from the line's motion through the still water.
 
 Controller (``towjax.physics.pid_digital``): channel errors e = 0 - (theta, phi); outputs u_pitch,
 u_roll; elevator delta_e = -u_pitch, aileron delta_a = -u_roll (a nose-up pitch needs trailing
@@ -50,6 +61,7 @@ from towjax.physics.rigid_body_6dof import (
     gravity_wrench,
     kirchhoff_accelerations,
 )
+from towjax.physics.towline_elastic import ElasticLine, LineRates, line_derivatives
 from towjax.physics.wave_kinematics import WaveComponents
 
 HALF_DEG = 0.5 / DEG
@@ -153,7 +165,8 @@ def _mix(system: TowfishSystem, u_pitch: Array, u_roll: Array) -> Array:
 class TowfishSystem(System):
     """Parameters of the two-stage towfish (module docstring). Static: ``period`` (the sample
     period [s], None in continuous mode), ``mode`` ("digital" | "continuous"), ``nonlinearity``
-    ("exact" | "smooth" | "ste", ``towjax.physics.pid_digital``)."""
+    ("exact" | "smooth" | "ste", ``towjax.physics.pid_digital``), ``pigtail_model`` ("spring" |
+    "elastic"); ``pigtail_line`` the elastic pigtail's ``ElasticLine`` (None with the spring)."""
 
     hull: Hull
     fins: Fins
@@ -163,9 +176,11 @@ class TowfishSystem(System):
     waves: WaveComponents
     density: Array
     gravity: Array
+    pigtail_line: ElasticLine | None = None
     period: float | None = eqx.field(static=True, default=0.1)
     mode: str = eqx.field(static=True, default="digital")
     nonlinearity: str = eqx.field(static=True, default="exact")
+    pigtail_model: str = eqx.field(static=True, default="spring")
 
     channels = {
         "roll": angle("roll_deg", "towfish roll phi, starboard down positive"),
@@ -174,7 +189,7 @@ class TowfishSystem(System):
         "depth": si("m", "depth_m", "towfish depth (CB below the mean surface)"),
         "plane_starboard": angle("plane_starboard_deg", "starboard stern plane, trailing edge down positive"),
         "plane_port": angle("plane_port_deg", "port stern plane, trailing edge down positive"),
-        "pigtail_tension": si("N", "pigtail_tension_N", "pigtail spring-damper tension"),
+        "pigtail_tension": si("N", "pigtail_tension_N", "pigtail pull on the towfish's nose"),
         "catenary_tension": si("N", "catenary_tension_N", "main catenary (pendulum link) tension"),
         "depressor_depth": si("m", "depressor_depth_m", "depressor depth"),
         "surge_speed": si("m/s", "surge_speed_mps", "towfish body surge velocity u"),
@@ -203,9 +218,28 @@ class TowfishSystem(System):
     }
 
     # -- dynamics -----------------------------------------------------------------------------
-    def fish_wrench(self, t: Array, y: Any) -> tuple[Array, Array, Array, Array]:
-        """(force, moment about the CB) in the body frame on the towfish, and the pigtail force on
-        the depressor (NED) and its tension [N]."""
+    def pigtail_forces(
+        self, y: Any, nose: Array, nose_vel: Array
+    ) -> tuple[Array, Array, Array, LineRates | None]:
+        """(force on the towfish (3,) NED [N], force on the depressor (3,) NED [N], the pull on the
+        nose [N] (the spring's tension; the elastic line's |force on the towfish|, which includes
+        the loads of the half element lumped on the end node), the elastic line's rates or None) of
+        the pigtail between the depressor and the towfish's nose (``nose``, ``nose_vel`` (3,) NED
+        [m, m/s])."""
+        dep = y["depressor"]
+        if self.pigtail_model == "elastic":
+            rates = line_derivatives(self.pigtail_line, y["pigtail"]["position"], y["pigtail"]["velocity"],
+                                     dep["position"], dep["velocity"], nose, nose_vel, 0.0)  # fmt: skip
+            pull = rates.force_on_end_b
+            return pull, rates.force_on_end_a, jnp.sqrt(pull @ pull), rates
+        pull = spring_damper_force(nose, nose_vel, dep["position"], dep["velocity"], self.tow.stiffness,
+                                   self.tow.damping, self.tow.rest_length)  # fmt: skip
+        d = dep["position"] - nose
+        return pull, -pull, pull @ (d / jnp.sqrt(d @ d)), None
+
+    def fish_wrench(self, t: Array, y: Any) -> tuple[Array, Array, Array, Array, LineRates | None]:
+        """(force, moment about the CB) in the body frame on the towfish, the pigtail force on
+        the depressor (NED), its tension at the nose [N] and the elastic line's rates (or None)."""
         h, f = self.hull, self.fins
         fish = y["fish"]
         R = body_to_inertial(fish["euler"])
@@ -224,13 +258,9 @@ class TowfishSystem(System):
         fg, mg = gravity_wrench(fish["euler"], h.weight, h.buoyancy, h.r_cg)
         nose = fish["position"] + R @ h.tow_point
         nose_vel = R @ (v + jnp.cross(w, h.tow_point))
-        dep = y["depressor"]
-        pull = spring_damper_force(nose, nose_vel, dep["position"], dep["velocity"], self.tow.stiffness,
-                                   self.tow.damping, self.tow.rest_length)  # fmt: skip
+        pull, on_depressor, tension, rates = self.pigtail_forces(y, nose, nose_vel)
         pull_body = R.T @ pull
-        d = dep["position"] - nose
-        tension = pull @ (d / jnp.sqrt(d @ d))
-        return (force + fg + pull_body, moment + mg + jnp.cross(h.tow_point, pull_body), -pull, tension)
+        return (force + fg + pull_body, moment + mg + jnp.cross(h.tow_point, pull_body), on_depressor, tension, rates)
 
     def depressor_acceleration(self, t: Array, y: Any, pigtail_force: Array) -> tuple[Array, Array]:
         """(acceleration (3,) NED [m/s^2], catenary tension [N]) of the depressor."""
@@ -262,7 +292,7 @@ class TowfishSystem(System):
     def vector_field(self, t: Array, y: Any) -> Any:
         fish = y["fish"]
         R = body_to_inertial(fish["euler"])
-        force, moment, on_depressor, _ = self.fish_wrench(t, y)
+        force, moment, on_depressor, _, rates = self.fish_wrench(t, y)
         inertia = generalised_inertia(self.hull.mass, self.hull.inertia_cb, self.hull.r_cg, self.hull.added_mass)
         v_dot, w_dot = kirchhoff_accelerations(inertia, fish["velocity"], fish["omega"], force, moment)
         dep_acc, _ = self.depressor_acceleration(t, y, on_depressor)
@@ -272,13 +302,16 @@ class TowfishSystem(System):
             command, integral_dot = y["pid"]["command"], jnp.zeros(2)
         a = self.actuator
         planes_dot = rate_limited_servo(y["planes"], command, a.time_constant, a.rate_limit, self.nonlinearity)
-        return {
+        out = {
             "fish": {"position": R @ fish["velocity"], "euler": euler_rates_matrix(fish["euler"]) @ fish["omega"],
                      "velocity": v_dot, "omega": w_dot},
             "depressor": {"position": y["depressor"]["velocity"], "velocity": dep_acc},
             "planes": planes_dot,
             "pid": {"command": jnp.zeros(2), "integral": integral_dot, "previous": jnp.zeros(2)},
         }  # fmt: skip
+        if rates is not None:
+            out["pigtail"] = {"position": rates.node_position_dot, "velocity": rates.node_velocity_dot}
+        return out
 
     @property
     def sample_period(self) -> float | None:
@@ -300,7 +333,7 @@ class TowfishSystem(System):
         return {**y, "pid": {"command": command, "integral": integral, "previous": e_d}}
 
     def outputs(self, t: Array, y: Any) -> dict[str, Array]:
-        _, _, on_depressor, tension = self.fish_wrench(t, y)
+        _, _, on_depressor, tension, _ = self.fish_wrench(t, y)
         _, link_tension = self.depressor_acceleration(t, y, on_depressor)
         e = y["fish"]["euler"]
         return {

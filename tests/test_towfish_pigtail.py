@@ -1,0 +1,164 @@
+"""The towfish's elastic pigtail option (issue 13: "as an option, the elastic towline component of
+the seed 001 issue for the pigtail, to show what the spring-damper simplification costs"):
+``pigtail.model = "elastic"`` puts ``towjax.physics.towline_elastic`` (the lumped-mass line)
+between the depressor and the towfish's nose in place of the paper's linear spring-damper.
+
+What is checked: the static trim with the elastic pigtail against the spring-damper's (the same
+steady tow force and attitude: the towfish's own six equilibrium equations fix its attitude and
+the pull at its nose, whatever carries the pull), the elastic tow settling dynamically to it from
+a level start, the step chosen from the line's stable step, bad input; behind ``slow``, the
+comparison of the two models at sea states 2 and 3 (what the simplification costs, the numbers of
+docs/towfish_two_stage.md), the convergence in the element count and the longer-pigtail study.
+The paper's statements (seed 004, section V.D, copied here; the tests never read ../shared):
+"the pigtail section will include cable floats ... neutrally buoyant (on average)"; "the pigtail
+may be treated as a linear spring-damper ... The towing force is assumed to act along a line from
+the towfish nose (the towing point) to the depressor weight".
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import numpy as np
+import pytest
+
+from towjax.analysis.run import simulate_and_measure_batch
+from towjax.analysis.simulate import STATUS_OK
+from towjax.core import ConfigError
+from towjax.physics import towline_elastic
+from towjax.physics.rigid_body_6dof import body_to_inertial
+from towjax.systems.towfish_two_stage import build
+
+DEG = 180.0 / math.pi
+
+
+def _config(**sections):
+    return build.merged({k: dict(v) for k, v in sections.items()})
+
+
+def _stack(trees):
+    return jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *trees)
+
+
+def _nose_pull(system, y):
+    """The pigtail's force on the towfish's nose (3,) NED [N]."""
+    fish = y["fish"]
+    R = np.asarray(body_to_inertial(fish["euler"]))
+    nose = np.asarray(fish["position"]) + R @ np.asarray(system.hull.tow_point)
+    nose_vel = R @ np.asarray(fish["velocity"])
+    return np.asarray(system.pigtail_forces(y, nose, nose_vel)[0])
+
+
+@pytest.mark.parametrize("free", ["attitude", pytest.param("planes", marks=pytest.mark.slow)])
+def test_elastic_pigtail_static_trim_is_the_spring_damper_trim(free):
+    """Calm water, 2 m/s: the static solve with the elastic pigtail (4 elements, 9 + 9 unknowns)
+    converges (largest residual acceleration < 1e-8) and gives the spring-damper model's trim: the
+    same attitude (passive: roll -22.6 deg, pitch -1.82 deg; trimmed: the same plane angles) to
+    1e-6 deg and the same pull on the nose to 1e-6 relative (the towfish's six equations fix both,
+    the pigtail only moves the towfish: it streams behind the depressor, not along the steep
+    chord of the spring). Fails if the line's end forces reach the towfish or the depressor with
+    a wrong sign, frame or end, or if the nodes are not at rest in the steady tow."""
+    cfg = {"controller": {"feedback": free == "planes"}}
+    spring = build.parameters(_config(**cfg))
+    elastic = build.parameters(_config(pigtail={"model": "elastic", "elements": 4}, **cfg))
+    y_s, res_s = build.static_equilibrium(spring, free)
+    y_e, res_e = build.static_equilibrium(elastic, free)
+    assert res_s < 1e-8 and res_e < 1e-8
+    assert np.asarray(y_e["pigtail"]["position"]).shape == (3, 3)
+    np.testing.assert_allclose(np.asarray(y_e["fish"]["euler"])[:2] * DEG, np.asarray(y_s["fish"]["euler"])[:2] * DEG,
+                               atol=1e-6)  # fmt: skip
+    np.testing.assert_allclose(np.asarray(y_e["planes"]) * DEG, np.asarray(y_s["planes"]) * DEG, atol=1e-6)
+    pull_s, pull_e = _nose_pull(spring, y_s), _nose_pull(elastic, y_e)
+    np.testing.assert_allclose(pull_e, pull_s, rtol=1e-6, atol=1e-6 * np.linalg.norm(pull_s))
+    assert 20.0 < np.linalg.norm(pull_s) < 200.0
+    # the towfish does sit elsewhere: the elastic pigtail streams behind the depressor
+    d_s = np.asarray(y_s["depressor"]["position"]) - np.asarray(y_s["fish"]["position"])
+    d_e = np.asarray(y_e["depressor"]["position"]) - np.asarray(y_e["fish"]["position"])
+    assert d_e[2] < 0.5 * d_s[2]
+
+
+def test_elastic_pigtail_time_step_is_the_lines_stable_step():
+    """The RK4 step with the elastic pigtail is dt0 / n, the largest such step under the line's
+    stable step (towline_elastic.stable_time_step): 0.01 / 3 s for 5 elements of 10 m, 0.01 / 2 s
+    for 4 (stable steps 4.4 ms and 5.7 ms), smaller for a finer or stiffer line; the spring keeps
+    dt0_s."""
+    steps = {}
+    for n, ea in ((4, 1e6), (5, 1e6), (10, 1e6), (5, 1e7)):
+        s = build.parameters(_config(pigtail={"model": "elastic", "elements": n, "axial_stiffness_N": ea}))
+        dt = build.elastic_time_step(s, 0.01)
+        stable = float(towline_elastic.stable_time_step(s.pigtail_line, relative_speed=build.ELASTIC_RELATIVE_SPEED))
+        assert dt <= stable and 0.01 / dt == pytest.approx(round(0.01 / dt))
+        assert round(0.01 / dt) == 1 or 0.01 / (round(0.01 / dt) - 1) > stable  # the largest such step
+        steps[(n, ea)] = dt
+    assert steps[(5, 1e6)] == pytest.approx(0.01 / 3) and steps[(4, 1e6)] == pytest.approx(0.01 / 2)
+    assert steps[(10, 1e6)] < steps[(5, 1e6)] and steps[(5, 1e7)] < steps[(5, 1e6)]
+    assert build.elastic_time_step(build.parameters(_config()), 0.01) == 0.01
+
+
+def test_bad_elastic_pigtail_input_is_an_error_naming_the_field():
+    """Non-positive elements, diameter, stiffness, mass per length, a negative drag coefficient, a
+    submerged weight at or above the weight in air (no displaced water) and an unknown model: each
+    an error at its path with the value, all at once, before anything is compiled."""
+    bad = {"model": "elastic", "elements": 0, "diameter_m": -0.017, "axial_stiffness_N": 0.0,
+           "mass_per_length_kg_per_m": 0.0, "normal_drag": -1.2}  # fmt: skip
+    errors = dict(build.check(_config(pigtail=bad)))
+    assert set(errors) == {"pigtail.elements", "pigtail.diameter_m", "pigtail.axial_stiffness_N",
+                           "pigtail.mass_per_length_kg_per_m", "pigtail.normal_drag"}  # fmt: skip
+    assert "0" in errors["pigtail.elements"] and "-0.017" in errors["pigtail.diameter_m"]
+    assert {p for p, _ in build.check(_config(pigtail={"elements": 1}))} == {"pigtail.elements"}
+    assert {p for p, _ in build.check(_config(pigtail={"elements": 4.5}))} == {"pigtail.elements"}
+    assert {p for p, _ in build.check(_config(pigtail={"model": "rope"}))} == {"pigtail.model"}
+    heavy = build.check(_config(pigtail={"mass_per_length_kg_per_m": 0.4, "submerged_weight_N_per_m": 4.0}))
+    assert [p for p, _ in heavy] == ["pigtail.submerged_weight_N_per_m"] and "3.923" in heavy[0][1]
+    with pytest.raises(ConfigError) as info:
+        build.build_case(_config(pigtail=bad), 0)
+    assert "pigtail.diameter_m" in str(info.value)
+    assert build.check(_config(pigtail={"model": "elastic"})) == []
+
+
+@pytest.fixture(scope="module")
+def settling():
+    """One batch of two elastic-pigtail runs (4 elements, 2 m/s, feedback off, 100 s): calm water
+    from a level start (the static-trim check) and sea state 2 from the static trim."""
+    cfg = {"pigtail": {"model": "elastic", "elements": 4}, "controller": {"feedback": False},
+           "simulation": {"t_end_s": 100.0}}  # fmt: skip
+    calm = build.build_case(_config(initial={"start": "level"}, **cfg), 1)
+    calm_system = build.calm(calm.system)
+    sea = build.build_case(_config(waves={"sea_state": 2}, **cfg), 1)
+    assert calm.options == sea.options and calm.options.dt0 == pytest.approx(0.005)
+    systems, y0s = _stack([calm_system, sea.system]), _stack([calm.initial_state, sea.initial_state])
+    traj, metrics = simulate_and_measure_batch(systems, y0s, 40.0, calm.options)
+    return {"system": calm_system, "traj": traj, "metrics": {k: np.asarray(v) for k, v in metrics.items()}}
+
+
+def test_elastic_pigtail_settles_to_the_spring_damper_static_trim(settling):
+    """Feedback off, no waves, started at the elastic static trim's positions with level roll and
+    pitch (the line's nodes at rest in the steady tow): after 100 s the towfish on the elastic pigtail rests at the
+    spring-damper model's static attitude (roll -22.6 deg, pitch -1.82 deg) to 0.05 deg, and it did
+    move there (it started level); the pull on the nose settles to the spring's steady pull to 1 %."""
+    traj = settling["traj"]
+    assert (np.asarray(traj.status) == STATUS_OK).all()
+    spring = build.parameters(_config(controller={"feedback": False}))
+    y_s, _ = build.static_equilibrium(spring, "attitude")
+    roll, pitch = np.asarray(traj.channels["roll"])[0], np.asarray(traj.channels["pitch"])[0]
+    assert abs(roll[0]) < 1e-12 and abs(pitch[0]) < 1e-12
+    assert abs(roll[-1] - float(y_s["fish"]["euler"][0])) * DEG < 0.05
+    assert abs(pitch[-1] - float(y_s["fish"]["euler"][1])) * DEG < 0.05
+    pull = np.linalg.norm(_nose_pull(spring, y_s))
+    assert float(np.asarray(traj.channels["pigtail_tension"])[0, -1]) == pytest.approx(pull, rel=0.01)
+
+
+def test_elastic_pigtail_transmits_more_of_the_depressor_motion_than_the_spring(settling):
+    """Passive, sea state 2, 2 m/s: the spring-damper pigtail (k = 9.1 N/m) isolates the towfish
+    (pitch std 0.009 deg, tests/test_towfish.py's findings run, seed 1, 150 s), while the elastic,
+    neutrally buoyant pigtail, streaming almost straight behind the depressor, transmits the
+    depressor's surge (pull fluctuating from ~15 to ~110 N about its 46 N mean): pitch std above
+    0.1 deg (measured 0.37 deg with 5 elements over 150 s; this run: 4 elements, 100 s) -- what the
+    spring-damper simplification costs (docs/towfish_two_stage.md). The static biases are the same."""
+    m = settling["metrics"]
+    assert m["pitch_std"][1] * DEG > 0.1
+    assert m["pitch_mean"][1] * DEG == pytest.approx(-1.82, abs=0.1)
+    assert m["roll_mean"][1] * DEG == pytest.approx(-22.6, abs=0.1)
+    tension = np.asarray(settling["traj"].channels["pigtail_tension"])[1]
+    assert tension.min() > 0 and tension.max() > 1.5 * tension.mean()
