@@ -162,3 +162,101 @@ def test_elastic_pigtail_transmits_more_of_the_depressor_motion_than_the_spring(
     assert m["roll_mean"][1] * DEG == pytest.approx(-22.6, abs=0.1)
     tension = np.asarray(settling["traj"].channels["pigtail_tension"])[1]
     assert tension.min() > 0 and tension.max() > 1.5 * tension.mean()
+
+
+def _batch(model, combos, t_end=150.0, seed=1, **pigtail):
+    """One batch run of (sea state, feedback, speed) cases with the given pigtail model."""
+    cases = [build.build_case(_config(tow={"speed_mps": U}, controller={"feedback": fb}, waves={"sea_state": ss},
+                                      pigtail={"model": model, **pigtail}, simulation={"t_end_s": t_end}), seed)
+             for ss, fb, U in combos]  # fmt: skip
+    systems, y0s = _stack([c.system for c in cases]), _stack([c.initial_state for c in cases])
+    traj, metrics = simulate_and_measure_batch(systems, y0s, 50.0, cases[0].options)
+    assert (np.asarray(traj.status) == STATUS_OK).all()
+    m = {k: np.asarray(v) for k, v in metrics.items()}
+    return {combo: {k: v[i] for k, v in m.items()} for i, combo in enumerate(combos)}
+
+
+COMBOS = [(ss, fb, U) for ss, fb in ((2, False), (2, True), (3, True)) for U in (1.0, 2.0, 3.0)]
+
+
+@pytest.mark.slow
+def test_what_the_spring_damper_simplification_costs_at_sea_states_2_and_3():
+    """Seed 1, 150 s, metrics from 50 s, the paper's 50 m pigtail (the table of
+    docs/towfish_two_stage.md, "The elastic pigtail"). The static biases are the model's own (the
+    same with either pigtail: passive roll -22.6 deg, pitch -7.07 / -1.82 / -0.81 deg, to 0.05 deg
+    in the mean), but the elastic line, streaming almost straight behind the depressor, is stiff
+    along its length (EA / l = 20 kN/m against the spring's 9.1 N/m) and makes the towfish follow
+    the depressor's surge: passive pitch std at 2 and 3 m/s, sea state 2, 0.37 and 0.33 deg
+    against 0.009 and 0.014 (more than 10 times); with the PID, the spring model meets the spec at
+    1-3 m/s in sea state 2 and 3 (the paper's findings) while with the elastic pigtail the pitch
+    leaves +-1 deg at 2 and 3 m/s in sea state 2 (1.13, 1.17 deg) and 3 (2.8, 3.9 deg). At 1 m/s
+    both hold +-1 deg in sea state 2. Roll stays within 1 deg with both at sea states 2 and 3."""
+    spring, elastic = _batch("spring", COMBOS), _batch("elastic", COMBOS)
+    for U in (1.0, 2.0, 3.0):
+        s, e = spring[(2, False, U)], elastic[(2, False, U)]
+        assert abs(s["roll_mean"] - e["roll_mean"]) * DEG < 0.05 and abs(s["pitch_mean"] - e["pitch_mean"]) * DEG < 0.05
+        for ss in (2, 3):
+            assert spring[(ss, True, U)]["spec_met"] and spring[(ss, True, U)]["roll_max_abs"] * DEG < 1.0
+            assert elastic[(ss, True, U)]["roll_max_abs"] * DEG < 1.0
+    for U in (2.0, 3.0):
+        assert elastic[(2, False, U)]["pitch_std"] > 10.0 * spring[(2, False, U)]["pitch_std"]
+        for ss in (2, 3):
+            assert elastic[(ss, True, U)]["pitch_max_abs"] * DEG > 1.0 and not elastic[(ss, True, U)]["spec_met"]
+            assert elastic[(ss, True, U)]["pitch_std"] > 5.0 * spring[(ss, True, U)]["pitch_std"]
+    assert elastic[(2, True, 1.0)]["spec_met"]
+
+
+@pytest.mark.slow
+def test_elastic_pigtail_converges_in_the_element_count():
+    """Sea state 2, 2 m/s, passive and PID, 150 s: 5 (the default, 10 m elements) against 10
+    elements (dt 3.3 and 2.0 ms): the pitch std within 30 % (measured 0.37 / 0.46 deg passive,
+    0.53 / 0.58 deg PID; the statics are the same for any count), the finding (pitch beyond 1 deg
+    with the PID, more than 10 times the spring's passive std) the same with both."""
+    combos = [(2, False, 2.0), (2, True, 2.0)]
+    five, ten = _batch("elastic", combos), _batch("elastic", combos, elements=10)
+    for c in combos:
+        assert ten[c]["pitch_std"] == pytest.approx(five[c]["pitch_std"], rel=0.3)
+        assert abs(ten[c]["pitch_mean"] - five[c]["pitch_mean"]) * DEG < 0.05
+    for r in (five, ten):
+        assert r[(2, True, 2.0)]["pitch_max_abs"] * DEG > 1.0 and r[(2, False, 2.0)]["pitch_std"] * DEG > 0.1
+
+
+@pytest.mark.slow
+def test_pigtail_model_sweep_file_is_valid():
+    """sweeps/towfish_pigtail_model.toml parses and validates (every case checked, a case of each
+    group built): 72 cases, the pigtail model an axis."""
+    from pathlib import Path
+
+    from towjax.sweep.spec import load
+
+    spec = load(Path(__file__).resolve().parents[1] / "sweeps" / "towfish_pigtail_model.toml")
+    assert spec.n_cases == 72 and "pigtail.model" in spec.axis_paths
+
+
+@pytest.mark.slow
+def test_the_trimmed_tow_is_open_loop_unstable_at_1_mps():
+    """The 1 m/s departures (docs/towfish_two_stage.md): inside the +-0.5 deg dead zone no PID term
+    acts, so the planes stay at the trim; linearised about the trimmed tow (calm, spring pigtail,
+    planes held: feedback off at the "planes" static solve), the least stable mode at 1 m/s is
+    oscillatory and growing (measured +0.028 +- 0.072i 1/s: period 87 s), at 2 m/s damped
+    (-0.020 +- 0.081i) and at 3 m/s every mode decays: the open-loop window that the 1 m/s
+    dead-zone limit cycle lives in. Eigenvalues of the Jacobian of the vector field by forward
+    autodiff on the flattened state (the controller's held states have zero rows)."""
+    import equinox as eqx
+    import jax.numpy as jnp
+    from jax.flatten_util import ravel_pytree
+
+    def least_stable(speed):
+        system = build.calm(build.parameters(_config(tow={"speed_mps": speed})))
+        y, res = build.static_equilibrium(system, "planes")
+        assert res < 1e-8
+        held = eqx.tree_at(lambda s: s.controller.feedback, system, jnp.zeros(()))
+        x0, unravel = ravel_pytree(jax.tree.map(jnp.asarray, y))
+        J = jax.jacfwd(lambda x: ravel_pytree(held.vector_field(0.0, unravel(x)))[0])(x0)
+        ev = np.linalg.eigvals(np.asarray(J))
+        ev = ev[np.abs(ev) > 1e-9]  # the held controller's and the position's neutral directions
+        return ev[np.argmax(ev.real)]
+
+    slow1, slow2, slow3 = (least_stable(U) for U in (1.0, 2.0, 3.0))
+    assert slow1.real > 0.01 and 50.0 < 2 * np.pi / abs(slow1.imag) < 150.0
+    assert slow2.real < -0.005 and slow3.real < -0.005
