@@ -120,8 +120,10 @@ def test_sea_state_5_roll_is_held_and_pitch_is_not(findings):
 def test_pitch_excursions_are_rare_at_sea_state_3(findings):
     """Fig. 14: at sea state 3 the count of |pitch| > 0.5 deg excursions per 100 s is at most 2 at
     2 and 3 m/s, fewer than at sea state 5 there. At 1 m/s this model departs from the paper: the
-    Ziegler-Nichols gains of 1 m/s limit-cycle at about 0.7 deg through the dead zone (tens of
-    excursions per 100 s, whatever the sea); the tuned gains remove it (the slow tuning test)."""
+    tilt limit-cycles at about 0.5-0.7 deg through the dead zone (tens of excursions per 100 s,
+    whatever the sea): inside the dead zone the planes are held, and the trimmed tow with its
+    planes held is open-loop unstable at 1 m/s (tests/test_towfish_pigtail.py,
+    test_the_trimmed_tow_is_open_loop_unstable_at_1_mps; docs/towfish_two_stage.md)."""
     rows = findings["rows"]
     ss3 = [rows[("pid3", U)]["pitch_excursions_per_100s"] for U in (2.0, 3.0)]
     ss5 = [rows[("pid5", U)]["pitch_excursions_per_100s"] for U in (2.0, 3.0)]
