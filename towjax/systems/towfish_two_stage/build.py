@@ -423,8 +423,8 @@ def static_equilibrium(system: TowfishSystem, free: str = "attitude") -> tuple[A
     if system.pigtail_model == "elastic":
         line = system.pigtail_line
         L = float(line.unstretched_length)
-        straight = eqx.tree_at(lambda s: (s.tow.stiffness, s.tow.damping, s.tow.rest_length), system,
-                               (np.asarray(float(line.axial_stiffness) / L), np.asarray(0.0), np.asarray(L)))
+        spring = (np.asarray(float(line.axial_stiffness) / L), np.asarray(0.0), np.asarray(L))
+        straight = eqx.tree_at(lambda s: (s.tow.stiffness, s.tow.damping, s.tow.rest_length), system, spring)
         straight = dataclasses.replace(straight, pigtail_model="spring", pigtail_line=None)
         z, _ = _newton(straight, jnp.asarray(_guess(straight)), free)
         y = _state(straight, z, free)

@@ -218,9 +218,7 @@ class TowfishSystem(System):
     }
 
     # -- dynamics -----------------------------------------------------------------------------
-    def pigtail_forces(
-        self, y: Any, nose: Array, nose_vel: Array
-    ) -> tuple[Array, Array, Array, LineRates | None]:
+    def pigtail_forces(self, y: Any, nose: Array, nose_vel: Array) -> tuple[Array, Array, Array, LineRates | None]:
         """(force on the towfish (3,) NED [N], force on the depressor (3,) NED [N], the pull on the
         nose [N] (the spring's tension; the elastic line's |force on the towfish|, which includes
         the loads of the half element lumped on the end node), the elastic line's rates or None) of
