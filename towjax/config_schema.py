@@ -160,8 +160,18 @@ class RudderSection(ConfigModel):
     inflow: literal_of(RUDDER_INFLOWS) = None  # type: ignore[valid-type]
 
 
+# the towline models of the system (``towjax.systems.tug_towline_barge.line_model``)
+LINE_MODELS: tuple[str, ...] = ("rigid", "elastic")
+LINE_MODEL_KEYS: tuple[str, ...] = ("model", "axial_stiffness_N", "damping_ratio")  # [towline], no preset
+# an elastic line's axial stiffness EA: from a soft fibre rope (about 1e5 N) to far stiffer than
+# any steel wire of this diameter (1e11 N; the stable RK4 step shrinks as 1 / sqrt(EA))
+AxialStiffness = Annotated[float, Field(ge=1e3, le=1e11)]
+
+
 class TowlineSection(ConfigModel):
-    """[towline] (section 4.4); its length is ``length_over_L2`` barge lengths."""
+    """[towline] (section 4.4); its length is ``length_over_L2`` barge lengths. ``model``: "rigid"
+    (the default: the chain of rigid segments) or "elastic" (``towline_elastic`` with the same mass
+    and drag, ``axial_stiffness_N`` EA and ``damping_ratio``, which only the elastic line takes)."""
 
     length_over_L2: Positive = None
     nodes: Count = None
@@ -170,6 +180,19 @@ class TowlineSection(ConfigModel):
     kF: NonNegative = None
     diameter: Positive = None  # m
     mass_per_length: Positive = None  # kg/m
+    model: literal_of(LINE_MODELS) = None  # type: ignore[valid-type]
+    axial_stiffness_N: AxialStiffness = None
+    damping_ratio: Annotated[float, Field(ge=0, le=10)] = None  # axial material damping, of critical
+
+    @model_validator(mode="after")
+    def _elastic_keys(self) -> TowlineSection:
+        if self.model != "elastic":
+            given = [k for k in ("axial_stiffness_N", "damping_ratio") if getattr(self, k) is not None]
+            if given:
+                raise field_errors(*[(k, f'only the elastic line takes it (towline.model = "elastic"), got '
+                                         f'{getattr(self, k)!r} with towline.model = {self.model or "rigid"!r}')
+                                     for k in given])  # fmt: skip
+        return self
 
 
 class TowPoints(ConfigModel):
@@ -220,6 +243,8 @@ class Simulation(ConfigModel):
     rtol: Positive = None
     atol: Positive = None
     max_steps: Count = None
+    # elastic line only: the automatic fixed step, this fraction of the line's stable RK4 step
+    step_fraction: Annotated[float, Field(gt=0, le=1)] = None
 
     @model_validator(mode="after")
     def _steps_divide(self) -> Simulation:

@@ -97,11 +97,11 @@ def rudder_fields() -> dict[str, float]:
 
 def towline_fields() -> dict[str, float]:
     """Towline data of section 4.4: every key of the scenario's [towline] but the length (set
-    by the scenario)."""
-    from towjax.config_schema import section_keys
+    by the scenario) and the line-model keys (``config_schema.LINE_MODEL_KEYS``: not the paper's)."""
+    from towjax.config_schema import LINE_MODEL_KEYS, section_keys
 
     t = load()["towline"]
-    return {k: t[k] for k in section_keys("towline") if k != "length_over_L2"}
+    return {k: t[k] for k in section_keys("towline") if k != "length_over_L2" and k not in LINE_MODEL_KEYS}
 
 
 def autopilot_fields() -> dict[str, float]:

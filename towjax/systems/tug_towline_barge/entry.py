@@ -48,21 +48,43 @@ def stability(system: TowingSystem, settings: Mapping[str, Any]) -> dict[str, An
     margins of the Jacobian of the nonlinear model (``linear.stability_metrics``)."""
     from towjax.systems.tug_towline_barge.linear import stability_metrics
 
+    if not isinstance(system, TowingSystem):
+        from towjax.core.registry import ConfigError
+
+        raise ConfigError([("towline.model", "the stability analysis is the rigid chain's linear theory "
+                                             '(sections 3 and 6); use towline.model = "rigid"')])  # fmt: skip
     rd = settings.get("rudder_derivatives", "model")
     return stability_metrics(system, rudder_derivatives=rd, autodiff=bool(settings.get("autodiff", False)))
 
 
 def build_case(config: dict[str, Any], seed: int = 0) -> Case:
-    """``towjax.scenario.build_case`` (the system has no randomness: ``seed`` is not used)."""
+    """``towjax.scenario.build_case`` (the system has no randomness: ``seed`` is not used); with
+    ``towline.model = "elastic"`` the elastic-line case of it (``line_model.elastic_case``)."""
     from towjax import scenario
+    from towjax.core.registry import ConfigError
+    from towjax.systems.tug_towline_barge import line_model
 
-    return scenario.build_case(config)
+    errors = line_model.check(config)
+    if errors:
+        raise ConfigError(errors)
+    case = scenario.build_case(config)
+    return line_model.elastic_case(case) if line_model.line_model(case.config) == "elastic" else case
+
+
+def build_parameters(config: dict[str, Any]) -> Any:
+    """``towjax.scenario.build_system``, or its elastic-line system (``towline.model``)."""
+    from towjax import scenario
+    from towjax.systems.tug_towline_barge import line_model
+
+    system = scenario.build_system(config)
+    return line_model.elastic_parameters(system, config) if line_model.line_model(config) == "elastic" else system
 
 
 def check(config: dict[str, Any]) -> list[tuple[str, str]]:
     from towjax import scenario
+    from towjax.systems.tug_towline_barge import line_model
 
-    return scenario.check(config)
+    return scenario.check(config) + line_model.check(config)
 
 
 def presets() -> dict[str, list[str]]:
@@ -139,8 +161,9 @@ def make_entry() -> SystemEntry:
         default_config=scenario.DEFAULT_SCENARIO,
         check=check,
         build_case=build_case,
-        static_paths=("towline.nodes",),
-        static_defaults={"towline.nodes": presets_module.towline_fields()["nodes"]},  # the line preset's
+        static_paths=("towline.nodes", "towline.model"),
+        static_defaults={"towline.nodes": presets_module.towline_fields()["nodes"],  # the line preset's
+                         "towline.model": "rigid"},  # line_model: the chain unless "elastic"
         integer_paths=frozenset({"towline.nodes", "simulation.max_steps"}),
         presets=presets,
         tune=TuneSpec(
@@ -158,7 +181,7 @@ def make_entry() -> SystemEntry:
             "subscripts": "1 tug, 2 towed ship",
             "wave_direction": "calm water: this model has no waves or current",
         },
-        parameters=scenario.build_system,
+        parameters=build_parameters,
         leaf_paths=LEAF_PATHS,
         validate_parameters=validate_parameters,
     )

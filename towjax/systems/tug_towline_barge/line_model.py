@@ -1,0 +1,83 @@
+"""The selectable towline model of the tug-towline-barge system: ``towline.model``.
+
+- ``"rigid"`` (the default): the chain of rigid segments of ``model`` (Fitriadhy & Yasukawa 2011);
+  a configuration that leaves the key out, or gives "rigid", builds exactly the case it always
+  built (the same pytree and state, so bitwise the same results).
+- ``"elastic"``: the same ships and line on ``physics.towline_elastic`` (``model_elastic``), with
+  ``towline.axial_stiffness_N`` EA [N] (default ``DEFAULT_AXIAL_STIFFNESS``) and
+  ``towline.damping_ratio`` zeta (default 0.5, the seed 001 value). The case starts from the
+  chain's initial state (``model_elastic.from_rigid_state``) and runs with the fixed-step "rk4":
+  with ``simulation.solver = "rk4"`` at ``simulation.dt0_s``, which must not exceed the line's
+  stable step (an error naming ``simulation.dt0_s`` otherwise, before anything is compiled);
+  with any other solver (the default "tsit5") at the automatic step, the largest divisor of
+  ``simulation.save_dt_s`` not above ``simulation.step_fraction`` (default 1) times the stable
+  step. A sweep whose elastic cases differ in their line (length, stiffness, nodes) names "rk4"
+  and one ``dt0_s`` for all (the engine runs a chunk's cases with one set of options).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import jax
+import numpy as np
+
+from towjax.core.registry import Case, ConfigError
+
+# EA [N] of the default elastic line: strain 0.1 % at the Table 5 tensions (about 100 kN); the
+# rigid-limit study (docs/line_models.md) finds the Table 5 metrics within 2 % of the chain's
+DEFAULT_AXIAL_STIFFNESS = 1e8
+DEFAULT_DAMPING_RATIO = 0.5  # seed 001 (Yoon & Kim 2012, section 2.2), axial
+
+
+def line_model(config: dict[str, Any]) -> str:
+    """``towline.model`` of a configuration ("rigid" when left out)."""
+    towline = config.get("towline") if isinstance(config, dict) else None
+    value = towline.get("model") if isinstance(towline, dict) else None
+    return "rigid" if value is None else value
+
+
+def elastic_parameters(system: Any, config: dict[str, Any]) -> Any:
+    """The ``ElasticTowingSystem`` of a rigid ``system`` built from ``config``'s [towline]."""
+    from towjax.systems.tug_towline_barge.model_elastic import from_rigid
+
+    towline = config["towline"]
+    return from_rigid(
+        system,
+        float(towline.get("axial_stiffness_N", DEFAULT_AXIAL_STIFFNESS)),
+        float(towline.get("damping_ratio", DEFAULT_DAMPING_RATIO)),
+    )
+
+
+def elastic_case(case: Case) -> Case:
+    """The elastic-line case of a built rigid-line ``case`` (module docstring): parameters, the
+    initial state mapped from the chain's, the fixed RK4 options; ``ConfigError`` on
+    ``simulation.dt0_s`` where a given rk4 step is above the line's stable step."""
+    from towjax.systems.tug_towline_barge import model_elastic as me
+
+    system = elastic_parameters(case.system, case.config)
+    y0 = jax.tree.map(np.asarray, me._from_rigid_state_jit(case.system, system, case.initial_state))
+    sim = case.config["simulation"]
+    save_dt = float(sim["save_dt_s"])
+    if sim["solver"] == "rk4":
+        dt = float(sim["dt0_s"])
+        stable = me.stable_step(system)
+        if dt > stable:
+            raise ConfigError([("simulation.dt0_s", f"the elastic line's stable RK4 step is {stable:.4g} s "
+                                                    f"(towline_elastic.stable_time_step), got {dt:g}")])  # fmt: skip
+    else:
+        dt = me.time_step(system, save_dt, float(sim.get("step_fraction", 1.0)))
+    steps = int(round(float(sim["t_end_s"]) / dt))
+    options = dataclasses.replace(case.options, solver="rk4", adaptive=False, dt0=dt, max_steps=max(steps, 1))
+    return dataclasses.replace(case, system=system, initial_state=y0, options=options)
+
+
+def check(config: dict[str, Any]) -> list[tuple[str, str]]:
+    """The line model's own rule beyond the schema: ``simulation.step_fraction`` only for the
+    elastic line (the rigid one runs the solver it is given)."""
+    sim = config.get("simulation")
+    if isinstance(sim, dict) and sim.get("step_fraction") is not None and line_model(config) != "elastic":
+        return [("simulation.step_fraction", f'only the elastic line takes it (towline.model = "elastic"), got '
+                                             f"{sim['step_fraction']!r}")]  # fmt: skip
+    return []

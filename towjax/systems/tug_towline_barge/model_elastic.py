@@ -1,0 +1,323 @@
+"""Tug + ELASTIC multi-element towline + barge: seed 000's ships on ``physics.towline_elastic``.
+
+The selectable line model ``towline.model = "elastic"`` of the tug-towline-barge system (the
+default ``"rigid"`` is the chain of ``model``). Same ships and forces as the rigid model, only the
+coupling differs:
+
+- tug and barge are free 3-DOF MMG bodies, Fitriadhy & Yasukawa (2011) eqs. (6)-(8),
+
+      M_x u_dot - M_y v r = X + F_x,   M_y v_dot + M_x u r = Y + F_y,   I_z r_dot = N + x_T F_y
+
+  with (X, Y, N) exactly the rigid model's ``tug_hydrodynamic_forces`` (hull eq. (14), propeller,
+  rudder) and ``barge_hydrodynamic_forces`` (hull), (M_x, M_y, I_z) the same virtual masses, and
+  (F_x, F_y) the line's force at the tow point (x_T = l_T on the tug, l_B on the barge, on the
+  centreline) in the ship's frame;
+- the line is ``towline_elastic`` (MoorDyn's lumped-mass equations) between the two tow points,
+  with N_e = N + 1 elements for the rigid line's N nodes, so the N interior nodes sit where the
+  rigid line's nodes sit (element length l / (N + 1) = the rigid segment length).
+
+Mapping of the rigid line (``physics.towline_lumped_mass``: node mass m_i = w l / N, normal added
+mass k_F m_i, drags on S_i = d l / N with C_D normal and C_F axial, no weight, planar) onto the
+elastic line, so that every interior node carries the rigid node's mass, added mass and drag
+coefficients:
+
+- mass per length w_e = w (N + 1) / N: the elastic line lumps half an element on each end node
+  and does not pass that inertia on, so its N interior nodes carry w_e l / (N + 1) = w l / N each,
+  the rigid node's mass; the line's dynamic mass is the rigid line's, w l;
+- normal added mass C_an = k_F w_e / (rho pi d^2 / 4) (= k_F m_i on each interior node), axial
+  C_at = 0 (the rigid nodes have no axial added mass);
+- normal drag C_dn = C_D on the diameter d; tangential C_dt = C_F / pi (``towline_elastic``
+  takes the tangential drag on the area pi d L_i, eq. (5) on d L_i); the whole line's drag area
+  is the rigid line's (d l), but the elastic line puts half an element's share on each end body
+  (its end nodes) where the rigid line spreads it over its N nodes: an O(1/N) difference, the same
+  straight-towing resistance (``straight_towing_speed`` holds for both);
+- no sag: the line's weight is balanced by its buoyancy (volume diameter d_b with
+  rho pi d_b^2 / 4 = w_e, a neutrally buoyant line) and the whole line runs in the horizontal
+  plane Z = ``line_depth`` (1 m, below the surface by much more than a diameter, so it is fully
+  submerged): no vertical force acts and it stays planar, like the rigid line;
+- axial stiffness EA = ``axial_stiffness`` [N] and material damping ratio ``damping_ratio``
+  (BA = zeta l_e sqrt(EA w_e), MoorDyn's rule); tension only when taut (a rigid chain can also
+  push: it never does in the Table 5 runs, whose tensions stay above 60 kN).
+
+What else differs from the chain (all vanish as EA -> infinity and N grows): the line stretches by
+T / EA; node i's axial and normal directions are those of the chord from node i - 1 to i + 1 (the
+chain uses segment i's); the chain's rotating added-mass terms (the k_F m_i theta_dot and U_C V_C
+terms of ``model.accelerations``) are left out, as MoorDyn leaves them out.
+
+The state (``ElasticTowState``) holds each ship's (X, Y, psi, u, v, r), the interior nodes'
+positions and velocities and the rudder angle; ``from_rigid_state`` maps a chain state onto it
+(the same positions and velocities, each segment stretched by its chain tension / EA, so the line
+starts at the chain's tension and the limit EA -> infinity starts from the chain's state).
+
+Step size: the line is stiff; ``time_step`` picks the fixed RK4 step from
+``towline_elastic.stable_time_step`` (the linearised line's fastest axial mode) as the seed 001
+system does, and the entry runs elastic cases with the fixed-step "rk4" only.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import Array
+
+from towjax.core.system import System
+from towjax.params import Autopilot, Hull, Propeller, Rudder, Towline
+from towjax.physics import towline_elastic
+from towjax.physics.controllers import autopilot_command, steering_rate
+from towjax.physics.propeller import propeller_power
+from towjax.physics.towline_lumped_mass import node_velocities, segment_length
+from towjax.systems.tug_towline_barge import tables
+from towjax.systems.tug_towline_barge.metrics import METRIC_UNITS, towing_metrics
+from towjax.systems.tug_towline_barge.model import (
+    TowingSystem,
+    TowState,
+    accelerations,
+    barge_hydrodynamic_forces,
+    positions,
+    quasi_velocities,
+    tug_hydrodynamic_forces,
+)
+
+LINE_DEPTH = 1.0  # m, depth of the (planar) line below the surface: fully submerged (d = 0.075 m)
+GRAVITY = 9.80665  # m/s^2
+RELATIVE_SPEED = 5.0  # m/s, the line's largest speed through the water the drag's step limit allows for
+
+
+class ElasticTowState(eqx.Module):
+    """State of the elastic-line tow (earth frame X north, Y east, Z down; ship frames as MMG).
+
+    ``tug``, ``barge`` (6,): X, Y [m], psi [rad], u, v [m/s] (ship frame), r [rad/s];
+    ``node_position``, ``node_velocity`` (N, 3): the N = ``towline.n_nodes`` interior line nodes
+    [m, m/s] (node 1 next to the tug); ``rudder_angle`` () the tug's delta1 [rad].
+    """
+
+    tug: Array
+    barge: Array
+    node_position: Array
+    node_velocity: Array
+    rudder_angle: Array
+
+
+class ElasticTowingSystem(System):
+    """The tug and barge of ``TowingSystem`` joined by ``towline_elastic`` (module docstring).
+
+    The same fields as ``TowingSystem`` (the rigid line's ``towline`` parameters define the
+    elastic line, ``elastic_line``) plus ``axial_stiffness`` EA [N], ``damping_ratio`` zeta [-]
+    (axial material damping) and ``line_depth`` [m] (the plane of the line, Z down).
+    """
+
+    rho: Array
+    tug: Hull
+    barge: Hull
+    propeller: Propeller
+    rudder: Rudder
+    autopilot: Autopilot
+    towline: Towline
+    tow_point_tug: Array
+    tow_point_barge: Array
+    axial_stiffness: Array
+    damping_ratio: Array
+    line_depth: Array
+
+    channels = tables.CHANNELS
+    metric_columns = tables.METRIC_COLUMNS
+    derived_columns = tables.DERIVED_COLUMNS
+    metric_units = METRIC_UNITS
+
+    def vector_field(self, t: Array, y: ElasticTowState) -> ElasticTowState:
+        """dy/dt (``vector_field`` below); autonomous."""
+        return vector_field(t, y, self)
+
+    def outputs(self, t: Array, y: ElasticTowState) -> dict[str, Array]:
+        """The channels of ``tables.CHANNELS``, as the rigid model saves them."""
+        return outputs(self, y)
+
+    def diverged(self, channels: Mapping[str, Array]) -> Array:
+        """A speed u1, v1, u2 or v2 above ``tables.DIVERGENCE_SPEED`` anywhere in the run (as rigid)."""
+        keys = [k for k in ("u1", "v1", "u2", "v2") if k in channels]
+        if not keys:
+            return super().diverged(channels)
+        speed = jnp.stack([jnp.max(jnp.abs(channels[k]), axis=0) for k in keys])
+        return jnp.max(speed, axis=0) > tables.DIVERGENCE_SPEED
+
+    def metrics(self, ts: Array, channels: Mapping[str, Array], window_start: Array | float) -> dict[str, Array]:
+        """The Table 5 metrics (``metrics.towing_metrics``), SI, as for the rigid line."""
+        return towing_metrics(ts, dict(channels), window_start)
+
+    def metric_table(self, raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Display columns of ``tables.METRIC_CONVERSIONS`` (Y1/L1 and Y2/L2 per case)."""
+        lengths = {"L1": np.asarray(self.tug.length, dtype=float), "L2": np.asarray(self.barge.length, dtype=float)}
+        out = {}
+        for col, (_, key, factor, per) in tables.METRIC_CONVERSIONS.items():
+            v = np.asarray(raw[key], dtype=float) * factor
+            out[col] = v / lengths[per] if per is not None else v
+        return out
+
+    def derived_inputs(self, y0: ElasticTowState | None) -> dict[str, np.ndarray]:
+        """``tables.DERIVED_COLUMNS`` of a batch, as the rigid model gives them."""
+        speed0 = np.full(np.shape(self.tow_point_tug), np.nan) if y0 is None else np.asarray(y0.tug[..., 3], float)
+        return {
+            "L1_m": np.asarray(self.tug.length, dtype=float),
+            "L2_m": np.asarray(self.barge.length, dtype=float),
+            "towline_length_m": np.asarray(self.towline.length, dtype=float),
+            "tow_point_tug_m": np.asarray(self.tow_point_tug, dtype=float),
+            "tow_point_barge_m": np.asarray(self.tow_point_barge, dtype=float),
+            "pitch_factor_used": np.asarray(self.propeller.pitch_factor, dtype=float),
+            "speed0_mps": speed0,
+        }
+
+
+def elastic_line(system: ElasticTowingSystem) -> towline_elastic.ElasticLine:
+    """The ``ElasticLine`` equivalent to the rigid line ``system.towline`` (module docstring):
+    N + 1 elements, w_e = w (N + 1) / N, C_an = k_F w_e / (rho pi d^2 / 4), C_at = 0, C_dn = C_D,
+    C_dt = C_F / pi, neutrally buoyant, EA = ``axial_stiffness``, zeta = ``damping_ratio``."""
+    line = system.towline
+    n = line.n_nodes
+    w = line.mass_per_length * (n + 1) / n
+    area = jnp.pi / 4.0 * line.diameter**2
+    return towline_elastic.ElasticLine(
+        n_elements=n + 1,
+        unstretched_length=line.length,
+        axial_stiffness=system.axial_stiffness,
+        diameter=line.diameter,
+        mass_per_length=w,
+        volume_diameter=jnp.sqrt(w / (system.rho * jnp.pi / 4.0)),
+        damping_ratio=system.damping_ratio,
+        normal_drag=line.CD,
+        tangential_drag=line.CF / jnp.pi,
+        normal_added_mass=line.kF * w / (system.rho * area),
+        tangential_added_mass=0.0,
+        water_density=system.rho,
+        gravity=GRAVITY,
+        breaking_load=jnp.inf,  # not used: the seed 000 line does not part
+    )
+
+
+def _tow_point(ship: Array, arm: Array, depth: Array) -> tuple[Array, Array]:
+    """Earth-frame position and velocity (3,) of the point ``arm`` [m] ahead of a ship's CG on its
+    centreline, at depth ``depth``; ``ship`` = (X, Y, psi, u, v, r)."""
+    X, Y, psi, u, v, r = ship
+    c, s = jnp.cos(psi), jnp.sin(psi)
+    pos = jnp.stack([X + arm * c, Y + arm * s, depth])
+    vel = jnp.stack([u * c - v * s - arm * r * s, u * s + v * c + arm * r * c, jnp.zeros_like(X)])
+    return pos, vel
+
+
+def _ship_rates(masses: tuple[Array, Array, Array], forces: Array, ship: Array, arm: Array, line_force: Array) -> Array:
+    """d/dt (X, Y, psi, u, v, r) of one ship: eqs. (6)-(8) with its own ``forces`` (X, Y, N) and the
+    earth-frame ``line_force`` (3,) at its tow point (``arm`` ahead of the CG)."""
+    X, Y, psi, u, v, r = ship
+    Mx, My, Iz = masses
+    c, s = jnp.cos(psi), jnp.sin(psi)
+    fx = c * line_force[0] + s * line_force[1]
+    fy = -s * line_force[0] + c * line_force[1]
+    u_dot = (forces[0] + My * v * r + fx) / Mx
+    v_dot = (forces[1] - Mx * u * r + fy) / My
+    r_dot = (forces[2] + arm * fy) / Iz
+    return jnp.stack([u * c - v * s, u * s + v * c, r, u_dot, v_dot, r_dot])
+
+
+def line_rates(system: ElasticTowingSystem, state: ElasticTowState) -> towline_elastic.LineRates:
+    """``towline_elastic.line_derivatives`` between the tug's (end a) and the barge's (end b) tow points."""
+    ra, va = _tow_point(state.tug, system.tow_point_tug, system.line_depth)
+    rb, vb = _tow_point(state.barge, system.tow_point_barge, system.line_depth)
+    return towline_elastic.line_derivatives(
+        elastic_line(system), state.node_position, state.node_velocity, ra, va, rb, vb
+    )
+
+
+def vector_field(t: Array, state: ElasticTowState, system: ElasticTowingSystem) -> ElasticTowState:
+    """diffrax vector field dy/dt = f(t, y, args) (args = system); autonomous."""
+    del t
+    lr = line_rates(system, state)
+    u1, v1, r1 = state.tug[3], state.tug[4], state.tug[5]
+    f1 = tug_hydrodynamic_forces(system, jnp.stack([u1, v1, r1]), state.rudder_angle)
+    f2 = barge_hydrodynamic_forces(system, jnp.concatenate([jnp.zeros(3), state.barge[3:]]))
+    tug_dot = _ship_rates(system.tug.virtual_masses(system.rho), f1, state.tug, system.tow_point_tug,
+                          lr.force_on_end_a)  # fmt: skip
+    barge_dot = _ship_rates(system.barge.virtual_masses(system.rho), f2, state.barge, system.tow_point_barge,
+                            lr.force_on_end_b)  # fmt: skip
+    command = autopilot_command(system.autopilot, state.tug[2], r1)
+    return ElasticTowState(
+        tug=tug_dot, barge=barge_dot, node_position=lr.node_position_dot, node_velocity=lr.node_velocity_dot,
+        rudder_angle=steering_rate(system.rudder, state.rudder_angle, command),
+    )  # fmt: skip
+
+
+def outputs(system: ElasticTowingSystem, state: ElasticTowState) -> dict[str, Array]:
+    """The rigid model's channels (``model.outputs``): tension_tug, tension_barge [N] the first and
+    last elements' tensions (>= 0: the elastic line cannot push)."""
+    tension = line_rates(system, state).tension
+    tug, barge = state.tug, state.barge
+    return {
+        "X1": tug[0], "Y1": tug[1], "psi1": tug[2], "u1": tug[3], "v1": tug[4], "r1": tug[5],
+        "delta1": state.rudder_angle,
+        "X2": barge[0], "Y2": barge[1], "psi2": barge[2], "u2": barge[3], "v2": barge[4], "r2": barge[5],
+        "tension_tug": tension[0], "tension_barge": tension[-1],
+        "propeller_power": propeller_power(system.propeller, system.rho, tug[3]),
+    }  # fmt: skip
+
+
+def from_rigid(
+    system: TowingSystem, axial_stiffness: Array | float, damping_ratio: Array | float = 0.5
+) -> ElasticTowingSystem:
+    """The elastic-line system of a rigid-line ``system`` (the same ships, propulsion, autopilot
+    and line), with EA = ``axial_stiffness`` [N] and zeta = ``damping_ratio``."""
+    fields = {k: getattr(system, k) for k in ElasticTowingSystem.__dataclass_fields__ if hasattr(system, k)}
+    like = np.asarray(system.tow_point_tug, dtype=float)
+    return ElasticTowingSystem(
+        **fields,
+        axial_stiffness=np.asarray(axial_stiffness, dtype=float) + 0.0 * like,
+        damping_ratio=np.asarray(damping_ratio, dtype=float) + 0.0 * like,
+        line_depth=np.asarray(LINE_DEPTH) + 0.0 * like,
+    )
+
+
+def from_rigid_state(rigid: TowingSystem, system: ElasticTowingSystem, y: TowState) -> ElasticTowState:
+    """The elastic state matching the chain state ``y`` of ``rigid`` (one case): the same ship
+    positions, headings and velocities, the same node velocities; each segment j stretched by its
+    chain tension T_j / EA (``model.accelerations``; none where T_j < 0), the nodes placed along
+    the chain's segment angles from the tug's tow point, the barge at the end of the last one."""
+    N = rigid.towline.n_nodes
+    psi1, theta, psi2 = y.q[2], y.q[3 : 4 + N], y.q[4 + N]
+    pos = positions(rigid, y.q)
+    _, tension = accelerations(rigid, y)
+    ls = segment_length(rigid.towline) * (1.0 + jnp.maximum(tension, 0.0) / system.axial_stiffness)
+    Xn = pos["X0"] - jnp.cumsum(ls * jnp.cos(theta))
+    Yn = pos["Y0"] - jnp.cumsum(ls * jnp.sin(theta))
+    X2 = Xn[N] - rigid.tow_point_barge * jnp.cos(psi2)
+    Y2 = Yn[N] - rigid.tow_point_barge * jnp.sin(psi2)
+    w = quasi_velocities(rigid, y.q, y.q_dot)
+    Xd0 = y.q_dot[0] - rigid.tow_point_tug * jnp.sin(psi1) * y.q_dot[2]
+    Yd0 = y.q_dot[1] + rigid.tow_point_tug * jnp.cos(psi1) * y.q_dot[2]
+    Xd, Yd = node_velocities(rigid.towline, Xd0, Yd0, theta, y.q_dot[3 : 4 + N])
+    depth = jnp.full((N,), system.line_depth)
+    return ElasticTowState(
+        tug=jnp.stack([pos["X1"], pos["Y1"], psi1, w[0], w[1], w[2]]),
+        barge=jnp.stack([X2, Y2, psi2, w[3], w[4], w[5]]),
+        node_position=jnp.stack([Xn[:N], Yn[:N], depth], axis=-1),
+        node_velocity=jnp.stack([Xd[:N], Yd[:N], jnp.zeros((N,))], axis=-1),
+        rudder_angle=jnp.asarray(y.rudder_angle, dtype=float),
+    )
+
+
+_from_rigid_state_jit = jax.jit(from_rigid_state)
+
+
+def stable_step(system: ElasticTowingSystem) -> float:
+    """``towline_elastic.stable_time_step`` [s] of the line of one case (fastest axial mode, and
+    the drag's rate at ``RELATIVE_SPEED``)."""
+    line = jax.tree.map(np.asarray, elastic_line(system))
+    return float(towline_elastic.stable_time_step(line, relative_speed=RELATIVE_SPEED))
+
+
+def time_step(system: ElasticTowingSystem, save_dt: float, fraction: float = 1.0) -> float:
+    """The fixed RK4 step [s]: save_dt / n, the largest not above ``fraction`` times the line's
+    stable step (``stable_step``), as the seed 001 system chooses it."""
+    n = max(1, math.ceil(save_dt / (fraction * stable_step(system)) - 1e-12))
+    return save_dt / n
