@@ -141,7 +141,7 @@ SCHEMA_BAD = [
     ({"initial": {"speed_mps": "fast"}}, "initial.speed_mps", "must be a number or 'equilibrium', got 'fast'"),
     ({"initial": {"speed_mps": -1.0}}, "initial.speed_mps", "must be > 0 or 'equilibrium', got -1.0"),
     ({"towline": 3}, "towline", "must be a table, got 3"),
-    ({"towline": {"colour": 3}}, "towline.colour", "unknown key; expected one of ['CD', 'CF', 'diameter'"),
+    ({"towline": {"colour": 3}}, "towline.colour", "unknown key; expected one of ['CD', 'CF', 'axial_stiffness_N'"),
     ({"ropes": {"length": 3}}, "ropes", "unknown section; expected one of ['autopilot'"),
     # physical ranges (issue 16), the reason of each bound beside it in towjax.config_schema
     ({"tow_points": {"barge_over_L2": 500.0}}, "tow_points.barge_over_L2", "must be in [-0.5, 2], got 500.0"),
