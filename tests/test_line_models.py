@@ -57,7 +57,8 @@ def short_runs():
     r_traj, r_metrics = _stack(rigid)
     e_traj, e_metrics = _stack(elastic)
     assert list(r_traj.status) == [0] * 3 and list(e_traj.status) == [0] * 6
-    return rigid, elastic, r_traj, e_traj, r_metrics, e_metrics, dt
+    soft_auto = build_case(_config(1.0, {"model": "elastic", "axial_stiffness_N": SOFT}))
+    return rigid, elastic, r_traj, e_traj, r_metrics, e_metrics, (soft_auto, auto)
 
 
 # ---- the option leaves the rigid model as it was -------------------------------------------------
@@ -68,7 +69,7 @@ def test_rigid_is_the_default_and_unchanged():
     same pytree, state and options), and the parameters-only path gives the same pytree."""
     from towjax import scenario
 
-    base = {"towline": {"length_over_L2": 2.0, "nodes": 8}}
+    base = {"towline": {"length_over_L2": 2.0, "nodes": SHORT["nodes"]}}
     before = scenario.build_case(base)  # the system's case as it was built before the option
     for cfg in (base, {"towline": {**base["towline"], "model": "rigid"}}):
         c = build_case(cfg)
@@ -106,31 +107,33 @@ def test_bad_line_model_input_is_rejected_naming_the_field():
     assert "stable" in info.value.errors[0][1]
 
 
-def test_elastic_case_starts_from_the_chain_state_with_a_stable_step():
+def test_elastic_case_starts_from_the_chain_state_with_a_stable_step(short_runs):
     """The elastic case: fixed-step rk4 at a divisor of save_dt not above the line's stable step
-    (a stiffer line gets a smaller step, as 1 / sqrt(EA)); the same ships' state as the chain's,
-    the barge moved aft by the line's static stretch only, the same tensions at both ends."""
-    rigid = build_case(_config(2.0))
-    steps = {}
-    for ea in (1e7, 1e9):
-        c = build_case(_config(2.0, {"model": "elastic", "axial_stiffness_N": ea}))
+    (a stiffer line gets a smaller step, as 1 / sqrt(EA)); at t = 0 the same ships' state as the
+    chain's, the barge moved aft by the line's static stretch only, the same tensions at both ends
+    (the first saved sample of each run is t = 0)."""
+    rigid, elastic, r_traj, e_traj, _, _, autos = short_runs
+    for c in autos:
         assert isinstance(c.system, me.ElasticTowingSystem)
         assert c.options.solver == "rk4" and not c.options.adaptive
         stable = me.stable_step(c.system)
         assert c.options.dt0 <= stable and c.options.dt0 > 0.9 * stable  # the largest divisor below it
         assert 1.0 / c.options.dt0 == pytest.approx(round(1.0 / c.options.dt0), abs=1e-9)
-        steps[ea] = c.options.dt0
-        out_r = rigid_model.outputs(rigid.system, rigid.initial_state)
-        out_e = me.outputs(c.system, c.initial_state)
+    assert autos[1].options.dt0 == pytest.approx(autos[0].options.dt0 * np.sqrt(SOFT / STIFF), rel=0.05)
+    assert r_traj.ts[0, 0] == 0.0 and e_traj.ts[0, 0] == 0.0
+    for j, c in enumerate(elastic):
+        i = j % 3
+        ea = float(c.system.axial_stiffness)
+        r0 = {k: float(v[i, 0]) for k, v in r_traj.channels.items()}
+        e0 = {k: float(v[j, 0]) for k, v in e_traj.channels.items()}
         for k in ("X1", "Y1", "psi1", "u1", "v1", "r1", "psi2", "u2", "v2", "r2"):
-            assert float(out_e[k]) == pytest.approx(float(out_r[k]), abs=1e-12), k
-        stretch = float(rigid.system.towline.length) * float(out_r["tension_tug"]) / ea
-        gap = np.hypot(float(out_e["X2"] - out_r["X2"]), float(out_e["Y2"] - out_r["Y2"]))
-        assert gap == pytest.approx(stretch, rel=0.02)
+            assert e0[k] == pytest.approx(r0[k], abs=1e-12), (j, k)
+        stretch = float(rigid[i].system.towline.length) * r0["tension_tug"] / ea
+        gap = np.hypot(e0["X2"] - r0["X2"], e0["Y2"] - r0["Y2"])
+        assert gap == pytest.approx(stretch, rel=0.02), j
         # the tension the chain carries at t = 0, within the elastic line's damping and drag share
         for k in ("tension_tug", "tension_barge"):
-            assert float(out_e[k]) == pytest.approx(float(out_r[k]), rel=2e-3), k
-    assert steps[1e9] == pytest.approx(steps[1e7] / 10.0, rel=0.05)
+            assert e0[k] == pytest.approx(r0[k], rel=2e-3), (j, k)
 
 
 def test_elastic_line_is_the_rigid_line_mass_and_drag():
