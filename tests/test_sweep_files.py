@@ -248,3 +248,38 @@ def test_ids_are_stable_and_groups_follow_structure() -> None:
         assert len({table.frame["group"][i] for i in c.case_indices}) == 1
 
 
+
+
+# ---------------------------------------------------------------------------------------------
+# every shipped sweep file
+# ---------------------------------------------------------------------------------------------
+
+SHIPPED = sorted((REPO / "sweeps").glob("*.toml"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_every_shipped_sweep_file_groups_cases_that_share_a_program(path):
+    """Each file in sweeps/ parses, and within each of its groups the first and the last case
+    build to the same run options and the same parameter structure (one compiled program per
+    group; a per-case fixed step that varies inside a group, as seed 001's line length once made
+    it, stops the engine at its first chunk)."""
+    import jax
+
+    from towjax.core import registry
+    from towjax.sweep import load
+
+    spec = load(path)
+    table = build_table(spec)
+    entry = registry.get(spec.system)
+    frame = table.frame
+    for group in table.groups:
+        rows = np.flatnonzero(frame["group"].to_numpy() == group)
+        first, last = (table.configs[i] for i in (rows[0], rows[-1]))
+        if spec.analysis == "stability":  # parameters only
+            a, b = entry.build_parameters(first), entry.build_parameters(last)
+            assert jax.tree.structure(a) == jax.tree.structure(b), group
+            continue
+        ca, cb = entry.build_case(first, 0), entry.build_case(last, 0)
+        assert ca.options == cb.options, group
+        assert jax.tree.structure(ca.system) == jax.tree.structure(cb.system), group

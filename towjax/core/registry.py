@@ -139,7 +139,9 @@ class SystemEntry:
       configuration; ``seed`` (int) is the case's seed, from which a system with randomness
       draws its PRNG key (``case_key``);
     - ``static_paths``: configuration paths that change the parameter pytree's structure (node
-      counts, model choices); with the ``simulation`` section they key the sweep's groups;
+      counts, model choices) or the run options the case builder derives (an elastic line's
+      fixed step from its length and stiffness); with the ``simulation`` section they key the
+      sweep's groups, and every case of a group runs one compiled program;
       ``static_defaults``: path -> value of a static path that neither a configuration nor
       ``default_config`` gives (a preset's node count);
     - ``integer_paths``: paths whose values are integers;

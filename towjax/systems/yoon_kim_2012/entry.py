@@ -470,7 +470,11 @@ def make_entry() -> SystemEntry:
         default_config=default_config(),
         check=check,
         build_case=build_case,
-        static_paths=("manoeuvre.type", "towline.elements", "waves.components", "waves.spectrum", "bridle.legs"),
+        # static: the structure, and the line's keys that set each case's fixed RK4 step (``time_step``):
+        # cases of one group share one compiled program, hence one step
+        static_paths=("manoeuvre.type", "towline.elements", "waves.components", "waves.spectrum", "bridle.legs",
+                      "towline.length_m", "towline.axial_stiffness_N", "towline.mass_per_length_kg_per_m",
+                      "towline.diameter_m", "towline.damping_ratio"),
         integer_paths=frozenset({"towline.elements", "waves.sea_state", "waves.components", "waves.seed",
                                  "bridle.legs"}),
         presets=presets,
