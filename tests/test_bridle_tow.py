@@ -254,3 +254,16 @@ def test_seed001_straight_tow_on_an_asymmetric_bridle(yk_entry):
     u = [(apex - np.asarray(b.bow_points[i])) / np.linalg.norm(apex - np.asarray(b.bow_points[i])) for i in (0, 1)]
     assert np.linalg.norm(tp * u[0] + ts * u[1]) == pytest.approx(T, rel=0.02)
     assert ch["psi2"][-1] < -math.radians(0.5)
+
+
+def test_the_chain_coordinate_round_trips_far_outside_the_cone():
+    """With 30 nodes a 24 m leg is 6 segment lengths, so chi runs 7 times faster than gamma past a
+    leg's angle: a line at 60 deg to the barge has chi = 26.6 + 33.4 x 7 = 260 deg. The coordinate
+    must not be wrapped (an arctan2 wrap at 180 deg once flipped such a line to -48 deg mid-run, a
+    jump in every velocity): ``initial_state`` then ``segment_angles`` gives the angle back."""
+    c = scenario.build_case(overrides=["bridle.legs=2", "towline.nodes=30"])
+    for angle in (-70.0, -30.0, 10.0, 60.0, 80.0):
+        y = M.initial_state(c.system, 3.0, math.radians(angle))
+        q, _, _ = M.segment_angles(c.system, y.q)
+        assert float(q[-2]) == pytest.approx(math.radians(angle), abs=1e-12)
+    assert float(y.q[-2]) > math.pi  # chi itself is past 180 deg at 80 deg

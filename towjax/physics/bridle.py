@@ -278,7 +278,9 @@ def chain_angle_map(bridle: ChainBridle, segment_length: Array, chi: Array) -> t
     (beta_s <= chi <= beta_p), and beyond them gamma = beta_i + (chi - beta_i) l_s / (l_s + l_i),
     which makes the positions C^1 in chi (d/dchi = l_s u' on both sides): the switch is then
     continuous in every massive point's velocity, as the massless apex requires (no impulse).
-    ``segment_length`` l_s [m]; broadcasts; chi, gamma in (-pi, pi].
+    ``segment_length`` l_s [m]; broadcasts. chi is not periodic (it runs (l_s + l_i) / l_s times
+    faster than gamma beyond a leg's angle), so it is taken unwrapped, from the continuous
+    angles; the model holds while the line pulls from ahead of the ship's beam (|gamma| < pi / 2).
     """
     dx = bridle.apex_dx
     beta_p = jnp.arctan2(bridle.apex_y - bridle.bow_y_port, dx)

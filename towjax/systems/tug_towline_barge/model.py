@@ -188,7 +188,7 @@ def segment_angles(system: TowingSystem, q: Array, q_dot: Array | None = None) -
     N = system.towline.n_nodes
     q = jnp.asarray(q)
     psi2, last = q[4 + N], q[3 + N]
-    chi = jnp.arctan2(jnp.sin(last - psi2), jnp.cos(last - psi2))
+    chi = last - psi2  # not wrapped: beyond a leg's angle chi runs (l_s + l_i) / l_s times faster than gamma
     gamma, slope = chain_angle_map(system.bridle, segment_length(system.towline), chi)
     q_t = q.at[3 + N].set(last + (gamma - chi))
     if q_dot is None:
@@ -626,7 +626,7 @@ def initial_state(
     theta = jnp.full((N + 1,), jnp.asarray(line_angle, dtype=float))
     if system.bridle is not None:  # the last coordinate is psi2 + chi (segment_angles)
         psi2_ = jnp.asarray(psi2, dtype=float)
-        gamma = jnp.arctan2(jnp.sin(theta[N] - psi2_), jnp.cos(theta[N] - psi2_))
+        gamma = theta[N] - psi2_
         chi = chain_angle_inverse(system.bridle, segment_length(system.towline), gamma)
         theta = theta.at[N].set(theta[N] + (chi - gamma))
     q = jnp.concatenate([jnp.zeros((2,)), jnp.reshape(jnp.asarray(psi1, dtype=float), (1,)), theta,
