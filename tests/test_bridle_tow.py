@@ -267,3 +267,18 @@ def test_the_chain_coordinate_round_trips_far_outside_the_cone():
         q, _, _ = M.segment_angles(c.system, y.q)
         assert float(q[-2]) == pytest.approx(math.radians(angle), abs=1e-12)
     assert float(y.q[-2]) > math.pi  # chi itself is past 180 deg at 80 deg
+
+
+@pytest.mark.parametrize(
+    ("bridle", "path"),
+    [
+        ({"legs": 2, "apex_distance_over_B": 10.0}, "bridle.apex_distance_over_B"),  # 10 B = 90 m: past the tug
+        ({"legs": 2, "tow_angle_deg": 90.0}, "bridle.tow_angle_deg"),
+        ({"legs": 2, "bow_spread_over_B": 1.5}, "bridle.bow_spread_over_B"),
+        ({"legs": 1}, "bridle.legs"),
+        ({"legs": 2, "leg_axial_stiffness_N": 0.0}, "bridle.leg_axial_stiffness_N"),
+    ],
+)
+def test_seed001_bad_bridle_input_names_the_field(yk_entry, bridle, path):
+    cfg = scenario.merge(yk_entry.default_config, {"bridle": bridle})
+    assert path in [p for p, _ in yk_entry.check(cfg)]
