@@ -270,3 +270,15 @@ def test_table_5_rigid_limit_full():
             assert step2 <= step1, (LENGTHS[i], k, step1, step2)
         k = "tension_tug_peak_kN"
         assert abs(rel(elastic[1e9][i], rigid[i], k)) < 0.2 * abs(rel(elastic[1e7][i], rigid[i], k)), LENGTHS[i]
+
+
+def test_elastic_line_saves_the_systems_channels_and_columns(short_runs):
+    """Both line models fill the same tables (one sweep store for both): every channel of
+    ``tables.CHANNELS`` (the bridle's are 0 here) and every derived column."""
+    from towjax.systems.tug_towline_barge import tables
+
+    rigid, elastic, r_traj, e_traj, *_ = short_runs
+    assert set(e_traj.channels) == set(tables.CHANNELS) == set(r_traj.channels)
+    assert np.all(e_traj.channels["bridle_leg_slack"] == 0.0)
+    for c in (rigid[0], elastic[0]):
+        assert set(c.system.derived_inputs(c.initial_state)) == set(tables.DERIVED_COLUMNS)

@@ -118,11 +118,8 @@ class TowingSystem(System):
 
     def diverged(self, channels: Mapping[str, Array]) -> Array:
         """A speed u1, v1, u2 or v2 above ``tables.DIVERGENCE_SPEED`` (50 m/s) anywhere in the run."""
-        keys = [k for k in ("u1", "v1", "u2", "v2") if k in channels]  # (custom outputs may lack them)
-        if not keys:
-            return super().diverged(channels)
-        speed = jnp.stack([jnp.max(jnp.abs(channels[k]), axis=0) for k in keys])
-        return jnp.max(speed, axis=0) > tables.DIVERGENCE_SPEED
+        out = speeds_diverged(channels)
+        return super().diverged(channels) if out is None else out
 
     def metrics(self, ts: Array, channels: Mapping[str, Array], window_start: Array | float) -> dict[str, Array]:
         """The Table 5 metrics (``metrics.towing_metrics``), SI."""
@@ -130,12 +127,7 @@ class TowingSystem(System):
 
     def metric_table(self, raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Display columns of ``tables.METRIC_CONVERSIONS`` (Y1/L1 and Y2/L2 per case)."""
-        lengths = {"L1": np.asarray(self.tug.length, dtype=float), "L2": np.asarray(self.barge.length, dtype=float)}
-        out = {}
-        for col, (_, key, factor, per) in tables.METRIC_CONVERSIONS.items():
-            v = np.asarray(raw[key], dtype=float) * factor
-            out[col] = v / lengths[per] if per is not None else v
-        return out
+        return metric_table(self.tug.length, self.barge.length, raw)
 
     def derived_inputs(self, y0: TowState | None) -> dict[str, np.ndarray]:
         """``tables.DERIVED_COLUMNS`` of a batch (numpy leaves with a leading case axis); ``y0``
@@ -163,6 +155,27 @@ def effective_tow_point_barge(system: TowingSystem) -> Array:
     if system.bridle is None:
         return system.tow_point_barge
     return system.tow_point_barge + system.bridle.apex_dx
+
+
+def speeds_diverged(channels: Mapping[str, Array]) -> Array | None:
+    """A speed u1, v1, u2 or v2 above ``tables.DIVERGENCE_SPEED`` anywhere in a run (bool per case),
+    or None where the saved channels have none of them (custom outputs)."""
+    keys = [k for k in ("u1", "v1", "u2", "v2") if k in channels]
+    if not keys:
+        return None
+    speed = jnp.stack([jnp.max(jnp.abs(channels[k]), axis=0) for k in keys])
+    return jnp.max(speed, axis=0) > tables.DIVERGENCE_SPEED
+
+
+def metric_table(tug_length: Array, barge_length: Array, raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Display columns of ``tables.METRIC_CONVERSIONS`` of a batch of metrics (numpy), the lateral
+    amplitudes over the tug's and the towed ship's lengths [m] (per case)."""
+    lengths = {"L1": np.asarray(tug_length, dtype=float), "L2": np.asarray(barge_length, dtype=float)}
+    out = {}
+    for col, (_, key, factor, per) in tables.METRIC_CONVERSIONS.items():
+        v = np.asarray(raw[key], dtype=float) * factor
+        out[col] = v / lengths[per] if per is not None else v
+    return out
 
 
 def n_coordinates(system: TowingSystem) -> int:
@@ -430,12 +443,13 @@ def accelerations(system: TowingSystem, state: TowState) -> tuple[Array, Array]:
 
     # tow points: a = A + T B (line force -T_1 e_1 on the tug, +T_{N+1} e_{N+1} on the barge)
     A0x, A0y = _ship_free_acceleration(m1, f1, u1, v1, r1, lT, c1, s1)
+    if system.bridle is None:  # (the order of the operations kept from before the bridle: the same program)
+        ABx, ABy = _ship_free_acceleration(m2, f2, u2, v2, r2, lB, c2, s2)
     e1x1, e1y1 = ct[0] * c1 + st[0] * s1, -ct[0] * s1 + st[0] * c1  # e_1 in the tug frame
     k1x, k1y = e1x1 / m1[0], e1y1 * (1.0 / m1[1] + lT * lT / m1[2])
     B0x, B0y = -(k1x * c1 - k1y * s1), -(k1x * s1 + k1y * c1)
     eNx2, eNy2 = ct[N] * c2 + st[N] * s2, -ct[N] * s2 + st[N] * c2  # e_{N+1} in the barge frame
     if system.bridle is None:
-        ABx, ABy = _ship_free_acceleration(m2, f2, u2, v2, r2, lB, c2, s2)
         k2x, k2y = eNx2 / m2[0], eNy2 * (1.0 / m2[1] + lB * lB / m2[2])
         last_length = ls
     else:  # the line ends at the body point (xp, yp); its last link is longer by ``extra``

@@ -78,8 +78,10 @@ from towjax.systems.tug_towline_barge.model import (
     TowState,
     accelerations,
     barge_hydrodynamic_forces,
+    metric_table,
     positions,
     quasi_velocities,
+    speeds_diverged,
     tug_hydrodynamic_forces,
 )
 
@@ -139,11 +141,8 @@ class ElasticTowingSystem(System):
 
     def diverged(self, channels: Mapping[str, Array]) -> Array:
         """A speed u1, v1, u2 or v2 above ``tables.DIVERGENCE_SPEED`` anywhere in the run (as rigid)."""
-        keys = [k for k in ("u1", "v1", "u2", "v2") if k in channels]
-        if not keys:
-            return super().diverged(channels)
-        speed = jnp.stack([jnp.max(jnp.abs(channels[k]), axis=0) for k in keys])
-        return jnp.max(speed, axis=0) > tables.DIVERGENCE_SPEED
+        out = speeds_diverged(channels)
+        return super().diverged(channels) if out is None else out
 
     def metrics(self, ts: Array, channels: Mapping[str, Array], window_start: Array | float) -> dict[str, Array]:
         """The Table 5 metrics (``metrics.towing_metrics``), SI, as for the rigid line."""
@@ -151,12 +150,7 @@ class ElasticTowingSystem(System):
 
     def metric_table(self, raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Display columns of ``tables.METRIC_CONVERSIONS`` (Y1/L1 and Y2/L2 per case)."""
-        lengths = {"L1": np.asarray(self.tug.length, dtype=float), "L2": np.asarray(self.barge.length, dtype=float)}
-        out = {}
-        for col, (_, key, factor, per) in tables.METRIC_CONVERSIONS.items():
-            v = np.asarray(raw[key], dtype=float) * factor
-            out[col] = v / lengths[per] if per is not None else v
-        return out
+        return metric_table(self.tug.length, self.barge.length, raw)
 
     def derived_inputs(self, y0: ElasticTowState | None) -> dict[str, np.ndarray]:
         """``tables.DERIVED_COLUMNS`` of a batch, as the rigid model gives them."""
@@ -167,6 +161,7 @@ class ElasticTowingSystem(System):
             "towline_length_m": np.asarray(self.towline.length, dtype=float),
             "tow_point_tug_m": np.asarray(self.tow_point_tug, dtype=float),
             "tow_point_barge_m": np.asarray(self.tow_point_barge, dtype=float),
+            "tow_point_effective_m": np.asarray(self.tow_point_barge, dtype=float),  # no bridle on this line
             "pitch_factor_used": np.asarray(self.propeller.pitch_factor, dtype=float),
             "speed0_mps": speed0,
         }
@@ -254,12 +249,15 @@ def outputs(system: ElasticTowingSystem, state: ElasticTowState) -> dict[str, Ar
     last elements' tensions (>= 0: the elastic line cannot push)."""
     tension = line_rates(system, state).tension
     tug, barge = state.tug, state.barge
+    zero = jnp.zeros_like(tension[0])
     return {
         "X1": tug[0], "Y1": tug[1], "psi1": tug[2], "u1": tug[3], "v1": tug[4], "r1": tug[5],
         "delta1": state.rudder_angle,
         "X2": barge[0], "Y2": barge[1], "psi2": barge[2], "u2": barge[3], "v2": barge[4], "r2": barge[5],
         "tension_tug": tension[0], "tension_barge": tension[-1],
         "propeller_power": propeller_power(system.propeller, system.rho, tug[3]),
+        # no bridle on this line (line_model.check refuses one): the bridle's channels are 0
+        "leg_tension_port": zero, "leg_tension_starboard": zero, "bridle_leg_slack": zero,
     }  # fmt: skip
 
 
