@@ -30,7 +30,9 @@ N = 3  # grid points per axis: 2 x 9 cases
 def stability_run_dir(tmp_path_factory):
     """The lT-lB diagram (both autopilot settings, table2 derivatives) run by the engine in
     chunks of 4 (5 chunks, the last padded)."""
-    text = stability_run.sweep_text("2Bs", "both", "lT-lB", N, None, (0.2, 1.5), "table2")
+    diagram = registry.get("tug_towline_barge").stability_diagram
+    choices = {"--barge": "2Bs", "--rudder-derivatives": "table2"}
+    text = stability_run.sweep_text("tug_towline_barge", diagram, choices, "both", "lT-lB", N, None, (0.2, 1.5))
     spec = S.parse(text, source="towjax stability", chunk_size=4)
     root = tmp_path_factory.mktemp("stab") / "res"
     summary = run_sweep(spec, root, progress=False)
@@ -40,7 +42,8 @@ def stability_run_dir(tmp_path_factory):
 def test_stability_through_the_engine_equals_stability_batch(stability_run_dir):
     spec, root, summary = stability_run_dir
     assert summary.n_chunks == 5 and summary.all_ok
-    df, maps = stability_run.diagram_table(root, "2Bs", "lT-lB", N)
+    diagram = registry.get("tug_towline_barge").stability_diagram
+    df, maps = stability_run.diagram_table(root, diagram, {"--barge": "2Bs"}, N)
     assert len(df) == 2 * N * N and list(maps) == [False, True]
     for k, engaged in enumerate([False, True]):
         case = scenario.build_case(overrides=["barge.preset=2Bs", f"autopilot.engaged={str(engaged).lower()}"])

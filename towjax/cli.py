@@ -19,7 +19,7 @@ import sys
 from collections.abc import Mapping
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 import typer
 
@@ -450,39 +450,48 @@ def presets() -> None:
 
 @app.command(
     "stability",
-    short_help="linear course-stability diagram (eq. (50)) over a plane of tow parameters",
+    short_help="linear stability diagram of a system over a plane of its parameters",
+    context_settings={"allow_extra_args": True, "ignore_unknown_options": True},
     epilog="Exit codes: 0 ok; 1 a file could not be written or the Dask cluster could not be started; 2 invalid "
     "arguments, or --results-dir belongs to another run (nothing written). "
     "Example: towjax stability --barge 2Bs --plane lT-lB --n 200 -o stab.parquet --plot stab.png",
 )
 def stability(
+    ctx: typer.Context,
     output: Annotated[
         str,
         typer.Option(
             "-o",
             "--output",
             metavar="STABILITY.parquet",
-            help="one row per grid point and autopilot setting: inputs and margins, units in the column names",
+            help="one row per grid point and variant: inputs and margins, units in the column names",
         ),
     ],
-    barge: Annotated[Literal["2B", "2Bs"], typer.Option(help="towed ship preset")] = "2B",
-    autopilot: Annotated[Literal["on", "off", "both"], typer.Option(help="autopilot settings to map")] = "both",
-    plane: Annotated[Literal["lprime-lB", "lT-lB"], typer.Option(help="the plane of tow parameters")] = "lprime-lB",
+    system: Annotated[
+        str | None,
+        typer.Option(
+            metavar="NAME",
+            show_default=False,
+            help="the system whose diagram to draw (default: the default system); its own options "
+            "(e.g. --barge, --autopilot) follow, listed by --system-options",
+        ),
+    ] = None,
+    system_options: Annotated[
+        bool, typer.Option("--system-options", help="list the options of the system's diagram and exit")
+    ] = False,
+    plane: Annotated[
+        str | None,
+        typer.Option(metavar="PLANE", show_default=False, help="the plane of parameters (default: the system's)"),
+    ] = None,
     n: Annotated[int, typer.Option("--n", help="grid points per axis")] = 200,
     x_range: Annotated[
         tuple[float, float] | None,
-        typer.Option(metavar="MIN MAX", show_default=False, help="x axis range (ratio)"),
+        typer.Option(metavar="MIN MAX", show_default=False, help="x axis range (default: the plane's)"),
     ] = None,
     y_range: Annotated[
         tuple[float, float] | None,
-        typer.Option(metavar="MIN MAX", show_default=False, help="l'B range (ratio)"),
+        typer.Option(metavar="MIN MAX", show_default=False, help="y axis range (default: the plane's)"),
     ] = None,
-    rudder_derivatives: Annotated[
-        Literal["model", "table2"],
-        typer.Option(
-            help="tug rudder derivatives: from the rudder model or Table 2 (Y'd = -0.05, N'd = 0.025)",
-        ),
-    ] = "model",
     plot: Annotated[
         str | None,
         typer.Option(metavar="STABILITY.png", show_default=False, help="also save the margin map(s) as PNG"),
@@ -513,25 +522,73 @@ def stability(
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
 ) -> None:
-    """Linear course-stability diagram (eq. (50)) over a plane of tow parameters.
+    """Linear stability diagram of a system over a plane of its parameters.
 
-    Stability diagram after Figs. 11 and 12 of Fitriadhy & Yasukawa (2011): the margin (largest
-    real part of the eigenvalues of eq. (50)) over an N x N grid of (l', l'B) at l'T = -0.44
-    (--plane lprime-lB) or of (l'T, l'B) at l' = 2.0 (--plane lT-lB), tug SL_0_66, with and/or
-    without the autopilot (G1 = 5, G2 = 10 s). See towjax.systems.tug_towline_barge.linear and docs/stability.md.
-    The grid runs through the sweep engine as a sweep of the stability analysis (chunks, parquet
-    parts, resume, Dask; towjax.sweep.stability_run), whose results are then gathered into
-    STABILITY.parquet.
+    The margin (largest real part of the eigenvalues of the system's linear stability analysis)
+    over an N x N grid of one of the system's planes, for each of its variants, as the system's
+    registry entry declares it (SystemEntry.stability_diagram). The default system's diagram is
+    that of Figs. 11 and 12 of Fitriadhy & Yasukawa (2011): eq. (50) over (l', l'B) at
+    l'T = -0.44 (--plane lprime-lB) or (l'T, l'B) at l' = 2.0 (--plane lT-lB), tug SL_0_66, with
+    and/or without the autopilot (--autopilot on|off|both), towed ship --barge 2B|2Bs, rudder
+    derivatives --rudder-derivatives model|table2 (docs/stability.md). The grid runs through the
+    sweep engine as a sweep of the stability analysis (chunks, parquet parts, resume, Dask;
+    towjax.sweep.stability_run), whose results are then gathered into STABILITY.parquet.
     """
     if scheduler is not None and workers is not None:
         _error("--workers: not allowed with --scheduler")
         _done(EXIT_USAGE)
     _start_jax()
-    args = SimpleNamespace(barge=barge, autopilot=autopilot, plane=plane, n=n, x_range=x_range, y_range=y_range,
-                           rudder_derivatives=rudder_derivatives, output=output, plot=plot, results_dir=results_dir,
+    args = SimpleNamespace(system=system, system_options=system_options, extra=list(ctx.args), plane=plane, n=n,
+                           x_range=x_range, y_range=y_range, output=output, plot=plot, results_dir=results_dir,
                            resume=resume, chunk_size=chunk_size,
                            scheduler=scheduler, workers=workers, quiet=quiet)  # fmt: skip
     _done(cmd_stability(args))
+
+
+def _diagram_of(name: str | None) -> tuple[Any, Any]:
+    """(entry, StabilityDiagram) of system ``name`` (default the default system); a ValueError
+    naming --system if it is unknown or has no diagram."""
+    from towjax.core import registry
+
+    name = registry.DEFAULT_SYSTEM if name is None else name
+    if name not in registry.names():
+        raise ValueError(f"--system: unknown system {name!r}; choose one of {registry.names()}")
+    entry = registry.get(name)
+    if entry.stability_diagram is None:
+        with_diagram = [k for k in registry.names() if registry.get(k).stability_diagram is not None]
+        raise ValueError(f"--system: system {name!r} has no stability diagram (SystemEntry.stability_diagram); "
+                         f"systems with one: {with_diagram}")  # fmt: skip
+    return entry, entry.stability_diagram
+
+
+def _diagram_choices(diagram: Any, extra: list[str]) -> tuple[dict[str, str], str]:
+    """The values of the diagram's own options (by flag, defaults filled in) and its variant,
+    parsed from the command's extra arguments (``--flag VALUE`` or ``--flag=VALUE``); a
+    ValueError naming the option for an unknown option or value."""
+    options = {o.flag: o for o in diagram.options}
+    choices: dict[str, Any] = {o.flag: o.default for o in diagram.options}
+    variant = diagram.variant_default
+    known = [*options, diagram.variant_flag]
+    i = 0
+    while i < len(extra):
+        arg = extra[i]
+        flag, eq, value = arg.partition("=")
+        if flag not in known:
+            raise ValueError(f"{flag}: no such option of this system's diagram; its options: {', '.join(known)}")
+        if not eq:
+            if i + 1 >= len(extra):
+                raise ValueError(f"{flag}: needs a value")
+            value = extra[i + 1]
+            i += 1
+        i += 1
+        allowed = list(options[flag].choices) if flag in options else list(diagram.variants)
+        if value not in allowed:
+            raise ValueError(f"{flag}: {value!r} is not one of {', '.join(repr(a) for a in allowed)}")
+        if flag in options:
+            choices[flag] = value
+        else:
+            variant = value
+    return choices, variant
 
 
 def cmd_stability(args: SimpleNamespace) -> int:
@@ -539,6 +596,23 @@ def cmd_stability(args: SimpleNamespace) -> int:
     sweep engine into ``--results-dir`` (default a temporary directory, removed), then gathered
     into one parquet file (+ PNG), each written atomically. Options are checked first (exit 2,
     nothing run or written)."""
+    try:
+        entry, diagram = _diagram_of(getattr(args, "system", None))
+        choices, variant = _diagram_choices(diagram, list(getattr(args, "extra", [])))
+        plane = diagram.default_plane if args.plane is None else args.plane
+        if plane not in diagram.planes:
+            raise ValueError(f"--plane: {plane!r} is not one of {', '.join(repr(k) for k in diagram.planes)}")
+    except ValueError as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    if getattr(args, "system_options", False):
+        print(f"towjax stability --system {entry.name}: options of its diagram")
+        print(f"  --plane {'|'.join(diagram.planes)}  (default {diagram.default_plane})")
+        print(f"  {diagram.variant_flag} {'|'.join(diagram.variants)}  {diagram.variant_help} "
+              f"(default {diagram.variant_default})")  # fmt: skip
+        for o in diagram.options:
+            print(f"  {o.flag} {'|'.join(o.choices)}  {o.help} (default {o.default})")
+        return EXIT_OK
     output = Path(args.output)
     plot = Path(args.plot) if args.plot else None
     for p in (output, plot):  # before anything runs (issue 16): an unwritable path fails at once
@@ -569,19 +643,18 @@ def cmd_stability(args: SimpleNamespace) -> int:
     import pyarrow.parquet as pq
 
     from towjax import __version__, scenario
+    from towjax.core import registry
     from towjax.sweep import spec as sweep_spec
     from towjax.sweep import stability_run
     from towjax.sweep.execute import BackendError, run_sweep
     from towjax.sweep.store import StoreError
-    from towjax.systems.tug_towline_barge import linear as stability
 
-    text = stability_run.sweep_text(args.barge, args.autopilot, args.plane, args.n, args.x_range, args.y_range,
-                                    args.rudder_derivatives)  # fmt: skip
+    text = stability_run.sweep_text(entry.name, diagram, choices, variant, plane, args.n, args.x_range, args.y_range)
     try:
         chunk_size = stability_run.DEFAULT_CHUNK_SIZE if args.chunk_size is None else args.chunk_size
         spec = sweep_spec.parse(text, source="towjax stability", chunk_size=chunk_size)
     except sweep_spec.SweepError as exc:
-        for line in stability_run.option_errors(exc.errors):
+        for line in stability_run.option_errors(diagram, exc.errors):
             _error(line)
         return EXIT_USAGE
     if args.scheduler or args.workers:
@@ -607,35 +680,32 @@ def cmd_stability(args: SimpleNamespace) -> int:
         except OSError as exc:
             _error(f"cannot write results: {exc}")
             return EXIT_IO
-        df, margins = stability_run.diagram_table(results_dir, args.barge, args.plane, args.n)
+        df, margins = stability_run.diagram_table(results_dir, diagram, choices, args.n)
     finally:
         if args.results_dir is None:
             shutil.rmtree(results_dir, ignore_errors=True)
-    xname, yname = (stability.PLANES[args.plane][k][0] for k in ("x", "y"))
-    (_, xr), (_, yr) = stability_run.plane_ranges(args.plane, args.x_range, args.y_range)
+    (xaxis, xr), (yaxis, yr) = stability_run.plane_ranges(diagram, plane, args.x_range, args.y_range)
     coords = {"x": np.linspace(*xr, args.n), "y": np.linspace(*yr, args.n)}
-    engaged_last = stability_run.AUTOPILOT_VALUES[args.autopilot][-1]
-    config = scenario.resolve(
-        overrides=[f"barge.preset={args.barge}", f"autopilot.engaged={'true' if engaged_last else 'false'}"]
-    )
-    maps = {("autopilot on (G1 = 5, G2 = 10 s)" if k else "autopilot off"): m for k, m in margins.items()}
+    config = scenario.merge(dict(entry.default_config), {})  # the base of the last variant, as resolved
+    for o in diagram.options:
+        if o.kind == "base":
+            config = scenario.set_path(config, o.path, stability_run.option_value(choices[o.flag]))
+    config = scenario.set_path(config, diagram.variant_path, diagram.variants[variant][-1])
+    config = scenario.without_default_system(config)
+    maps = {diagram.variant_labels.get(k, f"{diagram.variant_path} = {k}"): m for k, m in margins.items()}
     compile_s = sum(sum(v) for v in summary.compile_s.values())
     timings = {"wall_s": summary.wall_s, "build_s": summary.build_s, "compile_s": compile_s, "run_s": summary.run_s,
                "write_s": summary.write_s}  # fmt: skip
-    units = {c: u for c, u in (("towline_length_m", "m"), ("tow_point_tug_m", "m"), ("tow_point_barge_m", "m"),
-                               ("speed_mps", "m/s"), ("margin_eq50_per_s", "1/s"),
-                               ("margin_eq50_steering_per_s", "1/s"))}  # fmt: skip
     metadata = {
         "towjax_version": __version__,
-        "analysis": "linear course stability, eq. (50) of Fitriadhy & Yasukawa (2011); D0..D4, D_hurwitz of "
-        "eqs. (32)-(38) for the towed ship alone (X0'' = 0); stable = margin < 0",
-        "plane": args.plane,
-        "x": xname,
-        "y": yname,
+        "analysis": diagram.analysis,
+        "plane": plane,
+        "x": xaxis.name,
+        "y": yaxis.name,
         "n": args.n,
-        "rudder_derivatives": args.rudder_derivatives,
+        **{o.path: stability_run.option_value(choices[o.flag]) for o in diagram.options if o.kind == "setting"},
         "scenario": config,
-        "units": {**units, "ratios and D0..D4": "-"},
+        "units": dict(diagram.units),
         "compute_seconds": timings,
         "conventions": CONVENTIONS,
         "engine": {
@@ -645,6 +715,8 @@ def cmd_stability(args: SimpleNamespace) -> int:
             "results_dir": args.results_dir,
         },
     }  # fmt: skip
+    if entry.name != registry.DEFAULT_SYSTEM:
+        metadata["system"] = entry.name
     table = pa.Table.from_pandas(df, preserve_index=False)
     meta = dict(table.schema.metadata or {})
     meta[b"towjax"] = json.dumps(_json_safe(metadata), default=str).encode()
@@ -654,20 +726,10 @@ def cmd_stability(args: SimpleNamespace) -> int:
     if plot is not None:
         from towjax.plots_stability import close, figure_stability_maps
 
-        axis = {
-            "towline_length_over_L2": "l' = towline length / L2",
-            "tow_point_tug_over_L1": "l'_T = tug tow point / L1 (negative aft of CG)",
-            "tow_point_barge_over_L2": "l'_B = barge tow point / L2",
-        }
-        fixed = "l'_T = {:g}".format(config["tow_points"]["tug_over_L1"]) if args.plane == "lprime-lB" else (
-            "l' = {:g}".format(config["towline"]["length_over_L2"]))  # fmt: skip
-        hull = scenario.build_system(config).barge
+        title, hlines = diagram.annotate(config, plane, choices)
         fig = figure_stability_maps(
-            coords["x"], coords["y"], maps, x_label=axis[xname], y_label=axis[yname],
-            title=f"Course stability, eq. (50): tug {config['tug']['preset']}, towed ship {args.barge}, {fixed}, "
-            f"rudder derivatives: {args.rudder_derivatives}",
-            hlines=[(0.5, "bow (l'_B = 0.5)"), (float(hull.Nv / hull.Yv), "l'_B = N'v/Y'v")],
-        )  # fmt: skip
+            coords["x"], coords["y"], maps, x_label=xaxis.label, y_label=yaxis.label, title=title, hlines=hlines
+        )
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=90)
         close(fig)
@@ -680,9 +742,10 @@ def cmd_stability(args: SimpleNamespace) -> int:
     except OSError as exc:
         _error(f"cannot write output: {exc}")
         return EXIT_IO
+    lead = " ".join(str(choices[o.flag]) for o in diagram.options if o.kind == "base")
     for label, m in maps.items():
-        print(f"{args.barge} {args.plane} {label}: {100 * float(np.mean(m < 0)):.1f} % stable, "
-              f"margin {float(np.min(m)):.3g} .. {float(np.max(m)):.3g} 1/s")  # fmt: skip
+        print(f"{lead} {plane} {label}: {100 * float(np.mean(m < 0)):.1f} % stable, "
+              f"margin {float(np.min(m)):.3g} .. {float(np.max(m)):.3g} 1/s".lstrip())  # fmt: skip
     print(f"engine: {summary.n_cases} cases in {summary.n_chunks} chunks ({summary.chunks_run} run, "
           f"{summary.chunks_skipped} already complete; {summary.backend}); time [s]: "
           + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))  # fmt: skip

@@ -128,6 +128,71 @@ class TuneSpec:
 
 
 @dataclass(frozen=True)
+class DiagramAxis:
+    """One axis of a stability diagram: ``name`` its column in the diagram's table (a ratio or a
+    quantity, units in the name), ``path`` the configuration path the sweep varies (in the path's
+    units), ``default_range`` (min, max) in those units, ``label`` the plot's axis label."""
+
+    name: str
+    path: str
+    default_range: tuple[float, float]
+    label: str
+
+
+@dataclass(frozen=True)
+class DiagramOption:
+    """A command-line option of a system's stability diagram (``towjax stability --system NAME``):
+    ``flag`` (e.g. ``--barge``), ``choices`` (text), ``default``, ``help``; ``path`` the
+    configuration path it sets in the sweep's base (kind ``"base"``) or the analysis setting it
+    sets (kind ``"setting"``)."""
+
+    flag: str
+    path: str
+    choices: tuple[str, ...]
+    default: str
+    help: str = ""
+    kind: str = "base"
+
+
+@dataclass(frozen=True)
+class StabilityDiagram:
+    """What ``towjax stability`` needs of a system: the margin of the ``stability`` analysis over
+    an n x n grid of one of ``planes`` (name -> (x axis, y axis)), per variant.
+
+    - ``options``: the system's own options (``DiagramOption``: base settings, analysis settings),
+      in the order they appear in the sweep's description;
+    - ``variant_flag``, ``variant_path``, ``variants`` (choice -> the values of ``variant_path``
+      mapped, in order), ``variant_default``, ``variant_labels`` (value -> label of its map),
+      ``variant_help``: the first axis of the sweep (e.g. the autopilot off and on);
+    - ``margin_column``: the analysis column whose (n, n) maps are drawn, stable where < 0 [1/s];
+    - ``table(cases, choices) -> DataFrame``: the diagram's rows from the engine's case table
+      (``towjax.sweep.store.read_cases``), ``choices`` the values of ``options`` by flag; it must
+      hold ``variant_column`` and ``margin_column``;
+    - ``annotate(config, plane, choices) -> (title, hlines)``: the plot's title and horizontal
+      lines ((y, label), ...) for the resolved base configuration (the last variant);
+    - ``analysis``: one line naming the analysis, for the output's metadata; ``units``: column ->
+      unit of the table's dimensional columns, plus any note (key -> text). Each line the
+      command prints starts with the values of the base options, then the plane and the variant.
+    """
+
+    planes: Mapping[str, tuple[DiagramAxis, DiagramAxis]]
+    default_plane: str
+    variant_flag: str
+    variant_path: str
+    variant_column: str
+    variants: Mapping[str, tuple[Any, ...]]
+    variant_default: str
+    variant_labels: Mapping[Any, str]
+    margin_column: str
+    table: Callable[[Any, Mapping[str, str]], Any]
+    annotate: Callable[[dict[str, Any], str, Mapping[str, str]], tuple[str, list[tuple[float, str]]]]
+    options: tuple[DiagramOption, ...] = ()
+    variant_help: str = ""
+    analysis: str = ""
+    units: Mapping[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class SystemEntry:
     """Everything the engine needs of one system, by name.
 
@@ -148,6 +213,8 @@ class SystemEntry:
     - ``stability(system, settings) -> {name: scalar}`` with ``stability_columns`` (name ->
       (column, unit)): the system's own linear analysis for the ``stability`` sweep analysis,
       or None for the generic one (eigenvalues of the Jacobian at ``System.equilibrium``);
+    - ``stability_diagram``: the ``towjax stability`` diagram of the system
+      (``StabilityDiagram``), or None (the command then refuses the system);
     - ``plots``: name -> function drawing a figure from a saved run or a results table;
     - ``summary(config) -> str``: a one-line description of a case for the CLI;
     - ``parameters(config) -> System``: the parameter pytree alone, a cheaper check of a
@@ -179,6 +246,7 @@ class SystemEntry:
     stability: Callable[[Any, Mapping[str, Any]], dict[str, Any]] | None = None
     stability_columns: Mapping[str, tuple[str, str]] = field(default_factory=dict)
     stability_settings: Callable[[Mapping[str, Any]], list[tuple[str, str]]] | None = None
+    stability_diagram: StabilityDiagram | None = None
     plots: Mapping[str, Callable[..., Any]] = field(default_factory=dict)
     summary: Callable[[dict[str, Any]], str] | None = None
     parameters: Callable[[dict[str, Any]], Any] | None = None

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from towjax.core.registry import Case, SystemEntry, TuneSpec
+from towjax.core.registry import Case, DiagramAxis, DiagramOption, StabilityDiagram, SystemEntry, TuneSpec
 from towjax.systems.tug_towline_barge.model import TowingSystem
 
 NAME = "tug_towline_barge"
@@ -175,6 +175,95 @@ def summary(config: dict[str, Any]) -> str:
             f"l' = {config['towline'].get('length_over_L2', float('nan')):g}{tail}")  # fmt: skip
 
 
+# ``towjax stability``: the diagrams of Figs. 11 and 12 (planes of ``linear.PLANES``)
+# ratio of ``linear.PLANES`` -> (scenario path of the sweep axis, plot label)
+DIAGRAM_RATIOS: dict[str, tuple[str, str]] = {
+    "towline_length_over_L2": ("towline.length_over_L2", "l' = towline length / L2"),
+    "tow_point_barge_over_L2": ("tow_points.barge_over_L2", "l'_B = barge tow point / L2"),
+    "tow_point_tug_over_L1": ("tow_points.tug_over_L1", "l'_T = tug tow point / L1 (negative aft of CG)"),
+}
+
+
+def diagram_table(cases: Any, choices: Mapping[str, str]) -> Any:
+    """The rows of ``towjax stability -o`` from the engine's case table: per grid point and
+    autopilot setting the ratios l' = towline length / L2, l'_T = tug tow point / L1,
+    l'_B = barge tow point / L2 [-], the lengths [m], the straight-towing speed [m/s], the
+    eq. (50) margins [1/s] and the Hurwitz coefficients D0..D4, D_hurwitz [-] of the towed ship."""
+    import pandas as pd
+
+    L1, L2 = cases["L1_m"].to_numpy(float), cases["L2_m"].to_numpy(float)
+    return pd.DataFrame(
+        {
+            "barge": choices["--barge"],
+            "autopilot_engaged": cases["autopilot_engaged"].to_numpy(bool),
+            "towline_length_over_L2": cases["towline_length_m"].to_numpy(float) / L2,
+            "tow_point_tug_over_L1": cases["tow_point_tug_m"].to_numpy(float) / L1,
+            "tow_point_barge_over_L2": cases["tow_point_barge_m"].to_numpy(float) / L2,
+            "towline_length_m": cases["towline_length_m"].to_numpy(float),
+            "tow_point_tug_m": cases["tow_point_tug_m"].to_numpy(float),
+            "tow_point_barge_m": cases["tow_point_barge_m"].to_numpy(float),
+            "speed_mps": cases["speed_mps"].to_numpy(float),
+            "margin_eq50_per_s": cases["margin_eq50_per_s"].to_numpy(float),
+            "stable_eq50": cases["stable_eq50"].to_numpy(bool),
+            "margin_eq50_steering_per_s": cases["margin_eq50_steering_per_s"].to_numpy(float),
+            **{k: cases[k].to_numpy(float) for k in ("D0", "D1", "D2", "D3", "D4", "D_hurwitz")},
+            "stable_towed_alone": cases["stable_towed_alone"].to_numpy(bool),
+        }
+    )
+
+
+def diagram_annotations(
+    config: dict[str, Any], plane: str, choices: Mapping[str, str]
+) -> tuple[str, list[tuple[float, str]]]:
+    """Title and horizontal lines of the diagram's plot: the fixed ratio of the plane, the bow
+    (l'_B = 0.5) and l'_B = N'v/Y'v of the towed ship."""
+    from towjax import scenario
+
+    fixed = "l'_T = {:g}".format(config["tow_points"]["tug_over_L1"]) if plane == "lprime-lB" else (
+        "l' = {:g}".format(config["towline"]["length_over_L2"]))  # fmt: skip
+    hull = scenario.build_system(config).barge
+    title = (f"Course stability, eq. (50): tug {config['tug']['preset']}, towed ship {choices['--barge']}, {fixed}, "
+             f"rudder derivatives: {choices['--rudder-derivatives']}")  # fmt: skip
+    return title, [(0.5, "bow (l'_B = 0.5)"), (float(hull.Nv / hull.Yv), "l'_B = N'v/Y'v")]
+
+
+def stability_diagram() -> StabilityDiagram:
+    """The diagram of Figs. 11 and 12 of Fitriadhy & Yasukawa (2011): the eq. (50) margin over
+    (l', l'_B) at l'_T = -0.44 (``lprime-lB``) or (l'_T, l'_B) at l' = 2.0 (``lT-lB``), tug
+    SL_0_66, autopilot off and/or on (G1 = 5, G2 = 10 s)."""
+    from towjax import presets as p
+    from towjax.systems.tug_towline_barge.linear import PLANES
+
+    def axis(name: str, default_range: tuple[float, float]) -> DiagramAxis:
+        path, label = DIAGRAM_RATIOS[name]
+        return DiagramAxis(name=name, path=path, default_range=tuple(default_range), label=label)
+
+    return StabilityDiagram(
+        planes={k: (axis(*v["x"]), axis(*v["y"])) for k, v in PLANES.items()},
+        default_plane="lprime-lB",
+        options=(
+            DiagramOption("--barge", "barge.preset", tuple(p.barge_names()), "2B", "towed ship preset"),
+            DiagramOption("--rudder-derivatives", "rudder_derivatives", ("model", "table2"), "model",
+                          "tug rudder derivatives: from the rudder model or Table 2 (Y'd = -0.05, N'd = 0.025)",
+                          kind="setting"),  # fmt: skip
+        ),
+        variant_flag="--autopilot",
+        variant_path="autopilot.engaged",
+        variant_column="autopilot_engaged",
+        variants={"on": (True,), "off": (False,), "both": (False, True)},
+        variant_default="both",
+        variant_labels={True: "autopilot on (G1 = 5, G2 = 10 s)", False: "autopilot off"},
+        variant_help="autopilot settings to map",
+        margin_column="margin_eq50_per_s",
+        table=diagram_table,
+        annotate=diagram_annotations,
+        analysis="linear course stability, eq. (50) of Fitriadhy & Yasukawa (2011); D0..D4, D_hurwitz of "
+        "eqs. (32)-(38) for the towed ship alone (X0'' = 0); stable = margin < 0",
+        units={"towline_length_m": "m", "tow_point_tug_m": "m", "tow_point_barge_m": "m", "speed_mps": "m/s",
+               "margin_eq50_per_s": "1/s", "margin_eq50_steering_per_s": "1/s", "ratios and D0..D4": "-"},
+    )  # fmt: skip
+
+
 def make_entry() -> SystemEntry:
     from towjax import presets as presets_module
     from towjax import scenario
@@ -202,6 +291,7 @@ def make_entry() -> SystemEntry:
         stability=stability,
         stability_columns=STABILITY_COLUMNS,
         stability_settings=check_stability_settings,
+        stability_diagram=stability_diagram(),
         summary=summary,
         plots={"run": plot_run},
         conventions={
