@@ -153,7 +153,7 @@ SCHEMA_BAD = [
     ({"water": {"rho": 10.0}}, "water.rho", "must be in [950, 1100], got 10.0"),
     ({"tug": {"kzz_over_L": 0.8}}, "tug.kzz_over_L", "must be in (0, 0.5], got 0.8"),
     ({"rudder": {"max_angle_deg": 120.0}}, "rudder.max_angle_deg", "must be in (0, 90], got 120.0"),
-    ({"system": "towed_body"}, "system", "unknown system 'towed_body'; choose one of ['tug_towline_barge']"),
+    ({"system": "towed_body"}, "system", "unknown system 'towed_body'; choose one of ['towed_barge_waves', "),
 ]  # fmt: skip
 
 
@@ -195,8 +195,10 @@ def test_cross_field_errors_reported_with_the_others():
 def test_system_key_optional_and_the_default_implied():
     from towjax import scenario
     from towjax.config_schema import DEFAULT_SYSTEM, system_names
+    from towjax.core import registry
 
-    assert DEFAULT_SYSTEM == "tug_towline_barge" and system_names() == (DEFAULT_SYSTEM,)
+    assert DEFAULT_SYSTEM == "tug_towline_barge" and system_names() == tuple(registry.names())
+    assert DEFAULT_SYSTEM in system_names() and "yoon_kim_2012" in system_names()  # from the registry
     cfg = resolve({"system": "tug_towline_barge", "towline": {"nodes": 8}})
     assert "system" not in cfg and scenario.system_of(cfg) == DEFAULT_SYSTEM
     assert resolve() == resolve({"system": DEFAULT_SYSTEM})
@@ -273,8 +275,14 @@ def test_built_parameters_are_checked_against_the_physical_ranges(default_case):
     s = default_case.system
     bad = eqx.tree_at(lambda x: x.tow_point_barge, s, np.asarray(10.0 * float(s.barge.length)))
     bad = eqx.tree_at(lambda x: x.rudder.max_angle, bad, np.asarray(2.0))
+    from towjax.systems.tug_towline_barge.entry import validate as validate_towing
+
     with pytest.raises(ParameterError) as info:
-        validate(bad)
+        validate_towing(bad)
     paths = [p for p, _ in info.value.errors]
     assert paths == ["rudder.max_angle", "tow_point_barge"], info.value.errors
+    # the shared leaf check knows no tow points: they are the tug's entry's (its validate_parameters)
+    with pytest.raises(ParameterError) as shared:
+        validate(bad)
+    assert [p for p, _ in shared.value.errors] == ["rudder.max_angle"]
     assert "must be in (0, 1.5708]" in info.value.errors[0][1] and "[-0.5, 2] barge.length" in info.value.errors[1][1]

@@ -81,7 +81,10 @@ def format_table(
     """The metrics as an aligned text table (``labels``: column -> (unit, description), default
     the default system's), then ``extra`` (status, solver steps)."""
     if labels is None:
-        from towjax.systems.tug_towline_barge.metrics import DISPLAY_METRICS as labels
+        from towjax.core import registry
+
+        cols = registry.get(registry.DEFAULT_SYSTEM).system_type.metric_columns
+        labels = {k: (c.unit, c.description) for k, c in cols.items()}
     rows = [("metric", "value", "unit", "")]
     for key, (unit, label) in labels.items():
         value = display[key]
@@ -138,7 +141,8 @@ def _towjax(
         bool, typer.Option("--version", callback=_show_version, is_eager=True, help="show the version and exit")
     ] = False,
 ) -> None:
-    """Simulate a tug towing a barge through a lumped-mass towline (Fitriadhy & Yasukawa 2011), in JAX."""
+    """Simulate towing systems in JAX: any registered system (towjax presets lists them); the default is a tug
+    towing a barge through a lumped-mass towline (Fitriadhy & Yasukawa 2011)."""
 
 
 def _start_jax() -> None:
@@ -171,8 +175,9 @@ def simulate(
             "-o",
             "--output",
             metavar="RUN.parquet",
-            help="time series, one row per saved time: t_s, X1_m, Y1_m, psi1_deg, ..., tension_barge_kN; "
-            "scenario, metrics and conventions as JSON in the schema metadata key 'towjax'",
+            help="time series, one row per saved time: t_s and the system's channels (the default system's X1_m, "
+            "Y1_m, psi1_deg, ..., tension_barge_kN); scenario, metrics and conventions as JSON in the schema "
+            "metadata key 'towjax'",
         ),
     ],
     scenario: Annotated[
@@ -211,11 +216,11 @@ def simulate(
 ) -> None:
     """Run one scenario; write its time series (parquet) and metrics.
 
-    Run one towing scenario and write its time series to parquet. The scenario is the default case
-    of Fitriadhy & Yasukawa (2011), section 5 (tug SL_0_66, barge 2B, l' = 2.0, autopilot on,
-    650 s), merged with SCENARIO.toml if given, then with each --set. Sections: tug, barge,
-    propeller, rudder, towline, tow_points, autopilot, water, initial, simulation, metrics (see
-    towjax.scenario). A scenario file with a top-level system = "NAME" runs that registered
+    Run one scenario and write its time series to parquet. By default the scenario is the default
+    system's default case, that of Fitriadhy & Yasukawa (2011), section 5 (tug SL_0_66, barge 2B,
+    l' = 2.0, autopilot on, 650 s), merged with SCENARIO.toml if given, then with each --set.
+    Sections: tug, barge, propeller, rudder, towline, tow_points, autopilot, water, initial,
+    simulation, metrics (see towjax.scenario). A scenario file with a top-level system = "NAME" runs that registered
     system instead, from its own defaults; the columns, metrics and plot are then its own.
     Everything is validated before the run; an invalid scenario writes nothing.
     """
@@ -296,7 +301,8 @@ def sweep(
 
 @app.command(
     "tune",
-    short_help="tune the autopilot gains G1, G2 by gradient descent through the simulation",
+    short_help="tune a system's parameters (the tug's autopilot gains G1, G2) by gradient descent through the "
+    "simulation",
     epilog="Exit codes: 0 every case ok; 1 a file could not be written or the Dask cluster could not be started; "
     "2 invalid file or arguments, or OUT_DIR belongs to another run (nothing written); 3 some case failed "
     "(reported in status). Example: towjax tune sweeps/tune_gain_study.toml -o results/tune_gain_study",
@@ -330,18 +336,21 @@ def tune(
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
 ) -> None:
-    """Tune the autopilot gains G1, G2 by gradient descent through the simulation.
+    """Tune a system's parameters by gradient descent through the simulation.
 
-    Tune the tug's autopilot gains for the cases of SPEC.toml, a sweep file with [analysis] kind =
-    "tune" (settings: mode = "per_case" | "robust", learning_rate, max_iterations, patience, rtol,
-    checkpoints, weights, references, bounds or parameters; see towjax.sweep.analysis_tune). Each
-    case starts from its own autopilot.G1 and G2_s. mode = "per_case" runs through the sweep
-    engine like towjax sweep (chunks, one parquet part per chunk, resume, Dask): OUT_DIR is then a
-    sweep results directory (manifest.json, cases/part-*.parquet with each case's objective
-    history, _chunks/, summary.json). mode = "robust" (one gain pair for the mean objective of
-    all cases) couples the cases, so it runs in one batch in this process (no chunks, resume or
-    Dask). Both write OUT_DIR/tuned.parquet (gains and objective before and after, simulations
-    used, status), OUT_DIR/history.parquet (objective per iteration) and OUT_DIR/history.png.
+    Tune the parameters of the system of SPEC.toml (its registry entry's TuneSpec: by default its
+    tuned leaves, for the tug-towline-barge system the autopilot gains G1, G2) for the cases of
+    SPEC.toml, a sweep file with [analysis] kind = "tune" (settings: mode = "per_case" | "robust",
+    learning_rate, max_iterations, patience, rtol, checkpoints, bounds or parameters, and the
+    objective's own keys, for the tug weights and references; see towjax.sweep.analysis_tune).
+    Each case starts from its own values of the tuned leaves. mode = "per_case" runs through the
+    sweep engine like towjax sweep (chunks, one parquet part per chunk, resume, Dask): OUT_DIR is
+    then a sweep results directory (manifest.json, cases/part-*.parquet with each case's
+    objective history, _chunks/, summary.json). mode = "robust" (one set of values for the mean
+    objective of all cases) couples the cases, so it runs in one batch in this process (no
+    chunks, resume or Dask). Both write OUT_DIR/tuned.parquet (values and objective before and
+    after, simulations used, status), OUT_DIR/history.parquet (objective per iteration) and
+    OUT_DIR/history.png.
     """
     if scheduler is not None and workers is not None:
         _error("--workers: not allowed with --scheduler")
@@ -438,11 +447,12 @@ def cmd_verify(args: SimpleNamespace) -> int:
     return EXIT_OK if report["complete"] else EXIT_NOT_OK
 
 
-@app.command("presets", short_help="list the tug and barge presets")
+@app.command("presets", short_help="list the presets of every registered system")
 def presets() -> None:
-    """List the tug and barge presets.
+    """List the presets of every registered system.
 
-    List the ship presets (Table 1 of the paper).
+    List each system's named presets (SystemEntry.presets), the default system first (its ship
+    presets: Table 1 of Fitriadhy & Yasukawa 2011).
     """
     _start_jax()
     _done(cmd_presets(SimpleNamespace()))
@@ -855,8 +865,8 @@ def cmd_tune(args: SimpleNamespace) -> int:
         _error(f"cannot write results: {exc}")
         return EXIT_IO
     tuned = result["tuned"]
-    cols = ["G1_initial", "G2_initial_s", "objective_initial", "G1_tuned", "G2_tuned_s", "objective_tuned"]
-    cols.append("simulations")
+    pairs = result.get("value_pairs", [])  # (initial, tuned) columns of the tuned values
+    cols = [i for i, _ in pairs] + ["objective_initial"] + [t for _, t in pairs] + ["objective_tuned", "simulations"]
     print(tuned[[c for c in ("case_id", *cols, "status") if c in tuned.columns]].to_string(index=False))
     if result.get("summary") is not None:
         print(format_sweep_summary(result["summary"]))
@@ -971,13 +981,26 @@ def cmd_plot(args: SimpleNamespace) -> int:
 
 
 def cmd_presets(args: SimpleNamespace) -> int:
-    from towjax import presets
+    """``towjax presets``: every registered system's presets (``SystemEntry.presets``), the
+    default system first, each under a line naming the system; a section whose defaults have a
+    ``preset`` key shows the ``--set`` that picks one."""
+    from towjax.core import registry
 
-    for kind, names in (("tug", presets.tug_names()), ("barge", presets.barge_names())):
-        print(f"{kind} presets (--set {kind}.preset=NAME):")
-        for name in names:
-            f = presets.hull_fields(kind, name)
-            print(f"  {name:<8}  L = {f['length']:g} m, B = {f['breadth']:g} m, d = {f['draft']:g} m")
+    names = registry.names()
+    names = [registry.DEFAULT_SYSTEM] + [n for n in names if n != registry.DEFAULT_SYSTEM]
+    for k, name in enumerate(names):
+        entry = registry.get(name)
+        sections = entry.presets()
+        if not sections:
+            continue
+        print(("" if k == 0 else "\n") + f"system {name} (system = \"{name}\"): {entry.description}")
+        for section, choices in sections.items():
+            defaults = entry.default_config.get(section)
+            pick = f" (--set {section}.preset=NAME)" if isinstance(defaults, Mapping) and "preset" in defaults else ""
+            print(f"{section} presets{pick}:")
+            for choice in choices:
+                details = entry.preset_details(section, choice) if entry.preset_details is not None else ""
+                print(f"  {choice:<8}  {details}" if details else f"  {choice}")
     return EXIT_OK
 
 

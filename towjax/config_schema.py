@@ -26,6 +26,7 @@ from towjax.core.config import (
     Fraction,
     NonNegative,
     Positive,
+    choice_of,
     field_bounds,
     field_errors,
     literal_of,
@@ -38,8 +39,12 @@ DEFAULT_SYSTEM = "tug_towline_barge"
 
 
 def system_names() -> tuple[str, ...]:
-    """The values the top-level ``system`` key accepts (to be read from the systems' registry)."""
-    return (DEFAULT_SYSTEM,)
+    """The values the top-level ``system`` key accepts: the registered systems
+    (``towjax.core.registry.names()``, sorted), read when a configuration is checked, so that
+    importing this module imports no system (a system's folder may import this module)."""
+    from towjax.core import registry
+
+    return tuple(registry.names())
 
 
 SOLVER_NAMES: tuple[str, ...] = (*sorted(SOLVERS), *FIXED_STEP_SOLVERS)
@@ -286,7 +291,7 @@ class Metrics(ConfigModel):
 class Scenario(ConfigModel):
     """A scenario file of the tug-towline-barge system."""
 
-    system: literal_of(system_names()) = DEFAULT_SYSTEM  # type: ignore[valid-type]
+    system: choice_of(system_names, "system") = DEFAULT_SYSTEM  # type: ignore[valid-type]
     tug: Tug = None
     barge: Barge = None
     propeller: PropellerSection = None

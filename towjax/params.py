@@ -218,13 +218,23 @@ class ParameterError(ValueError):
 
 
 def validate(system: TowingSystem) -> TowingSystem:
-    """Check every leaf of ``system`` is finite and physical; raise ParameterError naming them.
+    """Check every leaf of ``system`` is finite and physical; raise ParameterError naming them
+    (``leaf_errors``). Returns ``system`` unchanged so it can be chained. The checks that relate
+    leaves to each other are the system's own (the tug-towline-barge system's tow points on
+    their hulls: ``towjax.systems.tug_towline_barge.entry.validate``)."""
+    errors = leaf_errors(system)
+    if errors:
+        raise ParameterError(errors)
+    return system
+
+
+def leaf_errors(system: Any) -> list[tuple[str, str]]:
+    """Every (path, message) of a leaf of ``system`` that is not finite or not physical.
 
     The bounds are those the scenario schema declares (``towjax.config_schema.leaf_bounds``:
     lengths and masses > 0, drag coefficients >= 0, the wake fraction in [0, 1), ...), so
     there is one list of constraints; static counts must be integers >= 1. Works on concrete
-    values only (call it before ``jit``); a batched pytree is checked element-wise. Returns
-    ``system`` unchanged so it can be chained.
+    values only (call it before ``jit``); a batched pytree is checked element-wise.
     """
     import numpy as np
 
@@ -242,28 +252,17 @@ def validate(system: TowingSystem) -> TowingSystem:
             continue
         arr = np.asarray(value, dtype=float)
         if not np.all(np.isfinite(arr)):
-            errors.append((path, f"must be finite, got {_show(arr)}"))
+            errors.append((path, f"must be finite, got {show(arr)}"))
             continue
         b = bounds.get(path)
         if b is not None:
             ok = within(b)(arr)
             if not np.all(ok):
-                errors.append((path, f"{bounds_message(b)}, got {_show(arr, ok)}"))
-    # the tow points on their hulls, or a bridle's apex ahead of the barge (config_schema.OnHull*)
-    for leaf, hull, ahead in (("tow_point_tug", "tug", 0.5), ("tow_point_barge", "barge", 2.0)):
-        if hasattr(system, leaf) and hasattr(system, hull) and not any(p == leaf for p, _ in errors):
-            x = np.asarray(getattr(system, leaf), float)
-            length = np.asarray(getattr(system, hull).length, float)
-            ok = (x >= -0.5 * length * (1 + 1e-12)) & (x <= ahead * length * (1 + 1e-12))
-            if not np.all(ok):
-                errors.append((leaf, f"must lie within [-0.5, {ahead:g}] {hull}.length of the {hull}'s CG, "
-                                     f"got {_show(x, ok)}"))  # fmt: skip
-    if errors:
-        raise ParameterError(errors)
-    return system
+                errors.append((path, f"{bounds_message(b)}, got {show(arr, ok)}"))
+    return errors
 
 
-def _show(arr: Any, ok: Any = None) -> str:
+def show(arr: Any, ok: Any = None) -> str:
     """The offending value of ``arr`` (its first non-finite element, else its first element
     outside the bounds where ``ok`` is False, else its smallest), for messages."""
     import numpy as np

@@ -64,7 +64,6 @@ from towjax.params import (
     TowingSystem,
     Towline,
     knots,
-    validate,
 )
 from towjax.physics.bridle import ChainBridle, chain_bridle_for_tow_angle
 from towjax.physics.propeller import calibrate_pitch
@@ -281,8 +280,10 @@ def build_system(config: dict[str, dict[str, Any]]) -> TowingSystem:
         pitch = np.asarray(_calibrated_pitch(canonical, pf["calibration"], design_speed, wageningen))
         system = propulsion.with_pitch(system, _a(pitch))
         system = jax.tree.map(lambda x: np.asarray(x) if isinstance(x, jax.Array) else x, system)
+    from towjax.systems.tug_towline_barge.entry import validate as validate_towing
+
     try:
-        return validate(system)
+        return validate_towing(system)
     except ParameterError as exc:
         raise ScenarioError(exc.errors) from None
 

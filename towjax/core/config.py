@@ -32,7 +32,7 @@ from pydantic_core import PydanticCustomError
 
 __all__ = [
     "ConfigModel", "Count", "Finite", "Fraction", "NonNegative", "Positive", "check", "field_errors",
-    "field_bounds", "literal_of", "message", "or_words", "raw_value",
+    "choice_of", "field_bounds", "literal_of", "message", "or_words", "raw_value",
 ]  # fmt: skip
 
 STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=False)
@@ -55,6 +55,23 @@ Count = Annotated[int, Field(ge=1)]  # an integer >= 1 (8.0 and 8.9 are not inte
 def literal_of(names: Iterable[str]) -> Any:
     """``Literal[name, ...]`` of a list of names known only at run time (presets, solvers)."""
     return Literal[tuple(names)]  # type: ignore[valid-type]
+
+
+def choice_of(names: Callable[[], Iterable[str]], what: str) -> Any:
+    """A text field whose valid values ``names()`` gives when a configuration is checked (not
+    when the model is declared: e.g. the registered systems, which may import the model's
+    module); errors read as a ``Literal``'s: "unknown <what> 'x'; choose one of [...]", or "must
+    be one of [...], got 3" for a value that is not text."""
+
+    def validate(value: Any) -> Any:
+        choices = list(names())
+        if isinstance(value, str) and value in choices:
+            return value
+        text = (f"unknown {what} {value!r}; choose one of {choices}" if isinstance(value, str)
+                else f"must be one of {choices}, got {value!r}")  # fmt: skip
+        raise PydanticCustomError(_VALUE_ERROR, "{message}", {"message": text})
+
+    return Annotated[str, PlainValidator(validate, json_schema_input_type=str)]
 
 
 # ---- cross-field errors ------------------------------------------------------------------------

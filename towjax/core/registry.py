@@ -119,12 +119,30 @@ class TuneSpec:
     """What the tuner needs of a system: ``objective_terms(system, trajectory, window_start,
     weights) -> {term: scalar}`` (J is their sum), ``weights`` its default weights (a pytree),
     ``prepare(system) -> system`` applied before each tuned run (e.g. engage the autopilot),
-    and ``parameters``: default tuned leaves, dotted path -> (lower, upper)."""
+    and ``parameters``: default tuned leaves, dotted path -> (lower, upper), tuned when a
+    ``tune`` analysis gives no ``parameters`` table (their bounds then set by its ``bounds``
+    table, keys ``<name>_min<unit>`` / ``<name>_max<unit>``).
+
+    Optional: ``names``: dotted path -> (column name, unit) of a leaf with its own columns
+    ``<name>_initial<unit>``, ``<name>_tuned<unit>`` (``_<unit>`` unless the unit is "-"; e.g.
+    ``G2_tuned_s``), always present in the analysis' cases (NaN when not tuned); any other
+    tuned leaf gets ``<path>_initial`` / ``<path>_tuned`` with dots as underscores;
+    ``prepare_for(paths) -> prepare`` the hook for tuning ``paths`` (default ``prepare``);
+    ``settings_keys`` extra ``[analysis]`` keys of the objective (e.g. its weights), checked
+    by ``check_settings(settings) -> [(key path, message)]`` (the settings of those keys only)
+    and turned into the weights by ``weights_from(settings)`` (default ``weights``);
+    ``description``: the objective in one line, for the outputs' metadata."""
 
     objective_terms: Callable[..., dict[str, Any]]
     weights: Any = None
     prepare: Callable[[Any], Any] | None = None
     parameters: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    names: Mapping[str, tuple[str, str]] = field(default_factory=dict)
+    prepare_for: Callable[[tuple[str, ...]], Callable[[Any], Any]] | None = None
+    settings_keys: frozenset[str] = frozenset()
+    check_settings: Callable[[Mapping[str, Any]], list[tuple[str, str]]] | None = None
+    weights_from: Callable[[Mapping[str, Any]], Any] | None = None
+    description: str = ""
 
 
 @dataclass(frozen=True)
@@ -208,7 +226,8 @@ class SystemEntry:
       ``static_defaults``: path -> value of a static path that neither a configuration nor
       ``default_config`` gives (a preset's node count);
     - ``integer_paths``: paths whose values are integers;
-    - ``presets()``: named presets per section, for ``towjax presets``;
+    - ``presets()``: named presets per section, for ``towjax presets``, with
+      ``preset_details(section, name) -> str`` a one-line description of one (optional);
     - ``tune``: the tuning objective (``TuneSpec``), or None;
     - ``stability(system, settings) -> {name: scalar}`` with ``stability_columns`` (name ->
       (column, unit)): the system's own linear analysis for the ``stability`` sweep analysis,
@@ -242,6 +261,7 @@ class SystemEntry:
     static_defaults: Mapping[str, Any] = field(default_factory=dict)
     integer_paths: frozenset[str] = frozenset()
     presets: Callable[[], dict[str, list[str]]] = dict
+    preset_details: Callable[[str, str], str] | None = None
     tune: TuneSpec | None = None
     stability: Callable[[Any, Mapping[str, Any]], dict[str, Any]] | None = None
     stability_columns: Mapping[str, tuple[str, str]] = field(default_factory=dict)

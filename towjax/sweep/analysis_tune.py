@@ -1,33 +1,39 @@
 """The "tune" analysis: per-case gradient tuning of parameter leaves inside the sweep engine.
 
-Selected in a sweep file by ``[analysis] kind = "tune"``. By default it tunes the autopilot
-gains: every case starts from its own ``autopilot.G1`` and ``autopilot.G2_s`` (so a sweep axis
-over them sets the starting points) and gets its own best gains
-(``towjax.analysis.tune.tune_leaves_case``, vmapped over each chunk). Extra keys of
-``[analysis]`` (all optional):
+Selected in a sweep file by ``[analysis] kind = "tune"``. What is tuned and how is the system's
+(its registry entry's ``TuneSpec``): by default its ``TuneSpec.parameters`` (for the
+tug-towline-barge system the autopilot gains ``autopilot.G1``, ``autopilot.G2``): every case
+starts from its own values (so a sweep axis over them sets the starting points) and gets its
+own best values (``towjax.analysis.tune.tune_leaves_case``, vmapped over each chunk), with the
+objective, weights and ``prepare`` hook of the ``TuneSpec``. Extra keys of ``[analysis]`` (all
+optional):
 
     learning_rate = 0.1        max_iterations = 40        patience = 8        rtol = 1e-3
     checkpoints = 1000         # stored states of the recursive-checkpoint adjoint
-    weights = {psi1 = 1, Y1 = 1, delta1 = 1, psi2 = 1, Y2 = 1, tension = 1}
-    references = {psi1_deg = 1, psi2_deg = 10, delta1_deg = 10}
-    bounds = {G1_min = 0.05, G1_max = 30, G2_min_s = 0, G2_max_s = 60}
+    bounds = {G1_min = 0.05, G1_max = 30, G2_min_s = 0, G2_max_s = 60}   # of the default leaves
 
-or, instead of ``bounds``, any scalar leaves of the parameter pytree by their dotted paths, in
-the leaves' SI units (the autopilot's G2 in seconds, angles in radians), each with its bounds
-and optionally one starting value for every case (else each case's own value):
+plus the objective's own keys (``TuneSpec.settings_keys``; the tug's ``weights = {psi1 = 1, Y1
+= 1, delta1 = 1, psi2 = 1, Y2 = 1, tension = 1}`` and ``references = {psi1_deg = 1, psi2_deg =
+10, delta1_deg = 10}``). The keys of ``bounds`` are ``<name>_min<unit>`` and ``<name>_max<unit>``
+of each default leaf (``TuneSpec.names``, else the path with underscores). Or, instead of
+``bounds``, any scalar leaves of the parameter pytree by their dotted paths, in the leaves' SI
+units (the autopilot's G2 in seconds, angles in radians), each with its bounds and optionally
+one starting value for every case (else each case's own value):
 
     parameters = {"autopilot.G1" = {min = 0.05, max = 30, initial = 5},
                   "autopilot.G2" = {min = 0, max = 60}}
 
-The paths are checked against the tug-towline-barge system (each must be a numeric scalar
-leaf), the bounds must be finite with min < max and the initial value within them. When an
-autopilot leaf is tuned the autopilot is engaged (``towjax.analysis.tune.engage_autopilot``);
-otherwise the cases are simulated as given.
+The paths are checked against the sweep's system (each must be a numeric scalar leaf), the
+bounds must be finite with min < max and the initial value within them. The ``prepare`` hook is
+``TuneSpec.prepare_for(paths)`` (the tug's engages the autopilot when one of its leaves is
+tuned; otherwise the cases are simulated as given).
 
-Columns (``outputs``, which depend on the settings): G1_initial, G2_initial_s, G1_tuned,
-G2_tuned_s (NaN for a gain not tuned), with ``parameters`` also ``<path>_initial`` and
-``<path>_tuned`` per path (dots as underscores, e.g. ``autopilot_G1_tuned``, SI units of the
-leaf), objective_initial, objective_tuned (J of the best point evaluated), simulations
+Columns (``outputs``, which depend on the system and the settings): for each leaf named in
+``TuneSpec.names`` ``<name>_initial<unit>`` and ``<name>_tuned<unit>`` (the tug's G1_initial,
+G2_initial_s, G1_tuned, G2_tuned_s; NaN for a leaf not tuned), with ``parameters`` (or for a
+default leaf without a name) ``<path>_initial`` and ``<path>_tuned`` per path (dots as
+underscores, e.g. ``autopilot_G1_tuned``, SI units of the leaf), objective_initial,
+objective_tuned (J of the best point evaluated), simulations
 (simulations run for the case, each with its gradient), nonfinite_iterations,
 objective_history (the case's J per iteration, a list of ``max_iterations`` floats, NaN after
 it stopped; a list column of the cases parquet), and status (of the run at the tuned values).
@@ -50,20 +56,11 @@ from towjax.sweep.analyses import Analysis, AnalysisOutput, register
 
 _NUMBER = (int, float)
 _MODES = ("per_case", "robust")
-_GAIN_DEFAULTS = {"G1_min": 0.05, "G1_max": 30.0, "G2_min_s": 0.0, "G2_max_s": 60.0}
 _PARAMETER_KEYS = ("min", "max", "initial")
 _SCALARS = {"learning_rate": "pos", "max_iterations": "int", "patience": "int", "rtol": "pos", "checkpoints": "int"}
-_TABLES = {
-    "weights": {"psi1", "Y1", "delta1", "psi2", "Y2", "tension"},
-    "references": {"psi1_deg", "psi2_deg", "delta1_deg"},
-    "bounds": {"G1_min", "G1_max", "G2_min_s", "G2_max_s"},
-}
 
+# the columns after the tuned values
 OUTPUTS: dict[str, str] = {
-    "G1_initial": "-",
-    "G2_initial_s": "s",
-    "G1_tuned": "-",
-    "G2_tuned_s": "s",
     "objective_initial": "-",
     "objective_tuned": "-",
     "simulations": "-",
@@ -75,8 +72,55 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, _NUMBER) and not isinstance(v, bool)
 
 
-def check_settings(settings: Mapping[str, Any]) -> list[tuple[str, str]]:
-    """Problems of the extra ``[analysis]`` keys as (key path, message), all at once."""
+def _entry(entry: Any = None) -> Any:
+    """``entry``, or the default system's registry entry."""
+    if entry is not None:
+        return entry
+    from towjax.core import registry
+
+    return registry.get(registry.DEFAULT_SYSTEM)
+
+
+def column_stem(path: str) -> str:
+    """Column stem of a tuned leaf: the dotted path with underscores (``autopilot_G1``)."""
+    return path.replace(".", "_")
+
+
+def _name_suffix(spec: Any, path: str) -> tuple[str, str, str]:
+    """(name, unit suffix, unit) of a leaf: its ``TuneSpec.names`` entry ("G2", "_s", "s"),
+    else the path's column stem, no suffix and "SI"."""
+    if path in spec.names:
+        name, unit = spec.names[path]
+        return name, "" if unit in ("", "-") else f"_{unit}", unit or "-"
+    return column_stem(path), "", "SI"
+
+
+def named_columns(spec: Any, path: str) -> tuple[str, str, str]:
+    """(initial column, tuned column, unit) of a leaf by its name (``G2_initial_s``)."""
+    name, suffix, unit = _name_suffix(spec, path)
+    return f"{name}_initial{suffix}", f"{name}_tuned{suffix}", unit
+
+
+def bound_keys(spec: Any, path: str) -> tuple[str, str]:
+    """The ``bounds`` keys of a default leaf (``G2_min_s``, ``G2_max_s``)."""
+    name, suffix, _ = _name_suffix(spec, path)
+    return f"{name}_min{suffix}", f"{name}_max{suffix}"
+
+
+def _tune_spec(entry: Any) -> Any:
+    if entry.tune is None:
+        raise ValueError(f"system {entry.name!r} has no tuning objective (SystemEntry.tune)")
+    return entry.tune
+
+
+def check_settings(settings: Mapping[str, Any], entry: Any = None) -> list[tuple[str, str]]:
+    """Problems of the extra ``[analysis]`` keys as (key path, message), all at once, for the
+    system of ``entry`` (default the default system)."""
+    entry = _entry(entry)
+    if entry.tune is None:
+        return [("kind", f"system {entry.name!r} has no tuning objective (SystemEntry.tune)")]
+    spec = entry.tune
+    bounds_keys = {k for p in spec.parameters for k in bound_keys(spec, p)}
     errors: list[tuple[str, str]] = []
     for key, value in settings.items():
         if key == "mode":
@@ -89,80 +133,81 @@ def check_settings(settings: Mapping[str, Any]) -> list[tuple[str, str]]:
             if not ok:
                 kind = "an integer >= 1" if _SCALARS[key] == "int" else "a finite number > 0"
                 errors.append((key, f"must be {kind}, got {value!r}"))
-        elif key in _TABLES:
+        elif key in spec.settings_keys:
+            errors += spec.check_settings({key: value}) if spec.check_settings is not None else []
+        elif key == "bounds":
             if not isinstance(value, dict):
                 errors.append((key, f"must be a table, got {value!r}"))
                 continue
             for k, v in value.items():
-                if k not in _TABLES[key]:
-                    errors.append((f"{key}.{k}", f"unknown key; expected one of {sorted(_TABLES[key])}"))
+                if k not in bounds_keys:
+                    errors.append((f"{key}.{k}", f"unknown key; expected one of {sorted(bounds_keys)}"))
                 elif not _is_number(v) or not math.isfinite(v) or v < 0:
                     errors.append((f"{key}.{k}", f"must be a finite number >= 0, got {v!r}"))
-                elif key == "references" and v == 0:
-                    errors.append((f"{key}.{k}", "must be > 0 (it divides the term)"))
-            if (
-                key == "weights"
-                and set(value) == _TABLES["weights"]
-                and all(_is_number(v) and v == 0 for v in value.values())
-            ):
-                errors.append(("weights", "all weights are 0: the objective would be 0 everywhere"))
-            if key == "bounds":
-                b = {**_GAIN_DEFAULTS, **{k: v for k, v in value.items() if _is_number(v) and math.isfinite(v)}}
-                for lo, hi in (("G1_min", "G1_max"), ("G2_min_s", "G2_max_s")):
-                    if (lo in value or hi in value) and b[lo] >= b[hi]:
-                        name = hi if hi in value else lo
-                        errors.append((f"bounds.{name}", f"needs {lo} < {hi}, got {b[lo]} and {b[hi]}"))
+            b = default_bounds(spec, value)
+            for p in spec.parameters:
+                lo, hi = bound_keys(spec, p)
+                if (lo in value or hi in value) and b[lo] >= b[hi]:
+                    name = hi if hi in value else lo
+                    errors.append((f"bounds.{name}", f"needs {lo} < {hi}, got {b[lo]} and {b[hi]}"))
         elif key == "parameters":
-            errors += _check_parameters(value)
+            errors += _check_parameters(value, entry)
         else:
-            errors.append((key, f"unknown key; expected one of {sorted(['mode', 'parameters', *_SCALARS, *_TABLES])}"))
+            known = ["mode", "parameters", *_SCALARS, *sorted(spec.settings_keys), "bounds"]
+            errors.append((key, f"unknown key; expected one of {sorted(known)}"))
     if "parameters" in settings and "bounds" in settings:
         errors.append(("bounds", "give the gains' bounds in parameters, not both bounds and parameters"))
     return errors
 
 
-_CHECK_SYSTEM: list[str] = ["tug_towline_barge"]  # the system whose paths ``check_settings`` checks
+def default_bounds(spec: Any, given: Mapping[str, Any] | None = None) -> dict[str, float]:
+    """``bounds`` key -> value of the default leaves: ``TuneSpec.parameters`` with the finite
+    numbers of ``given`` (the ``bounds`` table) over them."""
+    out: dict[str, float] = {}
+    for p, (lo, hi) in spec.parameters.items():
+        klo, khi = bound_keys(spec, p)
+        out[klo], out[khi] = float(lo), float(hi)
+    for k, v in (given or {}).items():
+        if k in out and _is_number(v) and math.isfinite(v):
+            out[k] = float(v)
+    return out
 
 
 @functools.lru_cache(maxsize=8)
-def _default_system(name: str | None = None) -> Any:
+def _default_system(name: str) -> Any:
     """The default parameters of system ``name`` (the sweep's), to check parameter paths against."""
     from towjax.core import registry
 
-    entry = registry.get(name or _CHECK_SYSTEM[0])
+    entry = registry.get(name)
     return entry.build_parameters({k: v for k, v in entry.default_config.items()})
 
 
 def _check_for(entry: Any, settings: Mapping[str, Any]) -> list[tuple[str, str]]:
-    _CHECK_SYSTEM[0] = entry.name
-    try:
-        return check_settings(settings)
-    finally:
-        _CHECK_SYSTEM[0] = "tug_towline_barge"
+    return check_settings(settings, entry)
 
 
-def _check_parameters(value: Any) -> list[tuple[str, str]]:
+def _check_parameters(value: Any, entry: Any) -> list[tuple[str, str]]:
     from towjax.analysis import tune as T
 
     if not isinstance(value, dict) or not value:
         return [("parameters", f"must be a non-empty table of path = {{min, max, initial}}, got {value!r}")]
     errors: list[tuple[str, str]] = [
-        (f"parameters.{p}", m) for p, m in T.check_leaf_paths(_default_system(_CHECK_SYSTEM[0]), list(value))
+        (f"parameters.{p}", m) for p, m in T.check_leaf_paths(_default_system(entry.name), list(value))
     ]
-    for path, entry in value.items():
+    for path, item in value.items():
         where = f"parameters.{path}"
-        if not isinstance(entry, dict):
-            errors.append((where, f"must be a table {{min = ..., max = ..., initial = ...}}, got {entry!r}"))
+        if not isinstance(item, dict):
+            errors.append((where, f"must be a table {{min = ..., max = ..., initial = ...}}, got {item!r}"))
             continue
-        for k, v in entry.items():
+        for k, v in item.items():
             if k not in _PARAMETER_KEYS:
                 errors.append((f"{where}.{k}", f"unknown key; expected one of {list(_PARAMETER_KEYS)}"))
             elif not _is_number(v) or not math.isfinite(v):
                 errors.append((f"{where}.{k}", f"must be a finite number, got {v!r}"))
         for k in ("min", "max"):
-            if k not in entry:
+            if k not in item:
                 errors.append((f"{where}.{k}", "missing: every tuned parameter needs finite bounds min < max"))
-        lo, hi, ini = (entry.get(k) for k in _PARAMETER_KEYS)
+        lo, hi, ini = (item.get(k) for k in _PARAMETER_KEYS)
         if not all(_is_number(x) and math.isfinite(x) for x in (lo, hi)):
             continue
         if lo >= hi:
@@ -172,23 +217,15 @@ def _check_parameters(value: Any) -> list[tuple[str, str]]:
     return errors
 
 
-def components(settings: Mapping[str, Any]) -> tuple[Any, Any, Any]:
-    """(ObjectiveWeights, GainBounds, TuneOptions) from validated ``[analysis]`` settings."""
+def components(settings: Mapping[str, Any], entry: Any = None) -> tuple[Any, dict[str, float], Any]:
+    """(objective weights, bounds of the default leaves by ``bounds`` key, TuneOptions) from
+    validated ``[analysis]`` settings for the system of ``entry`` (default the default system):
+    the weights from ``TuneSpec.weights_from`` (else ``TuneSpec.weights``)."""
     from towjax.analysis import tune as T
 
-    w = dict(settings.get("weights", {}))
-    ref = settings.get("references", {})
-    weights = T.ObjectiveWeights(
-        **{k: float(v) for k, v in w.items()},
-        psi1_ref=math.radians(ref.get("psi1_deg", 1.0)),
-        psi2_ref=math.radians(ref.get("psi2_deg", 10.0)),
-        delta_ref=math.radians(ref.get("delta1_deg", 10.0)),
-    )
-    b = settings.get("bounds", {})
-    bounds = T.GainBounds(
-        G1_min=float(b.get("G1_min", 0.05)), G1_max=float(b.get("G1_max", 30.0)),
-        G2_min=float(b.get("G2_min_s", 0.0)), G2_max=float(b.get("G2_max_s", 60.0)),
-    )  # fmt: skip
+    spec = _tune_spec(_entry(entry))
+    weights = spec.weights_from(settings) if spec.weights_from is not None else spec.weights
+    bounds = default_bounds(spec, settings.get("bounds", {}))
     options = T.TuneOptions(
         learning_rate=float(settings.get("learning_rate", 0.1)),
         max_iterations=int(settings.get("max_iterations", 40)),
@@ -199,13 +236,13 @@ def components(settings: Mapping[str, Any]) -> tuple[Any, Any, Any]:
     return weights, bounds, options
 
 
-def parameter_spec(settings: Mapping[str, Any]) -> tuple[tuple[str, ...], np.ndarray, np.ndarray, Any, bool]:
+def parameter_spec(
+    settings: Mapping[str, Any], entry: Any = None
+) -> tuple[tuple[str, ...], np.ndarray, np.ndarray, Any, bool]:
     """(paths, lower (P,), upper (P,), initial, generic) of validated settings: the
-    ``parameters`` table, or else the autopilot gains with ``bounds``; ``initial`` (P,) of
-    floats with NaN where each case starts from its own leaf value; ``generic`` whether the
-    ``parameters`` table was given."""
-    from towjax.analysis import tune as T
-
+    ``parameters`` table, or else the system's default leaves (``TuneSpec.parameters``) with
+    ``bounds``; ``initial`` (P,) of floats with NaN where each case starts from its own leaf
+    value; ``generic`` whether the ``parameters`` table was given."""
     if "parameters" in settings:
         table = settings["parameters"]
         paths = tuple(table)
@@ -213,29 +250,36 @@ def parameter_spec(settings: Mapping[str, Any]) -> tuple[tuple[str, ...], np.nda
         upper = np.array([float(table[p]["max"]) for p in paths])
         initial = np.array([float(table[p].get("initial", np.nan)) for p in paths])
         return paths, lower, upper, initial, True
-    _, b, _ = components(settings)
-    lower = np.array([float(b.G1_min), float(b.G2_min)])
-    upper = np.array([float(b.G1_max), float(b.G2_max)])
-    return T.GAIN_PATHS, lower, upper, np.full(2, np.nan), False
+    spec = _tune_spec(_entry(entry))
+    b = default_bounds(spec, settings.get("bounds", {}))
+    paths = tuple(spec.parameters)
+    lower = np.array([b[bound_keys(spec, p)[0]] for p in paths])
+    upper = np.array([b[bound_keys(spec, p)[1]] for p in paths])
+    return paths, lower, upper, np.full(len(paths), np.nan), False
 
 
-def prepare_for(paths: tuple[str, ...]) -> Any:
-    """The ``prepare`` hook for tuning ``paths`` of the towing system: the autopilot engaged if
-    one of its leaves is tuned, else none."""
+def prepare_for(paths: tuple[str, ...], entry: Any = None) -> Any:
+    """The ``prepare`` hook for tuning ``paths`` of the system of ``entry``: its
+    ``TuneSpec.prepare_for(paths)``, else its ``prepare``, else none."""
     from towjax.analysis import tune as T
 
-    return T.engage_autopilot if any(p.startswith("autopilot.") for p in paths) else T.no_prepare
+    spec = _tune_spec(_entry(entry))
+    if spec.prepare_for is not None:
+        return spec.prepare_for(paths)
+    return spec.prepare or T.no_prepare
 
 
-def column_stem(path: str) -> str:
-    """Column stem of a tuned leaf: the dotted path with underscores (``autopilot_G1``)."""
-    return path.replace(".", "_")
-
-
-def _is_towing(system_type: type) -> bool:
-    from towjax.systems.tug_towline_barge.model import TowingSystem
-
-    return issubclass(system_type, TowingSystem)
+def value_columns(
+    spec: Any, paths: tuple[str, ...], generic: bool, always_named: bool
+) -> tuple[list[tuple[str, str, str, str]], list[tuple[str, str, str]]]:
+    """The value columns: (named, stems). ``named``: (path, initial column, tuned column, unit)
+    of the leaves of ``TuneSpec.names`` (all of them where ``always_named``, NaN when not tuned;
+    else those tuned); ``stems``: (path, ``<path>_initial``, ``<path>_tuned``) per tuned path
+    where ``generic`` (a ``parameters`` table) or the path has no name."""
+    named = [(p, *named_columns(spec, p)) for p in spec.names if always_named or p in paths]
+    stems = [(p, f"{column_stem(p)}_initial", f"{column_stem(p)}_tuned") for p in paths
+             if generic or p not in spec.names]  # fmt: skip
+    return named, stems
 
 
 def _batched(options: Any, settings: Mapping[str, Any], timeseries: Any):
@@ -245,28 +289,25 @@ def _batched(options: Any, settings: Mapping[str, Any], timeseries: Any):
     from towjax.analysis import tune as T
     from towjax.sweep.analyses import entry_of_type
 
-    weights, _, tune_options = components(settings)
-    paths, lower, upper, initial, generic = parameter_spec(settings)
-    fixed = ~np.isnan(initial)
-
     def one(system: Any, y0: Any, window_start: Any) -> dict[str, Any]:
-        if _is_towing(type(system)):
-            objective, prepare, w = T.towing_objective_terms, prepare_for(paths), weights
-        else:  # any other system: the objective and hook of its registry entry
-            spec = entry_of_type(type(system)).tune
-            objective, prepare, w = spec.objective_terms, spec.prepare or T.no_prepare, spec.weights
+        entry = entry_of_type(type(system))
+        spec = _tune_spec(entry)
+        weights, _, tune_options = components(settings, entry)
+        paths, lower, upper, initial, generic = parameter_spec(settings, entry)
+        fixed = ~np.isnan(initial)
         own = jnp.stack([jnp.asarray(T.get_leaf(system, p), dtype=float) for p in paths])
         x0 = jnp.where(fixed, jnp.asarray(np.nan_to_num(initial)), own)
-        r = T.tune_leaves_case(system, y0, window_start, options, paths, x0, lower, upper, objective, prepare, w,
-                               tune_options)  # fmt: skip
+        r = T.tune_leaves_case(system, y0, window_start, options, paths, x0, lower, upper, spec.objective_terms,
+                               prepare_for(paths, entry), weights, tune_options)  # fmt: skip
         out = {
             "status": r.status, "objective_initial": r.objective_initial, "objective_tuned": r.objective_best,
             "simulations": r.n_simulations, "nonfinite_iterations": r.n_nonfinite, "history": r.history,
         }  # fmt: skip
-        if _is_towing(type(system)):
-            out.update({"G1_initial": r.G1_initial, "G2_initial_s": r.G2_initial, "G1_tuned": r.G1, "G2_tuned_s": r.G2})
-        if generic or not _is_towing(type(system)):
-            for k, p in enumerate(paths):
+        for p in spec.names:  # NaN where not tuned
+            ini, tun, _ = named_columns(spec, p)
+            out[ini], out[tun] = r.initial_value(p), r.value(p)
+        for k, p in enumerate(paths):
+            if generic or p not in spec.names:
                 out[f"{column_stem(p)}_initial"] = r.parameters_initial[k]
                 out[f"{column_stem(p)}_tuned"] = r.parameters[k]
         return out
@@ -279,18 +320,22 @@ HISTORY_COLUMN = ("objective_history", "list[-]")  # per case: J at each iterati
 
 def outputs(system_type: type, settings: Mapping[str, Any]) -> dict[str, str]:
     """The columns of the tune analysis for a system class and the ``[analysis]`` settings: the
-    towing system's G1/G2 columns (NaN for a gain not tuned), ``<path>_initial`` and
-    ``<path>_tuned`` per path of ``parameters`` (SI units of the leaf; for any other system
-    these alone), the objective and counts, and ``objective_history`` (a list of
-    ``max_iterations`` floats per case, the objective J [-] of each iteration)."""
-    paths = tuple(settings.get("parameters", {}))
-    if _is_towing(system_type):
-        cols = dict(OUTPUTS)
-    else:
-        cols = {c: u for c, u in OUTPUTS.items() if not c.startswith(("G1", "G2"))}
-    for p in paths:
-        cols[f"{column_stem(p)}_initial"] = "SI"
-        cols[f"{column_stem(p)}_tuned"] = "SI"
+    named leaves' columns of its ``TuneSpec.names`` (the tug's G1/G2; NaN for a leaf not tuned),
+    the objective and counts, ``<path>_initial`` and ``<path>_tuned`` per path of ``parameters``
+    (or per default leaf without a name; SI units of the leaf), and ``objective_history`` (a
+    list of ``max_iterations`` floats per case, the objective J [-] of each iteration)."""
+    from towjax.sweep.analyses import entry_of_type
+
+    spec = _tune_spec(entry_of_type(system_type))
+    generic = "parameters" in settings
+    paths = tuple(settings["parameters"]) if generic else tuple(spec.parameters)
+    named, stems = value_columns(spec, paths, generic, always_named=True)
+    cols = {ini: u for _, ini, _, u in named}
+    cols.update({tun: u for _, _, tun, u in named})
+    cols.update(OUTPUTS)
+    for _, ini, tun in stems:
+        cols[ini] = "SI"
+        cols[tun] = "SI"
     cols[HISTORY_COLUMN[0]] = HISTORY_COLUMN[1]
     return cols
 
@@ -302,7 +347,7 @@ def _finish(raw: dict[str, np.ndarray], systems: Any) -> AnalysisOutput:
     columns: dict[str, np.ndarray] = {
         "status": np.array([STATUS_NAMES.get(int(c), f"unknown_{int(c)}") for c in codes], dtype=object)
     }
-    for col in outputs(type(systems), {"parameters": dict.fromkeys(_tuned_paths(raw))}):
+    for col in outputs(type(systems), {"parameters": dict.fromkeys(_tuned_stems(raw, type(systems)))}):
         if col == HISTORY_COLUMN[0]:
             history = np.asarray(raw["history"], dtype=float)
             columns[col] = np.empty(len(codes), dtype=object)
@@ -313,8 +358,13 @@ def _finish(raw: dict[str, np.ndarray], systems: Any) -> AnalysisOutput:
     return AnalysisOutput(columns, None)
 
 
-def _tuned_paths(raw: Mapping[str, Any]) -> list[str]:
-    return [k[: -len("_tuned")] for k in raw if k.endswith("_tuned") and k not in ("G1_tuned",)]
+def _tuned_stems(raw: Mapping[str, Any], system_type: type) -> list[str]:
+    """The column stems of the ``<path>_tuned`` columns of ``raw`` (not the named leaves')."""
+    from towjax.sweep.analyses import entry_of_type
+
+    spec = _tune_spec(entry_of_type(system_type))
+    named = {named_columns(spec, p)[1] for p in spec.names}
+    return [k[: -len("_tuned")] for k in raw if k.endswith("_tuned") and k not in named]
 
 
 def _bytes(case: Any, settings: Mapping[str, Any], timeseries: Any) -> int:
@@ -334,8 +384,8 @@ def _bytes(case: Any, settings: Mapping[str, Any], timeseries: Any) -> int:
 register(
     Analysis(
         name="tune",
-        description="per-case tuning of the autopilot gains G1, G2 (or selected parameter leaves) by Adam through "
-        "the simulation",
+        description="per-case tuning of the system's tuned leaves (TuneSpec.parameters, e.g. the tug's autopilot "
+        "gains G1, G2, or selected parameter leaves) by Adam through the simulation",
         outputs=outputs,
         batched=_batched,
         finish=_finish,

@@ -89,7 +89,7 @@ class ChunkTask:
     timeseries_every_s: float | None
     timeseries_channels: tuple[str, ...] | None
     seeds: tuple[int, ...] = ()  # per case: the PRNG key of a system with randomness (``registry.case_key``)
-    system: str = "tug_towline_barge"  # the registered system of every case
+    system: str = registry.DEFAULT_SYSTEM  # the registered system of every case
     system_module: str = ""  # the module that registers it (imported by a worker that lacks it)
 
 

@@ -1,8 +1,9 @@
-"""``towjax tune``: gain tuning over the cases of a sweep file, results to a parquet directory.
+"""``towjax tune``: parameter tuning over the cases of a sweep file, results to a parquet directory.
 
 The sweep file is an ordinary one with ``[analysis] kind = "tune"`` (settings in
-``towjax.sweep.analysis_tune``). Every case starts from its own ``autopilot.G1`` /
-``autopilot.G2_s``, or, with an ``[analysis] parameters`` table, the leaves it names start from
+``towjax.sweep.analysis_tune``). Every case starts from its own values of the system's default
+tuned leaves (``TuneSpec.parameters``; for the tug-towline-barge system ``autopilot.G1`` /
+``autopilot.G2_s``), or, with an ``[analysis] parameters`` table, the leaves it names start from
 its ``initial`` values or each case's own.
 
 - ``mode = "per_case"`` (default) gives every case its own gains and runs through the sweep
@@ -12,15 +13,16 @@ its ``initial`` values or each case's own.
   (``manifest.json``, ``sweep.toml``, ``cases/part-*.parquet`` with each case's loss history as
   the list column ``objective_history``, ``_chunks/``, ``summary.json``), and the files below are
   then written from its cases (read with ``pyarrow.dataset``);
-- ``mode = "robust"`` finds one gain pair minimising the mean objective over all cases. That
+- ``mode = "robust"`` finds one set of values minimising the mean objective over all cases. That
   optimisation couples every case in each step, so it cannot be split into chunks or resumed:
   its cases are built as the engine builds a chunk (``execute.prepare_chunk``, one structural
   group required) and tuned in one batch (``tune_leaves_robust``).
 
 Written to OUT_DIR (each file atomically, ``towjax.io.atomic_write``):
 
-- ``tuned.parquet``: one row per case (per_case) or one row (robust): inputs, G1/G2 before and
-  after (when the gains are tuned), with ``parameters`` also ``<path>_initial`` and
+- ``tuned.parquet``: one row per case (per_case) or one row (robust): inputs, the named leaves
+  (``TuneSpec.names``: the tug's G1/G2) before and after (when tuned), with ``parameters`` (or
+  for a default leaf without a name) also ``<path>_initial`` and
   ``<path>_tuned`` per path in the leaf's SI unit (``autopilot_G1_tuned``), the objective
   before and after (J of the best point evaluated), simulations run (each with its gradient;
   a vmapped batch computes until its slowest case stops, the count is the case's own), status;
@@ -44,7 +46,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from towjax import __version__
-from towjax.sweep.analysis_tune import column_stem
+from towjax.sweep.analysis_tune import column_stem, value_columns
 from towjax.sweep.cases import build_table
 from towjax.sweep.spec import SweepSpec
 from towjax.sweep.store import atomic_write
@@ -68,18 +70,17 @@ def _raise(errors: list[tuple[str, str]], generic: bool) -> None:
         raise TuneRunError("; ".join(f"{where}{p}: {m}" for p, m in errors))
 
 
-def _value_columns(r: Any, paths: tuple[str, ...], generic: bool) -> dict[str, Any]:
-    """Columns of the initial and tuned values: G1/G2 of the gains, ``<path>_*`` per path."""
+def _value_columns(r: Any, spec: Any, paths: tuple[str, ...], generic: bool) -> dict[str, Any]:
+    """Columns of the initial and tuned values: the named leaves' (``TuneSpec.names``: G1/G2)
+    where tuned, ``<path>_*`` per path (``analysis_tune.value_columns``)."""
+    named, stems = value_columns(spec, paths, generic, always_named=False)
     cols: dict[str, Any] = {}
-    if not generic or "autopilot.G1" in paths:
-        cols.update({"G1_initial": r.G1_initial, "G1_tuned": r.G1})
-    if not generic or "autopilot.G2" in paths:
-        cols.update({"G2_initial_s": r.G2_initial, "G2_tuned_s": r.G2})
-    if generic:
-        for k, p in enumerate(paths):
-            stem = column_stem(p)
-            cols[f"{stem}_initial"] = r.parameters_initial[..., k]
-            cols[f"{stem}_tuned"] = r.parameters[..., k]
+    for p, ini, tun, _ in named:
+        cols.update({ini: r.initial_value(p), tun: r.value(p)})
+    for p, ini, tun in stems:
+        k = paths.index(p)
+        cols[ini] = r.parameters_initial[..., k]
+        cols[tun] = r.parameters[..., k]
     return cols
 
 
@@ -110,18 +111,24 @@ def run_tune(
     progress: Any = True,
 ) -> dict[str, Any]:
     """Tune the cases of ``spec`` and write the results directory; returns a summary dict
-    (``mode``, ``cases``, ``wall_s``, ``tuned`` DataFrame, ``out``, and for per_case the
+    (``mode``, ``cases``, ``wall_s``, ``tuned`` DataFrame, ``out``, ``value_pairs`` the
+    (initial, tuned) columns to show: the named leaves', else the paths', and for per_case the
     engine's ``summary``). ``resume``, ``scheduler``, ``workers``, ``progress`` as for
     ``execute.run_sweep`` (per_case only; robust mode runs in this process in one batch).
     Raises ``TuneRunError`` (and writes nothing) for a file that cannot be tuned as asked."""
+    from towjax.core import registry
     from towjax.sweep.analysis_tune import components, parameter_spec
 
     if spec.analysis != "tune":
         raise TuneRunError(f'analysis.kind: towjax tune needs kind = "tune", got {spec.analysis!r}')
+    entry = registry.get(spec.system)
+    if entry.tune is None:
+        raise TuneRunError(f"system: system {entry.name!r} has no tuning objective (SystemEntry.tune)")
+    tune_spec = entry.tune
     settings = spec.analysis_settings
     mode = settings.get("mode", "per_case")
-    weights, bounds, options = components(settings)
-    paths, lower, upper, initial, generic = parameter_spec(settings)
+    weights, bounds, options = components(settings, entry)
+    paths, lower, upper, initial, generic = parameter_spec(settings, entry)
     table = build_table(spec)
     groups = list(dict.fromkeys(table.frame["group"]))
     robust = mode == "robust"
@@ -134,19 +141,18 @@ def run_tune(
         if scheduler or workers or resume:
             print("towjax tune: robust mode runs in this process in one batch (no Dask, nothing to resume)",
                   file=sys.stderr)  # fmt: skip
-        tuned, history = _run_robust(spec, table, paths, lower, upper, initial, generic, weights, options)
+        tuned, history = _run_robust(spec, table, paths, lower, upper, initial, generic, weights, options, entry)
     else:
         from towjax.sweep.execute import run_sweep
 
         summary = run_sweep(spec, out_dir, resume=resume, scheduler=scheduler, workers=workers, progress=progress)
-        tuned, history = _per_case_tables(out_dir, table, paths, generic)
+        tuned, history = _per_case_tables(out_dir, table, tune_spec, paths, generic)
     wall = time.perf_counter() - t0
     meta = {
         "towjax_version": __version__, "sweep_file": spec.text, "mode": mode, "wall_s": wall,
-        "objective": "see towjax.analysis.tune: weighted mean squares of psi1, Y1/L1, delta1, psi2, Y2/L2 and a "
-        "soft peak of the tug-end tension over straight towing; gains G1 [-], G2 [s]",
-        "weights": {k: float(getattr(weights, k)) for k in weights.__dataclass_fields__},
-        "bounds": {k: float(getattr(bounds, k)) for k in bounds.__dataclass_fields__},
+        "objective": tune_spec.description,
+        "weights": _weights_dict(weights),
+        "bounds": _bounds_meta(tune_spec, bounds),
         "parameters": {p: {"min": float(lo), "max": float(hi), "column": column_stem(p)}
                        for p, lo, hi in zip(paths, lower, upper, strict=True)},
         "history": "objective per iteration; NaN where the simulation failed and after the case stopped",
@@ -164,24 +170,19 @@ def run_tune(
         atomic_write(out / name, lambda tmp, tbl=tbl: pq.write_table(tbl, tmp))
     png = _history_png(history)
     atomic_write(out / "history.png", lambda tmp: Path(tmp).write_bytes(png))
+    named, stems = value_columns(tune_spec, paths, generic, always_named=False)
+    pairs = [(ini, tun) for _, ini, tun, _ in named] or [(ini, tun) for _, ini, tun in stems]
     return {"mode": mode, "cases": len(table.frame), "wall_s": wall, "tuned": tuned, "out": str(out),
-            "summary": summary}  # fmt: skip
+            "summary": summary, "value_pairs": pairs}  # fmt: skip
 
 
-def _value_names(paths: tuple[str, ...], generic: bool) -> list[str]:
+def _value_names(spec: Any, paths: tuple[str, ...], generic: bool) -> list[str]:
     """The value columns of tuned.parquet, in the order ``_value_columns`` makes them."""
-    cols: list[str] = []
-    if not generic or "autopilot.G1" in paths:
-        cols += ["G1_initial", "G1_tuned"]
-    if not generic or "autopilot.G2" in paths:
-        cols += ["G2_initial_s", "G2_tuned_s"]
-    if generic:
-        for p in paths:
-            cols += [f"{column_stem(p)}_initial", f"{column_stem(p)}_tuned"]
-    return cols
+    named, stems = value_columns(spec, paths, generic, always_named=False)
+    return [c for _, ini, tun, _ in named for c in (ini, tun)] + [c for _, ini, tun in stems for c in (ini, tun)]
 
 
-def _per_case_tables(out_dir: str | Path, table: Any, paths: tuple[str, ...],
+def _per_case_tables(out_dir: str | Path, table: Any, tune_spec: Any, paths: tuple[str, ...],
                      generic: bool) -> tuple[pd.DataFrame, pd.DataFrame]:  # fmt: skip
     """tuned and history tables of a per_case run from the engine's cases in ``out_dir``: rows by
     structural group (in order of first appearance), then design order, as one batch per
@@ -193,7 +194,7 @@ def _per_case_tables(out_dir: str | Path, table: Any, paths: tuple[str, ...],
     order = np.argsort(cases["group"].map(rank).to_numpy(), kind="stable")
     cases = cases.iloc[order].reset_index(drop=True)
     tuned = cases[list(table.frame.columns)].copy()
-    for col in _value_names(paths, generic):
+    for col in _value_names(tune_spec, paths, generic):
         tuned[col] = cases[col].to_numpy(float)
     tuned["objective_initial"] = cases["objective_initial"].to_numpy(float)
     tuned["objective_tuned"] = cases["objective_tuned"].to_numpy(float)
@@ -211,8 +212,8 @@ def _per_case_tables(out_dir: str | Path, table: Any, paths: tuple[str, ...],
 
 
 def _run_robust(spec: SweepSpec, table: Any, paths: tuple[str, ...], lower: np.ndarray, upper: np.ndarray,
-                initial: np.ndarray, generic: bool, weights: Any,
-                options: Any) -> tuple[pd.DataFrame, pd.DataFrame]:  # fmt: skip
+                initial: np.ndarray, generic: bool, weights: Any, options: Any,
+                entry: Any) -> tuple[pd.DataFrame, pd.DataFrame]:  # fmt: skip
     """One gain set for all cases (one structural group): the cases built as the engine builds
     a chunk (``execute.prepare_chunk``), ``tune_leaves_robust`` on the whole batch."""
     import jax
@@ -234,10 +235,10 @@ def _run_robust(spec: SweepSpec, table: Any, paths: tuple[str, ...], lower: np.n
     systems, y0s = prep.systems, prep.y0s
     x0 = _initial(systems, paths, initial)[:1]
     args = (systems, y0s, float(prep.window_starts[0]), prep.options, paths)
-    rest = (lower, upper, T.towing_objective_terms, prepare_for(paths), weights, options)
+    rest = (lower, upper, entry.tune.objective_terms, prepare_for(paths, entry), weights, options)
     r = jax.tree.map(np.asarray, T.tune_leaves_robust(*args, x0[0], *rest))
     row: dict[str, Any] = {"case_id": ["robust"], "cases": [n]}
-    row.update({k: [float(v)] for k, v in _value_columns(r, paths, generic).items()})
+    row.update({k: [float(v)] for k, v in _value_columns(r, entry.tune, paths, generic).items()})
     row.update({
         "objective_initial": [float(r.objective_initial)], "objective_tuned": [float(r.objective_best)],
         "simulations": [int(r.n_simulations)], "nonfinite_iterations": [int(r.n_nonfinite)],
@@ -246,6 +247,37 @@ def _run_robust(spec: SweepSpec, table: Any, paths: tuple[str, ...], lower: np.n
     })  # fmt: skip
     history = pd.DataFrame({"case_id": "robust", "iteration": np.arange(r.history.shape[0]), "objective": r.history})
     return pd.DataFrame(row), history
+
+
+def _bounds_meta(tune_spec: Any, bounds: dict[str, float]) -> dict[str, float]:
+    """The default leaves' bounds for the metadata, ``<name>_min`` / ``<name>_max`` (no unit)."""
+    from towjax.sweep.analysis_tune import _name_suffix, bound_keys
+
+    out: dict[str, float] = {}
+    for p in tune_spec.parameters:
+        name = _name_suffix(tune_spec, p)[0]
+        lo, hi = bound_keys(tune_spec, p)
+        out[f"{name}_min"], out[f"{name}_max"] = float(bounds[lo]), float(bounds[hi])
+    return out
+
+
+def _weights_dict(weights: Any) -> dict[str, Any]:
+    """The objective's weights for the metadata: the fields of a dataclass or ``equinox.Module``
+    as floats (where scalar), else the leaves of the pytree by their paths."""
+    import dataclasses
+
+    import jax
+
+    if dataclasses.is_dataclass(weights):
+        out = {}
+        for k in (f.name for f in dataclasses.fields(weights)):
+            v = np.asarray(getattr(weights, k))
+            out[k] = float(v) if v.size == 1 else v.tolist()
+        return out
+    if weights is None:
+        return {}
+    leaves = jax.tree_util.tree_leaves_with_path(weights)
+    return {jax.tree_util.keystr(p): np.asarray(v).tolist() for p, v in leaves}
 
 
 def _history_png(history: pd.DataFrame) -> bytes:

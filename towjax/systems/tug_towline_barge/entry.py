@@ -114,6 +114,14 @@ def presets() -> dict[str, list[str]]:
     return {"tug": p.tug_names(), "barge": p.barge_names()}
 
 
+def preset_details(section: str, name: str) -> str:
+    """The main dimensions of a hull preset (Table 1 of the paper), for ``towjax presets``."""
+    from towjax import presets as p
+
+    f = p.hull_fields(section, name)
+    return f"L = {f['length']:g} m, B = {f['breadth']:g} m, d = {f['draft']:g} m"
+
+
 def plot_run(ts: Any, channels: Mapping[str, Any], title: str = "") -> Any:
     """Fig. 7-style figure of one run (``towjax.plots.figure_run``; matplotlib imported on use)."""
     from towjax.plots import figure_run
@@ -154,10 +162,43 @@ LEAF_PATHS = {
 }
 
 
+def tow_point_errors(system: TowingSystem, errors: list[tuple[str, str]] = ()) -> list[tuple[str, str]]:
+    """The tow points on their hulls, or a bridle's apex ahead of the barge
+    (``config_schema.OnHull*``): l_T in [-0.5, 0.5] L1 and l_B in [-0.5, 2] L2 of the CG
+    (element-wise on a stacked pytree); a tow point already named in ``errors`` is skipped."""
+    import numpy as np
+
+    from towjax.params import show
+
+    out: list[tuple[str, str]] = []
+    for leaf, hull, ahead in (("tow_point_tug", "tug", 0.5), ("tow_point_barge", "barge", 2.0)):
+        if hasattr(system, leaf) and hasattr(system, hull) and not any(p == leaf for p, _ in errors):
+            x = np.asarray(getattr(system, leaf), float)
+            length = np.asarray(getattr(system, hull).length, float)
+            ok = (x >= -0.5 * length * (1 + 1e-12)) & (x <= ahead * length * (1 + 1e-12))
+            if not np.all(ok):
+                out.append((leaf, f"must lie within [-0.5, {ahead:g}] {hull}.length of the {hull}'s CG, "
+                                  f"got {show(x, ok)}"))  # fmt: skip
+    return out
+
+
+def validate(system: TowingSystem) -> TowingSystem:
+    """Every leaf finite and physical (``towjax.params.leaf_errors``) and the tow points on their
+    hulls (``tow_point_errors``); raises ``towjax.params.ParameterError`` naming them all.
+    Element-wise on a stacked pytree; returns ``system`` unchanged."""
+    from towjax.params import ParameterError, leaf_errors
+
+    errors = leaf_errors(system)
+    errors += tow_point_errors(system, errors)
+    if errors:
+        raise ParameterError(errors)
+    return system
+
+
 def validate_parameters(systems: TowingSystem) -> TowingSystem:
-    """``towjax.params.validate`` (element-wise on a stacked pytree), as a ``ScenarioError``."""
+    """``validate`` (element-wise on a stacked pytree), as a ``ScenarioError``."""
     from towjax import scenario
-    from towjax.params import ParameterError, validate
+    from towjax.params import ParameterError
 
     try:
         return validate(systems)
@@ -264,6 +305,62 @@ def stability_diagram() -> StabilityDiagram:
     )  # fmt: skip
 
 
+# ``[analysis] kind = "tune"``: the tables of the towing objective's weights and reference scales
+TUNE_TABLES = {
+    "weights": {"psi1", "Y1", "delta1", "psi2", "Y2", "tension"},
+    "references": {"psi1_deg", "psi2_deg", "delta1_deg"},
+}
+
+
+def check_tune_settings(settings: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """``weights = {psi1, Y1, delta1, psi2, Y2, tension}`` (finite, >= 0, not all 0) and
+    ``references = {psi1_deg, psi2_deg, delta1_deg}`` (finite, > 0) of the tune analysis."""
+    import math
+
+    def number(v: Any) -> bool:
+        return isinstance(v, int | float) and not isinstance(v, bool)
+
+    errors: list[tuple[str, str]] = []
+    for key, value in settings.items():
+        if not isinstance(value, dict):
+            errors.append((key, f"must be a table, got {value!r}"))
+            continue
+        for k, v in value.items():
+            if k not in TUNE_TABLES[key]:
+                errors.append((f"{key}.{k}", f"unknown key; expected one of {sorted(TUNE_TABLES[key])}"))
+            elif not number(v) or not math.isfinite(v) or v < 0:
+                errors.append((f"{key}.{k}", f"must be a finite number >= 0, got {v!r}"))
+            elif key == "references" and v == 0:
+                errors.append((f"{key}.{k}", "must be > 0 (it divides the term)"))
+        zeros = all(number(v) and v == 0 for v in value.values())
+        if key == "weights" and set(value) == TUNE_TABLES["weights"] and zeros:
+            errors.append(("weights", "all weights are 0: the objective would be 0 everywhere"))
+    return errors
+
+
+def tune_weights(settings: Mapping[str, Any]) -> Any:
+    """``tune.ObjectiveWeights`` from the checked ``weights`` and ``references`` (degrees) tables."""
+    import math
+
+    from towjax.systems.tug_towline_barge import tune
+
+    ref = settings.get("references", {})
+    return tune.ObjectiveWeights(
+        **{k: float(v) for k, v in dict(settings.get("weights", {})).items()},
+        psi1_ref=math.radians(ref.get("psi1_deg", 1.0)),
+        psi2_ref=math.radians(ref.get("psi2_deg", 10.0)),
+        delta_ref=math.radians(ref.get("delta1_deg", 10.0)),
+    )
+
+
+def tune_prepare_for(paths: tuple[str, ...]) -> Any:
+    """The hook for tuning ``paths``: the autopilot engaged if one of its leaves is tuned, else none."""
+    from towjax.analysis.tune import no_prepare
+    from towjax.systems.tug_towline_barge import tune
+
+    return tune.engage_autopilot if any(p.startswith("autopilot.") for p in paths) else no_prepare
+
+
 def make_entry() -> SystemEntry:
     from towjax import presets as presets_module
     from towjax import scenario
@@ -282,11 +379,19 @@ def make_entry() -> SystemEntry:
                          "bridle.legs": scenario.DEFAULT_BRIDLE["legs"]},  # fmt: skip
         integer_paths=frozenset({"towline.nodes", "simulation.max_steps", "bridle.legs"}),
         presets=presets,
+        preset_details=preset_details,
         tune=TuneSpec(
             objective_terms=tune.objective_terms,
             weights=tune.ObjectiveWeights(),
             prepare=tune.engage_autopilot,
             parameters={"autopilot.G1": (0.05, 30.0), "autopilot.G2": (0.0, 60.0)},
+            names={"autopilot.G1": ("G1", "-"), "autopilot.G2": ("G2", "s")},
+            prepare_for=tune_prepare_for,
+            settings_keys=frozenset(TUNE_TABLES),
+            check_settings=check_tune_settings,
+            weights_from=tune_weights,
+            description="see towjax.analysis.tune: weighted mean squares of psi1, Y1/L1, delta1, psi2, Y2/L2 and a "
+            "soft peak of the tug-end tension over straight towing; gains G1 [-], G2 [s]",
         ),
         stability=stability,
         stability_columns=STABILITY_COLUMNS,
