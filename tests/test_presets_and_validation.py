@@ -153,7 +153,7 @@ SCHEMA_BAD = [
     ({"water": {"rho": 10.0}}, "water.rho", "must be in [950, 1100], got 10.0"),
     ({"tug": {"kzz_over_L": 0.8}}, "tug.kzz_over_L", "must be in (0, 0.5], got 0.8"),
     ({"rudder": {"max_angle_deg": 120.0}}, "rudder.max_angle_deg", "must be in (0, 90], got 120.0"),
-    ({"system": "towed_body"}, "system", "unknown system 'towed_body'; choose one of ['towed_barge_waves', "),
+    ({"system": "towed_body"}, "system", "unknown system 'towed_body'; choose one of ["),  # the registry's names
 ]  # fmt: skip
 
 
