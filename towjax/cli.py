@@ -993,7 +993,7 @@ def cmd_presets(args: SimpleNamespace) -> int:
         sections = entry.presets()
         if not sections:
             continue
-        print(("" if k == 0 else "\n") + f"system {name} (system = \"{name}\"): {entry.description}")
+        print(("" if k == 0 else "\n") + f'system {name} (system = "{name}"): {entry.description}')
         for section, choices in sections.items():
             defaults = entry.default_config.get(section)
             pick = f" (--set {section}.preset=NAME)" if isinstance(defaults, Mapping) and "preset" in defaults else ""
