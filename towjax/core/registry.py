@@ -119,12 +119,95 @@ class TuneSpec:
     """What the tuner needs of a system: ``objective_terms(system, trajectory, window_start,
     weights) -> {term: scalar}`` (J is their sum), ``weights`` its default weights (a pytree),
     ``prepare(system) -> system`` applied before each tuned run (e.g. engage the autopilot),
-    and ``parameters``: default tuned leaves, dotted path -> (lower, upper)."""
+    and ``parameters``: default tuned leaves, dotted path -> (lower, upper), tuned when a
+    ``tune`` analysis gives no ``parameters`` table (their bounds then set by its ``bounds``
+    table, keys ``<name>_min<unit>`` / ``<name>_max<unit>``).
+
+    Optional: ``names``: dotted path -> (column name, unit) of a leaf with its own columns
+    ``<name>_initial<unit>``, ``<name>_tuned<unit>`` (``_<unit>`` unless the unit is "-"; e.g.
+    ``G2_tuned_s``), always present in the analysis' cases (NaN when not tuned); any other
+    tuned leaf gets ``<path>_initial`` / ``<path>_tuned`` with dots as underscores;
+    ``prepare_for(paths) -> prepare`` the hook for tuning ``paths`` (default ``prepare``);
+    ``settings_keys`` extra ``[analysis]`` keys of the objective (e.g. its weights), checked
+    by ``check_settings(settings) -> [(key path, message)]`` (the settings of those keys only)
+    and turned into the weights by ``weights_from(settings)`` (default ``weights``);
+    ``description``: the objective in one line, for the outputs' metadata."""
 
     objective_terms: Callable[..., dict[str, Any]]
     weights: Any = None
     prepare: Callable[[Any], Any] | None = None
     parameters: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    names: Mapping[str, tuple[str, str]] = field(default_factory=dict)
+    prepare_for: Callable[[tuple[str, ...]], Callable[[Any], Any]] | None = None
+    settings_keys: frozenset[str] = frozenset()
+    check_settings: Callable[[Mapping[str, Any]], list[tuple[str, str]]] | None = None
+    weights_from: Callable[[Mapping[str, Any]], Any] | None = None
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class DiagramAxis:
+    """One axis of a stability diagram: ``name`` its column in the diagram's table (a ratio or a
+    quantity, units in the name), ``path`` the configuration path the sweep varies (in the path's
+    units), ``default_range`` (min, max) in those units, ``label`` the plot's axis label."""
+
+    name: str
+    path: str
+    default_range: tuple[float, float]
+    label: str
+
+
+@dataclass(frozen=True)
+class DiagramOption:
+    """A command-line option of a system's stability diagram (``towjax stability --system NAME``):
+    ``flag`` (e.g. ``--barge``), ``choices`` (text), ``default``, ``help``; ``path`` the
+    configuration path it sets in the sweep's base (kind ``"base"``) or the analysis setting it
+    sets (kind ``"setting"``)."""
+
+    flag: str
+    path: str
+    choices: tuple[str, ...]
+    default: str
+    help: str = ""
+    kind: str = "base"
+
+
+@dataclass(frozen=True)
+class StabilityDiagram:
+    """What ``towjax stability`` needs of a system: the margin of the ``stability`` analysis over
+    an n x n grid of one of ``planes`` (name -> (x axis, y axis)), per variant.
+
+    - ``options``: the system's own options (``DiagramOption``: base settings, analysis settings),
+      in the order they appear in the sweep's description;
+    - ``variant_flag``, ``variant_path``, ``variants`` (choice -> the values of ``variant_path``
+      mapped, in order), ``variant_default``, ``variant_labels`` (value -> label of its map),
+      ``variant_help``: the first axis of the sweep (e.g. the autopilot off and on);
+    - ``margin_column``: the analysis column whose (n, n) maps are drawn, stable where < 0 [1/s];
+    - ``table(cases, choices) -> DataFrame``: the diagram's rows from the engine's case table
+      (``towjax.sweep.store.read_cases``), ``choices`` the values of ``options`` by flag; it must
+      hold ``variant_column`` and ``margin_column``;
+    - ``annotate(config, plane, choices) -> (title, hlines)``: the plot's title and horizontal
+      lines ((y, label), ...) for the resolved base configuration (the last variant);
+    - ``analysis``: one line naming the analysis, for the output's metadata; ``units``: column ->
+      unit of the table's dimensional columns, plus any note (key -> text). Each line the
+      command prints starts with the values of the base options, then the plane and the variant.
+    """
+
+    planes: Mapping[str, tuple[DiagramAxis, DiagramAxis]]
+    default_plane: str
+    variant_flag: str
+    variant_path: str
+    variant_column: str
+    variants: Mapping[str, tuple[Any, ...]]
+    variant_default: str
+    variant_labels: Mapping[Any, str]
+    margin_column: str
+    table: Callable[[Any, Mapping[str, str]], Any]
+    annotate: Callable[[dict[str, Any], str, Mapping[str, str]], tuple[str, list[tuple[float, str]]]]
+    options: tuple[DiagramOption, ...] = ()
+    variant_help: str = ""
+    analysis: str = ""
+    units: Mapping[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -145,11 +228,14 @@ class SystemEntry:
       ``static_defaults``: path -> value of a static path that neither a configuration nor
       ``default_config`` gives (a preset's node count);
     - ``integer_paths``: paths whose values are integers;
-    - ``presets()``: named presets per section, for ``towjax presets``;
+    - ``presets()``: named presets per section, for ``towjax presets``, with
+      ``preset_details(section, name) -> str`` a one-line description of one (optional);
     - ``tune``: the tuning objective (``TuneSpec``), or None;
     - ``stability(system, settings) -> {name: scalar}`` with ``stability_columns`` (name ->
       (column, unit)): the system's own linear analysis for the ``stability`` sweep analysis,
       or None for the generic one (eigenvalues of the Jacobian at ``System.equilibrium``);
+    - ``stability_diagram``: the ``towjax stability`` diagram of the system
+      (``StabilityDiagram``), or None (the command then refuses the system);
     - ``plots``: name -> function drawing a figure from a saved run or a results table;
     - ``summary(config) -> str``: a one-line description of a case for the CLI;
     - ``parameters(config) -> System``: the parameter pytree alone, a cheaper check of a
@@ -177,10 +263,12 @@ class SystemEntry:
     static_defaults: Mapping[str, Any] = field(default_factory=dict)
     integer_paths: frozenset[str] = frozenset()
     presets: Callable[[], dict[str, list[str]]] = dict
+    preset_details: Callable[[str, str], str] | None = None
     tune: TuneSpec | None = None
     stability: Callable[[Any, Mapping[str, Any]], dict[str, Any]] | None = None
     stability_columns: Mapping[str, tuple[str, str]] = field(default_factory=dict)
     stability_settings: Callable[[Mapping[str, Any]], list[tuple[str, str]]] | None = None
+    stability_diagram: StabilityDiagram | None = None
     plots: Mapping[str, Callable[..., Any]] = field(default_factory=dict)
     summary: Callable[[dict[str, Any]], str] | None = None
     parameters: Callable[[dict[str, Any]], Any] | None = None

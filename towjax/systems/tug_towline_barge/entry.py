@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from towjax.core.registry import Case, SystemEntry, TuneSpec
+from towjax.core.registry import Case, DiagramAxis, DiagramOption, StabilityDiagram, SystemEntry, TuneSpec
 from towjax.systems.tug_towline_barge.model import TowingSystem
 
 NAME = "tug_towline_barge"
@@ -114,6 +114,14 @@ def presets() -> dict[str, list[str]]:
     return {"tug": p.tug_names(), "barge": p.barge_names()}
 
 
+def preset_details(section: str, name: str) -> str:
+    """The main dimensions of a hull preset (Table 1 of the paper), for ``towjax presets``."""
+    from towjax import presets as p
+
+    f = p.hull_fields(section, name)
+    return f"L = {f['length']:g} m, B = {f['breadth']:g} m, d = {f['draft']:g} m"
+
+
 def plot_run(ts: Any, channels: Mapping[str, Any], title: str = "") -> Any:
     """Fig. 7-style figure of one run (``towjax.plots.figure_run``; matplotlib imported on use)."""
     from towjax.plots import figure_run
@@ -154,10 +162,43 @@ LEAF_PATHS = {
 }
 
 
+def tow_point_errors(system: TowingSystem, errors: list[tuple[str, str]] = ()) -> list[tuple[str, str]]:
+    """The tow points on their hulls, or a bridle's apex ahead of the barge
+    (``config_schema.OnHull*``): l_T in [-0.5, 0.5] L1 and l_B in [-0.5, 2] L2 of the CG
+    (element-wise on a stacked pytree); a tow point already named in ``errors`` is skipped."""
+    import numpy as np
+
+    from towjax.params import show
+
+    out: list[tuple[str, str]] = []
+    for leaf, hull, ahead in (("tow_point_tug", "tug", 0.5), ("tow_point_barge", "barge", 2.0)):
+        if hasattr(system, leaf) and hasattr(system, hull) and not any(p == leaf for p, _ in errors):
+            x = np.asarray(getattr(system, leaf), float)
+            length = np.asarray(getattr(system, hull).length, float)
+            ok = (x >= -0.5 * length * (1 + 1e-12)) & (x <= ahead * length * (1 + 1e-12))
+            if not np.all(ok):
+                out.append((leaf, f"must lie within [-0.5, {ahead:g}] {hull}.length of the {hull}'s CG, "
+                                  f"got {show(x, ok)}"))  # fmt: skip
+    return out
+
+
+def validate(system: TowingSystem) -> TowingSystem:
+    """Every leaf finite and physical (``towjax.params.leaf_errors``) and the tow points on their
+    hulls (``tow_point_errors``); raises ``towjax.params.ParameterError`` naming them all.
+    Element-wise on a stacked pytree; returns ``system`` unchanged."""
+    from towjax.params import ParameterError, leaf_errors
+
+    errors = leaf_errors(system)
+    errors += tow_point_errors(system, errors)
+    if errors:
+        raise ParameterError(errors)
+    return system
+
+
 def validate_parameters(systems: TowingSystem) -> TowingSystem:
-    """``towjax.params.validate`` (element-wise on a stacked pytree), as a ``ScenarioError``."""
+    """``validate`` (element-wise on a stacked pytree), as a ``ScenarioError``."""
     from towjax import scenario
-    from towjax.params import ParameterError, validate
+    from towjax.params import ParameterError
 
     try:
         return validate(systems)
@@ -173,6 +214,151 @@ def summary(config: dict[str, Any]) -> str:
                 f"{bridle.get('tow_angle_deg', 0.0):g} deg")  # fmt: skip
     return (f"tug {config['tug'].get('preset')}, barge {config['barge'].get('preset')}, "
             f"l' = {config['towline'].get('length_over_L2', float('nan')):g}{tail}")  # fmt: skip
+
+
+# ``towjax stability``: the diagrams of Figs. 11 and 12 (planes of ``linear.PLANES``)
+# ratio of ``linear.PLANES`` -> (scenario path of the sweep axis, plot label)
+DIAGRAM_RATIOS: dict[str, tuple[str, str]] = {
+    "towline_length_over_L2": ("towline.length_over_L2", "l' = towline length / L2"),
+    "tow_point_barge_over_L2": ("tow_points.barge_over_L2", "l'_B = barge tow point / L2"),
+    "tow_point_tug_over_L1": ("tow_points.tug_over_L1", "l'_T = tug tow point / L1 (negative aft of CG)"),
+}
+
+
+def diagram_table(cases: Any, choices: Mapping[str, str]) -> Any:
+    """The rows of ``towjax stability -o`` from the engine's case table: per grid point and
+    autopilot setting the ratios l' = towline length / L2, l'_T = tug tow point / L1,
+    l'_B = barge tow point / L2 [-], the lengths [m], the straight-towing speed [m/s], the
+    eq. (50) margins [1/s] and the Hurwitz coefficients D0..D4, D_hurwitz [-] of the towed ship."""
+    import pandas as pd
+
+    L1, L2 = cases["L1_m"].to_numpy(float), cases["L2_m"].to_numpy(float)
+    return pd.DataFrame(
+        {
+            "barge": choices["--barge"],
+            "autopilot_engaged": cases["autopilot_engaged"].to_numpy(bool),
+            "towline_length_over_L2": cases["towline_length_m"].to_numpy(float) / L2,
+            "tow_point_tug_over_L1": cases["tow_point_tug_m"].to_numpy(float) / L1,
+            "tow_point_barge_over_L2": cases["tow_point_barge_m"].to_numpy(float) / L2,
+            "towline_length_m": cases["towline_length_m"].to_numpy(float),
+            "tow_point_tug_m": cases["tow_point_tug_m"].to_numpy(float),
+            "tow_point_barge_m": cases["tow_point_barge_m"].to_numpy(float),
+            "speed_mps": cases["speed_mps"].to_numpy(float),
+            "margin_eq50_per_s": cases["margin_eq50_per_s"].to_numpy(float),
+            "stable_eq50": cases["stable_eq50"].to_numpy(bool),
+            "margin_eq50_steering_per_s": cases["margin_eq50_steering_per_s"].to_numpy(float),
+            **{k: cases[k].to_numpy(float) for k in ("D0", "D1", "D2", "D3", "D4", "D_hurwitz")},
+            "stable_towed_alone": cases["stable_towed_alone"].to_numpy(bool),
+        }
+    )
+
+
+def diagram_annotations(
+    config: dict[str, Any], plane: str, choices: Mapping[str, str]
+) -> tuple[str, list[tuple[float, str]]]:
+    """Title and horizontal lines of the diagram's plot: the fixed ratio of the plane, the bow
+    (l'_B = 0.5) and l'_B = N'v/Y'v of the towed ship."""
+    from towjax import scenario
+
+    fixed = "l'_T = {:g}".format(config["tow_points"]["tug_over_L1"]) if plane == "lprime-lB" else (
+        "l' = {:g}".format(config["towline"]["length_over_L2"]))  # fmt: skip
+    hull = scenario.build_system(config).barge
+    title = (f"Course stability, eq. (50): tug {config['tug']['preset']}, towed ship {choices['--barge']}, {fixed}, "
+             f"rudder derivatives: {choices['--rudder-derivatives']}")  # fmt: skip
+    return title, [(0.5, "bow (l'_B = 0.5)"), (float(hull.Nv / hull.Yv), "l'_B = N'v/Y'v")]
+
+
+def stability_diagram() -> StabilityDiagram:
+    """The diagram of Figs. 11 and 12 of Fitriadhy & Yasukawa (2011): the eq. (50) margin over
+    (l', l'_B) at l'_T = -0.44 (``lprime-lB``) or (l'_T, l'_B) at l' = 2.0 (``lT-lB``), tug
+    SL_0_66, autopilot off and/or on (G1 = 5, G2 = 10 s)."""
+    from towjax import presets as p
+    from towjax.systems.tug_towline_barge.linear import PLANES
+
+    def axis(name: str, default_range: tuple[float, float]) -> DiagramAxis:
+        path, label = DIAGRAM_RATIOS[name]
+        return DiagramAxis(name=name, path=path, default_range=tuple(default_range), label=label)
+
+    return StabilityDiagram(
+        planes={k: (axis(*v["x"]), axis(*v["y"])) for k, v in PLANES.items()},
+        default_plane="lprime-lB",
+        options=(
+            DiagramOption("--barge", "barge.preset", tuple(p.barge_names()), "2B", "towed ship preset"),
+            DiagramOption("--rudder-derivatives", "rudder_derivatives", ("model", "table2"), "model",
+                          "tug rudder derivatives: from the rudder model or Table 2 (Y'd = -0.05, N'd = 0.025)",
+                          kind="setting"),  # fmt: skip
+        ),
+        variant_flag="--autopilot",
+        variant_path="autopilot.engaged",
+        variant_column="autopilot_engaged",
+        variants={"on": (True,), "off": (False,), "both": (False, True)},
+        variant_default="both",
+        variant_labels={True: "autopilot on (G1 = 5, G2 = 10 s)", False: "autopilot off"},
+        variant_help="autopilot settings to map",
+        margin_column="margin_eq50_per_s",
+        table=diagram_table,
+        annotate=diagram_annotations,
+        analysis="linear course stability, eq. (50) of Fitriadhy & Yasukawa (2011); D0..D4, D_hurwitz of "
+        "eqs. (32)-(38) for the towed ship alone (X0'' = 0); stable = margin < 0",
+        units={"towline_length_m": "m", "tow_point_tug_m": "m", "tow_point_barge_m": "m", "speed_mps": "m/s",
+               "margin_eq50_per_s": "1/s", "margin_eq50_steering_per_s": "1/s", "ratios and D0..D4": "-"},
+    )  # fmt: skip
+
+
+# ``[analysis] kind = "tune"``: the tables of the towing objective's weights and reference scales
+TUNE_TABLES = {
+    "weights": {"psi1", "Y1", "delta1", "psi2", "Y2", "tension"},
+    "references": {"psi1_deg", "psi2_deg", "delta1_deg"},
+}
+
+
+def check_tune_settings(settings: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """``weights = {psi1, Y1, delta1, psi2, Y2, tension}`` (finite, >= 0, not all 0) and
+    ``references = {psi1_deg, psi2_deg, delta1_deg}`` (finite, > 0) of the tune analysis."""
+    import math
+
+    def number(v: Any) -> bool:
+        return isinstance(v, int | float) and not isinstance(v, bool)
+
+    errors: list[tuple[str, str]] = []
+    for key, value in settings.items():
+        if not isinstance(value, dict):
+            errors.append((key, f"must be a table, got {value!r}"))
+            continue
+        for k, v in value.items():
+            if k not in TUNE_TABLES[key]:
+                errors.append((f"{key}.{k}", f"unknown key; expected one of {sorted(TUNE_TABLES[key])}"))
+            elif not number(v) or not math.isfinite(v) or v < 0:
+                errors.append((f"{key}.{k}", f"must be a finite number >= 0, got {v!r}"))
+            elif key == "references" and v == 0:
+                errors.append((f"{key}.{k}", "must be > 0 (it divides the term)"))
+        zeros = all(number(v) and v == 0 for v in value.values())
+        if key == "weights" and set(value) == TUNE_TABLES["weights"] and zeros:
+            errors.append(("weights", "all weights are 0: the objective would be 0 everywhere"))
+    return errors
+
+
+def tune_weights(settings: Mapping[str, Any]) -> Any:
+    """``tune.ObjectiveWeights`` from the checked ``weights`` and ``references`` (degrees) tables."""
+    import math
+
+    from towjax.systems.tug_towline_barge import tune
+
+    ref = settings.get("references", {})
+    return tune.ObjectiveWeights(
+        **{k: float(v) for k, v in dict(settings.get("weights", {})).items()},
+        psi1_ref=math.radians(ref.get("psi1_deg", 1.0)),
+        psi2_ref=math.radians(ref.get("psi2_deg", 10.0)),
+        delta_ref=math.radians(ref.get("delta1_deg", 10.0)),
+    )
+
+
+def tune_prepare_for(paths: tuple[str, ...]) -> Any:
+    """The hook for tuning ``paths``: the autopilot engaged if one of its leaves is tuned, else none."""
+    from towjax.analysis.tune import no_prepare
+    from towjax.systems.tug_towline_barge import tune
+
+    return tune.engage_autopilot if any(p.startswith("autopilot.") for p in paths) else no_prepare
 
 
 def make_entry() -> SystemEntry:
@@ -193,15 +379,24 @@ def make_entry() -> SystemEntry:
                          "bridle.legs": scenario.DEFAULT_BRIDLE["legs"]},  # fmt: skip
         integer_paths=frozenset({"towline.nodes", "simulation.max_steps", "bridle.legs"}),
         presets=presets,
+        preset_details=preset_details,
         tune=TuneSpec(
             objective_terms=tune.objective_terms,
             weights=tune.ObjectiveWeights(),
             prepare=tune.engage_autopilot,
             parameters={"autopilot.G1": (0.05, 30.0), "autopilot.G2": (0.0, 60.0)},
+            names={"autopilot.G1": ("G1", "-"), "autopilot.G2": ("G2", "s")},
+            prepare_for=tune_prepare_for,
+            settings_keys=frozenset(TUNE_TABLES),
+            check_settings=check_tune_settings,
+            weights_from=tune_weights,
+            description="see towjax.analysis.tune: weighted mean squares of psi1, Y1/L1, delta1, psi2, Y2/L2 and a "
+            "soft peak of the tug-end tension over straight towing; gains G1 [-], G2 [s]",
         ),
         stability=stability,
         stability_columns=STABILITY_COLUMNS,
         stability_settings=check_stability_settings,
+        stability_diagram=stability_diagram(),
         summary=summary,
         plots={"run": plot_run},
         conventions={
