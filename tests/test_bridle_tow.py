@@ -233,6 +233,7 @@ def test_seed001_bridle_mirror_symmetry(yk_entry):
         assert np.max(np.abs(x - ref)) <= 1e-9 * max(1.0, np.max(np.abs(ref))), name
 
 
+@pytest.mark.slow  # an 80 s run of seed 001's tow (20 s); the mirror test above covers the apex solve by default
 def test_seed001_straight_tow_on_an_asymmetric_bridle(yk_entry):
     """Straight running on a bridle whose apex lies 20 deg to starboard (seed 001's line, 4
     elements, 80 s). The legs' pulls balance the line's at the apex (|t_p u_p + t_s u_s| = T within
