@@ -23,6 +23,20 @@ with the machine, the versions and the command. Sections, in this order:
    against one forward run.
 6. two host devices (a subprocess with --xla_force_host_platform_device_count=2), the batch
    sharded over them, and one pinned core, against the default single device.
+7. same cores (``same_core.py``, issue 17): per-case solve_ivp over a process pool of all usable
+   cores, the NumPy RK4 batch split over the same cores (processes), and the engine split over
+   as many CPU devices, in the same run; the one-core baselines beside them, labelled. The
+   headline targets are the same-core ratios.
+8. every registered system (``systems_bench.py``): throughput against batch size, compile time,
+   memory and the cost of one gradient, through the same code (a new system gets its rows by
+   registering).
+9. compile time cold and warm (``compile_cache.py``): ``towjax sweep sweeps/quick.toml`` twice in
+   fresh processes sharing an empty persistent compilation cache.
+
+Every measurement of sections 7-9 (and the whole run, ``meta.load``) carries a load record
+(``load_monitor.py``): the 1-min load average at its start and end and the CPU time that other
+processes took over it (``/proc/stat`` minus our own); a measurement during which other work
+held half a core or more is marked ``contended: true`` (and **contended** in suite.md).
 
 Cases: a batch of B cases is the default scenario (2B, SL 0.66, N 30, 650 s) with l' spread
 evenly over [1, 3]; B = 1 is the default case (l' = 2). Where a measurement would exceed
@@ -55,10 +69,14 @@ if __name__ == "__main__" and os.environ.get(WORKER_ENV) == "one-core":
     os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # before jax starts its threads
 
 import baseline_numpy as bn  # noqa: E402
+import compile_cache  # noqa: E402
 import equinox as eqx  # noqa: E402
 import jax  # noqa: E402
 import jax_paths as jp  # noqa: E402
+import load_monitor as lm  # noqa: E402
 import numpy as np  # noqa: E402
+import same_core  # noqa: E402
+import systems_bench  # noqa: E402
 
 import towjax  # noqa: E402
 from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch  # noqa: E402
@@ -875,7 +893,7 @@ def worker_main(args: argparse.Namespace) -> int:
                            "cpus_usable": len(os.sched_getaffinity(0)), "runs": []}  # fmt: skip
     c = args.chunk or None
     configs: list[tuple[str, Any, int | None]] = []
-    if not args.sharded_only:
+    if not (args.sharded_only or args.engine_only):
         configs.append(("one device", None, None))
         if c:
             configs.append((f"one device, lax.map over chunks of {c}", None, c))
@@ -883,7 +901,8 @@ def worker_main(args: argparse.Namespace) -> int:
     if len(devices) > 1:
         mesh = jax.sharding.Mesh(np.array(devices), ("cases",))
         sh = NamedSharding(mesh, P("cases"))
-        configs.append((f"sharded over {len(devices)} devices (XLA partitions the jit, GSPMD)", sh, None))
+        if not args.engine_only:
+            configs.append((f"sharded over {len(devices)} devices (XLA partitions the jit, GSPMD)", sh, None))
         configs.append((SHARD_MAP_CONFIG.format(n=len(devices)), sh, "shard_map"))
         if c and not args.sharded_only and (B // len(devices)) % c == 0:
             configs.append((f"sharded over {len(devices)} devices (shard_map), lax.map over chunks of {c}", sh, c))
@@ -920,6 +939,9 @@ def worker_main(args: argparse.Namespace) -> int:
                                     "us_per_case_second": 1e6 * run / (B * sim), "simulated_s": sim,
                                     "output_sharding": str(jax.tree.leaves(res)[0].sharding)})  # fmt: skip
         rate_sh = configs[-1][1]
+        if args.engine_only:
+            print(json.dumps(out))
+            return 0
         out["rates_per_s"] = jp.machine_rates(dtype, n_elements=args.rate_elements, repeats=args.rate_repeats,
                                               sharding=rate_sh, classes=("addmul", "sin", "div"))  # fmt: skip
     print(json.dumps(out))
@@ -929,14 +951,17 @@ def worker_main(args: argparse.Namespace) -> int:
 def run_worker(mode: str, cfg: dict, R: dict, B: int, dtype: str, window: float, chunk: int | None) -> dict[str, Any]:
     env = dict(os.environ)
     env[WORKER_ENV] = mode
-    if mode == "two-devices":
-        env["XLA_FLAGS"] = (env.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip()
+    if mode in ("two-devices", "all-cores"):
+        n = 2 if mode == "two-devices" else same_core.cores()
+        env["XLA_FLAGS"] = (env.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={n}").strip()
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", "--batch", str(B), "--t-end", str(cfg["t_end"]),
            "--dt", str(R["dt"]), "--window", str(window), "--dtype", dtype,
            "--rate-elements", str(cfg["rate_elements"]), "--rate-repeats", str(cfg["rate_repeats"])]  # fmt: skip
     if cfg["workers_diffrax"]:
         cmd.append("--with-diffrax")
-    if cfg["quick"]:
+    if mode == "all-cores":
+        cmd.append("--engine-only")
+    elif cfg["quick"]:
         cmd.append("--sharded-only")
     if chunk:
         cmd += ["--chunk", str(chunk)]
@@ -972,6 +997,20 @@ def devices_section(cfg: dict, R: dict) -> dict[str, Any]:
                     run["speedup_vs_main_default"] = main["us_per_case_second"] / run["us_per_case_second"]
         out["dtypes"][dtype] = entry
     return out
+
+
+def same_core_section(cfg: dict, R: dict) -> dict[str, Any]:
+    """Baselines and engine on the same cores, one after the other (``same_core.py``)."""
+
+    def engine_all(B: int, window: float) -> tuple[float | None, dict[str, Any]]:
+        res = run_worker("all-cores", cfg, R, B, "float64", window, None)
+        runs = [r for r in res.get("runs", []) if r["path"] == "scan"]
+        return (runs[0]["us_per_case_second"] if runs else None), res
+
+    def engine_one(B: int, window: float) -> float:
+        return measure_scan(cfg, R, B, np.float64, window=window)["us_per_case_second"]
+
+    return same_core.measure(cfg, R["dt"], engine_all, engine_one)
 
 
 # ------------------------------------------------------------------------------------------
@@ -1018,6 +1057,38 @@ def engine_changes(R: dict) -> list[dict[str, Any]]:
                     "speedup_vs_first": first / v if first else None})  # fmt: skip
         prev, first = v, first or v
     return out
+
+
+def same_core_targets(R: dict, targets: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The issue-17 targets first (same-core ratios, warm compile), then ``targets`` (the one-core
+    baselines' targets, relabelled as such where the same-core section ran)."""
+    sc = R.get("same_core")
+    if sc and "ratios" in sc:
+        r, tag = sc["ratios"], f"float64, {sc['cores']} cores each, batch {sc['batch']}"
+        mark = ", CONTENDED" if sc.get("contended") else ""
+        targets = [
+            {
+                "target": f">= 300 x the per-case SciPy process pool, same cores ({tag}{mark})",
+                "value": r["same_cores_vs_solve_ivp_pool"],
+                "met": r["same_cores_vs_solve_ivp_pool"] >= 300,
+            },
+            {
+                "target": f">= 8 x the NumPy batch split over processes, same cores ({tag}{mark})",
+                "value": r["same_cores_vs_numpy_split"],
+                "met": r["same_cores_vs_numpy_split"] >= 8,
+            },
+        ] + [dict(t, target="one-core baselines (earlier headline): " + t["target"]) for t in targets]
+    cc = R.get("compile_cache")
+    if cc and "runs" in cc:
+        mark = ", CONTENDED" if any(x["load"].get("contended") for x in cc["runs"]) else ""
+        targets.append(
+            {
+                "target": f"warm `towjax sweep {cc['sweep_file']}` compiles in < 1 s{mark}",
+                "value": cc.get("warm_compile_s"),
+                "met": bool(cc.get("warm_under_1s")),
+            }
+        )
+    return targets
 
 
 def summary(R: dict) -> dict[str, Any]:
@@ -1093,6 +1164,7 @@ def summary(R: dict) -> dict[str, Any]:
             {"target": f">= 40 % of the arithmetic bound ({tag}; bound at both cores' rates)",
              "value": e["fraction_of_bound"], "met": e["fraction_of_bound"] >= 0.4},
         ]  # fmt: skip
+    targets = same_core_targets(R, targets)
     out["targets"] = targets + [
         {"target": "10,000 default cases (650 s) in < 300 s (best of main process and device configs)",
          "value": t10k, "met": t10k < 300},
@@ -1134,8 +1206,9 @@ def markdown(R: dict) -> str:
         L += ["| target (ratios measured in this run) | value | met |", "|---|---|---|"]
         for t in s["targets"]:
             L.append(f"| {t['target']} | {fmt(t['value'])} | {fmt(t['met'])} |")
+        L.append("")
+    if s and "at_batch" in s:
         L += [
-            "",
             f"Fastest towjax path at batch {s['at_batch']}: {s['fastest_towjax_path']}. "
             f"10,000 cases: {s['largest_batch']['path']}, "
             f"{fmt(s['largest_batch']['wall_s_for_10000_cases_of_650_s'])} s"
@@ -1272,6 +1345,12 @@ def markdown(R: dict) -> str:
                         )
                 if "error" in e[mode]:
                     L.append(f"| {d} | - | {mode} | failed | - | - |")
+    if R.get("same_core") and "rows" in R["same_core"]:
+        L += same_core.markdown(R["same_core"], fmt)
+    if R.get("systems"):
+        L += systems_bench.markdown(R["systems"], fmt)
+    if R.get("compile_cache") and "runs" in R["compile_cache"]:
+        L += compile_cache.markdown(R["compile_cache"], fmt)
     return "\n".join(L) + "\n"
 
 
@@ -1297,6 +1376,12 @@ def config(args: argparse.Namespace) -> dict[str, Any]:
         "rate_elements": 1 << (12 if quick else 16), "rate_repeats": 20 if quick else 200,
         "devices_batch": 4 if quick else max(2, min(1000, max(sizes))), "devices_window_s": 2.0 if quick else 50.0,
         "chunk_targets": [] if quick else [16], "workers_diffrax": False, "worker_timeout_s": 900,
+        "same_core_batch": args.same_core_batch or (3 if quick else 1000), "same_core_ivp_per_core": 1 if quick else 2,
+        "same_core_numpy_window_s": 2.0 if quick else 20.0, "same_core_engine_window_s": t_end if quick else 50.0,
+        "systems_sizes": [int(x) for x in args.systems_sizes.split(",")] if args.systems_sizes else
+        ([1] if quick else [1, 16]),
+        "systems_t_end": args.systems_t_end or (5.0 if quick else 20.0), "systems_gradient": True,
+        "systems_gradient_only": 1 if quick else None, "compile_cache_sweep": "sweeps/quick.toml",
     }  # fmt: skip
 
 
@@ -1326,6 +1411,27 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--with-diffrax", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--sharded-only", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--chunk", type=int, default=0, help=argparse.SUPPRESS)
+    ap.add_argument("--engine-only", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument(
+        "--same-core-batch", type=int, default=None, help="batch of the same-core section (default 1000; --quick 4)"
+    )
+    ap.add_argument(
+        "--systems-sizes",
+        default=None,
+        help="batch sizes of the every-system section, comma-separated (default 1,16; --quick 1)",
+    )
+    ap.add_argument(
+        "--systems-t-end",
+        type=float,
+        default=None,
+        help="simulated seconds per case of the every-system section (default 20; --quick 5)",
+    )
+    ap.add_argument(
+        "--sections",
+        default=None,
+        help="comma-separated sections to run (default all): agreement (always), throughput, nodes, "
+        "arithmetic, gradient, devices, same_core, systems, compile_cache",
+    )
     args = ap.parse_args(argv)
     args.argv = argv
     if args.worker:
@@ -1342,6 +1448,7 @@ def main(argv: list[str] | None = None) -> int:
         cfg = R["config"]
         R["meta"].setdefault("reruns", []).append({"sections": rerun, **stamp(args)})
     t_start = time.perf_counter()
+    run_load = lm.Monitor()
     partial = out_dir / "suite.partial.json"
 
     def save():
@@ -1352,9 +1459,14 @@ def main(argv: list[str] | None = None) -> int:
                 ("arithmetic", lambda: arithmetic(cfg, R, R["throughput"])),
                 ("gradient", lambda: gradient(cfg, R) if cfg["gradient"] else
                  {"skipped": "--quick: the reverse-mode compile alone takes ~40 s here"}),
-                ("devices", lambda: devices_section(cfg, R))]  # fmt: skip
+                ("devices", lambda: devices_section(cfg, R)),
+                ("same_core", lambda: same_core_section(cfg, R)),
+                ("systems", lambda: systems_bench.systems_section(cfg, log)),
+                ("compile_cache",
+                 lambda: compile_cache.sweep_twice(HERE.parent / cfg["compile_cache_sweep"]))]  # fmt: skip
+    only = {x.strip() for x in args.sections.split(",")} | {"agreement"} if args.sections else None
     for name, fn in sections:
-        if rerun and name not in rerun:
+        if (rerun and name not in rerun) or (only and name not in only):
             continue
         t0 = time.perf_counter()
         log(f"[suite] {name} ...")
@@ -1362,10 +1474,11 @@ def main(argv: list[str] | None = None) -> int:
         R.setdefault("section_wall_s", {})[name] = time.perf_counter() - t0
         log(f"[suite] {name} done in {time.perf_counter() - t0:.1f} s")
         save()
-    R["summary"] = summary(R)
+    R["summary"] = summary(R) if R.get("throughput") else {"targets": same_core_targets(R, [])}
     if not rerun:
         R["meta"]["wall_s"] = time.perf_counter() - t_start
         R["meta"]["load_average_end"] = list(os.getloadavg())
+        R["meta"]["load"] = run_load.stop()
         R["meta"]["peak_rss_mib"] = rss_mb()
     R.pop("scan_rate", None)
     R.pop("ivp_sample", None)

@@ -67,14 +67,48 @@ def test_numpy_baseline_rhs_matches_towjax_vector_field(state):
     assert T[-1] == pytest.approx(float(ch["tension_barge"]), rel=1e-9)
 
 
-@pytest.mark.slow  # a minute of the benchmark suite; CI runs it with -m slow, and benchmarks/core.py --quick in .ci/run
+def _load_monitor():
+    spec = importlib.util.spec_from_file_location("load_monitor", BENCHMARKS / "load_monitor.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_load_monitor_sees_other_work():
+    """A process this one did not wait for, spinning a core for the whole measurement, counts as
+    other work: at least half a core (it holds about one; the bar is loose because a busy machine
+    shares that core with yet others), so the measurement is marked contended. Our own sleeping
+    costs no CPU, so a broken subtraction of our own time would not hide it, and counting our
+    own time as other work is checked by the spin's bound from above (about one core plus what
+    the machine's other users add, at most the number of cores)."""
+    import os
+    import time
+
+    lm = _load_monitor()
+    spin = subprocess.Popen([sys.executable, "-c", "import time\nt = time.time()\nwhile time.time() - t < 3: pass"])
+    try:
+        time.sleep(0.3)  # the interpreter started
+        mon = lm.Monitor()
+        time.sleep(1.5)
+        rec = mon.stop()
+    finally:
+        spin.wait()
+    assert rec["contended"] is True and rec["other_cores"] >= 0.5, rec
+    assert rec["other_cores"] <= os.cpu_count() + 0.1, rec
+    assert rec["own_cpu_s"] < 0.5 * rec["wall_s"], rec  # sleeping: our own CPU time stays small
+
+
+@pytest.mark.slow  # a few minutes of the benchmark suite; CI runs it with -m slow (and core.py --quick in .ci/run)
 def test_suite_quick_runs_and_writes_results(tmp_path):
-    """`python benchmarks/suite.py --quick --out DIR` exits 0 and writes suite.json and suite.md."""
+    """`python benchmarks/suite.py --quick --out DIR` exits 0 and writes suite.json and suite.md,
+    with the same-core rows, every registered system's rows and the cold and warm compile."""
+    from towjax.core import registry
+
     proc = subprocess.run(
         [sys.executable, str(BENCHMARKS / "suite.py"), "--quick", "--out", str(tmp_path)],
         capture_output=True,
         text=True,
-        timeout=600,
+        timeout=900,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     result = json.loads((tmp_path / "suite.json").read_text())
@@ -90,6 +124,23 @@ def test_suite_quick_runs_and_writes_results(tmp_path):
     assert result["nodes"]["rows"] and result["summary"]["targets"]
     runs = result["devices"]["dtypes"]["float64"]["two-devices"]["runs"]
     assert any(r["config"].startswith("sharded over 2") for r in runs)
+    # same cores: the pools, the one-core baselines and the engine, each with its load record
+    sc = result["same_core"]
+    assert len(sc["rows"]) == 6 and sc["cores"] >= 1
+    for row in sc["rows"]:
+        assert math_finite(row["us_per_case_second"]) and row["us_per_case_second"] > 0, row["path"]
+        assert {"load_1min_start", "load_1min_end", "other_cores", "contended"} <= set(row["load"]), row["path"]
+    assert all(math_finite(v) and v > 0 for v in sc["ratios"].values()), sc["ratios"]
+    assert any(t["target"].startswith(">= 300 x the per-case SciPy process pool") for t in result["summary"]["targets"])
+    # every registered system has its throughput rows and (the first) its gradient, none failed
+    sy = result["systems"]
+    assert {r["system"] for r in sy["throughput"]} == set(registry.names())
+    assert all("error" not in r and r["statuses_ok"] == r["batch"] for r in sy["throughput"]), sy["throughput"]
+    assert sy["gradient"] and all("error" not in r and r["ratio"] > 0 for r in sy["gradient"]), sy["gradient"]
+    # cold then warm sweep: both ran, the warm one compiled less
+    cc = result["compile_cache"]
+    assert [r["returncode"] for r in cc["runs"]] == [0, 0], cc
+    assert cc["warm_compile_s"] < cc["cold_compile_s"], cc
 
 
 def math_finite(x: float) -> bool:
