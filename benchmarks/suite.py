@@ -177,7 +177,8 @@ def compiled(key: tuple, lower) -> tuple[Any, float]:
 
 def diffrax_single(t_end: float, dtype=np.float64, n_nodes: int = 30):
     """(case, executable of simulate_and_measure, compile s) for one case, reused across l'."""
-    c = build_case(overrides=[f"towline.nodes={n_nodes}", f"simulation.t_end_s={t_end}"])
+    with jax.enable_x64(True):  # towjax builds its cases in float64 (called under enable_x64(False) for float32)
+        c = build_case(overrides=[f"towline.nodes={n_nodes}", f"simulation.t_end_s={t_end}"])
     s, y = jp.cast_tree(c.system, dtype), jp.cast_tree(c.initial_state, dtype)
     ws = np.asarray(c.window_start, dtype=dtype)
     exe, tc = compiled(("diffrax_single", np.dtype(dtype).name, n_nodes, t_end),
