@@ -39,22 +39,25 @@ def _warm(_: int) -> int:
     return os.getpid()
 
 
-def _ivp_case(args: tuple[float, float]) -> tuple[float, int]:
+def _ivp_case(args: tuple[float, float]) -> tuple[float, int, float]:
+    """(wall s, nfev, CPU s of this worker) of one solve_ivp case."""
     lp, t_end = args
     p = bn.make_params(length_over_L2=float(lp))
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     r = bn.simulate_solve_ivp(p, t_end, 1.0)
-    return time.perf_counter() - t0, int(r["nfev"])
+    return time.perf_counter() - t0, int(r["nfev"]), time.process_time() - c0
 
 
-def _rk4_part(args: tuple[np.ndarray, float, float]) -> tuple[float, bool]:
+def _rk4_part(args: tuple[np.ndarray, float, float]) -> tuple[float, bool, float]:
+    """(wall s, all finite, CPU s of this worker, set-up included) of one part of the NumPy batch."""
     lps, window, dt = args
+    c0 = time.process_time()
     pb = bn.stack_params([bn.make_params(length_over_L2=float(lp)) for lp in lps])
     y0 = bn.initial_state_batch(pb)
     t0 = time.perf_counter()
     out = bn.simulate_rk4_batch(pb, y0, window, dt, 1.0)
     finite = bool(all(np.all(np.isfinite(v)) for v in out["channels"].values()))
-    return time.perf_counter() - t0, finite
+    return time.perf_counter() - t0, finite, time.process_time() - c0
 
 
 def cores() -> int:
@@ -84,11 +87,10 @@ def measure(cfg: dict, dt: float, engine_all_cores, engine_one_device) -> dict[s
         t0 = time.perf_counter()
         res = list(pool.map(_ivp_case, [(lp, t_end) for lp in lps_ivp]))
         wall = time.perf_counter() - t0
-        # the pool is still alive: its CPU time is not reaped yet, so count it from the tasks' walls
+        # the pool is still alive (its CPU time not reaped yet): subtract the tasks' own CPU time
         load = mon.stop()
-        busy_workers = sum(r[0] for r in res)  # each worker task is single-threaded: its wall ~ its CPU
         if load.get("other_cpu_s") is not None:
-            load["other_cpu_s"] = max(0.0, load["other_cpu_s"] - busy_workers)
+            load["other_cpu_s"] = max(0.0, load["other_cpu_s"] - sum(r[2] for r in res))
             load["other_cores"] = load["other_cpu_s"] / load["wall_s"]
             load["contended"] = bool(load["other_cores"] >= lm.CONTENDED_CORES)
         rows.append(row("solve_ivp (NumPy, RK45, per case), process pool", C, n_ivp, t_end, wall, load,
@@ -100,7 +102,7 @@ def measure(cfg: dict, dt: float, engine_all_cores, engine_one_device) -> dict[s
         wall = time.perf_counter() - t0
         load = mon.stop()
         if load.get("other_cpu_s") is not None:
-            load["other_cpu_s"] = max(0.0, load["other_cpu_s"] - sum(r[0] for r in res))
+            load["other_cpu_s"] = max(0.0, load["other_cpu_s"] - sum(r[2] for r in res))
             load["other_cores"] = load["other_cpu_s"] / load["wall_s"]
             load["contended"] = bool(load["other_cores"] >= lm.CONTENDED_CORES)
         rows.append(row("NumPy RK4 batch, split over processes", len(parts), B, window, wall, load, dt_s=dt,
