@@ -74,7 +74,8 @@ def measure(cfg: dict, dt: float, engine_all_cores, engine_one_device) -> dict[s
     """The same-core section. ``engine_all_cores(B, window) -> (us per case-second, record)`` and
     ``engine_one_device(B, window) -> us per case-second``."""
     C = cores()
-    B, t_end = cfg["same_core_batch"], cfg["t_end"]
+    t_end = cfg["t_end"]
+    B = max(C, cfg["same_core_batch"] // C * C)  # shard_map splits the batch evenly over the C devices
     n_ivp = C * cfg["same_core_ivp_per_core"]
     lps_ivp = np.linspace(1.0, 3.0, n_ivp) if n_ivp > 1 else np.array([2.0])
     lps_rk = np.linspace(1.0, 3.0, B) if B > 1 else np.array([2.0])

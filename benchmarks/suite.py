@@ -1377,7 +1377,7 @@ def config(args: argparse.Namespace) -> dict[str, Any]:
         "rate_elements": 1 << (12 if quick else 16), "rate_repeats": 20 if quick else 200,
         "devices_batch": 4 if quick else max(2, min(1000, max(sizes))), "devices_window_s": 2.0 if quick else 50.0,
         "chunk_targets": [] if quick else [16], "workers_diffrax": False, "worker_timeout_s": 900,
-        "same_core_batch": args.same_core_batch or (3 if quick else 1000), "same_core_ivp_per_core": 1 if quick else 2,
+        "same_core_batch": args.same_core_batch or (4 if quick else 1000), "same_core_ivp_per_core": 1 if quick else 2,
         "same_core_numpy_window_s": 2.0 if quick else 20.0, "same_core_engine_window_s": t_end if quick else 50.0,
         "systems_sizes": [int(x) for x in args.systems_sizes.split(",")] if args.systems_sizes else
         ([1] if quick else [1, 16]),
