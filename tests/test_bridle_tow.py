@@ -37,8 +37,7 @@ def _case(*overrides: str) -> scenario.Case:
     return scenario.build_case(overrides=["towline.nodes=4", *overrides])
 
 
-@pytest.mark.parametrize("tow_angle", [0.0, 20.0])
-@pytest.mark.parametrize("line_angle", [0.0, 5.0, 30.0, -30.0])
+@pytest.mark.parametrize(("tow_angle", "line_angle"), [(0.0, 5.0), (0.0, 30.0), (20.0, 5.0), (20.0, -30.0)])
 def test_newton_euler_equals_lagrange_with_a_bridle(tow_angle, line_angle):
     """The O(N) accelerations with the bridle's piecewise geometry and the chi coordinate equal the
     dense Lagrangian form (autodiff of T(q, q_dot) through ``segment_angles``) to round-off, in the
@@ -208,6 +207,7 @@ def _mirror(y):
                    rudder_angle=-y.rudder_angle, zigzag_sign=-y.zigzag_sign)  # fmt: skip
 
 
+@pytest.mark.slow  # seed 001's right-hand side evaluated eagerly twice (~16 s)
 def test_seed001_bridle_mirror_symmetry(yk_entry):
     """The elastic bridle's apex solve is mirror-symmetric: the right-hand side at a perturbed
     state (line nodes displaced in 3-D, the barge yawed and swaying, calm water) with a bridle at

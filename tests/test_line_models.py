@@ -107,6 +107,7 @@ def test_bad_line_model_input_is_rejected_naming_the_field():
     assert "stable" in info.value.errors[0][1]
 
 
+@pytest.mark.slow  # the short_runs fixture: 9 runs, ~30 s (the default run's budget)
 def test_elastic_case_starts_from_the_chain_state_with_a_stable_step(short_runs):
     """The elastic case: fixed-step rk4 at a divisor of save_dt not above the line's stable step
     (a stiffer line gets a smaller step, as 1 / sqrt(EA)); at t = 0 the same ships' state as the
@@ -177,6 +178,7 @@ def _rms_difference(e_traj, r_traj, i_e, i_r, key):
     return float(np.sqrt(np.mean((a - b) ** 2)) / np.ptp(b))
 
 
+@pytest.mark.slow  # the short_runs fixture: 9 runs, ~30 s (the default run's budget)
 def test_stiff_elastic_line_reproduces_the_rigid_histories(short_runs):
     _, _, r_traj, e_traj, _, _, _ = short_runs
     for i in range(3):
@@ -184,6 +186,7 @@ def test_stiff_elastic_line_reproduces_the_rigid_histories(short_runs):
             assert _rms_difference(e_traj, r_traj, 3 + i, i, key) < tol, (LENGTHS[i], key)
 
 
+@pytest.mark.slow  # the short_runs fixture: 9 runs, ~30 s (the default run's budget)
 def test_elastic_line_converges_to_the_rigid_one_as_the_stiffness_grows(short_runs):
     """EA = 1e6 -> 1e8 N: at every length the histories of psi2, Y2, u1 and the tug-end tension
     come closer to the chain's, each of them, and their summed difference falls by more than half
@@ -197,6 +200,7 @@ def test_elastic_line_converges_to_the_rigid_one_as_the_stiffness_grows(short_ru
         assert sum(stiff.values()) < 0.5 * sum(soft.values()), (LENGTHS[i], soft, stiff)
 
 
+@pytest.mark.slow  # the short_runs fixture: 9 runs, ~30 s (the default run's budget)
 def test_stiff_elastic_line_reproduces_the_rigid_table_5_metrics_short(short_runs):
     """The Table 5 metrics over the short window, elastic (EA = 1e8 N) against rigid, each within a
     tolerance with its reason: the mean speed 0.5 % and the tensions' mean and peak 1 % (measured
@@ -218,6 +222,7 @@ def test_stiff_elastic_line_reproduces_the_rigid_table_5_metrics_short(short_run
             assert e[key] == pytest.approx(r[key], rel=rel), (LENGTHS[i], key, e[key], r[key])
 
 
+@pytest.mark.slow  # builds every case of the file (~14 s); its grouping is also in test_sweep_files' shipped check
 def test_line_models_sweep_file_compares_both_models_on_the_same_cases():
     """sweeps/line_models.toml: valid; each length once per model; the elastic cases at a step
     below their line's stable step and one set of options per model (one compiled program each)."""
@@ -272,13 +277,15 @@ def test_table_5_rigid_limit_full():
         assert abs(rel(elastic[1e9][i], rigid[i], k)) < 0.2 * abs(rel(elastic[1e7][i], rigid[i], k)), LENGTHS[i]
 
 
-def test_elastic_line_saves_the_systems_channels_and_columns(short_runs):
+def test_elastic_line_saves_the_systems_channels_and_columns():
     """Both line models fill the same tables (one sweep store for both): every channel of
-    ``tables.CHANNELS`` (the bridle's are 0 here) and every derived column."""
+    ``tables.CHANNELS`` (the bridle's are 0 on the elastic line) and every derived column."""
     from towjax.systems.tug_towline_barge import tables
 
-    rigid, elastic, r_traj, e_traj, *_ = short_runs
-    assert set(e_traj.channels) == set(tables.CHANNELS) == set(r_traj.channels)
-    assert np.all(e_traj.channels["bridle_leg_slack"] == 0.0)
-    for c in (rigid[0], elastic[0]):
+    rigid = build_case(_config(1.0))
+    elastic = build_case(_config(1.0, {"model": "elastic", "axial_stiffness_N": SOFT}))
+    for c in (rigid, elastic):
+        out = c.system.outputs(0.0, c.initial_state)
+        assert set(out) == set(tables.CHANNELS)
         assert set(c.system.derived_inputs(c.initial_state)) == set(tables.DERIVED_COLUMNS)
+    assert float(elastic.system.outputs(0.0, elastic.initial_state)["bridle_leg_slack"]) == 0.0

@@ -5,10 +5,11 @@ between the depressor and the towfish's nose in place of the paper's linear spri
 
 What is checked: the static trim with the elastic pigtail against the spring-damper's (the same
 steady tow force and attitude: the towfish's own six equilibrium equations fix its attitude and
-the pull at its nose, whatever carries the pull), the elastic tow settling dynamically to it from
-a level start, the step chosen from the line's stable step, bad input; behind ``slow``, the
-comparison of the two models at sea states 2 and 3 (what the simplification costs, the numbers of
-docs/towfish_two_stage.md), the convergence in the element count and the longer-pigtail study.
+the pull at its nose, whatever carries the pull), the step chosen from the line's stable step,
+bad input; behind ``slow``, the elastic tow settling dynamically to the trim from a level start,
+the comparison of the two models at sea states 2 and 3 (what the simplification costs, the
+numbers of docs/towfish_two_stage.md), the convergence in the element count and the
+longer-pigtail study.
 The paper's statements (seed 004, section V.D, copied here; the tests never read ../shared):
 "the pigtail section will include cable floats ... neutrally buoyant (on average)"; "the pigtail
 may be treated as a linear spring-damper ... The towing force is assumed to act along a line from
@@ -132,6 +133,7 @@ def settling():
     return {"system": calm_system, "traj": traj, "metrics": {k: np.asarray(v) for k, v in metrics.items()}}
 
 
+@pytest.mark.slow  # the settling fixture: two 100 s elastic-pigtail runs (the default run's budget)
 def test_elastic_pigtail_settles_to_the_spring_damper_static_trim(settling):
     """Feedback off, no waves, started at the elastic static trim's positions with level roll and
     pitch (the line's nodes at rest in the steady tow): after 100 s the towfish on the elastic pigtail rests at the
@@ -149,6 +151,7 @@ def test_elastic_pigtail_settles_to_the_spring_damper_static_trim(settling):
     assert float(np.asarray(traj.channels["pigtail_tension"])[0, -1]) == pytest.approx(pull, rel=0.01)
 
 
+@pytest.mark.slow  # the settling fixture: two 100 s elastic-pigtail runs (the default run's budget)
 def test_elastic_pigtail_transmits_more_of_the_depressor_motion_than_the_spring(settling):
     """Passive, sea state 2, 2 m/s: the spring-damper pigtail (k = 9.1 N/m) isolates the towfish
     (pitch std 0.009 deg, tests/test_towfish.py's findings run, seed 1, 150 s), while the elastic,
