@@ -134,7 +134,9 @@ def test_suite_quick_runs_and_writes_results(tmp_path):
     assert any(t["target"].startswith(">= 300 x the per-case SciPy process pool") for t in result["summary"]["targets"])
     # every registered system has its throughput rows and (the first) its gradient, none failed
     sy = result["systems"]
-    assert {r["system"] for r in sy["throughput"]} == set(registry.names())
+    # (the suite runs in its own process: the test systems other test files register here are not in it)
+    builtins = {n for n in registry.names() if registry.get(n).system_type.__module__.startswith("towjax.")}
+    assert {r["system"] for r in sy["throughput"]} == builtins
     assert all("error" not in r and r["statuses_ok"] == r["batch"] for r in sy["throughput"]), sy["throughput"]
     assert sy["gradient"] and all("error" not in r and r["ratio"] > 0 for r in sy["gradient"]), sy["gradient"]
     # cold then warm sweep: both ran, the warm one compiled less
