@@ -33,6 +33,22 @@ import load_monitor as lm
 import numpy as np
 
 
+def _timed_map(pool: Any, fn: Any, args: list[Any]) -> tuple[list[Any], float, dict[str, Any]]:
+    """``pool.map(fn, args)`` timed, with its load record. The pool is still alive (its CPU time
+    not reaped yet), so the tasks' own CPU time (each result's third item) is subtracted from
+    what the record counts as other work."""
+    mon = lm.Monitor()
+    t0 = time.perf_counter()
+    res = list(pool.map(fn, args))
+    wall = time.perf_counter() - t0
+    load = mon.stop()
+    if load.get("other_cpu_s") is not None:
+        load["other_cpu_s"] = max(0.0, load["other_cpu_s"] - sum(r[2] for r in res))
+        load["other_cores"] = load["other_cpu_s"] / load["wall_s"]
+        load["contended"] = bool(load["other_cores"] >= lm.CONTENDED_CORES)
+    return res, wall, load
+
+
 def _warm(_: int) -> int:
     import scipy.integrate  # noqa: F401 - import cost paid before the clock starts
 
@@ -84,28 +100,11 @@ def measure(cfg: dict, dt: float, engine_all_cores, engine_one_device) -> dict[s
     rows: list[dict[str, Any]] = []
     with ProcessPoolExecutor(max_workers=C, mp_context=get_context("spawn")) as pool:
         pids = set(pool.map(_warm, range(4 * C)))
-        mon = lm.Monitor()
-        t0 = time.perf_counter()
-        res = list(pool.map(_ivp_case, [(lp, t_end) for lp in lps_ivp]))
-        wall = time.perf_counter() - t0
-        # the pool is still alive (its CPU time not reaped yet): subtract the tasks' own CPU time
-        load = mon.stop()
-        if load.get("other_cpu_s") is not None:
-            load["other_cpu_s"] = max(0.0, load["other_cpu_s"] - sum(r[2] for r in res))
-            load["other_cores"] = load["other_cpu_s"] / load["wall_s"]
-            load["contended"] = bool(load["other_cores"] >= lm.CONTENDED_CORES)
+        res, wall, load = _timed_map(pool, _ivp_case, [(lp, t_end) for lp in lps_ivp])
         rows.append(row("solve_ivp (NumPy, RK45, per case), process pool", C, n_ivp, t_end, wall, load,
                         workers=len(pids), nfev=[r[1] for r in res]))  # fmt: skip
         parts = [p for p in np.array_split(lps_rk, C) if len(p)]
-        mon = lm.Monitor()
-        t0 = time.perf_counter()
-        res = list(pool.map(_rk4_part, [(p, window, dt) for p in parts]))
-        wall = time.perf_counter() - t0
-        load = mon.stop()
-        if load.get("other_cpu_s") is not None:
-            load["other_cpu_s"] = max(0.0, load["other_cpu_s"] - sum(r[2] for r in res))
-            load["other_cores"] = load["other_cpu_s"] / load["wall_s"]
-            load["contended"] = bool(load["other_cores"] >= lm.CONTENDED_CORES)
+        res, wall, load = _timed_map(pool, _rk4_part, [(p, window, dt) for p in parts])
         rows.append(row("NumPy RK4 batch, split over processes", len(parts), B, window, wall, load, dt_s=dt,
                         all_finite=all(r[1] for r in res)))  # fmt: skip
     # one core: the same work in this process
