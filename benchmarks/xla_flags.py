@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -27,9 +26,13 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 FLAG_SETS = {
     "default": "",
-    "no thunk runtime (legacy XLA:CPU runtime)": "--xla_cpu_use_thunk_runtime=false",
     "fast math": "--xla_cpu_enable_fast_math=true",
+    "512-bit vectors preferred": "--xla_cpu_prefer_vector_width=512",
+    "legacy fusion emitters": "--xla_cpu_use_fusion_emitters=false",
 }
+# ``--xla_cpu_use_thunk_runtime=false`` (the legacy runtime, which compiled a while loop into one
+# function) was in this table; jax 0.10's XLA ignores it ("no longer supported", printed at start),
+# so its row measured the default twice and was taken out. A flag XLA warns about is reported.
 
 
 def worker(batch: int, window: float, out_npz: str) -> None:
@@ -66,36 +69,25 @@ def main() -> int:
     if a.worker:
         worker(a.batch, a.window, a.worker)
         return 0
-    import numpy as np
+    sys.path.insert(0, str(HERE))
+    import variant_rounds
 
     out_dir = Path(a.out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    results: dict[str, dict] = {name: {"flags": f, "runs": []} for name, f in FLAG_SETS.items()}
-    for rnd in range(a.rounds):
-        for name, flags in FLAG_SETS.items():
-            env = dict(os.environ, XLA_FLAGS=(os.environ.get("XLA_FLAGS", "") + " " + flags).strip())
-            npz = out_dir / f".xla_flags_{abs(hash(name))}.npz"
-            cmd = [sys.executable, __file__, "--worker", str(npz), "--batch", str(a.batch), "--window", str(a.window)]
-            p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
-            if p.returncode != 0:
-                results[name]["error"] = p.stderr[-1500:]
-                continue
-            line = next(ln for ln in p.stdout.splitlines() if ln.startswith("RESULT"))
-            results[name]["runs"].append(json.loads(line[len("RESULT") :]))
-            results[name]["npz"] = str(npz)
-            print(f"round {rnd} {name}: {results[name]['runs'][-1]['us_per_case_second']:.1f} us/case-s", flush=True)
-    ref = np.load(results["default"]["npz"]) if "npz" in results["default"] else None
-    for r in results.values():
-        if r["runs"]:
-            r["best_us_per_case_second"] = min(x["us_per_case_second"] for x in r["runs"])
-            r["contended"] = any(x["load"].get("contended") for x in r["runs"])
-        if ref is not None and "npz" in r:
-            got = np.load(r["npz"])
-            r["bitwise_equal"] = all(np.array_equal(got[k], ref[k], equal_nan=True) for k in ref.files)
-            r["max_rel_difference"] = max(
-                float(np.nanmax(np.abs(got[k] - ref[k])) / max(np.nanmax(np.abs(ref[k])), 1e-300)) for k in ref.files
-            )
-        Path(r.pop("npz", "/nonexistent")).unlink(missing_ok=True)
+
+    def command(name: str, npz: Path) -> list[str]:
+        return [sys.executable, __file__, "--worker", str(npz), "--batch", str(a.batch), "--window", str(a.window)]
+
+    def env(name: str) -> dict[str, str]:
+        return dict(os.environ, XLA_FLAGS=(os.environ.get("XLA_FLAGS", "") + " " + FLAG_SETS[name]).strip())
+
+    def inspect(name: str, stderr: str, result: dict) -> None:
+        if "no longer supported" in stderr:
+            result["ignored_by_xla"] = True
+
+    results = variant_rounds.run_rounds(list(FLAG_SETS), a.rounds, out_dir, "xla_flags", command, env, 900.0, inspect)
+    for name, r in results.items():
+        r["flags"] = FLAG_SETS[name]
     d = results["default"].get("best_us_per_case_second")
     L = [f"`python benchmarks/xla_flags.py --batch {a.batch} --window {a.window:g} --rounds {a.rounds}` "
          f"(engine fixed-step RK4, float64, one device, dt 1/7 s):", "",
@@ -107,6 +99,7 @@ def main() -> int:
             continue
         b = r.get("best_us_per_case_second")
         diff = r.get("max_rel_difference", float("nan"))
+        name = name + (" (ignored by XLA)" if r.get("ignored_by_xla") else "")
         L.append(f"| {name} | `{r['flags']}` | {b:.1f} | {d / b if d else float('nan'):.3f} x | "
                  f"{r.get('bitwise_equal')} | {diff:.2e} | {r.get('contended')} |")  # fmt: skip
     (out_dir / "xla_flags.json").write_text(json.dumps(results, indent=1) + "\n")
