@@ -13,10 +13,14 @@ For each name in ``towjax.core.registry.names()`` (a new system gets its rows by
 - the cost of one gradient: ``jax.grad`` (reverse mode) of a scalar metric w.r.t. one parameter
   leaf, against one forward run of the same function, one case: the leaf is the first of the
   system's ``TuneSpec.parameters``, else the first floating-point scalar leaf of its parameter
-  pytree; the metric is the first of ``system.metrics`` (sorted by name) that is finite at the
-  default case and moves with the leaf (a central difference of step 1e-4 max(1, |leaf|) is
-  nonzero: indicator metrics such as exceedance flags have a zero gradient and would measure
-  nothing). The gradient is checked against that central difference (reported, not gated).
+  pytree; the system is the one the tuner differentiates (``TuneSpec.prepare`` applied where the
+  system has one: e.g. the towfish's quantisers get straight-through gradients); the metric is
+  the first of ``system.metrics`` (sorted by name) that is finite at the default case and moves
+  with the leaf: a central difference of step 1e-4 max(1, |leaf|) is nonzero, or, where no metric
+  moves at that step (a quantised loop is piecewise constant in its gains), of step 1e-2
+  max(1, |leaf|). Indicator metrics such as exceedance flags have a zero gradient and would
+  measure nothing. The gradient is checked against that central difference (reported, not
+  gated; a straight-through gradient is a surrogate and need not match it).
   ``--quick`` measures the gradient of the first registered system only (its reverse-mode
   compiles take 20-60 s per system here).
 
@@ -134,18 +138,24 @@ def gradient_row(name: str, cfg: dict) -> dict[str, Any]:
         leaf, leaf_source = next(iter(entry.tune.parameters)), "TuneSpec.parameters[0]"
     else:
         leaf, leaf_source = float_leaf_paths(case.system)[0], "first float leaf of the parameter pytree"
-    v0 = jnp.asarray(get_leaf(case.system, leaf), dtype=float)
+    prepare = entry.tune.prepare if entry.tune is not None and entry.tune.prepare is not None else None
+    system = prepare(case.system) if prepare is not None else case.system
+    v0 = jnp.asarray(get_leaf(system, leaf), dtype=float)
     opts, y0, ws = case.options, case.initial_state, case.window_start
 
     def all_metrics(v):
-        return simulate_and_measure(with_leaves(case.system, [leaf], [v]), y0, ws, opts)[1]
+        return simulate_and_measure(with_leaves(system, [leaf], [v]), y0, ws, opts)[1]
 
-    h = 1e-4 * max(1.0, abs(float(v0)))
     am = jax.jit(all_metrics)
-    m0, mp, mm = am(v0), am(v0 + h), am(v0 - h)
-    # the first metric (by name) that is finite and moves with the leaf (indicator metrics do not)
-    moving = [k for k in sorted(m0) if np.ndim(m0[k]) == 0 and np.isfinite(float(m0[k]))
-              and np.isfinite(float(mp[k]) - float(mm[k])) and float(mp[k]) != float(mm[k])]  # fmt: skip
+    m0 = am(v0)
+    moving: list[str] = []
+    for rel_step in (1e-4, 1e-2):  # the first metric (by name) that is finite and moves with the leaf
+        h = rel_step * max(1.0, abs(float(v0)))
+        mp, mm = am(v0 + h), am(v0 - h)
+        moving = [k for k in sorted(m0) if np.ndim(m0[k]) == 0 and np.isfinite(float(m0[k]))
+                  and np.isfinite(float(mp[k]) - float(mm[k])) and float(mp[k]) != float(mm[k])]  # fmt: skip
+        if moving:
+            break
     if not moving:
         return {"system": name, "leaf": leaf, "error": "no finite metric moves with the leaf at the default case"}
     metric = moving[0]
@@ -167,6 +177,7 @@ def gradient_row(name: str, cfg: dict) -> dict[str, Any]:
     return {"system": name, "metric": metric, "leaf": leaf, "leaf_source": leaf_source, "leaf_value": float(v0),
             "mode": "reverse (jax.grad)", "solver": opts.solver, "t_end_s": t_end, "forward_s": tf, "grad_s": tg,
             "ratio": tg / tf, "forward_compile_s": tcf, "grad_compile_s": tcg, "grad": g,
+            "prepared": prepare is not None, "fd_step": h,
             "grad_central_difference": fd, "grad_rel_error_vs_fd": abs(g / fd - 1.0) if fd else abs(g - fd),
             "peak_rss_mib": _rss_mib(), "load": load}  # fmt: skip
 
@@ -217,7 +228,8 @@ def markdown(sec: dict[str, Any], fmt) -> list[str]:
             if "error" in r:
                 L.append(f"| {r['system']} | failed: {r['error'][:120]} | | | | | | | |")
                 continue
-            L.append(f"| {r['system']} | {r['metric']} | {r['leaf']} | {fmt(r['forward_s'])} | {fmt(r['grad_s'])} | "
+            leaf = r["leaf"] + (" (TuneSpec.prepare)" if r.get("prepared") else "")
+            L.append(f"| {r['system']} | {r['metric']} | {leaf} | {fmt(r['forward_s'])} | {fmt(r['grad_s'])} | "
                      f"{fmt(r['ratio'])} | {fmt(r['forward_compile_s'])} / {fmt(r['grad_compile_s'])} | "
                      f"{fmt(r['grad_rel_error_vs_fd'])} | {fmt(r['load'].get('contended'))} |")  # fmt: skip
     return L
