@@ -101,6 +101,21 @@ def test_leg_tensions_balance_the_line():
     np.testing.assert_allclose(br.chain_angle_inverse(b, 10.0, gamma), chi, atol=1e-12)
 
 
+def test_a_line_pulling_from_abaft_the_beam_is_flagged():
+    """The saved ``bridle_angle`` is gamma = theta_{N+1} - psi2 (here the initial line angle: the
+    line starts straight, at 30 deg to the barge, exact to 1e-12 rad), and a run in which
+    |gamma| passes 90 deg anywhere is flagged diverged (outside the chain bridle's model), one
+    that stays inside is not; without a bridle the channel is 0."""
+    c = _case("bridle.legs=2", "initial.line_angle_deg=30.0")
+    out = M.outputs(c.system, c.initial_state)
+    assert float(out["bridle_angle"]) == pytest.approx(math.radians(30.0), abs=1e-12)
+    plain = _case("initial.line_angle_deg=30.0")
+    assert float(M.outputs(plain.system, plain.initial_state)["bridle_angle"]) == 0.0
+    saved = {k: jnp.zeros((3, 2)) for k in ("u1", "v1", "u2", "v2")}
+    saved["bridle_angle"] = jnp.array([[0.1, -0.2], [1.2, -1.6], [1.5, 0.3]])  # case 1 passes -90 deg
+    np.testing.assert_array_equal(np.asarray(c.system.diverged(saved)), [False, True])
+
+
 @pytest.mark.parametrize("autodiff", [False, pytest.param(True, marks=pytest.mark.slow)])
 def test_stability_of_a_bridle_is_that_of_its_apex(autodiff):
     """A symmetric bridle is, to first order about straight towing, a tow point at its apex (both

@@ -18,7 +18,7 @@ SHORT = ["--set", "simulation.t_end_s=20", "--set", "metrics.window_start_s=0"]
 EXPECTED_COLUMNS = [
     "t_s", "X1_m", "Y1_m", "psi1_deg", "u1_mps", "v1_mps", "r1_degps", "delta1_deg", "X2_m", "Y2_m",
     "psi2_deg", "u2_mps", "v2_mps", "r2_degps", "tension_tug_kN", "tension_barge_kN", "propeller_power_kW",
-    "leg_tension_port_kN", "leg_tension_starboard_kN", "bridle_leg_slack",
+    "leg_tension_port_kN", "leg_tension_starboard_kN", "bridle_leg_slack", "bridle_angle_deg",
 ]  # fmt: skip
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -76,7 +76,61 @@ class TowState(eqx.Module):
     rudder_angle: Array
 
 
-class TowingSystem(System):
+class TowingOutputs:
+    """What the rigid and the elastic line's systems save and measure alike: the channel and metric
+    tables (``tables``), the divergence rule, the Table 5 metrics and their display columns, and
+    the derived input columns. A mixin of ``TowingSystem`` and ``model_elastic.ElasticTowingSystem``
+    (both have the fields ``tug``, ``barge``, ``towline``, ``tow_point_tug``, ``tow_point_barge``,
+    ``propeller``); ``_initial_speed`` and ``_effective_tow_point`` are each one's own."""
+
+    channels = tables.CHANNELS
+    metric_columns = tables.METRIC_COLUMNS
+    derived_columns = tables.DERIVED_COLUMNS
+    metric_units = METRIC_UNITS
+
+    def diverged(self, channels: Mapping[str, Array]) -> Array:
+        """A speed u1, v1, u2 or v2 above ``tables.DIVERGENCE_SPEED`` (50 m/s) anywhere in the run,
+        or a bridled line pulling from abaft the beam (|bridle_angle| > 90 deg: outside the chain
+        bridle's model, ``physics.bridle``)."""
+        out = speeds_diverged(channels)
+        if out is None:
+            return super().diverged(channels)  # type: ignore[misc]
+        if "bridle_angle" in channels:
+            out = out | (jnp.max(jnp.abs(channels["bridle_angle"]), axis=0) > 0.5 * jnp.pi)
+        return out
+
+    def metrics(self, ts: Array, channels: Mapping[str, Array], window_start: Array | float) -> dict[str, Array]:
+        """The Table 5 metrics (``metrics.towing_metrics``), SI."""
+        return towing_metrics(ts, dict(channels), window_start)
+
+    def metric_table(self, raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Display columns of ``tables.METRIC_CONVERSIONS`` (Y1/L1 and Y2/L2 per case)."""
+        return metric_table(self.tug.length, self.barge.length, raw)  # type: ignore[attr-defined]
+
+    def derived_inputs(self, y0: object | None) -> dict[str, np.ndarray]:
+        """``tables.DERIVED_COLUMNS`` of a batch (numpy leaves with a leading case axis); ``y0``
+        None (an analysis of the parameters alone) gives NaN initial speeds."""
+        s: TowingSystem = self  # type: ignore[assignment]
+        speed0 = np.full(np.shape(s.tow_point_tug), np.nan) if y0 is None else self._initial_speed(y0)
+        return {
+            "L1_m": np.asarray(s.tug.length, dtype=float),
+            "L2_m": np.asarray(s.barge.length, dtype=float),
+            "towline_length_m": np.asarray(s.towline.length, dtype=float),
+            "tow_point_tug_m": np.asarray(s.tow_point_tug, dtype=float),
+            "tow_point_barge_m": np.asarray(s.tow_point_barge, dtype=float),
+            "tow_point_effective_m": np.asarray(self._effective_tow_point(), dtype=float),
+            "pitch_factor_used": np.asarray(s.propeller.pitch_factor, dtype=float),
+            "speed0_mps": speed0,
+        }
+
+    def _initial_speed(self, y0: object) -> np.ndarray:
+        raise NotImplementedError
+
+    def _effective_tow_point(self) -> Array:
+        raise NotImplementedError
+
+
+class TowingSystem(TowingOutputs, System):
     """Tug + towline + towed ship of Fitriadhy & Yasukawa (2011).
 
     ``tow_point_tug`` = l_T [m] (x1 of the tow point, negative aft of the tug's CG),
@@ -102,10 +156,6 @@ class TowingSystem(System):
     bridle: ChainBridle | None = None
     hydrodynamics: bool = eqx.field(static=True, default=True)
 
-    channels = tables.CHANNELS
-    metric_columns = tables.METRIC_COLUMNS
-    derived_columns = tables.DERIVED_COLUMNS
-    metric_units = METRIC_UNITS
     broadcasts = True  # ``accelerations`` runs on (n, B) states (fixed_step)
 
     def vector_field(self, t: Array, y: TowState) -> TowState:
@@ -116,33 +166,11 @@ class TowingSystem(System):
         """The channels of ``tables.CHANNELS`` (``outputs`` below)."""
         return outputs(self, y)
 
-    def diverged(self, channels: Mapping[str, Array]) -> Array:
-        """A speed u1, v1, u2 or v2 above ``tables.DIVERGENCE_SPEED`` (50 m/s) anywhere in the run."""
-        out = speeds_diverged(channels)
-        return super().diverged(channels) if out is None else out
+    def _initial_speed(self, y0: TowState) -> np.ndarray:
+        return np.asarray(y0.q_dot[..., 0], float)
 
-    def metrics(self, ts: Array, channels: Mapping[str, Array], window_start: Array | float) -> dict[str, Array]:
-        """The Table 5 metrics (``metrics.towing_metrics``), SI."""
-        return towing_metrics(ts, dict(channels), window_start)
-
-    def metric_table(self, raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """Display columns of ``tables.METRIC_CONVERSIONS`` (Y1/L1 and Y2/L2 per case)."""
-        return metric_table(self.tug.length, self.barge.length, raw)
-
-    def derived_inputs(self, y0: TowState | None) -> dict[str, np.ndarray]:
-        """``tables.DERIVED_COLUMNS`` of a batch (numpy leaves with a leading case axis); ``y0``
-        None (an analysis of the parameters alone) gives NaN initial speeds."""
-        speed0 = np.full(np.shape(self.tow_point_tug), np.nan) if y0 is None else np.asarray(y0.q_dot[..., 0], float)
-        return {
-            "L1_m": np.asarray(self.tug.length, dtype=float),
-            "L2_m": np.asarray(self.barge.length, dtype=float),
-            "towline_length_m": np.asarray(self.towline.length, dtype=float),
-            "tow_point_tug_m": np.asarray(self.tow_point_tug, dtype=float),
-            "tow_point_barge_m": np.asarray(self.tow_point_barge, dtype=float),
-            "tow_point_effective_m": np.asarray(effective_tow_point_barge(self), dtype=float),
-            "pitch_factor_used": np.asarray(self.propeller.pitch_factor, dtype=float),
-            "speed0_mps": speed0,
-        }
+    def _effective_tow_point(self) -> Array:
+        return effective_tow_point_barge(self)
 
     def equilibrium(self) -> TowState:
         """Straight towing at ``straight_towing_speed``: line straight behind the tug, rudder amidships."""
@@ -556,21 +584,23 @@ def outputs(system: TowingSystem, state: TowState) -> dict[str, Array]:
     tension_tug, tension_barge [N]: tension of the first and last segment (positive = taut; the
     rigid-segment model can also carry compression, which shows as a negative value);
     propeller_power [W]: power absorbed by both propellers (``physics.propeller.propeller_power``);
-    leg_tension_port, leg_tension_starboard [N] and bridle_leg_slack (1 while one leg is slack)
-    of the bridle (``physics.bridle.chain_leg_tensions``), all 0 without one.
+    leg_tension_port, leg_tension_starboard [N], bridle_leg_slack (1 while one leg is slack) and
+    bridle_angle gamma [rad] (the last segment's angle to the towed ship's centreline) of the
+    bridle (``physics.bridle.chain_leg_tensions``), all 0 without one.
     """
     pos = positions(system, state.q)
     w = quasi_velocities(system, state.q, state.q_dot)
     _, tension = accelerations(system, state)
     N = system.towline.n_nodes
     if system.bridle is None:
-        leg_port = leg_starboard = slack = jnp.zeros_like(tension[-1])
+        leg_port = leg_starboard = slack = gamma = jnp.zeros_like(tension[-1])
     else:
         psi2, theta = state.q[-1], segment_angles(system, state.q)[0][3 + N]
         c2, s2, ct, st = jnp.cos(psi2), jnp.sin(psi2), jnp.cos(theta), jnp.sin(theta)
         cg, sg = ct * c2 + st * s2, st * c2 - ct * s2
         leg_port, leg_starboard = chain_leg_tensions(system.bridle, tension[-1], cg, sg)
         slack = jnp.where(_attachment(system, ct, st, c2, s2)[2] > 0.0, 1.0, 0.0)
+        gamma = jnp.arctan2(sg, cg)
     return {
         "X1": pos["X1"], "Y1": pos["Y1"], "psi1": state.q[2],
         "u1": w[0], "v1": w[1], "r1": w[2], "delta1": state.rudder_angle,
@@ -580,6 +610,7 @@ def outputs(system: TowingSystem, state: TowState) -> dict[str, Array]:
         "tension_barge": tension[-1],
         "propeller_power": propeller_power(system.propeller, system.rho, w[0]),
         "leg_tension_port": leg_port, "leg_tension_starboard": leg_starboard, "bridle_leg_slack": slack,
+        "bridle_angle": gamma,
     }  # fmt: skip
 
 

@@ -57,7 +57,6 @@ system does, and the entry runs elastic cases with the fixed-step "rk4" only.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 
 import equinox as eqx
 import jax
@@ -71,17 +70,14 @@ from towjax.physics import towline_elastic
 from towjax.physics.controllers import autopilot_command, steering_rate
 from towjax.physics.propeller import propeller_power
 from towjax.physics.towline_lumped_mass import node_velocities, segment_length
-from towjax.systems.tug_towline_barge import tables
-from towjax.systems.tug_towline_barge.metrics import METRIC_UNITS, towing_metrics
 from towjax.systems.tug_towline_barge.model import (
+    TowingOutputs,
     TowingSystem,
     TowState,
     accelerations,
     barge_hydrodynamic_forces,
-    metric_table,
     positions,
     quasi_velocities,
-    speeds_diverged,
     tug_hydrodynamic_forces,
 )
 
@@ -105,7 +101,7 @@ class ElasticTowState(eqx.Module):
     rudder_angle: Array
 
 
-class ElasticTowingSystem(System):
+class ElasticTowingSystem(TowingOutputs, System):
     """The tug and barge of ``TowingSystem`` joined by ``towline_elastic`` (module docstring).
 
     The same fields as ``TowingSystem`` (the rigid line's ``towline`` parameters define the
@@ -126,11 +122,6 @@ class ElasticTowingSystem(System):
     damping_ratio: Array
     line_depth: Array
 
-    channels = tables.CHANNELS
-    metric_columns = tables.METRIC_COLUMNS
-    derived_columns = tables.DERIVED_COLUMNS
-    metric_units = METRIC_UNITS
-
     def vector_field(self, t: Array, y: ElasticTowState) -> ElasticTowState:
         """dy/dt (``vector_field`` below); autonomous."""
         return vector_field(t, y, self)
@@ -139,32 +130,11 @@ class ElasticTowingSystem(System):
         """The channels of ``tables.CHANNELS``, as the rigid model saves them."""
         return outputs(self, y)
 
-    def diverged(self, channels: Mapping[str, Array]) -> Array:
-        """A speed u1, v1, u2 or v2 above ``tables.DIVERGENCE_SPEED`` anywhere in the run (as rigid)."""
-        out = speeds_diverged(channels)
-        return super().diverged(channels) if out is None else out
+    def _initial_speed(self, y0: ElasticTowState) -> np.ndarray:
+        return np.asarray(y0.tug[..., 3], float)
 
-    def metrics(self, ts: Array, channels: Mapping[str, Array], window_start: Array | float) -> dict[str, Array]:
-        """The Table 5 metrics (``metrics.towing_metrics``), SI, as for the rigid line."""
-        return towing_metrics(ts, dict(channels), window_start)
-
-    def metric_table(self, raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """Display columns of ``tables.METRIC_CONVERSIONS`` (Y1/L1 and Y2/L2 per case)."""
-        return metric_table(self.tug.length, self.barge.length, raw)
-
-    def derived_inputs(self, y0: ElasticTowState | None) -> dict[str, np.ndarray]:
-        """``tables.DERIVED_COLUMNS`` of a batch, as the rigid model gives them."""
-        speed0 = np.full(np.shape(self.tow_point_tug), np.nan) if y0 is None else np.asarray(y0.tug[..., 3], float)
-        return {
-            "L1_m": np.asarray(self.tug.length, dtype=float),
-            "L2_m": np.asarray(self.barge.length, dtype=float),
-            "towline_length_m": np.asarray(self.towline.length, dtype=float),
-            "tow_point_tug_m": np.asarray(self.tow_point_tug, dtype=float),
-            "tow_point_barge_m": np.asarray(self.tow_point_barge, dtype=float),
-            "tow_point_effective_m": np.asarray(self.tow_point_barge, dtype=float),  # no bridle on this line
-            "pitch_factor_used": np.asarray(self.propeller.pitch_factor, dtype=float),
-            "speed0_mps": speed0,
-        }
+    def _effective_tow_point(self) -> Array:
+        return self.tow_point_barge  # no bridle on this line
 
 
 def elastic_line(system: ElasticTowingSystem) -> towline_elastic.ElasticLine:
@@ -257,7 +227,7 @@ def outputs(system: ElasticTowingSystem, state: ElasticTowState) -> dict[str, Ar
         "tension_tug": tension[0], "tension_barge": tension[-1],
         "propeller_power": propeller_power(system.propeller, system.rho, tug[3]),
         # no bridle on this line (line_model.check refuses one): the bridle's channels are 0
-        "leg_tension_port": zero, "leg_tension_starboard": zero, "bridle_leg_slack": zero,
+        "leg_tension_port": zero, "leg_tension_starboard": zero, "bridle_leg_slack": zero, "bridle_angle": zero,
     }  # fmt: skip
 
 

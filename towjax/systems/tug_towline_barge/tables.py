@@ -33,6 +33,8 @@ CHANNELS: dict[str, Channel] = {
                                      "tension of the bridle's starboard leg (0 without one)"),
     "bridle_leg_slack": Channel("-", "bridle_leg_slack", 1.0, "-",
                                 "1 while one bridle leg is slack (the line runs on through the other), else 0"),
+    "bridle_angle": angle("bridle_angle_deg", "angle gamma of the line's last segment to the towed ship's "
+                          "centreline at the bridle (0 without one; the chain bridle needs |gamma| < 90 deg)"),
 }
 
 _DEG = 180.0 / 3.141592653589793
