@@ -31,6 +31,7 @@ except ImportError:  # before it (commit 503b553)
 from towjax.analysis import tune as T  # noqa: E402
 from towjax.analysis.run import simulate_and_measure_batch  # noqa: E402
 from towjax.scenario import build_case  # noqa: E402
+from towjax.systems.tug_towline_barge import tune as towing  # noqa: E402
 
 
 def _stack(cases):
@@ -68,9 +69,9 @@ def stability(n: int = 12, base: tuple[str, ...] = ()) -> dict[str, list[float]]
 def tuning(base: tuple[str, ...] = ()) -> dict[str, list[float]]:
     c = build_case(overrides=[*base, "towline.nodes=10"])
     opts = dataclasses.replace(c.options, t_end=150.0, adaptive=False, dt0=0.25, solver="rk4")
-    J = [float(T.evaluate(g1, g2, c.system, c.initial_state, 1.0, opts)) for g1, g2 in ((5, 10), (2, 8), (12, 30))]
+    J = [float(towing.evaluate(g1, g2, c.system, c.initial_state, 1.0, opts)) for g1, g2 in ((5, 10), (2, 8), (12, 30))]
     systems, y0s = _stack([c])
-    res = T.tune_per_case(systems, y0s, 1.0, opts, np.array([5.0]), np.array([10.0]),
+    res = towing.tune_per_case(systems, y0s, 1.0, opts, np.array([5.0]), np.array([10.0]),
                           options=T.TuneOptions(max_iterations=4))  # fmt: skip
     return {"objective": J, "history": np.asarray(res.history)[0].tolist()}
 

@@ -823,10 +823,11 @@ def gradient(cfg: dict, R: dict) -> dict[str, Any]:
     logistic gain parameters theta), as the tuner computes it, against one run of the objective
     with the same solver; checked against a central difference."""
     from towjax.analysis import tune
+    from towjax.systems.tug_towline_barge import tune as towing
 
     t_end = cfg["t_end"]
-    bounds, weights = tune.GainBounds(), tune.ObjectiveWeights()
-    theta = tune.theta_from_gains(5.0, 10.0, bounds)
+    bounds, weights = towing.GainBounds(), towing.ObjectiveWeights()
+    theta = towing.theta_from_gains(5.0, 10.0, bounds)
     B = cfg["gradient_batch"]
     out: dict[str, Any] = {"objective": "towjax.analysis.tune objective J(G1, G2) at G1 = 5, G2 = 10 s, "
                            "gradient w.r.t. the tuner's theta (2,)", "t_end_s": t_end}  # fmt: skip
@@ -837,7 +838,7 @@ def gradient(cfg: dict, R: dict) -> dict[str, Any]:
         c = build_case(overrides=[f"simulation.t_end_s={t_end}"] + solvers[solver])
 
         def loss(t, system, y0, c=c):
-            return tune._loss_theta(t, system, y0, c.window_start, c.options, weights, bounds)
+            return towing._loss_theta(t, system, y0, c.window_start, c.options, weights, bounds)
 
         def value(t, system, y0, loss=loss):
             return loss(t, system, y0)[0]

@@ -28,6 +28,7 @@ import towjax
 from towjax.analysis import tune as T
 from towjax.analysis.run import simulate_and_measure
 from towjax.scenario import build_case
+from towjax.systems.tug_towline_barge import tune as towing
 
 jax.config.update("jax_enable_x64", True)  # towjax computes in float64; importing it sets nothing
 
@@ -49,7 +50,7 @@ def main() -> int:
     n_grid = 3 if args.quick else args.grid
     iters = 3 if args.quick else args.iterations
     c = build_case(overrides=over)
-    w = T.ObjectiveWeights()
+    w = towing.ObjectiveWeights()
     res: dict = {
         "command": "python benchmarks/" + Path(__file__).name + " " + " ".join(sys.argv[1:]),
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count()},
@@ -58,10 +59,10 @@ def main() -> int:
     }
 
     # 1. the paper's gain study
-    J = jax.jit(lambda g1, g2: T.objective(g1, g2, c.system, c.initial_state, c.window_start, c.options, w)[0])
+    J = jax.jit(lambda g1, g2: towing.objective(g1, g2, c.system, c.initial_state, c.window_start, c.options, w)[0])
     study = []
     for g1 in (1.0, 5.0, 10.0):
-        s = T.with_gains(c.system, g1, 2 * g1)
+        s = towing.with_gains(c.system, g1, 2 * g1)
         _, m = simulate_and_measure(s, c.initial_state, c.window_start, c.options)
         study.append({"G1": g1, "G2_s": 2 * g1, "objective": float(J(g1, 2 * g1)),
                       "psi1_amplitude_deg": math.degrees(m["psi1_amplitude"]),
@@ -71,7 +72,7 @@ def main() -> int:
     res["paper_gain_study"] = study
 
     # 4. gradient cost vs forward, after compilation
-    gJ = jax.jit(jax.grad(lambda g1, g2: T.objective(g1, g2, c.system, c.initial_state, c.window_start,
+    gJ = jax.jit(jax.grad(lambda g1, g2: towing.objective(g1, g2, c.system, c.initial_state, c.window_start,
                                                       c.options, w)[0], argnums=(0, 1)))  # fmt: skip
     timed(J, 5.0, 10.0)
     timed(gJ, 5.0, 10.0)
@@ -84,10 +85,10 @@ def main() -> int:
                                                                                  c.initial_state)  # fmt: skip
     opts = T.TuneOptions(max_iterations=iters, learning_rate=0.1, patience=8)
     t0 = time.perf_counter()
-    r = jax.block_until_ready(T.tune_per_case(*stack, c.window_start, c.options, np.array([5.0]), np.array([10.0]),
+    r = jax.block_until_ready(towing.tune_per_case(*stack, c.window_start, c.options, np.array([5.0]), np.array([10.0]),
                                               weights=w, options=opts))  # fmt: skip
     t_tune = time.perf_counter() - t0
-    G1, G2 = float(r.G1[0]), float(r.G2[0])
+    G1, G2 = float(r.value("autopilot.G1")[0]), float(r.value("autopilot.G2")[0])
     res["tuner"] = {
         "G1": G1, "G2_s": G2, "objective_initial": float(r.objective_initial[0]),
         "objective_tuned": float(r.objective_best[0]), "objective_forward_check": float(J(G1, G2)),
@@ -99,7 +100,7 @@ def main() -> int:
     g1s = np.linspace(0.5, 20.0, n_grid)
     g2s = np.linspace(0.0, 40.0, n_grid)
     G1g, G2g = (x.ravel() for x in np.meshgrid(g1s, g2s, indexing="ij"))
-    Jgrid = jax.jit(jax.vmap(lambda a, b: T.objective(a, b, c.system, c.initial_state, c.window_start, c.options,
+    Jgrid = jax.jit(jax.vmap(lambda a, b: towing.objective(a, b, c.system, c.initial_state, c.window_start, c.options,
                                                        w)[0]))  # fmt: skip
     t0 = time.perf_counter()
     Jg = np.asarray(jax.block_until_ready(Jgrid(jnp.asarray(G1g), jnp.asarray(G2g))))

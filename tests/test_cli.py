@@ -12,7 +12,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from towjax import __version__
-from towjax.cli import COLUMNS, DISPLAY_METRICS, display_metrics, main
+from towjax.cli import COLUMNS, main
+from towjax.systems.tug_towline_barge.metrics import DISPLAY_METRICS, display_metrics
 
 SHORT = ["--set", "simulation.t_end_s=20", "--set", "metrics.window_start_s=0"]
 EXPECTED_COLUMNS = [

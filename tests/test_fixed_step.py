@@ -234,15 +234,16 @@ def test_cpu_devices_left_alone_once_jax_has_started(monkeypatch: pytest.MonkeyP
 
 def _tuner_loss():
     from towjax.analysis import tune
+    from towjax.systems.tug_towline_barge import tune as towing
 
     c = case(COARSE, t_end=30.0, **RK4)
-    bounds, weights = tune.GainBounds(), tune.ObjectiveWeights()
+    bounds, weights = towing.GainBounds(), towing.ObjectiveWeights()
     assert tune.gradient_mode(tune.TuneOptions(), c.options) == "forward"
 
     def loss(t):
-        return tune._loss_theta(t, c.system, c.initial_state, c.window_start, c.options, weights, bounds)
+        return towing._loss_theta(t, c.system, c.initial_state, c.window_start, c.options, weights, bounds)
 
-    return loss, tune.theta_from_gains(4.0, 8.0, bounds)
+    return loss, towing.theta_from_gains(4.0, 8.0, bounds)
 
 
 @pytest.mark.slow  # finite differences of the tuner's loss; the forward/reverse agreement is checked too (slow)

@@ -29,6 +29,7 @@ from towjax.sweep import parse, read_cases, read_metadata, read_timeseries, run_
 from towjax.sweep.analyses import channel_columns
 from towjax.sweep.cases import build_table, case_id, plan_chunks
 from towjax.systems.tug_towline_barge import TowingSystem
+from towjax.systems.tug_towline_barge import metrics as tug_metrics
 
 CHANNEL_COLUMNS = channel_columns(TowingSystem)
 METRIC_COLUMNS = TowingSystem.metric_columns
@@ -109,7 +110,7 @@ def test_table5_sweep_matches_single_runs(tmp_path: Path) -> None:
         c = build_case(cfg)
         traj, metrics = simulate_and_measure(c.system, c.initial_state, c.window_start, c.options)
         assert int(traj.status) == 0
-        single = cli.display_metrics(metrics, float(c.system.tug.length), float(c.system.barge.length))
+        single = tug_metrics.display_metrics(metrics, float(c.system.tug.length), float(c.system.barge.length))
         assert set(single) == set(METRIC_COLUMNS)
         row = df.iloc[i]
         for key, value in single.items():
@@ -342,6 +343,11 @@ def test_plot_writes_a_line_plot_and_a_heat_map(quick_runs: dict[int, Path], tmp
     assert cli.main(["plot", d, "--x", "no_such_column", "-o", str(bad)]) == cli.EXIT_USAGE
     assert cli.main(["plot", d, "--x", "towline_length_over_L2", "--y", "autopilot_G1", "-o", str(bad)]) == 2
     assert not bad.exists()
+    # no metric named: the system's plot_metric (the tug's psi2_amplitude_deg), read from the results' system
+    default = tmp_path / "default.png"
+    capsys.readouterr()
+    assert cli.main(["plot", d, "--x", "towline_length_over_L2", "-o", str(default)]) == cli.EXIT_OK
+    assert default.read_bytes().startswith(PNG_MAGIC) and "psi2_amplitude_deg" in capsys.readouterr().out
 
 
 def test_figure_functions_return_figures_for_random_designs() -> None:

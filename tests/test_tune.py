@@ -11,12 +11,23 @@ from conftest import case, runaway_case, stack
 from towjax.analysis import tune as T
 from towjax.analysis.run import simulate_and_measure
 from towjax.analysis.simulate import STATUS_DIVERGED, STATUS_NAN, STATUS_OK
+from towjax.systems.tug_towline_barge import tune as TT
 
 # Shortened default case (10 nodes, 150 s, fixed 0.25 s steps): the tuning machinery is the
 # subject here; the full 650 s case runs in the slow test and in sweeps/tune_gain_study.toml.
 FAST = ("towline.nodes=10",)
 OPTS = {"t_end": 150.0, "adaptive": False, "dt0": 0.25}
 TUNE = T.TuneOptions(max_iterations=6)  # one setting for every test: one compilation per batch size
+
+
+def gain1(r: T.TuneResult):
+    """The tuned autopilot gain G1 [-] of each case (``TuneResult.value``)."""
+    return r.value("autopilot.G1")
+
+
+def gain2(r: T.TuneResult):
+    """The tuned autopilot gain G2 [s] of each case."""
+    return r.value("autopilot.G2")
 
 
 def fast_case(*overrides):
@@ -34,7 +45,7 @@ _OPTIONS = fast_case().options  # the static simulation options shared by every 
 
 @jax.jit
 def _J(G1, G2, system, y0):
-    return T.objective(G1, G2, system, y0, 1.0, _OPTIONS)[0]
+    return TT.objective(G1, G2, system, y0, 1.0, _OPTIONS)[0]
 
 
 _GRAD = jax.jit(jax.grad(_J, argnums=(0, 1)))
@@ -61,19 +72,19 @@ def test_objective_gradient_matches_central_differences(G1, G2, lp):
 def test_tuning_lowers_objective_confirmed_by_forward_run():
     c = fast_rk4_case()
     s, y = stack([c])
-    r = T.tune_per_case(s, y, c.window_start, c.options, np.array([5.0]), np.array([10.0]),
+    r = TT.tune_per_case(s, y, c.window_start, c.options, np.array([5.0]), np.array([10.0]),
                         options=TUNE)  # fmt: skip
     J0, Jb = float(r.objective_initial[0]), float(r.objective_best[0])
     assert Jb < 0.99 * J0
     # independent forward run with the tuned gains, through the plain simulate-and-measure path
-    tuned = T.with_gains(c.system, r.G1[0], r.G2[0])
+    tuned = TT.with_gains(c.system, gain1(r)[0], gain2(r)[0])
     traj, _ = simulate_and_measure(tuned, c.initial_state, c.window_start, c.options)
     assert int(traj.status) == STATUS_OK
-    J_check = sum(float(v) for v in T.objective_terms(c.system, traj, c.window_start, T.ObjectiveWeights()).values())
+    J_check = sum(float(v) for v in TT.objective_terms(c.system, traj, c.window_start, TT.ObjectiveWeights()).values())
     assert J_check == pytest.approx(Jb, rel=1e-9)
     baseline, _ = simulate_and_measure(c.system, c.initial_state, c.window_start, c.options)
     J_paper = sum(
-        float(v) for v in T.objective_terms(c.system, baseline, c.window_start, T.ObjectiveWeights()).values()
+        float(v) for v in TT.objective_terms(c.system, baseline, c.window_start, TT.ObjectiveWeights()).values()
     )
     assert J_paper == pytest.approx(J0, rel=1e-9)
     assert np.all(np.isfinite(np.asarray(r.history)))
@@ -84,15 +95,15 @@ def test_per_case_batch_equals_tuning_each_alone():
     cases = [fast_rk4_case("towline.length_over_L2=1.5"), fast_rk4_case("tow_points.barge_over_L2=0.3")]
     s, y = stack(cases)
     opts = TUNE
-    batch = T.tune_per_case(s, y, cases[0].window_start, cases[0].options, np.array([5.0, 3.0]), np.array([10.0, 6.0]),
+    batch = TT.tune_per_case(s, y, cases[0].window_start, cases[0].options, np.array([5.0, 3.0]), np.array([10.0, 6.0]),
                             options=opts)  # fmt: skip
     for i, (c, g1, g2) in enumerate(zip(cases, (5.0, 3.0), (10.0, 6.0), strict=True)):
         si, yi = stack([c])
-        alone = T.tune_per_case(si, yi, c.window_start, c.options, np.array([g1]), np.array([g2]), options=opts)
-        np.testing.assert_allclose(batch.G1[i], alone.G1[0], rtol=1e-9)
-        np.testing.assert_allclose(batch.G2[i], alone.G2[0], rtol=1e-9)
+        alone = TT.tune_per_case(si, yi, c.window_start, c.options, np.array([g1]), np.array([g2]), options=opts)
+        np.testing.assert_allclose(gain1(batch)[i], gain1(alone)[0], rtol=1e-9)
+        np.testing.assert_allclose(gain2(batch)[i], gain2(alone)[0], rtol=1e-9)
         np.testing.assert_allclose(batch.history[i], alone.history[0], rtol=1e-9)
-    assert abs(float(batch.G1[0] - batch.G1[1])) > 1e-3  # the two cases went their own ways
+    assert abs(float(gain1(batch)[0] - gain1(batch)[1])) > 1e-3  # the two cases went their own ways
 
 
 @pytest.mark.slow  # a batch-of-two tuner compilation (about 1 min); CI runs it with -m slow
@@ -101,35 +112,35 @@ def test_divergent_case_reported_and_others_unaffected():
     bad = runaway_case(*FAST, **dict(OPTS, solver="rk4"))
     s, y = stack([good, bad])
     opts = TUNE
-    r = T.tune_per_case(s, y, good.window_start, good.options, np.array([5.0, 5.0]), np.array([10.0, 10.0]),
+    r = TT.tune_per_case(s, y, good.window_start, good.options, np.array([5.0, 5.0]), np.array([10.0, 10.0]),
                         options=opts)  # fmt: skip
     # fixed steps blow up to NaN ("nan"); adaptive ones would exceed 50 m/s first ("diverged")
     assert int(r.status[0]) == STATUS_OK and int(r.status[1]) in (STATUS_NAN, STATUS_DIVERGED)
     assert int(r.n_nonfinite[1]) == TUNE.max_iterations and int(r.n_nonfinite[0]) == 0
     assert np.isnan(float(r.objective_best[1]))
     s1, y1 = stack([good])
-    alone = T.tune_per_case(s1, y1, good.window_start, good.options, np.array([5.0]), np.array([10.0]), options=opts)
-    np.testing.assert_allclose(r.G1[0], alone.G1[0], rtol=1e-9)
+    alone = TT.tune_per_case(s1, y1, good.window_start, good.options, np.array([5.0]), np.array([10.0]), options=opts)
+    np.testing.assert_allclose(gain1(r)[0], gain1(alone)[0], rtol=1e-9)
     # the diverging case kept its initial gains instead of NaN ones
-    assert float(r.G1[1]) == pytest.approx(5.0, rel=1e-6)
+    assert float(gain1(r)[1]) == pytest.approx(5.0, rel=1e-6)
 
 
 @pytest.mark.slow
 def test_robust_tuning_improves_mean_over_lengths():
     cases = [fast_case(f"towline.length_over_L2={lp}") for lp in (1.5, 2.5)]
     s, y = stack(cases)
-    r = T.tune_robust(s, y, cases[0].window_start, cases[0].options, 5.0, 10.0, options=TUNE)
+    r = TT.tune_robust(s, y, cases[0].window_start, cases[0].options, 5.0, 10.0, options=TUNE)
     assert float(r.objective_best) < float(r.objective_initial)
     assert r.status.shape == (2,)
     assert int(r.n_simulations) <= 2 * (TUNE.max_iterations + 1)
 
 
 def test_gain_parametrisation_keeps_range():
-    b = T.GainBounds()
+    b = TT.GainBounds()
     for theta in (jnp.array([-50.0, 50.0]), jnp.array([50.0, -50.0]), jnp.array([0.3, -0.2])):
-        G1, G2 = T.gains_from_theta(theta, b)
+        G1, G2 = TT.gains_from_theta(theta, b)
         assert b.G1_min <= float(G1) <= b.G1_max and b.G2_min <= float(G2) <= b.G2_max
-    np.testing.assert_allclose(T.gains_from_theta(T.theta_from_gains(5.0, 10.0, b), b), (5.0, 10.0), rtol=1e-9)
+    np.testing.assert_allclose(TT.gains_from_theta(TT.theta_from_gains(5.0, 10.0, b), b), (5.0, 10.0), rtol=1e-9)
 
 
 TUNE_SPEC = """
@@ -197,15 +208,15 @@ def test_tuner_stops_early_and_reports_the_best_point_it_evaluated():
     cases = [fast_rk4_case(), fast_rk4_case("towline.length_over_L2=1.5")]
     s, y = stack(cases)
     c = cases[0]
-    r = T.tune_per_case(s, y, c.window_start, c.options, np.array([5.0, 3.0]), np.array([10.0, 6.0]), options=EARLY)
+    r = TT.tune_per_case(s, y, c.window_start, c.options, np.array([5.0, 3.0]), np.array([10.0, 6.0]), options=EARLY)
     for i, ci in enumerate(cases):
         assert int(r.n_iterations[i]) == 3
         _assert_honest(r, i, EARLY)
-        J = float(T.evaluate(r.G1[i], r.G2[i], ci.system, ci.initial_state, ci.window_start, ci.options))
+        J = float(TT.evaluate(gain1(r)[i], gain2(r)[i], ci.system, ci.initial_state, ci.window_start, ci.options))
         assert J == pytest.approx(float(r.objective_best[i]), rel=1e-12)
-        np.testing.assert_allclose(r.parameters[i], [r.G1[i], r.G2[i]], rtol=0)
+        np.testing.assert_allclose(r.parameters[i], [gain1(r)[i], gain2(r)[i]], rtol=0)
         np.testing.assert_allclose(r.parameters_initial[i], [(5.0, 10.0), (3.0, 6.0)][i], rtol=0)
-    assert r.paths == T.GAIN_PATHS
+    assert r.paths == TT.GAIN_PATHS
 
 
 @pytest.mark.slow  # shares the batch-of-two tuner of the test above
@@ -213,21 +224,21 @@ def test_divergent_case_counts_every_simulation_it_ran():
     good = fast_rk4_case()
     bad = runaway_case(*FAST, **dict(OPTS, solver="rk4"))
     s, y = stack([good, bad])
-    r = T.tune_per_case(s, y, good.window_start, good.options, np.array([5.0, 5.0]), np.array([10.0, 10.0]),
+    r = TT.tune_per_case(s, y, good.window_start, good.options, np.array([5.0, 5.0]), np.array([10.0, 10.0]),
                         options=TUNE)  # fmt: skip
     _assert_honest(r, 0, TUNE)
     # the diverging case: every iteration was tried (and failed), each one a simulation
     assert int(r.n_simulations[1]) == int(r.n_iterations[1]) == TUNE.max_iterations
     assert np.all(np.isnan(np.asarray(r.history[1])))
     # the good case's reported J is its evaluation at the reported gains
-    J = float(T.evaluate(r.G1[0], r.G2[0], good.system, good.initial_state, good.window_start, good.options))
+    J = float(TT.evaluate(gain1(r)[0], gain2(r)[0], good.system, good.initial_state, good.window_start, good.options))
     assert J == pytest.approx(float(r.objective_best[0]), rel=1e-12)
 
 
 # -- issue 10: generic tuning of selected leaves with bounds and a pluggable objective -----------
 def _heading_only(system, traj, window_start, weights):
     """A custom objective: the tug's heading mean square alone [rad^2 / (1 deg)^2]."""
-    terms = T.objective_terms(system, traj, window_start, weights)
+    terms = TT.objective_terms(system, traj, window_start, weights)
     return {"psi1": terms["psi1"]}
 
 
@@ -238,17 +249,17 @@ def test_generic_leaf_tuning_with_custom_objective_and_prepare():
     paths = ("autopilot.G2",)
     lower, upper = np.array([1.0]), np.array([40.0])
     r = T.tune_leaves_per_case(s, y, c.window_start, c.options, paths, np.array([[10.0]]), lower, upper,
-                               objective_terms=_heading_only, prepare=T.engage_autopilot, options=EARLY)  # fmt: skip
+                               objective_terms=_heading_only, prepare=TT.engage_autopilot, options=EARLY)  # fmt: skip
     assert r.parameters.shape == (1, 1) and r.paths == paths
-    assert np.isnan(float(r.G1[0])) and float(r.G2[0]) == float(r.parameters[0, 0])
+    assert np.isnan(float(gain1(r)[0])) and float(gain2(r)[0]) == float(r.parameters[0, 0])
     assert 1.0 <= float(r.parameters[0, 0]) <= 40.0 and float(r.parameters[0, 0]) != 10.0
     _assert_honest(r, 0, EARLY)
     J = float(T.evaluate_leaves(r.parameters[0], c.system, c.initial_state, c.window_start, c.options, paths,
-                                _heading_only, T.engage_autopilot))  # fmt: skip
+                                _heading_only, TT.engage_autopilot))  # fmt: skip
     assert J == pytest.approx(float(r.objective_best[0]), rel=1e-12)
     # the custom objective is the psi1 term of the towing one at the same gains
     G1 = float(c.system.autopilot.G1)
-    full = T.objective_terms(c.system, simulate_and_measure(T.with_gains(c.system, G1, float(r.parameters[0, 0])),
+    full = TT.objective_terms(c.system, simulate_and_measure(TT.with_gains(c.system, G1, float(r.parameters[0, 0])),
                              c.initial_state, c.window_start, c.options)[0], c.window_start)  # fmt: skip
     assert float(full["psi1"]) == pytest.approx(J, rel=1e-9)
 
@@ -280,9 +291,9 @@ def test_leaf_bounds_rejected_before_compiling():
     with pytest.raises(ValueError, match="autopilot.G1"):
         T.tune_leaves_per_case(s, y, 1.0, c.options, paths, np.array([[5.0, 10.0]]), [30.0, 0.0], [0.05, 60.0])
     with pytest.raises(ValueError, match="autopilot.G2"):
-        T.tune_per_case(s, y, 1.0, c.options, np.array([5.0]), np.array([70.0]))
+        TT.tune_per_case(s, y, 1.0, c.options, np.array([5.0]), np.array([70.0]))
     with pytest.raises(ValueError, match="finite"):
-        T.tune_robust(s, y, 1.0, c.options, 5.0, 10.0, bounds=T.GainBounds(G2_max=np.nan))
+        TT.tune_robust(s, y, 1.0, c.options, 5.0, 10.0, bounds=TT.GainBounds(G2_max=np.nan))
 
 
 def test_tune_settings_checked_with_key_paths():
@@ -311,7 +322,7 @@ def test_tune_settings_checked_with_key_paths():
         assert key in errors, key
     # the legacy keys keep working
     assert check_settings({"bounds": {"G1_min": 1.0, "G1_max": 20.0, "G2_max_s": 30.0}}) == []
-    assert parameter_spec({})[0] == T.GAIN_PATHS
+    assert parameter_spec({})[0] == TT.GAIN_PATHS
 
 
 def test_sweep_file_with_bad_parameters_is_refused_naming_the_key():

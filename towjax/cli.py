@@ -48,13 +48,9 @@ def _columns(system_type: type | None = None) -> dict[str, tuple[str, float, str
 
 
 def __getattr__(name: str) -> Any:
-    # the default system's tables, built on first use (the system's modules import JAX)
+    # the default system's channel columns, built on first use (the system's modules import JAX)
     if name == "COLUMNS":
         return _columns()
-    if name in ("DISPLAY_METRICS", "display_metrics"):
-        from towjax.systems.tug_towline_barge import metrics
-
-        return getattr(metrics, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
@@ -399,9 +395,10 @@ def plot(
 ) -> None:
     """Plot a sweep's results: a metric against an input, or a heat map over two inputs.
 
-    Line plot: --x INPUT [--y METRIC | --metric METRIC] [--color INPUT] draws the metric (default
-    psi2_amplitude_deg) against one input, one line per value of --color. Heat map: --x INPUT
-    --y INPUT --color METRIC (or --metric METRIC) colours the (x, y) plane by the metric. Columns
+    Line plot: --x INPUT [--y METRIC | --metric METRIC] [--color INPUT] draws the metric (default:
+    the system's ``plot_metric``, psi2_amplitude_deg for the default system) against one input,
+    one line per value of --color. Heat map: --x INPUT --y INPUT --color METRIC (or --metric
+    METRIC) colours the (x, y) plane by the metric. Columns
     are named as in cases/*.parquet (e.g. towline_length_over_L2, autopilot_G1,
     psi2_amplitude_deg); scenario paths such as towline.length_over_L2 work too. Points shared by
     several cases show their mean; cases that did not end ok have no metric and are left out
@@ -901,6 +898,14 @@ def format_sweep_summary(summary: Any) -> str:
     return "\n".join(lines)
 
 
+def _default_plot_metric(meta: Mapping[str, Any]) -> str | None:
+    """The results' system's ``SystemEntry.plot_metric`` (None for an unknown system or none set)."""
+    from towjax.core import registry
+
+    name = meta.get("system", registry.DEFAULT_SYSTEM)
+    return registry.get(name).plot_metric if name in registry.names() else None
+
+
 def cmd_plot(args: SimpleNamespace) -> int:
     """``towjax plot``: a line plot or heat map of a sweep's cases table, saved as PNG."""
     from towjax import scenario
@@ -948,7 +953,9 @@ def cmd_plot(args: SimpleNamespace) -> int:
         else:
             if y is not None and metric is not None:
                 raise ValueError("give the metric once: --y METRIC or --metric METRIC")
-            metric = y or metric or "psi2_amplitude_deg"
+            metric = y or metric or _default_plot_metric(meta)
+            if metric is None:
+                raise ValueError(f"name the metric to plot: --y METRIC (one of {outputs})")
             if color is not None and color not in inputs:
                 raise ValueError(f"--color {color!r}: in a line plot --color names an input (one line per value)")
         if metric not in outputs:

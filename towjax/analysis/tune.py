@@ -8,9 +8,8 @@ trajectory, window_start, weights) -> dict[str, scalar]`` whose terms sum to J, 
 optional static ``prepare(system) -> system`` hook (the tug-towline-barge system's
 ``engage_autopilot``). With ``objective_terms`` None the system's own objective, weights and
 hook come from its registry entry (``SystemEntry.tune``, a ``TuneSpec``); a system defines them
-in its folder (the tug's: ``towjax.systems.tug_towline_barge.tune``, which also keeps the G1/G2
-wrappers ``tune_per_case``, ``tune_robust``, ``objective``, ... that used to live here and are
-still importable from this module).
+in its folder (the tug's: ``towjax.systems.tug_towline_barge.tune``, which also keeps its G1/G2
+wrappers ``tune_per_case``, ``tune_robust``, ``objective``, ...; this module names no system).
 
 The optimiser is optax's Adam behind ``optax.apply_if_finite`` (a NaN or infinite gradient skips
 the step and leaves the state unchanged); gradients flow through diffrax with its
@@ -259,8 +258,7 @@ class TuneResult(eqx.Module):
 
     ``parameters`` (P,) the best values found of the leaves at ``paths`` (static), each in its
     leaf's unit, ``parameters_initial`` (P,) the starting values (``value(path)``,
-    ``initial_value(path)`` pick one leaf; ``G1``, ``G2``, ``G1_initial``, ``G2_initial`` are
-    those of the tug's autopilot gains, NaN when not tuned). ``objective_best`` is J of the
+    ``initial_value(path)`` pick one leaf, NaN when not tuned). ``objective_best`` is J of the
     best point evaluated (the minimum of the finite
     ``history``; NaN if none was finite), ``objective_initial`` J at the start (``history[0]``);
     ``history`` (max_iterations,) J at each iteration, NaN where the simulation failed and after
@@ -288,28 +286,6 @@ class TuneResult(eqx.Module):
     def initial_value(self, path: str) -> Array:
         """The starting value of the leaf at ``path`` (NaN if not tuned)."""
         return _named(self.paths, self.parameters_initial, path)
-
-    # the tug-towline-barge system's autopilot gains, by their paths (the fields of this result
-    # before the generic tuner; towjax.systems.tug_towline_barge.tune)
-    @property
-    def G1(self) -> Array:
-        """``value("autopilot.G1")`` [-]."""
-        return self.value("autopilot.G1")
-
-    @property
-    def G2(self) -> Array:
-        """``value("autopilot.G2")`` [s]."""
-        return self.value("autopilot.G2")
-
-    @property
-    def G1_initial(self) -> Array:
-        """``initial_value("autopilot.G1")`` [-]."""
-        return self.initial_value("autopilot.G1")
-
-    @property
-    def G2_initial(self) -> Array:
-        """``initial_value("autopilot.G2")`` [s]."""
-        return self.initial_value("autopilot.G2")
 
 
 def _tune_loop(theta0: Array, loss_fn: Callable[[Array], tuple[Array, Array]], options: TuneOptions, mode: str):
@@ -534,23 +510,6 @@ def evaluate_leaves(
 @eqx.filter_jit
 def _evaluate_leaves_jit(values, system, y0, window_start, sim_options, paths, objective_terms, prepare, weights):
     return leaf_objective(values, system, y0, window_start, sim_options, paths, objective_terms, prepare, weights)[0]
-
-
-# the tug-towline-barge system's gain tuner, which lived here before the system interface
-_TOWING_NAMES = frozenset({
-    "GAIN_PATHS", "GainBounds", "ObjectiveWeights", "engage_autopilot", "evaluate", "gains_from_theta", "objective",
-    "objective_terms", "theta_from_gains", "towing_objective_terms", "tune_case", "tune_per_case", "tune_robust",
-    "with_gains", "_loss_theta", "_gain_bounds_arrays",
-})  # fmt: skip
-
-
-def __getattr__(name: str) -> Any:
-    """The tug's gain-tuning names (``towjax.systems.tug_towline_barge.tune``), still importable here."""
-    if name in _TOWING_NAMES:
-        from towjax.systems.tug_towline_barge import tune as towing
-
-        return getattr(towing, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 __all__ = [

@@ -234,6 +234,8 @@ class SystemEntry:
     - ``stability(system, settings) -> {name: scalar}`` with ``stability_columns`` (name ->
       (column, unit)): the system's own linear analysis for the ``stability`` sweep analysis,
       or None for the generic one (eigenvalues of the Jacobian at ``System.equilibrium``);
+    - ``plot_metric``: the metric column ``towjax plot`` draws when none is named (None: the user
+      must name one)
     - ``stability_diagram``: the ``towjax stability`` diagram of the system
       (``StabilityDiagram``), or None (the command then refuses the system);
     - ``plots``: name -> function drawing a figure from a saved run or a results table;
@@ -269,6 +271,7 @@ class SystemEntry:
     stability_columns: Mapping[str, tuple[str, str]] = field(default_factory=dict)
     stability_settings: Callable[[Mapping[str, Any]], list[tuple[str, str]]] | None = None
     stability_diagram: StabilityDiagram | None = None
+    plot_metric: str | None = None
     plots: Mapping[str, Callable[..., Any]] = field(default_factory=dict)
     summary: Callable[[dict[str, Any]], str] | None = None
     parameters: Callable[[dict[str, Any]], Any] | None = None

@@ -397,6 +397,7 @@ def make_entry() -> SystemEntry:
         stability_columns=STABILITY_COLUMNS,
         stability_settings=check_stability_settings,
         stability_diagram=stability_diagram(),
+        plot_metric="psi2_amplitude_deg",  # the towed ship's slewing, the paper's headline result
         summary=summary,
         plots={"run": plot_run},
         conventions={
