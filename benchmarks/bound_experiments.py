@@ -41,6 +41,11 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import report  # noqa: E402
+import variant_rounds  # noqa: E402
+
 VARIANTS = {
     "engine": {},
     "trig behind optimization_barrier": {"barrier": True},
@@ -160,7 +165,6 @@ def _patch(spec: dict) -> None:
 
 
 def worker(name: str, batch: int, window: float, out_npz: str) -> None:
-    sys.path.insert(0, str(HERE))
     import jax
 
     jax.config.update("jax_enable_x64", True)
@@ -190,7 +194,6 @@ def worker(name: str, batch: int, window: float, out_npz: str) -> None:
 
 def parts(batch: int) -> list[dict]:
     """Part 2 (in this process): best us per call of pieces of one right-hand side."""
-    sys.path.insert(0, str(HERE))
     import jax
     import jax.numpy as jnp
     import load_monitor as lm
@@ -242,18 +245,12 @@ def parts(batch: int) -> list[dict]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--batch", type=int, default=1000)
-    ap.add_argument("--window", type=float, default=10.0)
-    ap.add_argument("--rounds", type=int, default=2)
-    ap.add_argument("--out", default=str(HERE / "results"))
+    variant_rounds.add_arguments(ap, HERE / "results")
     ap.add_argument("--worker", nargs=2, default=None, help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.worker:
         worker(a.worker[0], a.batch, a.window, a.worker[1])
         return 0
-    sys.path.insert(0, str(HERE))
-    import variant_rounds
-
     out_dir = Path(a.out)
     out_dir.mkdir(parents=True, exist_ok=True)
 
@@ -280,9 +277,7 @@ def main() -> int:
           "best of 5 x 200 calls; the dispatch of a call is in every row):", "",
           "| part | us per call | fusions | contended |", "|---|---|---|---|"]  # fmt: skip
     L += [f"| {r['part']} | {r['us_per_call']:.1f} | {r['fusions']} | {r['load'].get('contended')} |" for r in rows]
-    (out_dir / "bound_experiments.json").write_text(json.dumps({"variants": res, "parts": rows}, indent=1) + "\n")
-    (out_dir / "bound_experiments.md").write_text("\n".join(L) + "\n")
-    print("\n".join(L))
+    report.write_report(out_dir, "bound_experiments", {"variants": res, "parts": rows}, L)
     return 0
 
 

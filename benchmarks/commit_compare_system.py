@@ -27,6 +27,10 @@ import tempfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import report  # noqa: E402
+
 ROOT = HERE.parent
 
 WORKER = r"""
@@ -124,11 +128,7 @@ def main(argv: list[str] | None = None) -> int:
           f"| {old_rev} | {best['old']:.1f} | {runs['old'][0]['compile_s']:.1f} | {runs['old'][0]['ok']}/{a.batch} |",
           "", f"new / old time: {best['new'] / best['old']:.3f}; metrics max relative difference {diff:.2e}; "
           f"contended: {contended}"]  # fmt: skip
-    out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / f"commit_compare_{a.system}.json").write_text(json.dumps(res, indent=1) + "\n")
-    (out / f"commit_compare_{a.system}.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    report.write_report(a.out, f"commit_compare_{a.system}", res, md)
     return 0
 
 

@@ -18,11 +18,15 @@ from __future__ import annotations
 import argparse
 import glob
 import json
+import sys
 from pathlib import Path
 
 import pandas as pd
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import report  # noqa: E402
 
 
 def summarise(results_dir: str) -> tuple[pd.DataFrame, float]:
@@ -72,12 +76,8 @@ def main() -> int:
     for _, row in table.iterrows():
         lines.append("| " + " | ".join(f"{row[c]:.3g}" if isinstance(row[c], float) else str(row[c]) for c in cols)
                      + " |")  # fmt: skip
-    out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
     record = {"summary": summary, "process_wall_s": a.wall_s, "table": table.to_dict(orient="records")}
-    (out / "seed001_design.json").write_text(json.dumps(record, indent=1) + "\n")
-    (out / "seed001_design.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    report.write_report(a.out, "seed001_design", record, lines)
     return 0
 
 

@@ -30,6 +30,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import jax_paths as jp  # noqa: E402
+import report  # noqa: E402
 import towline_elastic as tb  # noqa: E402
 
 from towjax.physics import towline_elastic as te  # noqa: E402
@@ -76,12 +77,8 @@ def main() -> int:
               + (" still above the target" if one_div > per_node / 100 else " within the target")
               + ", and that for a kernel running every operation at the machine's peak "
               "(the seed 000 engine reaches 19 % of its bound)."]  # fmt: skip
-    out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
     rec["bound_one_division_per_node_ns"] = one_div
-    (out / "towline_bound.json").write_text(json.dumps(rec, indent=1) + "\n")
-    (out / "towline_bound.md").write_text("\n".join(L) + "\n")
-    print("\n".join(L))
+    report.write_report(a.out, "towline_bound", rec, L)
     return 0
 
 

@@ -11,12 +11,22 @@ difference relative to the largest |value| of each output with a finite value).
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+
+
+def add_arguments(ap: argparse.ArgumentParser, out_default: Path) -> None:
+    """The options every rounds script takes: ``--batch`` (1,000), ``--window`` (10 s simulated),
+    ``--rounds`` (2) and ``--out`` (the results folder)."""
+    ap.add_argument("--batch", type=int, default=1000)
+    ap.add_argument("--window", type=float, default=10.0)
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--out", default=str(out_default))
 
 
 def run_rounds(

@@ -24,6 +24,11 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import report  # noqa: E402
+import variant_rounds  # noqa: E402
+
 FLAG_SETS = {
     "default": "",
     "fast math": "--xla_cpu_enable_fast_math=true",
@@ -36,7 +41,6 @@ FLAG_SETS = {
 
 
 def worker(batch: int, window: float, out_npz: str) -> None:
-    sys.path.insert(0, str(HERE))
     import jax
     import load_monitor as lm
     import numpy as np
@@ -60,18 +64,12 @@ def worker(batch: int, window: float, out_npz: str) -> None:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--batch", type=int, default=1000)
-    ap.add_argument("--window", type=float, default=10.0)
-    ap.add_argument("--rounds", type=int, default=2)
-    ap.add_argument("--out", default=str(HERE / "results"))
+    variant_rounds.add_arguments(ap, HERE / "results")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.worker:
         worker(a.batch, a.window, a.worker)
         return 0
-    sys.path.insert(0, str(HERE))
-    import variant_rounds
-
     out_dir = Path(a.out)
     out_dir.mkdir(parents=True, exist_ok=True)
 
@@ -102,9 +100,7 @@ def main() -> int:
         name = name + (" (ignored by XLA)" if r.get("ignored_by_xla") else "")
         L.append(f"| {name} | `{r['flags']}` | {b:.1f} | {d / b if d else float('nan'):.3f} x | "
                  f"{r.get('bitwise_equal')} | {diff:.2e} | {r.get('contended')} |")  # fmt: skip
-    (out_dir / "xla_flags.json").write_text(json.dumps(results, indent=1) + "\n")
-    (out_dir / "xla_flags.md").write_text("\n".join(L) + "\n")
-    print("\n".join(L))
+    report.write_report(out_dir, "xla_flags", results, L)
     return 0
 
 
