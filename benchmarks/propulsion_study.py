@@ -218,7 +218,7 @@ def sensitivities(overrides, calibration, wageningen):
         for k, v in zip(names, x, strict=True):
             s = eqx.tree_at(leaves[k], s, v)
         pitch_i = names.index("pitch (set, not recalibrated)")
-        recal = propulsion.calibrated_pitch(s, calibration, V, wageningen)
+        recal = propulsion.calibrated_pitch(s, calibration, V)
         # the reading holds for every leaf but the pitch itself: recalibrate, then add the pitch's own change
         s = propulsion.with_pitch(s, recal * jnp.exp(logx[pitch_i]))
         y0 = initial_state(s, straight_towing_speed(s), math.radians(10.0))

@@ -34,15 +34,17 @@ def case(*overrides: str, **option_changes) -> Case:
 
 
 def runaway_case(*overrides: str, **option_changes) -> Case:
-    """``case`` with the propellers at 30,000 rpm and a fixed pitch of 0.45 without the engine limit:
-    the tow runs away past 50 m/s. No configuration can ask for this since issue 16's physical
-    ranges (the blade tip would pass 2,800 m/s), so the leaves are set after the case is built:
-    these tests are about the engine's handling of a divergent case, not about input checks."""
+    """``case`` with the propellers at 30,000 rpm and a fixed pitch of 0.45 with an engine limit
+    that never binds (1e15 W; the limit is static structure, so the runaway case keeps it and
+    batches with normal ones): the tow runs away past 50 m/s. No configuration can ask for this
+    since issue 16's physical ranges (the blade tip would pass 2,800 m/s), so the leaves are set
+    after the case is built: these tests are about the engine's handling of a divergent case,
+    not about input checks."""
     import equinox as eqx
 
     c = case(*overrides, **option_changes)
-    s = eqx.tree_at(lambda x: (x.propeller.rpm, x.propeller.pitch_factor, x.propeller.power_limited), c.system,
-                    (np.asarray(30000.0), np.asarray(0.45), np.asarray(0.0)))  # fmt: skip
+    s = eqx.tree_at(lambda x: (x.propeller.rpm, x.propeller.pitch_factor, x.propeller.max_power), c.system,
+                    (np.asarray(30000.0), np.asarray(0.45), np.asarray(1e15)))  # fmt: skip
     return dataclasses.replace(c, system=s)
 
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pandas as pd
 import pytest
 from conftest import case, run, run_batch, runaway_case, stack
 
@@ -275,17 +276,12 @@ def test_tuner_forward_mode_gradient_equals_reverse_mode():
     np.testing.assert_allclose(g_f, g_r, rtol=1e-9)
 
 
-@pytest.mark.slow  # a fixed-step and an adaptive compile of the sweep path (about 1 min); CI runs it
-def test_sweep_reruns_blown_up_fixed_step_cases_adaptively(tmp_path: Path):
-    """A fixed step far above the line's stability limit (1 s at N = 30) blows every case up; the
-    engine runs each again with the adaptive solver (tsit5), flags it in ``adaptive_rerun``, and
-    its metrics are those of a tsit5 run of the same case."""
-    from towjax.sweep import parse, run_sweep
-
-    text = """
-name = "rerun"
+def _blow_up_sweep(name: str, t_end: float) -> str:
+    """A sweep file of two cases whose fixed step (1 s, far above the 30-node line's limit) blows up."""
+    return f"""
+name = "{name}"
 [base]
-simulation.t_end_s = 30.0
+simulation.t_end_s = {t_end}
 simulation.solver = "rk4"
 simulation.dt0_s = 1.0
 [[axes]]
@@ -294,9 +290,39 @@ values = [1.5, 2.5]
 [run]
 chunk_size = 2
 """
-    summary = run_sweep(parse(text), tmp_path / "out", progress=False)
+
+
+@pytest.mark.slow  # a fixed-step and an adaptive compile of the sweep path (about 1 min); CI runs it
+def test_sweep_reruns_blown_up_fixed_step_cases_adaptively(tmp_path: Path):
+    """A fixed step far above the line's stability limit (1 s at N = 30) blows every case up; the
+    engine runs each again with the adaptive solver (tsit5), flags it in ``adaptive_rerun``, and
+    its metrics are those of a tsit5 run of the same case."""
+    from towjax.sweep import parse, run_sweep
+
+    summary = run_sweep(parse(_blow_up_sweep("rerun", 30.0)), tmp_path / "out", progress=False)
     assert summary.status_counts == {"ok": 2}
     df = read_cases(tmp_path / "out").sort_values("towline_length_over_L2")
     assert df["adaptive_rerun"].tolist() == [True, True]
     _, ref = run(case("towline.length_over_L2=2.5", t_end=30.0))
     assert df["psi2_amplitude_deg"].iloc[1] == pytest.approx(np.degrees(ref["psi2_amplitude"]), rel=1e-12)
+
+
+@pytest.mark.slow  # two sweeps in fresh processes, an adaptive compile exported then loaded (about 1 min)
+def test_rerun_program_comes_from_the_compilation_cache(tmp_path: Path):
+    """With the command's compilation cache on, the adaptive rerun's program is exported there
+    (issue 32: a later sweep neither traces nor lowers diffrax's loop again) and the second
+    ``towjax sweep``, a fresh process that loads it, gives the same results bit for bit."""
+    sweep = tmp_path / "rerun.toml"
+    sweep.write_text(_blow_up_sweep("rerun_cached", 20.0))
+    env = {**os.environ, "TOWJAX_COMPILATION_CACHE": str(tmp_path / "cache")}
+    env.pop("EQX_ON_ERROR", None)
+    frames = []
+    for k in range(2):
+        cmd = [sys.executable, "-m", "towjax.cli", "sweep", str(sweep), "-o", str(tmp_path / f"out{k}"), "--quiet"]
+        subprocess.run(cmd, check=True, env=env, capture_output=True)
+        frames.append(read_cases(tmp_path / f"out{k}").sort_values("towline_length_over_L2").reset_index(drop=True))
+        programs = Path(env["TOWJAX_COMPILATION_CACHE"]) / "programs"
+        assert len(sorted(programs.glob("*.jaxexport"))) == 2  # the chunk's fixed-step program and the rerun's
+    assert frames[0]["adaptive_rerun"].tolist() == [True, True]
+    metric_columns = [c for c in frames[0].columns if c.endswith(("_deg", "_m", "_kN", "_s", "_mps"))]
+    pd.testing.assert_frame_equal(frames[0][metric_columns], frames[1][metric_columns], check_exact=True)

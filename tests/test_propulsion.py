@@ -158,3 +158,89 @@ def test_fixed_pitch_overrides_the_calibration():
     )
     assert float(c.system.propeller.pitch_factor) == 0.8
     assert math.isfinite(float(c.initial_state.q_dot[0]))
+
+
+def _term_by_term(terms, J, PD, AE, Z):
+    """The regression summed term by term, C J^s (P/D)^t (A_E/A_0)^u Z^v (no collapsing)."""
+    return sum(c * J**s * PD**t * AE**u * Z**v for c, s, t, u, v in terms)
+
+
+@pytest.mark.parametrize("terms", ["KT", "KQ"])
+def test_collapsed_tables_equal_the_regression(terms):
+    """The 4 x 5 tables c_st collapsed over (A_E/A_0, Z) (issue 32) and their polynomial in P/D at
+    a fixed J reproduce the 39- and 47-term sums across the series' range (Z 2-7, A_E/A_0
+    0.3-1.05, P/D 0.5-1.4, J 0-1.2). Tolerance 1e-14 absolute: K_T, K_Q < 1, summation order only."""
+    table_terms = getattr(wageningen_b, f"{terms}_TERMS")
+    rng = np.random.default_rng(32)
+    J, PD = rng.uniform(0.0, 1.2, 50), rng.uniform(0.5, 1.4, 50)
+    AE, Z = rng.uniform(0.3, 1.05, 50), rng.integers(2, 8, 50).astype(float)
+    direct = _term_by_term(table_terms, J, PD, AE, Z)
+    table = wageningen_b.collapsed_table(table_terms, AE, Z)
+    np.testing.assert_allclose(wageningen_b.evaluate(table, J, PD), direct, rtol=0, atol=1e-14)
+    in_pitch = wageningen_b.pitch_polynomial(table, J)
+    np.testing.assert_allclose(sum(d * PD**t for t, d in in_pitch.items()), direct, rtol=0, atol=1e-14)
+
+
+def test_a_case_compiles_only_its_own_propeller_model():
+    """The open-water model and the engine limit are static (issue 32): the first reading's
+    right-hand side has no B-series table or limiter in it, the default's no MMG curve, and a
+    B-series case without the limit none of the limiter's Newton steps. Counted on the jaxpr of
+    the tug's forces at one state (the B-series' 47 K_Q terms alone are over 90 multiplications)."""
+    from towjax.systems.tug_towline_barge.model import tug_hydrodynamic_forces
+
+    def size(*overrides):
+        s = case(*overrides).system
+        w = jnp.array([3.0, 0.1, 0.01, 3.0, 0.0, 0.0])
+        return len(jax.make_jaxpr(lambda s: tug_hydrodynamic_forces(s, w, 0.05))(s).eqns)
+
+    first = size(*propulsion.FIRST_READING)
+    b_free = size('propeller.calibration="tow_7kn"', "propeller.power_limit=false")
+    default = size()
+    assert first < b_free < default, (first, b_free, default)
+    assert default - first > 90
+
+
+def test_limiter_slope_is_the_derivative_of_the_torque(points):
+    """The limiter's analytic dK_Q/dp (the table's polynomial in P/D at J) equals forward-mode
+    AD of K_Q(J, p) (relative 1e-12: the same polynomial, another summation order)."""
+    from towjax.physics.propeller import _torque_in_pitch, torque_coefficient
+
+    prop = points["engine_power"][0].system.propeller
+    J = jnp.linspace(0.0, 0.8, 9)
+    p = jnp.full_like(J, 0.9)
+    value, slope = _torque_in_pitch(prop, J)(p)
+    kq, dkq = jax.jvp(lambda q: torque_coefficient(prop, J, q), (p,), (jnp.ones_like(p),))
+    np.testing.assert_allclose(value, kq, rtol=1e-12)
+    np.testing.assert_allclose(slope, dkq, rtol=1e-12)
+
+
+def test_batched_case_building_equals_one_by_one():
+    """``scenario.build_cases`` (calibrations, straight-towing speeds and initial states of a chunk
+    as vmapped calls, issue 32) gives every case that ``build_case`` gives alone: readings, node
+    counts, a bridle and a fixed pitch mixed in one list, an invalid case in the middle reported
+    with its own errors and the others unaffected. Tolerance: 4 ulp relative (a vmapped closed-form
+    calibration may round its last bit differently; observed 1 ulp)."""
+    import jax.tree_util as jtu
+
+    from towjax.scenario import build_case, build_cases, resolve
+
+    variants = [
+        [],
+        list(propulsion.FIRST_READING),
+        ['propeller.calibration="engine_power"'],
+        ["towline.nodes=8", "towline.length_over_L2=1.5"],
+        ["bridle.legs=2", "bridle.tow_angle_deg=10.0", "initial.speed_mps=3.0"],
+        ["propeller.pitch_factor=0.7", 'propeller.open_water="mmg_standard"'],
+    ]
+    configs = [resolve(None, v) for v in variants]
+    bad = dict(configs[0], towline={**configs[0]["towline"], "length_over_L2": -1.0})
+    built = build_cases([*configs[:3], bad, *configs[3:]])
+    assert isinstance(built[3], ScenarioError) and any(p == "towline.length_over_L2" for p, _ in built[3].errors)
+    built = built[:3] + built[4:]
+    for overrides, got in zip(variants, built, strict=True):
+        want = build_case(overrides=overrides)
+        assert jtu.tree_structure(got.system) == jtu.tree_structure(want.system)
+        assert got.options == want.options and got.window_start == want.window_start
+        for a, b in zip(jax.tree.leaves((got.system, got.initial_state)),
+                        jax.tree.leaves((want.system, want.initial_state)), strict=True):  # fmt: skip
+            np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=4 * np.finfo(float).eps, atol=0)

@@ -100,18 +100,20 @@ class Hull(eqx.Module):
 class Propeller(eqx.Module):
     """Twin controllable-pitch propellers of the tug (section 2.4.2, eq. (18); section 4.1).
 
-    J = u1 (1 - wp) / (n D). Two open-water models, chosen by the leaf ``wageningen`` (a leaf,
-    not a static flag, so that cases of both batch together, like ``Autopilot.engaged``):
+    J = u1 (1 - wp) / (n D). Two open-water models, chosen by the static ``wageningen`` (a model
+    choice is structure: a case compiles only the model it uses, and the sweep engine groups cases
+    by it, issue 32):
 
-    - ``wageningen`` = 0: the MMG standard curve K_T(J) = kt0 + kt1 (J/p) + kt2 (J/p)^2 with the
+    - ``wageningen`` False: the MMG standard curve K_T(J) = kt0 + kt1 (J/p) + kt2 (J/p)^2 with the
       CPP setting represented by p = ``pitch_factor`` (towjax's first model), and K_Q(J/p) of
       the B4-43 screw at P/D = 0.721, the propeller that curve comes from (KVLCC2);
-    - ``wageningen`` = 1: the Wageningen B-series K_T(J, P/D), K_Q(J, P/D) with
+    - ``wageningen`` True: the Wageningen B-series K_T(J, P/D), K_Q(J, P/D) with
       ``blade_count`` Z and ``blade_area_ratio`` A_E/A_0, the CPP setting P/D = ``pitch_factor``.
 
-    ``max_power`` [W] is the engines' total power; with ``power_limited`` = 1 the pitch is taken
-    back whenever the propellers would absorb more (``physics.propeller``). ``pitch_factor`` is
-    calibrated by the scenario (``propeller.calibration``) unless given.
+    ``max_power`` [W] is the engines' total power; with the static ``power_limited`` True the pitch
+    is taken back whenever the propellers would absorb more (``physics.propeller``); False compiles
+    no limiter at all. ``pitch_factor`` is calibrated by the scenario (``propeller.calibration``)
+    unless given.
     """
 
     diameter: Array
@@ -122,11 +124,11 @@ class Propeller(eqx.Module):
     pitch_factor: Array
     wake_fraction: Array
     thrust_deduction: Array
-    wageningen: Array
     blade_count: Array
     blade_area_ratio: Array
     max_power: Array
-    power_limited: Array
+    wageningen: bool = eqx.field(static=True, default=False)
+    power_limited: bool = eqx.field(static=True, default=False)
     count: int = eqx.field(static=True, default=2)
 
     def revolutions_per_second(self) -> Array:

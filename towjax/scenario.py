@@ -41,8 +41,11 @@ and value (``ScenarioError``).
 from __future__ import annotations
 
 import copy
+import dataclasses
+import functools
 import math
 import tomllib
+from dataclasses import dataclass
 from typing import Any
 
 import jax
@@ -66,20 +69,8 @@ from towjax.params import (
     knots,
 )
 from towjax.physics.bridle import ChainBridle, chain_bridle_for_tow_angle
-from towjax.physics.propeller import calibrate_pitch
 from towjax.systems import tug_towline_barge as ttb
 from towjax.systems.tug_towline_barge import propulsion
-
-# one compiled call each instead of a dozen eager operations per case (a sweep builds every case)
-_straight_towing_speed_jit = jax.jit(ttb.straight_towing_speed)
-
-
-def _straight_towing_speed(system: TowingSystem) -> Array:
-    """Straight-towing speed [m/s], one compiled program for every node count."""
-    return _straight_towing_speed_jit(ttb.canonical_for_straight_towing(system))
-_calibrate_pitch = jax.jit(calibrate_pitch)
-_initial_state = jax.jit(ttb.initial_state)
-_calibrated_pitch = jax.jit(propulsion.calibrated_pitch, static_argnums=(1, 3))
 
 HULL_KEYS = (*HULL_DIMENSIONS, *DERIVATIVE_NAMES)
 
@@ -200,10 +191,18 @@ def _a(x: float) -> np.ndarray:
     return np.asarray(x, dtype=float)
 
 
-def build_system(config: dict[str, dict[str, Any]]) -> TowingSystem:
-    """Parameter pytree (SI, radians) of a resolved scenario; the propeller pitch is set by the
-    reading ``propeller.calibration`` (``tug_towline_barge.propulsion``) unless
-    ``propeller.pitch_factor`` is given."""
+@dataclass(frozen=True)
+class _Calibration:
+    """What sets a system's pitch after it is assembled: ``kind`` the reading of
+    ``propulsion.calibrated_pitch``, ``design_speed`` [m/s]."""
+
+    kind: str
+    design_speed: np.ndarray
+
+
+def _assemble(config: dict[str, dict[str, Any]]) -> tuple[TowingSystem, _Calibration | None]:
+    """The parameter pytree of a resolved scenario with the pitch still to set (None when
+    ``propeller.pitch_factor`` is given): the NumPy part of ``build_system``, nothing compiled."""
     tug_fields = presets.hull_fields("tug", config["tug"]["preset"])
     tug_fields.update({k: float(v) for k, v in config["tug"].items() if k != "preset"})
     barge_fields = presets.hull_fields("barge", config["barge"]["preset"])
@@ -215,25 +214,19 @@ def build_system(config: dict[str, dict[str, Any]]) -> TowingSystem:
     pf.update(config["propeller"])
 
     wageningen = pf["open_water"] == "wageningen_b"
-
-    def propeller(pitch: np.ndarray) -> Propeller:
-        return Propeller(
-            diameter=_a(pf["diameter"]), rpm=_a(pf["rpm"]), kt0=_a(pf["kt0"]), kt1=_a(pf["kt1"]),
-            kt2=_a(pf["kt2"]), pitch_factor=pitch, wake_fraction=_a(pf["wake_fraction"]),
-            thrust_deduction=_a(pf["thrust_deduction"]), wageningen=_a(1.0 if wageningen else 0.0),
-            blade_count=_a(pf["blade_count"]), blade_area_ratio=_a(pf["blade_area_ratio"]),
-            max_power=_a(1e3 * pf["max_power_kW"]), power_limited=_a(1.0 if pf["power_limit"] else 0.0),
-            count=int(pf["count"]),
-        )  # fmt: skip
-
     design_speed = _a(knots(pf["design_speed_knots"]))
     if "pitch_factor" in config["propeller"]:
-        pitch = _a(config["propeller"]["pitch_factor"])
-    elif pf["calibration"] == "tug_alone_7kn" and not wageningen:  # towjax's first calibration, as it was
-        pitch = np.asarray(_calibrate_pitch(propeller(_a(1.0)), tug, rho, design_speed))
-    else:
-        pitch = None  # needs the whole system (tow_7kn, engine_power): set below
-    prop = propeller(_a(1.0) if pitch is None else pitch)
+        pitch, calibration = _a(config["propeller"]["pitch_factor"]), None
+    else:  # set once the whole system is assembled (``build_systems``)
+        pitch, calibration = _a(1.0), _Calibration(pf["calibration"], design_speed)
+    prop = Propeller(
+        diameter=_a(pf["diameter"]), rpm=_a(pf["rpm"]), kt0=_a(pf["kt0"]), kt1=_a(pf["kt1"]),
+        kt2=_a(pf["kt2"]), pitch_factor=pitch, wake_fraction=_a(pf["wake_fraction"]),
+        thrust_deduction=_a(pf["thrust_deduction"]), wageningen=wageningen,
+        blade_count=_a(pf["blade_count"]), blade_area_ratio=_a(pf["blade_area_ratio"]),
+        max_power=_a(1e3 * pf["max_power_kW"]), power_limited=bool(pf["power_limit"]),
+        count=int(pf["count"]),
+    )  # fmt: skip
 
     rf = presets.rudder_fields()
     rf.update(config["rudder"])
@@ -275,11 +268,56 @@ def build_system(config: dict[str, dict[str, Any]]) -> TowingSystem:
         towline=towline, tow_point_tug=_a(tp["tug_over_L1"] * tug_fields["length"]),
         tow_point_barge=_a(tp["barge_over_L2"] * barge_fields["length"]), bridle=bridle,
     )  # fmt: skip
-    if pitch is None:
-        canonical = ttb.canonical_for_straight_towing(system)  # one program for every node count
-        pitch = np.asarray(_calibrated_pitch(canonical, pf["calibration"], design_speed, wageningen))
-        system = propulsion.with_pitch(system, _a(pitch))
-        system = jax.tree.map(lambda x: np.asarray(x) if isinstance(x, jax.Array) else x, system)
+    return system, calibration
+
+
+def _pitch_of(system: TowingSystem, calibration: _Calibration) -> Array:
+    """The set pitch of one assembled system (traceable: ``_calibrate`` vmaps it over a batch)."""
+    return propulsion.calibrated_pitch(system, calibration.kind, calibration.design_speed)
+
+
+@functools.partial(jax.jit, static_argnums=(0,))
+def _calibrate(kind: str, systems: TowingSystem, design_speeds: Array) -> Array:
+    """Set pitches of a stack of canonical systems (leading case axis), one vmapped solve."""
+    return jax.vmap(lambda s, v: _pitch_of(s, _Calibration(kind, v)))(systems, design_speeds)
+
+
+def _with_pitch(system: TowingSystem, pitch: np.ndarray) -> TowingSystem:
+    return dataclasses.replace(system, propeller=dataclasses.replace(system.propeller, pitch_factor=_a(pitch)))
+
+
+def _canonical(system: TowingSystem) -> TowingSystem:
+    """``canonical_for_straight_towing`` by ``dataclasses.replace`` (no tree flattening: a sweep
+    canonicalises every case of a chunk)."""
+    return dataclasses.replace(system, towline=dataclasses.replace(system.towline, n_nodes=1))
+
+
+# cases per compiled call of the batched builders: every chunk size reuses one program per
+# structure (the last block padded by repeating its last case), and a block costs microseconds
+BUILD_BLOCK = 128
+
+
+def _blocked(fn: Any, trees: list[Any], *columns: np.ndarray) -> Any:
+    """``fn(stacked trees, *columns)`` over ``trees`` in blocks of ``BUILD_BLOCK`` (the last one
+    padded), the results' leaves concatenated back to ``len(trees)`` cases (NumPy)."""
+    parts = []
+    for start in range(0, len(trees), BUILD_BLOCK):
+        block = trees[start : start + BUILD_BLOCK]
+        cols = [c[start : start + BUILD_BLOCK] for c in columns]
+        pad = BUILD_BLOCK - len(block)
+        if pad:
+            block = block + [block[-1]] * pad
+            cols = [np.concatenate([c, np.repeat(c[-1:], pad, axis=0)]) for c in cols]
+        out = jax.tree.map(np.asarray, fn(_stack(block), *cols))
+        parts.append(jax.tree.map(lambda x, n=BUILD_BLOCK - pad: x[:n], out))
+    return jax.tree.map(lambda *x: np.concatenate(x), *parts)
+
+
+def _stack(trees: list[Any]) -> Any:
+    return jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *trees)
+
+
+def _validated(system: TowingSystem) -> TowingSystem:
     from towjax.systems.tug_towline_barge.entry import validate as validate_towing
 
     try:
@@ -288,24 +326,132 @@ def build_system(config: dict[str, dict[str, Any]]) -> TowingSystem:
         raise ScenarioError(exc.errors) from None
 
 
-def build_case(config: dict[str, Any] | None = None, overrides: list[str] | None = None) -> Case:
-    """Resolve, validate and build one case: system, initial state, options, metric window."""
-    from towjax import require_x64
+def _validated_all(systems: list[TowingSystem]) -> list[TowingSystem | ScenarioError]:
+    """``_validated`` of each system: the checks run once on each stack of a structure
+    (element-wise), and case by case only where a stack has an error, to name the case's own."""
+    by_structure: dict[Any, list[int]] = {}
+    for i, system in enumerate(systems):
+        by_structure.setdefault(jax.tree.structure(system), []).append(i)
+    out: list[TowingSystem | ScenarioError] = list(systems)
+    for members in by_structure.values():
+        try:
+            _validated(_stack([systems[i] for i in members]))
+        except ScenarioError:
+            for i in members:
+                try:
+                    _validated(systems[i])
+                except ScenarioError as exc:
+                    out[i] = exc
+    return out
 
-    require_x64()
-    cfg = resolve(config, overrides)
-    system = build_system(cfg)
-    ini = cfg["initial"]
-    speed = _straight_towing_speed(system) if ini["speed_mps"] == "equilibrium" else _a(ini["speed_mps"])
-    y0 = _initial_state(
-        system, speed, math.radians(ini["line_angle_deg"]), math.radians(ini["psi1_deg"]),
-        math.radians(ini["psi2_deg"]),
-    )  # fmt: skip
-    y0 = jax.tree.map(np.asarray, y0)
+
+def build_systems(configs: list[dict[str, dict[str, Any]]]) -> list[TowingSystem | ScenarioError]:
+    """``build_system`` of each resolved scenario, the pitch calibrations of cases that share a
+    reading and a structure computed as one vmapped solve (issue 32); a case that fails its
+    checks is its ``ScenarioError`` in the list."""
+    assembled: list[tuple[TowingSystem, _Calibration | None] | ScenarioError] = []
+    for cfg in configs:
+        try:
+            assembled.append(_assemble(cfg))
+        except ScenarioError as exc:
+            assembled.append(exc)
+    groups: dict[Any, list[int]] = {}
+    canonical: dict[int, TowingSystem] = {}
+    for i, a in enumerate(assembled):
+        if isinstance(a, tuple) and a[1] is not None:
+            canonical[i] = _canonical(a[0])
+            groups.setdefault((a[1].kind, jax.tree.structure(canonical[i])), []).append(i)
+    pitches: dict[int, np.ndarray] = {}
+    for (kind, _), members in groups.items():
+        speeds = np.stack([assembled[i][1].design_speed for i in members])
+        solved = _blocked(functools.partial(_calibrate, kind), [canonical[i] for i in members], speeds)
+        pitches.update(zip(members, solved, strict=True))
+    built = [a if isinstance(a, ScenarioError) else a[0] if i not in pitches else _with_pitch(a[0], pitches[i])
+             for i, a in enumerate(assembled)]  # fmt: skip
+    ok = [i for i, b in enumerate(built) if not isinstance(b, ScenarioError)]
+    for i, v in zip(ok, _validated_all([built[i] for i in ok]), strict=True):
+        built[i] = v
+    return built
+
+
+def build_system(config: dict[str, dict[str, Any]]) -> TowingSystem:
+    """Parameter pytree (SI, radians) of a resolved scenario; the propeller pitch is set by the
+    reading ``propeller.calibration`` (``tug_towline_barge.propulsion``) unless
+    ``propeller.pitch_factor`` is given. ``build_systems`` builds many at once."""
+    (system,) = build_systems([config])
+    if isinstance(system, ScenarioError):
+        raise system
+    return system
+
+
+def _options(cfg: dict[str, Any]) -> SimulationOptions:
     s = cfg["simulation"]
-    options = SimulationOptions(
+    return SimulationOptions(
         t_end=float(s["t_end_s"]), save_dt=float(s["save_dt_s"]), solver=s["solver"],
         adaptive=bool(s["adaptive"]), dt0=float(s["dt0_s"]), rtol=float(s["rtol"]),
         atol=float(s["atol"]), max_steps=int(s["max_steps"]),
     )  # fmt: skip
-    return Case(system, y0, options, float(cfg["metrics"]["window_start_s"]), cfg)
+
+
+@jax.jit
+def _initial_states(systems: TowingSystem, speeds: Array, angles: Array, psi1: Array, psi2: Array) -> Any:
+    """``initial_state`` of a stack of systems (leading case axis), vmapped."""
+    return jax.vmap(ttb.initial_state)(systems, speeds, angles, psi1, psi2)
+
+
+@jax.jit
+def _straight_towing_speeds(systems: TowingSystem) -> Array:
+    """``straight_towing_speed`` of a stack of canonical systems, vmapped."""
+    return jax.vmap(ttb.straight_towing_speed)(systems)
+
+
+def build_cases(configs: list[dict[str, Any]]) -> list[Case | ScenarioError]:
+    """``build_case`` of every configuration, the pitch calibrations, straight-towing speeds and
+    initial states of cases that share a structure each computed as one vmapped call (the sweep
+    engine builds a chunk this way, issue 32); a case that fails its checks is its
+    ``ScenarioError`` in the list."""
+    resolved: list[dict[str, Any] | ScenarioError] = []
+    for config in configs:
+        try:
+            resolved.append(resolve(config))
+        except ScenarioError as exc:
+            resolved.append(exc)
+    return _build_resolved(resolved)
+
+
+def _build_resolved(resolved: list[dict[str, Any] | ScenarioError]) -> list[Case | ScenarioError]:
+    from towjax import require_x64
+
+    require_x64()
+    good = [i for i, c in enumerate(resolved) if not isinstance(c, ScenarioError)]
+    systems: list[Any] = list(resolved)
+    for i, s in zip(good, build_systems([resolved[i] for i in good]), strict=True):
+        systems[i] = s
+    ok = [i for i in good if not isinstance(systems[i], ScenarioError)]
+    by_structure: dict[Any, list[int]] = {}
+    for i in ok:
+        by_structure.setdefault(jax.tree.structure(systems[i]), []).append(i)
+    out: list[Case | ScenarioError] = list(systems)
+    for members in by_structure.values():
+        inis = [resolved[i]["initial"] for i in members]
+        eq = [k for k, ini in enumerate(inis) if ini["speed_mps"] == "equilibrium"]
+        speeds = np.array([0.0 if ini["speed_mps"] == "equilibrium" else float(ini["speed_mps"]) for ini in inis])
+        if eq:
+            speeds[eq] = _blocked(_straight_towing_speeds, [_canonical(systems[members[k]]) for k in eq])
+        radians = [np.array([math.radians(ini[key]) for ini in inis]) for key in ("line_angle_deg", "psi1_deg",
+                                                                                  "psi2_deg")]  # fmt: skip
+        y0s = _blocked(_initial_states, [systems[i] for i in members], speeds, *radians)
+        for k, i in enumerate(members):
+            cfg = resolved[i]
+            y0 = jax.tree.map(lambda x, k=k: x[k], y0s)
+            out[i] = Case(systems[i], y0, _options(cfg), float(cfg["metrics"]["window_start_s"]), cfg)
+    return out
+
+
+def build_case(config: dict[str, Any] | None = None, overrides: list[str] | None = None) -> Case:
+    """Resolve, validate and build one case: system, initial state, options, metric window
+    (``build_cases`` builds many at once)."""
+    (case,) = _build_resolved([resolve(config, overrides)])
+    if isinstance(case, ScenarioError):
+        raise case
+    return case

@@ -221,6 +221,11 @@ class SystemEntry:
     - ``build_case(config, seed) -> Case``: parameters, initial state and options of a checked
       configuration; ``seed`` (int) is the case's seed, from which a system with randomness
       draws its PRNG key (``case_key``);
+    - ``build_cases(configs, seeds) -> [Case | ValueError]``: ``build_case`` of many
+      configurations at once, each failure its ``ValueError`` (with ``errors``) in the list
+      (optional; the sweep engine builds a chunk with it, so a system can batch what a case
+      computes when built: calibrations, equilibria, initial states; ``build_many`` falls back to
+      ``build_case`` one by one);
     - ``static_paths``: configuration paths that change the parameter pytree's structure (node
       counts, model choices) or the run options the case builder derives (an elastic line's
       fixed step from its length and stiffness); with the ``simulation`` section they key the
@@ -279,6 +284,20 @@ class SystemEntry:
     conventions: Mapping[str, str] = field(default_factory=dict)
     leaf_paths: Mapping[str, Callable[[Any, Any], Any]] = field(default_factory=dict)
     validate_parameters: Callable[[Any], Any] | None = None
+    build_cases: Callable[[Sequence[dict[str, Any]], Sequence[int]], list[Any]] | None = None
+
+    def build_many(self, configs: Sequence[dict[str, Any]], seeds: Sequence[int]) -> list[Any]:
+        """Per configuration its ``Case`` or the ``ValueError`` that building it raised
+        (``build_cases`` where the system has it, else ``build_case`` one by one)."""
+        if self.build_cases is not None:
+            return self.build_cases(configs, seeds)
+        out: list[Any] = []
+        for cfg, seed in zip(configs, seeds, strict=True):
+            try:
+                out.append(self.build_case(cfg, seed))
+            except ValueError as exc:  # ConfigError and the systems' own errors carry every (path, message)
+                out.append(exc)
+        return out
 
     @property
     def registering_module(self) -> str:

@@ -2,7 +2,8 @@
 
 Section 4.1 gives the CPP's diameter (1.8 m), its speed (300 rpm), the engines' total power
 (1050 kW) and the speed to hold (7 kn); the paper leaves K_T(J), K_Q(J), the wake fraction w_p
-and the thrust deduction t1 open. Two open-water models (``Propeller.wageningen``):
+and the thrust deduction t1 open. Two open-water models (``Propeller.wageningen``, static: a
+case compiles only the model it uses):
 
 - MMG standard (0): K_T,std(x) = 0.2931 - 0.2753 x - 0.1359 x^2 (Yasukawa & Yoshimura 2015,
   KVLCC2 propeller), the CPP setting represented by x = J / p, p = ``pitch_factor``: towjax's
@@ -14,10 +15,19 @@ and the thrust deduction t1 open. Two open-water models (``Propeller.wageningen`
   approximated by the fixed-pitch screw of that P/D).
 
 Power absorbed: P = count 2 pi n Q = count 2 pi rho n^3 D^5 K_Q (open-water torque: relative
-rotative and shaft efficiencies taken as 1). Engine limit: with ``power_limited`` = 1 the pitch
+rotative and shaft efficiencies taken as 1). Engine limit (``power_limited``, static): the pitch
 the propellers run at is the set pitch, or the lower pitch at which they absorb ``max_power``
 when the set pitch would absorb more (the load control of a CPP at constant rpm), found by
 Newton's method on K_Q(J, p) = K_Q,max = max_power / (count 2 pi rho n^3 D^5).
+
+Cost (issue 32): the open-water model and the engine limit are static, so a case compiles only
+the model it uses and no limiter where there is none; the B-series' 39 + 47 terms are evaluated
+as 4 x 5 tables c_st of J^s (P/D)^t collapsed over (A_E/A_0, Z) (``wageningen_b.collapsed_table``;
+the calibration's Newton works on the table's polynomial in P/D at its J); and
+``propeller_operating_point`` gives (J, p) once per right-hand side, so that thrust and rudder
+inflow share one limiter. Dropping the unused branch changes how XLA fuses the rest, so results
+move by round-off (1e-12 relative in the headline sweep's metrics, more where a snatching tow
+amplifies it; the commit that made the change gives the figures).
 
 The rudder inflow of eq. (24) needs the slip ratio s = 1 - J / J_ref: for the MMG model J_ref
 is the zero-thrust advance ratio of the set pitch, J0 = p x0 with K_T,std(x0) = 0 (finite at
@@ -25,6 +35,8 @@ bollard pull); for the B-series J_ref = P/D, the nominal slip of Yoshimura & Nom
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
@@ -48,21 +60,25 @@ def _mmg_kt(prop: Propeller, J: Array, pitch: Array) -> Array:
     return prop.kt0 + prop.kt1 * x + prop.kt2 * x * x
 
 
+def _b_table(prop: Propeller, terms: tuple[tuple[float, int, int, int, int], ...]) -> wageningen_b.Table:
+    return wageningen_b.collapsed_table(terms, prop.blade_area_ratio, prop.blade_count)
+
+
 def thrust_coefficient(prop: Propeller, J: Array, pitch: Array | None = None) -> Array:
     """K_T(J) [-] at ``pitch`` (default: the set ``pitch_factor``) of the selected model."""
     pitch = prop.pitch_factor if pitch is None else pitch
-    kt_mmg = _mmg_kt(prop, J, pitch)
-    kt_b = wageningen_b.thrust_coefficient(J, pitch, prop.blade_area_ratio, prop.blade_count)
-    return jnp.where(prop.wageningen > 0.5, kt_b, kt_mmg)
+    if prop.wageningen:
+        return wageningen_b.evaluate(_b_table(prop, wageningen_b.KT_TERMS), J, pitch)
+    return _mmg_kt(prop, J, pitch)
 
 
 def torque_coefficient(prop: Propeller, J: Array, pitch: Array | None = None) -> Array:
     """K_Q(J) [-] = Q / (rho n^2 D^5) at ``pitch`` (default: the set one) of the selected model."""
     pitch = prop.pitch_factor if pitch is None else pitch
-    s = MMG_STANDARD_SCREW
-    kq_mmg = wageningen_b.torque_coefficient(J / pitch, s["pitch_ratio"], s["area_ratio"], s["blades"])
-    kq_b = wageningen_b.torque_coefficient(J, pitch, prop.blade_area_ratio, prop.blade_count)
-    return jnp.where(prop.wageningen > 0.5, kq_b, kq_mmg)
+    if prop.wageningen:
+        return wageningen_b.evaluate(_b_table(prop, wageningen_b.KQ_TERMS), J, pitch)
+    sc = MMG_STANDARD_SCREW
+    return wageningen_b.torque_coefficient(J / pitch, sc["pitch_ratio"], sc["area_ratio"], sc["blades"])
 
 
 def max_torque_coefficient(prop: Propeller, rho: Array) -> Array:
@@ -71,21 +87,50 @@ def max_torque_coefficient(prop: Propeller, rho: Array) -> Array:
     return prop.max_power / (prop.count * 2.0 * jnp.pi * rho * n**3 * prop.diameter**5)
 
 
+def _torque_in_pitch(prop: Propeller, J: Array) -> Callable[[Array], tuple[Array, Array]]:
+    """p -> (K_Q(J, p), dK_Q/dp) at a fixed J: for the B-series the table collapsed once into its
+    polynomial in P/D at this J, with the analytic slope; for the MMG model by forward-mode AD."""
+    if prop.wageningen:
+        d = wageningen_b.pitch_polynomial(_b_table(prop, wageningen_b.KQ_TERMS), J)
+
+        def kq(p: Array) -> tuple[Array, Array]:
+            p2 = p * p
+            p3 = p2 * p
+            value = d[0] + d[1] * p + d[2] * p2 + d[3] * p3 + d[6] * p3 * p3
+            slope = d[1] + 2.0 * d[2] * p + 3.0 * d[3] * p2 + 6.0 * d[6] * p3 * p2
+            return value, slope
+
+        return kq
+
+    def kq_mmg(p: Array) -> tuple[Array, Array]:
+        return jax.jvp(lambda p_: torque_coefficient(prop, J, p_), (p,), (jnp.ones_like(p),))
+
+    return kq_mmg
+
+
 def effective_pitch(prop: Propeller, rho: Array, J: Array) -> Array:
     """The pitch the propellers run at [-]: the set one, or with ``power_limited`` the lower one
-    that absorbs ``max_power`` when the set pitch would absorb more (module docstring)."""
-    kq_max = max_torque_coefficient(prop, rho)
+    that absorbs ``max_power`` when the set pitch would absorb more (module docstring): four
+    Newton steps on K_Q(J, p) = K_Q,max from the set pitch, clipped to [0.05, 1] times it."""
     p_set = prop.pitch_factor
-
-    def newton(_: int, p: Array) -> Array:
-        kq, dkq = jax.jvp(lambda p_: torque_coefficient(prop, J, p_), (p,), (jnp.ones_like(p),))
-        return jnp.clip(p - (kq - kq_max) / jnp.maximum(dkq, 1e-6), 0.05 * p_set, p_set)
-
+    if not prop.power_limited:
+        return p_set
+    kq_max = max_torque_coefficient(prop, rho)
+    kq = _torque_in_pitch(prop, J)
     p = p_set
-    for k in range(_LIMITER_ITERATIONS):
-        p = newton(k, p)
-    over = (prop.power_limited > 0.5) & (torque_coefficient(prop, J) > kq_max)
-    return jnp.where(over, p, p_set)
+    kq_set = None
+    for _ in range(_LIMITER_ITERATIONS):
+        value, slope = kq(p)
+        kq_set = value if kq_set is None else kq_set  # the first step is at the set pitch
+        p = jnp.clip(p - (value - kq_max) / jnp.maximum(slope, 1e-6), 0.05 * p_set, p_set)
+    return jnp.where(kq_set > kq_max, p, p_set)
+
+
+def propeller_operating_point(prop: Propeller, rho: Array, u: Array) -> tuple[Array, Array]:
+    """(J, p): the advance ratio at tug surge speed ``u`` [m/s] and the pitch the propellers run
+    at (engine limit applied), for ``propeller_surge_force`` and ``rudder_inflow`` to share."""
+    J = advance_ratio(prop, u)
+    return J, effective_pitch(prop, rho, J)
 
 
 def zero_thrust_advance_ratio(prop: Propeller, pitch: Array | None = None) -> Array:
@@ -99,7 +144,7 @@ def zero_thrust_advance_ratio(prop: Propeller, pitch: Array | None = None) -> Ar
 def race_reference_advance_ratio(prop: Propeller, pitch: Array | None = None) -> Array:
     """J_ref of the slip ratio s = 1 - J / J_ref: J0 (MMG model) or P/D (B-series)."""
     pitch = prop.pitch_factor if pitch is None else pitch
-    return jnp.where(prop.wageningen > 0.5, pitch, zero_thrust_advance_ratio(prop, pitch))
+    return pitch if prop.wageningen else zero_thrust_advance_ratio(prop, pitch)
 
 
 def slip_ratio(prop: Propeller, J: Array, pitch: Array | None = None) -> Array:
@@ -107,19 +152,22 @@ def slip_ratio(prop: Propeller, J: Array, pitch: Array | None = None) -> Array:
     return 1.0 - J / race_reference_advance_ratio(prop, pitch)
 
 
-def propeller_surge_force(prop: Propeller, rho: Array, u: Array) -> Array:
-    """X_P [N] of all propellers, eq. (18), for tug surge speed ``u`` [m/s] (engine limit applied)."""
+def propeller_surge_force(
+    prop: Propeller, rho: Array, u: Array, operating_point: tuple[Array, Array] | None = None
+) -> Array:
+    """X_P [N] of all propellers, eq. (18), for tug surge speed ``u`` [m/s] (engine limit applied);
+    ``operating_point`` (J, p) of ``propeller_operating_point`` where the caller has it."""
     n = prop.revolutions_per_second()
-    J = advance_ratio(prop, u)
-    kt = thrust_coefficient(prop, J, effective_pitch(prop, rho, J))
+    J, p = propeller_operating_point(prop, rho, u) if operating_point is None else operating_point
+    kt = thrust_coefficient(prop, J, p)
     return (1.0 - prop.thrust_deduction) * prop.count * rho * n * n * prop.diameter**4 * kt
 
 
 def propeller_power(prop: Propeller, rho: Array, u: Array) -> Array:
     """Power absorbed by all propellers [W], count 2 pi rho n^3 D^5 K_Q(J, effective pitch)."""
     n = prop.revolutions_per_second()
-    J = advance_ratio(prop, u)
-    kq = torque_coefficient(prop, J, effective_pitch(prop, rho, J))
+    J, p = propeller_operating_point(prop, rho, u)
+    kq = torque_coefficient(prop, J, p)
     return prop.count * 2.0 * jnp.pi * rho * n**3 * prop.diameter**5 * kq
 
 
@@ -141,19 +189,21 @@ def calibrate_pitch(prop: Propeller, hull: Hull, rho: Array, speed: Array) -> Ar
 
 def pitch_for_thrust(prop: Propeller, rho: Array, speed: Array, thrust: Array, iterations: int = 30) -> Array:
     """Set pitch [-] at which X_P(``speed`` [m/s]) = ``thrust`` [N] (the net surge force, after t1),
-    without the engine limit: closed form for the MMG model, Newton on P/D for the B-series."""
+    without the engine limit: closed form for the MMG model, Newton on P/D for the B-series (the
+    table collapsed to a polynomial in P/D at this J once, its derivative analytic)."""
     n = prop.revolutions_per_second()
     kt_required = thrust / ((1.0 - prop.thrust_deduction) * prop.count * rho * n * n * prop.diameter**4)
     J = advance_ratio(prop, speed)
-    a, b, c = prop.kt2, prop.kt1, prop.kt0 - kt_required
-    p_mmg = J / ((-b - jnp.sqrt(b * b - 4.0 * a * c)) / (2.0 * a))
+    if not prop.wageningen:
+        a, b, c = prop.kt2, prop.kt1, prop.kt0 - kt_required
+        return J / ((-b - jnp.sqrt(b * b - 4.0 * a * c)) / (2.0 * a))
+    d = wageningen_b.pitch_polynomial(_b_table(prop, wageningen_b.KT_TERMS), J)
 
     def newton(_: int, p: Array) -> Array:
-        def kt(p_: Array) -> Array:
-            return wageningen_b.thrust_coefficient(J, p_, prop.blade_area_ratio, prop.blade_count)
-
-        f, df = jax.jvp(kt, (p,), (jnp.ones_like(p),))
+        p2 = p * p
+        p3 = p2 * p
+        f = d[0] + d[1] * p + d[2] * p2 + d[3] * p3 + d[6] * p3 * p3
+        df = d[1] + 2.0 * d[2] * p + 3.0 * d[3] * p2 + 6.0 * d[6] * p3 * p2
         return jnp.clip(p - (f - kt_required) / df, 0.05, 3.0)
 
-    p_b = jax.lax.fori_loop(0, iterations, newton, jnp.full_like(J, 0.8))
-    return jnp.where(prop.wageningen > 0.5, p_b, p_mmg)
+    return jax.lax.fori_loop(0, iterations, newton, jnp.full_like(J, 0.8))

@@ -28,16 +28,27 @@ from towjax.physics.propeller import (
 
 
 def rudder_inflow(
-    rudder: Rudder, prop: Propeller, ship_length: Array, u: Array, v: Array, r: Array, rho: Array | None = None
+    rudder: Rudder,
+    prop: Propeller,
+    ship_length: Array,
+    u: Array,
+    v: Array,
+    r: Array,
+    rho: Array | None = None,
+    operating_point: tuple[Array, Array] | None = None,
 ) -> tuple[Array, Array]:
     """(u_R, v_R) [m/s], the longitudinal and lateral inflow to the rudder, eqs. (23)-(24).
 
     ``race_inflow`` = 1: u_R of eq. (24) at the pitch the propellers run at (the engine limit
     needs ``rho`` [kg/m^3]; without it the set pitch); 0: u_R = epsilon u (1 - w_p), the hull's
-    wake without the propeller's acceleration (eq. (24) at s = 0).
+    wake without the propeller's acceleration (eq. (24) at s = 0). ``operating_point``: (J, p) of
+    ``propeller.propeller_operating_point`` at ``u`` where the caller has it (the same numbers).
     """
-    J = advance_ratio(prop, u)
-    pitch = prop.pitch_factor if rho is None else effective_pitch(prop, rho, J)
+    if operating_point is not None:
+        J, pitch = operating_point
+    else:
+        J = advance_ratio(prop, u)
+        pitch = prop.pitch_factor if rho is None else effective_pitch(prop, rho, J)
     s = slip_ratio(prop, J, pitch)
     ek = rudder.eta * rudder.kappa
     root = jnp.sqrt(1.0 - 2.0 * (1.0 - ek) * s + (1.0 - ek * (2.0 - rudder.kappa)) * s * s)
@@ -61,9 +72,11 @@ def rudder_forces(
     v: Array,
     r: Array,
     delta: Array,
+    operating_point: tuple[Array, Array] | None = None,
 ) -> tuple[Array, Array, Array]:
-    """(X_R, Y_R, N_R) [N, N, N m] of all rudders in the tug frame, rudder angle ``delta`` [rad]."""
-    u_R, v_R = rudder_inflow(rudder, prop, ship_length, u, v, r, rho)
+    """(X_R, Y_R, N_R) [N, N, N m] of all rudders in the tug frame, rudder angle ``delta`` [rad];
+    ``operating_point`` as ``rudder_inflow``."""
+    u_R, v_R = rudder_inflow(rudder, prop, ship_length, u, v, r, rho, operating_point)
     alpha_R = delta - jnp.arctan2(v_R, u_R)
     F_N = rudder.count * 0.5 * rho * rudder.area * (u_R * u_R + v_R * v_R) * rudder.f_alpha * jnp.sin(alpha_R)
     x_R = rudder.xR_prime * ship_length

@@ -111,27 +111,56 @@ KQ_TERMS: tuple[tuple[float, int, int, int, int], ...] = (
 )
 
 
-def _polynomial(terms: tuple[tuple[float, int, int, int, int], ...], J: Array, PD: Array, AE: Array, Z: Array) -> Array:
-    """sum C J^s PD^t AE^u Z^v, collapsed over (AE, Z) first, then Horner in PD and J."""
-    coeff: dict[tuple[int, int], Array] = {}
+# the powers of J and P/D that occur in both regressions
+J_POWERS: tuple[int, ...] = (3, 2, 1, 0)
+PD_POWERS: tuple[int, ...] = (6, 3, 2, 1, 0)
+Table = dict[tuple[int, int], Array]
+
+
+def collapsed_table(terms: tuple[tuple[float, int, int, int, int], ...], area_ratio: Array, blades: Array) -> Table:
+    """The regression collapsed over (A_E/A_0, Z): {(s, t): c_st} with K = sum c_st J^s (P/D)^t
+    (at most 4 x 5 coefficients, s <= 3, t in 0, 1, 2, 3, 6)."""
+    coeff: Table = {}
     for c, s, t, u, v in terms:
-        term = c * AE**u * Z**v if (u or v) else c
+        term = c * area_ratio**u * blades**v if (u or v) else c
         coeff[(s, t)] = coeff[(s, t)] + term if (s, t) in coeff else term
+    return coeff
+
+
+def evaluate(table: Table, J: Array, PD: Array) -> Array:
+    """sum c_st J^s PD^t of a collapsed table: Horner in J of the rows' sums in PD."""
     out = 0.0
-    for s in (3, 2, 1, 0):
+    for s in J_POWERS:
         row = 0.0
-        for t in (6, 3, 2, 1, 0):
-            if (s, t) in coeff:
-                row = row + coeff[(s, t)] * PD**t
+        for t in PD_POWERS:
+            if (s, t) in table:
+                row = row + table[(s, t)] * PD**t
         out = out * J + row
+    return out
+
+
+def pitch_polynomial(table: Table, J: Array) -> dict[int, Array]:
+    """The table at a fixed J as a polynomial in P/D: {t: d_t} with K = sum d_t (P/D)^t,
+    d_t = sum_s c_st J^s (Horner in J)."""
+    out: dict[int, Array] = {}
+    for t in PD_POWERS:
+        d = None
+        for s in J_POWERS:
+            c = table.get((s, t))
+            if d is None:
+                d = c
+            else:
+                d = d * J if c is None else d * J + c
+        if d is not None:
+            out[t] = d
     return out
 
 
 def thrust_coefficient(J: Array, pitch_ratio: Array, area_ratio: Array, blades: Array) -> Array:
     """K_T [-] of a B-series screw at advance ratio J [-], P/D, A_E/A_0 and blade number Z."""
-    return _polynomial(KT_TERMS, J, pitch_ratio, area_ratio, blades)
+    return evaluate(collapsed_table(KT_TERMS, area_ratio, blades), J, pitch_ratio)
 
 
 def torque_coefficient(J: Array, pitch_ratio: Array, area_ratio: Array, blades: Array) -> Array:
     """K_Q [-] = Q / (rho n^2 D^5) of a B-series screw (arguments as ``thrust_coefficient``)."""
-    return _polynomial(KQ_TERMS, J, pitch_ratio, area_ratio, blades)
+    return evaluate(collapsed_table(KQ_TERMS, area_ratio, blades), J, pitch_ratio)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from towjax.core.registry import Case, DiagramAxis, DiagramOption, StabilityDiagram, SystemEntry, TuneSpec
@@ -90,6 +90,32 @@ def build_case(config: dict[str, Any], seed: int = 0) -> Case:
         raise ConfigError(errors)
     case = scenario.build_case(config)
     return line_model.elastic_case(case) if line_model.line_model(case.config) == "elastic" else case
+
+
+def build_cases(configs: Sequence[dict[str, Any]], seeds: Sequence[int]) -> list[Case | ValueError]:
+    """``build_case`` of many configurations, the rigid chain's calibrations, straight-towing
+    speeds and initial states batched (``towjax.scenario.build_cases``); each failure is its
+    ``ConfigError`` in the list."""
+    from towjax import scenario
+    from towjax.core.registry import ConfigError
+    from towjax.systems.tug_towline_barge import line_model
+
+    out: list[Any] = [None] * len(configs)
+    todo: list[int] = []
+    for i, config in enumerate(configs):
+        errors = line_model.check(config)
+        if errors:
+            out[i] = ConfigError(errors)
+        else:
+            todo.append(i)
+    for i, case in zip(todo, scenario.build_cases([configs[i] for i in todo]), strict=True):
+        if not isinstance(case, ValueError) and line_model.line_model(case.config) == "elastic":
+            try:
+                case = line_model.elastic_case(case)
+            except ValueError as exc:
+                case = exc
+        out[i] = case
+    return out
 
 
 def build_parameters(config: dict[str, Any]) -> Any:
@@ -373,10 +399,15 @@ def make_entry() -> SystemEntry:
         default_config=scenario.DEFAULT_SCENARIO,
         check=check,
         build_case=build_case,
-        static_paths=("towline.nodes", "towline.model", "bridle.legs"),
+        build_cases=build_cases,
+        # the propeller's open-water model and engine limit are code paths (issue 32): a case
+        # compiles only its own, so cases that differ in them run as separate groups
+        static_paths=("towline.nodes", "towline.model", "bridle.legs", "propeller.open_water", "propeller.power_limit"),
         static_defaults={"towline.nodes": presets_module.towline_fields()["nodes"],  # the line preset's
                          "towline.model": "rigid",  # line_model: the chain unless "elastic"
-                         "bridle.legs": scenario.DEFAULT_BRIDLE["legs"]},  # fmt: skip
+                         "bridle.legs": scenario.DEFAULT_BRIDLE["legs"],
+                         "propeller.open_water": presets_module.propeller_fields()["open_water"],
+                         "propeller.power_limit": presets_module.propeller_fields()["power_limit"]},  # fmt: skip
         integer_paths=frozenset({"towline.nodes", "simulation.max_steps", "bridle.legs"}),
         presets=presets,
         preset_details=preset_details,

@@ -50,7 +50,7 @@ from towjax.physics.bridle import (
 from towjax.physics.controllers import autopilot_command, steering_rate
 from towjax.physics.hull_mmg import hull_forces, munk_correction
 from towjax.physics.numerics import prefix_sum, sincos, sincos_stored, solve_symmetric_tridiagonal
-from towjax.physics.propeller import propeller_power, propeller_surge_force
+from towjax.physics.propeller import propeller_operating_point, propeller_power, propeller_surge_force
 from towjax.physics.rudder import rudder_forces
 from towjax.physics.towline_lumped_mass import (
     node_drag,
@@ -321,8 +321,10 @@ def tug_hydrodynamic_forces(system: TowingSystem, w: Array, rudder_angle: Array)
     """(X, Y, N) on the tug [N, N, N m]: hull + propeller + rudder, eq. (14)."""
     u1, v1, r1 = w[0], w[1], w[2]
     XH, YH, NH = hull_forces(system.tug, system.rho, u1, v1, r1)
-    XP = propeller_surge_force(system.propeller, system.rho, u1)
-    XR, YR, NR = rudder_forces(system.rudder, system.propeller, system.rho, system.tug.length, u1, v1, r1, rudder_angle)
+    op = propeller_operating_point(system.propeller, system.rho, u1)  # (J, pitch run), shared
+    XP = propeller_surge_force(system.propeller, system.rho, u1, op)
+    XR, YR, NR = rudder_forces(system.rudder, system.propeller, system.rho, system.tug.length, u1, v1, r1,
+                               rudder_angle, op)  # fmt: skip
     return jnp.stack([XH + XP + XR, YH + YR, NH + NR])
 
 

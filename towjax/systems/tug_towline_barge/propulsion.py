@@ -15,6 +15,8 @@ All functions are pure JAX on a ``TowingSystem`` (speeds m/s, forces N, power W)
 
 from __future__ import annotations
 
+import dataclasses
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -49,7 +51,8 @@ def with_pitch(system: TowingSystem, pitch: Array) -> TowingSystem:
 
 
 def without_power_limit(system: TowingSystem) -> TowingSystem:
-    return eqx.tree_at(lambda s: s.propeller.power_limited, system, jnp.zeros(()))
+    """``system`` with the engine limit off (``Propeller.power_limited`` is static: a new module)."""
+    return eqx.tree_at(lambda s: s.propeller, system, dataclasses.replace(system.propeller, power_limited=False))
 
 
 def straight_towing_resistance(system: TowingSystem, speed: Array) -> Array:
@@ -98,10 +101,11 @@ def pitch_for_engine_power(system: TowingSystem, low: float, high: float, iterat
     return 0.5 * (lo + hi)
 
 
-def calibrated_pitch(system: TowingSystem, calibration: str, design_speed: float, wageningen: bool) -> Array:
-    """The set pitch of one reading (module docstring); ``design_speed`` [m/s]. ``wageningen``
-    (static) selects the bracket of the engine-power search and, for the tug alone with the MMG
-    model, towjax's first closed-form calibration (bit for bit)."""
+def calibrated_pitch(system: TowingSystem, calibration: str, design_speed: float) -> Array:
+    """The set pitch of one reading (module docstring); ``design_speed`` [m/s]. The open-water model
+    (the propeller's static ``wageningen``) selects the bracket of the engine-power search and, for
+    the tug alone with the MMG model, towjax's first closed-form calibration (bit for bit)."""
+    wageningen = system.propeller.wageningen
     prop, rho = system.propeller, system.rho
     V = jnp.asarray(design_speed, dtype=float)
     if calibration == "tug_alone_7kn":

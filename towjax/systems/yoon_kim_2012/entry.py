@@ -357,8 +357,8 @@ def build_system(config: dict[str, Any], seed: int = 0) -> Any:
         return Propeller(
             diameter=f(a["propeller_diameter_m"]), rpm=f(a["propeller_rpm"]), kt0=f(0.2931), kt1=f(-0.2753),
             kt2=f(-0.1359), pitch_factor=f(pitch), wake_fraction=f(a["wake_fraction"]),
-            thrust_deduction=f(a["thrust_deduction"]), wageningen=f(0.0), blade_count=f(4.0),
-            blade_area_ratio=f(0.431), max_power=f(1e9), power_limited=f(0.0), count=int(a["propeller_count"]),
+            thrust_deduction=f(a["thrust_deduction"]), wageningen=False, blade_count=f(4.0),
+            blade_area_ratio=f(0.431), max_power=f(1e9), power_limited=False, count=int(a["propeller_count"]),
         )  # fmt: skip
 
     from towjax.physics.hull_kijima import hull_forces
