@@ -185,3 +185,19 @@ def test_a_non_finite_objective_is_not_reported_as_ok():
     J, status = leaf_objective(jnp.array([1.0]), c.system, c.initial_state, c.window_start, c.options, ("gain",),
                                nan_terms)  # fmt: skip
     assert np.isnan(float(J)) and int(status) == STATUS_NAN
+
+
+def test_a_run_beyond_the_working_range_is_flagged_in_its_own_row_with_its_metrics(tmp_path):
+    """Issue 24: a system's ``out_of_range`` test (the test system: |x| beyond 5 m) flags a finite
+    run with the status ``out_of_range`` in its own row of the sweep, its metrics kept, while the
+    case beside it stays ok; ``towjax sweep`` warns and exits 0 (the integration itself is fine)."""
+    import trimmed_oscillator_system  # noqa: F401  (registers the test system)
+
+    spec = tmp_path / "range.toml"
+    spec.write_text('system = "test_trimmed_oscillator"\n[[axes]]\npath = "oscillator.force_mps2"\n'
+                    'values = [0.3, 30.0]\n')  # fmt: skip
+    assert cli.main(["sweep", str(spec), "-o", str(tmp_path / "out")]) == 0
+    cases = read_cases(tmp_path / "out").sort_values("oscillator_force_mps2")
+    assert cases["status"].tolist() == ["ok", "out_of_range"]
+    x = cases["x_max_abs_m"].to_numpy()
+    assert np.all(np.isfinite(x)) and x[0] < 5.0 < x[1]

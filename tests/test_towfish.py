@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from towjax.analysis.run import simulate_and_measure_batch
-from towjax.analysis.simulate import STATUS_OK, simulate
+from towjax.analysis.simulate import STATUS_OK, STATUS_OUT_OF_RANGE, simulate
 from towjax.core import ConfigError, registry
 from towjax.systems.towfish_two_stage import build, coefficients, tuning
 
@@ -49,6 +49,11 @@ def _stack(trees):
     return jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *trees)
 
 
+# the 1 m/s Ziegler-Nichols gains the presets held before issue 24 (Kcr 48.02, Pcr 5.363 s; roll 14.38, 3.059 s)
+FORMER_1_MPS_GAINS = {"pitch_Kc": 0.25 * 48.02, "pitch_Ti_s": 0.5 * 5.363, "pitch_Td_s": 0.12 * 5.363,
+                      "roll_Kc": 0.25 * 14.38, "roll_Ti_s": 0.5 * 3.059, "roll_Td_s": 0.12 * 3.059}  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def findings():
     """One vmapped run of every case of the findings (one compilation): sea state 2 passive and
@@ -58,6 +63,9 @@ def findings():
         for U in SPEEDS:
             labels.append((name, U))
             cases.append(_case(tow={"speed_mps": U}, controller={"feedback": fb}, waves={"sea_state": ss}))
+    # the former 1 m/s gains (read from the saturated planes' limit cycle, issue 24) at sea state 5: it tumbles
+    labels.append(("tumble", 1.0))
+    cases.append(_case(tow={"speed_mps": 1.0}, controller=FORMER_1_MPS_GAINS, waves={"sea_state": 5}))
     trim = _case(tow={"speed_mps": 2.0}, controller={"feedback": False}, initial={"start": "level"})
     trim_system = build.calm(trim.system)
     labels.append(("trim", 2.0))
@@ -76,8 +84,36 @@ def findings():
     }
 
 
-def test_every_findings_run_ends_ok(findings):
-    assert (findings["status"] == STATUS_OK).all()
+def test_every_findings_run_ends_ok_or_beyond_the_instruments_working_range(findings):
+    """The PID runs end ok; the passive ones (and the static-trim run, passive too) are flagged
+    out_of_range (their -22.6 deg roll bias is beyond the instrument's 15 deg working range), with
+    their metrics; so is the tumble (``test_a_tumbling_towfish_is_flagged_out_of_range``)."""
+    status = dict(zip(findings["labels"], findings["status"], strict=True))
+    for label, code in status.items():
+        expected = STATUS_OUT_OF_RANGE if label[0] in ("passive2", "tumble", "trim") else STATUS_OK
+        assert code == expected, label
+
+
+def test_a_tumbling_towfish_is_flagged_out_of_range(findings):
+    """Issue 24: a towfish that tumbles (1 m/s, sea state 5, the former 1 m/s gains: the planes
+    saturate, roll 24 deg, pitch 41 deg, measured) ended ok, because the divergence test trips only
+    at 1.5 rad of roll or 1.2 rad of pitch; beyond the instrument's working range (15 deg of roll,
+    20 deg of pitch, ``towfish.working_*_deg``) it is now flagged ``out_of_range`` in its own
+    row, its metrics kept. The limits are the system's: 14.9 deg passes, 15.1 does not."""
+    i = findings["labels"].index(("tumble", 1.0))
+    assert findings["status"][i] == STATUS_OUT_OF_RANGE
+    assert np.max(np.abs(findings["channels"]["roll"][i])) * DEG > 15.0
+    r = findings["rows"][("tumble", 1.0)]
+    assert np.isfinite(r["pitch_max_abs"]) and r["pitch_max_abs"] * DEG > 20.0
+    system = findings["trim_system"]
+    zero = np.zeros((3, 4))
+
+    def flagged(roll_deg, pitch_deg):
+        ch = {"roll": zero + np.radians(roll_deg), "pitch": zero + np.radians(pitch_deg)}
+        return np.asarray(system.out_of_range(ch)).tolist()
+
+    assert flagged(np.array([14.9, -14.9, 15.1, 0.0]), np.array([19.9, -19.9, 0.0, -20.1])) == [
+        False, False, True, True]  # fmt: skip
 
 
 @pytest.mark.parametrize("speed", SPEEDS)
@@ -95,21 +131,33 @@ def test_passive_sea_state_2_fails_the_spec_through_static_biases_with_tiny_fluc
 
 
 @pytest.mark.parametrize("speed", SPEEDS)
-def test_pid_meets_the_spec_at_sea_state_2_with_no_roll_excursion_beyond_half_a_degree(findings, speed):
-    """Figs. 11 / 12: with the Ziegler-Nichols PID the tilt stays within +-1 deg at every speed,
-    and roll within +-0.5 deg (the regulation band the gyro's 0.5 deg precision asks for)."""
+def test_pid_meets_the_spec_at_sea_state_2(findings, speed):
+    """Figs. 11 / 12: with the Ziegler-Nichols PID the tilt stays within +-1 deg at every speed."""
     r = findings["rows"][("pid2", speed)]
     assert r["spec_met"]
-    assert r["roll_max_abs"] * DEG < 0.5
     assert r["pitch_max_abs"] * DEG < 1.0
 
 
+@pytest.mark.parametrize(
+    "speed",
+    [pytest.param(1.0, marks=pytest.mark.xfail(strict=True, reason=(
+        "paper (Figs. 11, 12): no roll excursion beyond +-0.5 deg at 1-3 m/s, sea state 2; model, seed 1, 150 s, "
+        "1 m/s with the ZN gains of the first sustained oscillation (issue 24): max |roll| 0.52 deg (the 1 m/s "
+        "dead-zone limit cycle, docs 'The 1 m/s departures'; 0.17 deg with the former saturated-cycle gains)"))),
+     2.0, 3.0],
+)  # fmt: skip
+def test_pid_holds_roll_within_half_a_degree_at_sea_state_2(findings, speed):
+    """Figs. 11 / 12: with the Ziegler-Nichols PID roll stays within +-0.5 deg (the regulation band
+    the gyro's 0.5 deg precision asks for). Missed at 1 m/s (strict xfail, the numbers in it)."""
+    assert findings["rows"][("pid2", speed)]["roll_max_abs"] * DEG < 0.5
+
+
 def test_sea_state_5_roll_is_held_and_pitch_is_not(findings):
-    """Fig. 13: at sea state 5 the roll stays within the spec at 2 and 3 m/s (< 1 deg) while pitch
-    leaves the +-0.5 deg regulation band at 1 and 2 m/s, and at 1 m/s it leaves +-1 deg (the model
-    departs from the paper at 1 m/s: the saturated stern planes lose roll there too; see the docs)."""
+    """Fig. 13: at sea state 5 the roll stays within the spec at every speed (< 1 deg; measured
+    0.54, 0.22, 0.06 deg) while pitch leaves the +-0.5 deg regulation band at 1 and 2 m/s, and at
+    1 m/s it leaves +-1 deg (at 3 m/s the model's pitch stays inside, 0.48 deg; see the docs)."""
     rows = findings["rows"]
-    for U in (2.0, 3.0):
+    for U in SPEEDS:
         assert rows[("pid5", U)]["roll_max_abs"] * DEG < 1.0
     for U in (1.0, 2.0):
         assert rows[("pid5", U)]["pitch_max_abs"] * DEG > 0.5
@@ -245,25 +293,49 @@ def test_objective_gradient_wrt_pid_gains_matches_finite_differences_on_the_smoo
         assert abs(fd) > 1e-6 * float(J0) / float(x0[i])  # the gain matters
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("channel", ["pitch", "roll"])
-def test_ziegler_nichols_by_simulation_reproduces_the_presets_gains(channel):
+def _check_ziegler_nichols(speed, channel):
     """The automated Ziegler-Nichols procedure (P-only trials vmapped over 16 gains, then 16
-    between the bracketing two) at 2 m/s gives the presets' Kcr and Pcr (which it produced) to
-    1 %, the growth ratio is below 1 under Kcr and at least 1 at the first trial above, and the gains follow
-    the paper's rule Kc = 0.25 Kcr, Ti = 0.5 Pcr, Td = 0.12 Pcr."""
-    system = build.parameters(_config(tow={"speed_mps": 2.0}))
+    between the bracketing two) at ``speed`` gives the presets' Kcr and Pcr (which it produced;
+    rounded to 4 digits, hence 1e-3) and reads them from the first sustained oscillation of the
+    linear loop: every trial of the second pass below Kcr decays (growth rate < 0), the first at or
+    above it does not, that one stays linear (angle within 2 deg, planes off their limits) for at
+    least two 3 s windows, and the growth curve has no fall below Kcr (the onset is unambiguous;
+    falls above it are printed: measured at 1 m/s roll, 9.77, and 3 m/s roll, 5.14 and 5.90, where
+    the oscillation beats between two modes). The gains follow the paper's rule."""
+    system = build.parameters(_config(tow={"speed_mps": speed}))
     r = tuning.ziegler_nichols(system, channel, np.geomspace(0.1, 3000, 16))
-    c = build.preset()["controller"]
-    assert r["Kcr"] == pytest.approx(c[f"zn_{channel}_Kcr"][1], rel=0.01)
-    assert r["Pcr"] == pytest.approx(c[f"zn_{channel}_Pcr_s"][1], rel=0.01)
+    c, i = build.preset()["controller"], SPEEDS.index(speed)
+    print(speed, channel, "Kcr", r["Kcr"], "Pcr", r["Pcr"], "growth falls at", r["non_monotonic_gains"])
+    assert r["Kcr"] == pytest.approx(c[f"zn_{channel}_Kcr"][i], rel=1e-3)
+    assert r["Pcr"] == pytest.approx(c[f"zn_{channel}_Pcr_s"][i], rel=1e-3)
+    fine_g, fine_r, fine_lin = r["gains"][16:], r["growth"][16:], r["linear_s"][16:]
+    first = int(np.nonzero(fine_g >= r["Kcr"])[0][0])
+    assert fine_r[:first].max() < 0.0 <= fine_r[first]
+    assert fine_lin[first] >= 6.0
+    assert r["onset_unambiguous"]
     assert (r["Kc"], r["Ti"], r["Td"]) == pytest.approx((0.25 * r["Kcr"], 0.5 * r["Pcr"], 0.12 * r["Pcr"]))
-    fine_g, fine_r = r["gains"][16:], r["growth"][16:]
-    # below Kcr every trial decays; the first trial at or above it oscillates (above it the growth is
-    # not monotonic: the foils and the position limit bound the oscillation, e.g. roll 1.47, 0.82, 0.95, 1.19)
-    assert fine_r[fine_g < 0.97 * r["Kcr"]].max() < 1.0 and fine_r[fine_g >= r["Kcr"]][0] >= 1.0
-    gains = build.zn_gains(2.0)
-    assert gains[f"{channel}_Kc"] == pytest.approx(r["Kc"], rel=0.01)
+    gains = build.zn_gains(speed)
+    assert gains[f"{channel}_Kc"] == pytest.approx(r["Kc"], rel=1e-3)
+    return r
+
+
+@pytest.mark.parametrize("channel", ["pitch", "roll"])
+def test_ziegler_nichols_at_1_mps_reads_the_first_sustained_oscillation(channel):
+    """Issue 24: at 1 m/s the presets held pitch Kcr 48.02, Pcr 5.363 s (roll 14.38, 3.059 s),
+    read where the old growth ratio (last third over middle third) passed 1 after the planes had
+    saturated: a bounded limit cycle of 40 deg, whatever the gain, with its own period. The loop
+    itself first sustains its oscillation at pitch Kcr 10.10, Pcr 1.188 s (roll 8.98, 0.876 s),
+    which the presets now hold (``_check_ziegler_nichols``)."""
+    r = _check_ziegler_nichols(1.0, channel)
+    assert r["Kcr"] < 12.0 and r["Pcr"] < 1.3  # not the saturated limit cycle (period ~5 s)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", [2.0, 3.0])
+@pytest.mark.parametrize("channel", ["pitch", "roll"])
+def test_ziegler_nichols_by_simulation_reproduces_the_presets_gains(speed, channel):
+    """``_check_ziegler_nichols`` at 2 and 3 m/s (at 1 m/s in the default run)."""
+    _check_ziegler_nichols(speed, channel)
 
 
 @pytest.mark.slow
@@ -306,3 +378,94 @@ def test_gradient_tuned_gains_beat_ziegler_nichols_on_fresh_seas():
 
     assert J(tuned) < J(Sf)
     assert tuned_scores["pitch_outside_half_deg"].mean() < zn_scores["pitch_outside_half_deg"].mean()
+
+
+TOWFISH_TUNE = """
+system = "towfish_two_stage"
+seeds = [3]
+[base]
+tow.speed_mps = 1.0
+waves.sea_state = 3
+simulation.t_end_s = 12.0
+metrics.window_start_s = 2.0
+[analysis]
+kind = "tune"
+max_iterations = 3
+learning_rate = 0.2
+[analysis.parameters]
+"controller.pitch.gain" = {min = 0.01, max = 20}
+"controller.pitch.integral_time" = {min = 0.2, max = 60}
+"""
+
+
+def test_towjax_tune_objective_is_a_plain_runs_of_the_tuned_gains(tmp_path):
+    """Issue 24: ``towjax tune`` (through the engine) of the pitch Kc, Ti at 1 m/s reports an
+    objective_tuned that a plain run of a case built with the tuned gains gives, to 1e-9 relative
+    (measured: equal to the last bits). The case's start depends on the gains (the integrators
+    hold the trim, integral = u Ti / Kc), which the tuner now rebuilds for each trial
+    (``TowfishSystem.consistent_initial_state``), and its straight-through forward run is the
+    exact model's bit for bit. The stale start (the tuned gains on the case built for the ZN
+    ones), what the tuner used to score, gives another J."""
+    import pandas as pd
+
+    from towjax.analysis import tune
+    from towjax.sweep import spec as S
+    from towjax.sweep.tune_run import run_tune
+
+    spec = S.parse(TOWFISH_TUNE, source="towfish_tune.toml")
+    run_tune(spec, tmp_path / "out", progress=False)
+    row = pd.read_parquet(tmp_path / "out" / "tuned.parquet").iloc[0]
+    assert row["status"] == "ok"
+    kc, ti = float(row["controller_pitch_gain_tuned"]), float(row["controller_pitch_integral_time_tuned"])
+    zn = build.zn_gains(1.0)
+    assert (kc, ti) != pytest.approx((zn["pitch_Kc"], zn["pitch_Ti_s"]), rel=1e-6)  # it moved
+
+    def J(case, system=None):
+        s = case.system if system is None else system
+        traj = simulate(s, case.initial_state, **case.options.kwargs())
+        return float(sum(tuning.objective_terms(s, traj, case.window_start, tuning.Weights()).values()))
+
+    config = spec.case_configs[0]
+    plain = build.build_case({**config, "controller": {**config["controller"], "pitch_Kc": kc, "pitch_Ti_s": ti}}, 3)
+    zn_case = build.build_case(config, 3)
+    assert J(plain) == pytest.approx(row["objective_tuned"], rel=1e-9)
+    assert J(zn_case) == pytest.approx(row["objective_initial"], rel=1e-9)
+    stale = tune.with_leaves(zn_case.system, ("controller.pitch.gain", "controller.pitch.integral_time"), [kc, ti])
+    print("J tuned", row["objective_tuned"], "plain", J(plain), "stale start", J(zn_case, stale))
+    assert abs(J(zn_case, stale) - J(plain)) > 1e-6
+
+
+def test_straight_through_nonlinearities_are_exact_forward_and_surrogate_backward():
+    """``nonlinearity = "ste"`` (the tuner's): each hardware nonlinearity gives the exact value bit
+    for bit (so a tuner's run and a plain run agree, issue 24) and the smooth surrogate's
+    derivative alone (not the exact function's added to it: that doubled the slope of the
+    saturation and the dead zone and blew the tangents up to 1e56 through a run)."""
+    from towjax.physics import pid_digital as P
+
+    x = jnp.linspace(-0.6, 0.6, 241)  # rad: through the dead zone, the limits and many encoder steps
+    cases = {
+        "quantise": lambda v, m: P.quantise(v, 0.01 / DEG, m),
+        "saturate": lambda v, m: P.saturate(v, 0.35, m),
+        "dead_zone": lambda v, m: P.dead_zone(v, 0.5 / DEG, m),
+    }
+    for name, f in cases.items():
+        np.testing.assert_array_equal(np.asarray(f(x, "ste")), np.asarray(f(x, "exact")), err_msg=name)
+        slope = jax.vmap(jax.grad(lambda v, f=f: f(v, "ste")))(x)
+        smooth = jax.vmap(jax.grad(lambda v, f=f: f(v, "smooth")))(x)
+        np.testing.assert_array_equal(np.asarray(slope), np.asarray(smooth), err_msg=name)
+
+
+def test_excursion_rate_is_per_100_s_of_the_window():
+    """Issue 24: the excursions per 100 s divide by the window's length (50 to 200 s: 150 s), not
+    by its samples times the save step (751 x 0.2 s = 150.2 s). A pitch of 0.6 deg amplitude and
+    10 s period leaves |pitch| = 0.5 deg upwards once per half period: 30 times in the window,
+    20 per 100 s exactly (before: 19.97)."""
+    from towjax.systems.towfish_two_stage.model import tilt_metrics
+
+    ts = jnp.linspace(0.0, 200.0, 1001)
+    pitch = 0.6 / DEG * jnp.sin(2 * jnp.pi * ts / 10.0)
+    zero = jnp.zeros_like(ts)
+    channels = {"roll": zero, "pitch": pitch, "plane_starboard": zero, "plane_port": zero}
+    m = tilt_metrics(ts, channels, 50.0)
+    assert float(m["pitch_excursions_per_100s"]) == pytest.approx(20.0, rel=1e-12)
+    assert float(m["roll_excursions_per_100s"]) == 0.0

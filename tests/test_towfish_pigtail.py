@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from towjax.analysis.run import simulate_and_measure_batch
-from towjax.analysis.simulate import STATUS_OK
+from towjax.analysis.simulate import STATUS_OUT_OF_RANGE, measured
 from towjax.core import ConfigError
 from towjax.physics import towline_elastic
 from towjax.physics.rigid_body_6dof import body_to_inertial
@@ -140,7 +140,8 @@ def test_elastic_pigtail_settles_to_the_spring_damper_static_trim(settling):
     spring-damper model's static attitude (roll -22.6 deg, pitch -1.82 deg) to 0.05 deg, and it did
     move there (it started level); the pull on the nose settles to the spring's steady pull to 1 %."""
     traj = settling["traj"]
-    assert (np.asarray(traj.status) == STATUS_OK).all()
+    # finite, and flagged: the passive roll bias (-22.6 deg) is beyond the instrument's 15 deg working range
+    assert (np.asarray(traj.status) == STATUS_OUT_OF_RANGE).all()
     spring = build.parameters(_config(controller={"feedback": False}))
     y_s, _ = build.static_equilibrium(spring, "attitude")
     roll, pitch = np.asarray(traj.channels["roll"])[0], np.asarray(traj.channels["pitch"])[0]
@@ -174,7 +175,7 @@ def _batch(model, combos, t_end=150.0, seed=1, **pigtail):
              for ss, fb, U in combos]  # fmt: skip
     systems, y0s = _stack([c.system for c in cases]), _stack([c.initial_state for c in cases])
     traj, metrics = simulate_and_measure_batch(systems, y0s, 50.0, cases[0].options)
-    assert (np.asarray(traj.status) == STATUS_OK).all()
+    assert np.asarray(measured(traj.status)).all()  # ok, or out_of_range (a passive run's -22.6 deg roll)
     m = {k: np.asarray(v) for k, v in metrics.items()}
     return {combo: {k: v[i] for k, v in m.items()} for i, combo in enumerate(combos)}
 
@@ -182,8 +183,24 @@ def _batch(model, combos, t_end=150.0, seed=1, **pigtail):
 COMBOS = [(ss, fb, U) for ss, fb in ((2, False), (2, True), (3, True)) for U in (1.0, 2.0, 3.0)]
 
 
+@pytest.fixture(scope="module")
+def spring_and_elastic():
+    """The COMBOS batch with each pigtail model (seed 1, 150 s), shared by the slow tests below."""
+    return _batch("spring", COMBOS), _batch("elastic", COMBOS)
+
+
 @pytest.mark.slow
-def test_what_the_spring_damper_simplification_costs_at_sea_states_2_and_3():
+@pytest.mark.xfail(strict=True, reason=(
+    "paper (section 5, Fig. 13 and the sea state 3 runs): with the PID the pitch stays within the +-1 deg spec at "
+    "sea state 3; model (spring pigtail, seed 1, 150 s, from 50 s): 1.19 deg at 1 m/s, the 1 m/s dead-zone limit "
+    "cycle with issue 24's Ziegler-Nichols gains (docs/towfish_two_stage.md, 'The 1 m/s departures')"))  # fmt: skip
+def test_spring_pigtail_meets_the_pitch_spec_at_sea_state_3_and_1_mps(spring_and_elastic):
+    spring, _ = spring_and_elastic
+    assert spring[(3, True, 1.0)]["spec_met"]
+
+
+@pytest.mark.slow
+def test_what_the_spring_damper_simplification_costs_at_sea_states_2_and_3(spring_and_elastic):
     """Seed 1, 150 s, metrics from 50 s, the paper's 50 m pigtail (the table of
     docs/towfish_two_stage.md, "The elastic pigtail"). The static biases are the model's own (the
     same with either pigtail: passive roll -22.6 deg, pitch -7.07 / -1.82 / -0.81 deg, to 0.05 deg
@@ -191,15 +208,18 @@ def test_what_the_spring_damper_simplification_costs_at_sea_states_2_and_3():
     along its length (EA / l = 20 kN/m against the spring's 9.1 N/m) and makes the towfish follow
     the depressor's surge: passive pitch std at 2 and 3 m/s, sea state 2, 0.37 and 0.33 deg
     against 0.009 and 0.014 (more than 10 times); with the PID, the spring model meets the spec at
-    1-3 m/s in sea state 2 and 3 (the paper's findings) while with the elastic pigtail the pitch
+    1-3 m/s in sea state 2 and at 2-3 m/s in sea state 3 (at 1 m/s its pitch reaches 1.19 deg) while
+    with the elastic pigtail the pitch
     leaves +-1 deg at 2 and 3 m/s in sea state 2 (1.13, 1.17 deg) and 3 (2.8, 3.9 deg). At 1 m/s
     both hold +-1 deg in sea state 2. Roll stays within 1 deg with both at sea states 2 and 3."""
-    spring, elastic = _batch("spring", COMBOS), _batch("elastic", COMBOS)
+    spring, elastic = spring_and_elastic
     for U in (1.0, 2.0, 3.0):
         s, e = spring[(2, False, U)], elastic[(2, False, U)]
         assert abs(s["roll_mean"] - e["roll_mean"]) * DEG < 0.05 and abs(s["pitch_mean"] - e["pitch_mean"]) * DEG < 0.05
         for ss in (2, 3):
-            assert spring[(ss, True, U)]["spec_met"] and spring[(ss, True, U)]["roll_max_abs"] * DEG < 1.0
+            if (ss, U) != (3, 1.0):  # sea state 3 at 1 m/s: its own strict xfail above
+                assert spring[(ss, True, U)]["spec_met"]
+            assert spring[(ss, True, U)]["roll_max_abs"] * DEG < 1.0
             assert elastic[(ss, True, U)]["roll_max_abs"] * DEG < 1.0
     for U in (2.0, 3.0):
         assert elastic[(2, False, U)]["pitch_std"] > 10.0 * spring[(2, False, U)]["pitch_std"]

@@ -356,3 +356,56 @@ def test_tune_cli_generic_parameters_columns(tmp_path):
     np.testing.assert_array_equal(tuned["autopilot_G1_initial"], [4.0, 4.0])
     np.testing.assert_array_equal(tuned["autopilot_G1_tuned"], tuned["G1_tuned"])
     assert np.all(tuned["simulations"] <= 2) and np.all(tuned["objective_tuned"] <= tuned["objective_initial"])
+
+
+TRIMMED_TUNE = (
+    'system = "test_trimmed_oscillator"\n[[axes]]\npath = "oscillator.load_mps2"\nvalues = [1.0, 2.0]\n'
+    '[analysis]\nkind = "tune"\nmax_iterations = 4\nlearning_rate = 0.3\n'
+    "parameters = {gain = {min = 0.1, max = 5.0, initial = 2.0}, integral_time = {min = 0.5, max = 20.0}}\n"
+)
+
+
+def test_tuned_objective_is_a_plain_runs_where_the_initial_state_depends_on_a_tuned_leaf(tmp_path):
+    """Issue 24: ``towjax tune`` (per case, through the engine) on a system whose initial state
+    depends on the tuned leaves (the PI integrator holding the trim, I = F0 Ti / K; the cases
+    built for K = 1, the tuner started at K = 2): the reported objective_initial and
+    objective_tuned equal the objective of a plain run of a case built with those values, to
+    1e-9 (the same arithmetic; only the order of float operations may differ). The stale start
+    (the tuned leaves set on the case built for the old ones, the integrator left as built), what
+    the tuner used to score, gives another J by more than 0.5 % (measured 1.3 %): the check can
+    fail."""
+    import copy
+
+    import pandas as pd
+    import trimmed_oscillator_system as trimmed
+
+    from towjax.analysis.simulate import simulate
+    from towjax.sweep import spec as S
+    from towjax.sweep.tune_run import run_tune
+
+    spec = S.parse(TRIMMED_TUNE, source="trimmed_tune.toml")
+    out = tmp_path / "tuned"
+    run_tune(spec, out, progress=False)
+    tuned = pd.read_parquet(out / "tuned.parquet")
+    assert (tuned["status"] == "ok").all() and len(tuned) == 2
+
+    def J(case, system=None, y0=None):
+        s = case.system if system is None else system
+        traj = simulate(s, case.initial_state if y0 is None else y0, **case.options.kwargs())
+        return float(sum(trimmed.objective_terms(s, traj, case.window_start, None).values()))
+
+    def plain(load, gain, integral_time):
+        config = copy.deepcopy(trimmed.DEFAULT_CONFIG)
+        config["oscillator"]["load_mps2"] = float(load)
+        config["controller"] = {"gain_per_s2": float(gain), "integral_time_s": float(integral_time)}
+        return trimmed.build_case(config, 0)
+
+    for _, row in tuned.iterrows():
+        start = plain(row["oscillator_load_mps2"], row["gain_initial"], row["integral_time_initial"])
+        end = plain(row["oscillator_load_mps2"], row["gain_tuned"], row["integral_time_tuned"])
+        assert row["gain_initial"] == 2.0 and row["gain_tuned"] != 2.0
+        assert J(start) == pytest.approx(row["objective_initial"], rel=1e-9, abs=1e-12)
+        assert J(end) == pytest.approx(row["objective_tuned"], rel=1e-9, abs=1e-12)
+        built = plain(row["oscillator_load_mps2"], 1.0, 3.0)  # the case as the sweep built it
+        stale = T.with_leaves(built.system, ("gain", "integral_time"), [row["gain_tuned"], row["integral_time_tuned"]])
+        assert abs(J(end, stale, built.initial_state) - J(end)) > 5e-3 * J(end)  # measured 1.3 %

@@ -5,7 +5,8 @@ This module only parses arguments, prints, writes files and chooses exit codes; 
 the scenario checks and the metrics live in ``towjax.scenario`` and ``towjax.analysis``.
 
 Exit codes: 0 success; 1 a file could not be written; 2 invalid scenario or usage (nothing is
-written); 3 the integration did not end "ok" (outputs are still written, with a warning), or
+written); 3 the integration did not end "ok" or "out_of_range" (outputs are still written, with a
+warning; an ``out_of_range`` run, finite but beyond the system's working range, warns only), or
 ``verify`` found chunks missing or damaged; 130 interrupted (Ctrl-C; a sweep resumes).
 """
 
@@ -160,8 +161,8 @@ def _done(code: int) -> None:
 @app.command(
     "simulate",
     short_help="run one scenario; write its time series (parquet) and metrics",
-    epilog="Exit codes: 0 ok; 1 a file could not be written; 2 invalid scenario or arguments (nothing written); "
-    "3 the integration did not finish ok (outputs written, warning on stderr). "
+    epilog="Exit codes: 0 ok (or out_of_range, warned); 1 a file could not be written; 2 invalid scenario or "
+    "arguments (nothing written); 3 the integration did not finish ok (outputs written, warning on stderr). "
     "Example: towjax simulate --set towline.length_over_L2=3 --set barge.preset=2Bs -o run.parquet --plot run.png",
 )
 def simulate(
@@ -229,8 +230,9 @@ def simulate(
 @app.command(
     "sweep",
     short_help="run a sweep file's cases in batches; write a parquet results directory (resumable)",
-    epilog="Exit codes: 0 every case ok; 1 a file could not be written or the Dask cluster could not be started "
-    "or reached; 2 invalid sweep file or arguments, or RESULTS_DIR belongs to another sweep (nothing written); "
+    epilog="Exit codes: 0 every case ok (or out_of_range: finite but beyond the system's working range, warned); "
+    "1 a file could not be written or the Dask cluster could not be started or reached; 2 invalid sweep file or "
+    "arguments, or RESULTS_DIR belongs to another sweep (nothing written); "
     "3 the run finished but some cases did not end ok (see the status column). On a Slurm or PBS cluster start "
     "Dask workers with dask-jobqueue (spawn, one thread each) and pass --scheduler tcp://HOST:PORT; see "
     "towjax.sweep.execute. Example: towjax sweep sweeps/table5.toml -o results/table5",
@@ -815,7 +817,7 @@ def cmd_sweep(args: SimpleNamespace) -> int:
         print(json.dumps(_json_safe(summary.as_dict())))
     else:
         print(format_sweep_summary(summary))
-    return EXIT_OK if summary.all_ok else EXIT_NOT_OK
+    return EXIT_OK if summary.all_measured else EXIT_NOT_OK
 
 
 def cmd_tune(args: SimpleNamespace) -> int:
@@ -869,7 +871,7 @@ def cmd_tune(args: SimpleNamespace) -> int:
         print(format_sweep_summary(result["summary"]))
     print(f"wall {result['wall_s']:.1f} s ({result['mode']}, {result['cases']} cases); results in {result['out']}")
     statuses = tuned["status"] if "status" in tuned.columns else []
-    return EXIT_OK if all(s == "ok" for s in statuses) else EXIT_NOT_OK
+    return EXIT_OK if all(s in ("ok", "out_of_range") for s in statuses) else EXIT_NOT_OK
 
 
 def format_sweep_summary(summary: Any) -> str:
@@ -892,7 +894,11 @@ def format_sweep_summary(summary: Any) -> str:
         )
     else:
         lines.append("nothing to run: every chunk was already complete")
-    not_ok = total - summary.status_counts.get("ok", 0)
+    outside = summary.status_counts.get("out_of_range", 0)
+    not_ok = total - summary.status_counts.get("ok", 0) - outside
+    if outside:
+        lines.append(f"warning: {outside} case(s) left the system's working range (status out_of_range; "
+                     "their metrics are kept)")  # fmt: skip
     if not_ok:
         lines.append(f"warning: {not_ok} case(s) did not end ok; their metrics are NaN (see the status column)")
     return "\n".join(lines)
@@ -1157,7 +1163,10 @@ def cmd_simulate(args: SimpleNamespace) -> int:
         print(json.dumps(_json_safe({**display, "status": status, **solver})))
     else:
         print(format_table(display, {"status": status, **solver}, labels))
-    if status != "ok":
+    if status == "out_of_range":
+        print("towjax: warning: the run left the system's working range (status 'out_of_range'); outputs "
+              "written, metrics computed", file=sys.stderr)  # fmt: skip
+    elif status != "ok":
         print(
             f"towjax: warning: integration status {status!r} (not 'ok'); outputs written but the run is "
             "incomplete or invalid",

@@ -3,9 +3,10 @@
 Matplotlib's object-oriented API, each figure on its own Agg canvas (importing or calling these
 changes neither pyplot's state nor the global backend); the functions build and return figures and
 never read or write files (``towjax.cli`` reads the results directory and saves the figure).
-Rows whose ``status`` is not "ok" carry NaN metrics and are left out of the lines; in a heat map
-a cell without any ok case is grey. Where several cases share a plotted point (other inputs
-vary too, or repeated seeds), the point is their mean and the title says so.
+Rows whose ``status`` is not "ok" (or "out_of_range", whose metrics are kept) carry NaN metrics
+and are left out of the lines; in a heat map a cell without any such case is grey. Where several
+cases share a plotted point (other inputs vary too, or repeated seeds), the point is their mean
+and the title says so.
 """
 
 from __future__ import annotations

@@ -34,13 +34,25 @@ STATUS_MAX_STEPS = 1
 STATUS_NAN = 2
 STATUS_FAILED = 3
 STATUS_DIVERGED = 4
+STATUS_OUT_OF_RANGE = 5  # finite and not diverged, but beyond the system's working range: metrics kept
 STATUS_NAMES: dict[int, str] = {
     STATUS_OK: "ok",
     STATUS_MAX_STEPS: "max_steps",
     STATUS_NAN: "nan",
     STATUS_FAILED: "failed",
     STATUS_DIVERGED: "diverged",
+    STATUS_OUT_OF_RANGE: "out_of_range",
 }
+# the statuses of a run whose metrics (and tuning objective) are computed; the others carry NaN
+MEASURED_STATUSES: tuple[int, ...] = (STATUS_OK, STATUS_OUT_OF_RANGE)
+MEASURED_STATUS_NAMES: tuple[str, ...] = tuple(STATUS_NAMES[c] for c in MEASURED_STATUSES)
+
+
+def measured(status: Any) -> Any:
+    """True where a status code (array) is one of ``MEASURED_STATUSES``: the run is finite, not
+    diverged, and its metrics are computed (``ok``, or ``out_of_range``: flagged, but kept)."""
+    return (status == STATUS_OK) | (status == STATUS_OUT_OF_RANGE)
+
 
 SOLVERS: dict[str, Callable[[], diffrax.AbstractSolver]] = {
     "tsit5": diffrax.Tsit5,
@@ -105,11 +117,15 @@ class Trajectory(eqx.Module):
 def classify(system: Any, channels: Mapping[str, Array], solver_result: Any = None) -> Array:
     """The status code of a saved run (channels (n_save, ...)): the solver's failure first
     (``max_steps`` or ``failed``), then ``nan`` if any saved value is not finite, then
-    ``diverged`` by the system's own test (``system.diverged``), else ``ok``. ``solver_result``
+    ``diverged`` by the system's own test (``system.diverged``), then ``out_of_range`` by its
+    working-range test (``system.out_of_range``, where it has one), else ``ok``. ``solver_result``
     a ``diffrax.RESULTS`` value, or None for the fixed-step path (which cannot fail)."""
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v), axis=0) for v in channels.values()]), axis=0)
     diverged = system.diverged(channels)
-    status = jnp.where(finite, jnp.where(diverged, STATUS_DIVERGED, STATUS_OK), STATUS_NAN)
+    test = getattr(system, "out_of_range", None)
+    outside = jnp.zeros_like(diverged) if test is None else test(channels)
+    kept = jnp.where(outside, STATUS_OUT_OF_RANGE, STATUS_OK)
+    status = jnp.where(finite, jnp.where(diverged, STATUS_DIVERGED, kept), STATUS_NAN)
     if solver_result is not None:
         ok = solver_result == diffrax.RESULTS.successful
         failed = jnp.where(solver_result == diffrax.RESULTS.max_steps_reached, STATUS_MAX_STEPS, STATUS_FAILED)

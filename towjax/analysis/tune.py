@@ -24,6 +24,12 @@ values, its own Adam state, its own NaN guard; a case that diverges is reported 
 go on); ``tune_leaves_robust`` finds one set of values minimising the mean objective over a set
 of cases.
 
+Every trial starts from the initial state a case built with the trial's values would start from:
+``leaf_objective`` passes ``y0`` through the system's ``consistent_initial_state`` after it sets
+the leaves (inside the differentiated function), so a state that depends on a tuned leaf (the
+towfish's integrators holding the trim, integral = u Ti / Kc) follows the trial values, and the
+reported objective is the one a plain run of the tuned case gives.
+
 Honesty of the result: the loop is a ``lax.while_loop`` that stops when the case's patience runs
 out or after ``max_iterations``; every iteration evaluates J and its gradient (one simulation
 with its tangents or adjoint) at the current point, records J in ``history`` and, when it is the
@@ -48,7 +54,7 @@ import numpy as np
 import optax
 from jax import Array
 
-from towjax.analysis.simulate import FIXED_STEP_SOLVERS, STATUS_NAN, STATUS_OK, simulate
+from towjax.analysis.simulate import FIXED_STEP_SOLVERS, STATUS_NAN, measured, simulate
 
 
 # -- leaves by dotted path --------------------------------------------------------------------
@@ -231,21 +237,36 @@ def leaf_objective(
     checkpoints: int | None = 1000,
 ) -> tuple[Array, Array]:
     """(J, status) of one run with the leaves at ``paths`` set to ``values`` (P,) (each in its
-    leaf's unit), then ``prepare``: J = sum of ``objective_terms(system, trajectory,
-    window_start, weights)`` (the tuned system is passed), NaN unless the run's status is ok;
+    leaf's unit), then ``prepare``, from ``y0`` made consistent with those leaves
+    (``consistent_initial_state``: the run starts where a case built with ``values`` starts, e.g.
+    with the integrators holding the trim for the trial gains): J = sum of
+    ``objective_terms(system, trajectory, window_start, weights)`` (the tuned system is passed),
+    NaN unless the run's status is ok or out_of_range (``simulate.measured``: a run beyond the
+    working range is scored, not dropped);
     a run that ended ok with a non-finite J gets status ``STATUS_NAN``, never ok.
     Differentiable in ``values``; ``objective_terms`` and ``prepare`` are static callables.
     Reverse mode uses diffrax's recursive checkpointing with ``checkpoints`` stored states."""
     objective_terms, weights = _objective_of(system, objective_terms, weights)
     tuned = prepare(with_leaves(system, paths, values))
+    y0 = consistent_initial_state(tuned, y0)
     adjoint = diffrax.RecursiveCheckpointAdjoint(checkpoints=checkpoints)
     traj = simulate(tuned, y0, adjoint=adjoint, **sim_options.kwargs())
     terms = objective_terms(tuned, traj, window_start, weights)
     J = sum(terms.values())
-    J = jnp.where(traj.status == STATUS_OK, J, jnp.nan)
+    kept = measured(traj.status)  # ok or out_of_range: a run beyond the working range keeps its J (dropping
+    # it from a robust mean would favour the gains that leave the range)
+    J = jnp.where(kept, J, jnp.nan)
     # a run that ended ok but whose objective is not finite is reported as such, never as ok
-    status = jnp.where((traj.status == STATUS_OK) & ~jnp.isfinite(J), STATUS_NAN, traj.status)
+    status = jnp.where(kept & ~jnp.isfinite(J), STATUS_NAN, traj.status)
     return J, status
+
+
+def consistent_initial_state(system: Any, y0: Any) -> Any:
+    """``y0`` made consistent with the leaves of ``system``: the system's
+    ``consistent_initial_state`` (``towjax.core.system``), which recomputes every part of the
+    initial state that its builder derives from leaves; ``y0`` for a system without one."""
+    rebuild = getattr(system, "consistent_initial_state", None)
+    return y0 if rebuild is None else rebuild(y0)
 
 
 def make_optimizer(options: TuneOptions) -> optax.GradientTransformation:
@@ -513,7 +534,8 @@ def _evaluate_leaves_jit(values, system, y0, window_start, sim_options, paths, o
 
 
 __all__ = [
-    "TuneOptions", "TuneResult", "check_leaf_bounds", "check_leaf_paths", "evaluate_leaves", "get_leaf",
+    "TuneOptions", "TuneResult", "check_leaf_bounds", "check_leaf_paths", "consistent_initial_state",
+    "evaluate_leaves", "get_leaf",
     "gradient_mode", "leaf_getter", "leaf_objective", "make_optimizer", "no_prepare", "params_from_theta",
     "theta_from_params", "tune_leaves_case", "tune_leaves_per_case", "tune_leaves_robust", "value_and_gradient",
     "with_leaves",

@@ -15,7 +15,9 @@ memory; no index arithmetic outside the system). Methods, all pure and traceable
 - ``outputs(t, y) -> {channel: array}``: the saved channels, SI and radians, keyed as
   ``channels`` (the channel table: SI unit, display column and factor, description);
 - ``diverged(channels) -> bool``: the divergence test on a saved run (channels with the time
-  axis first);
+  axis first); ``out_of_range(channels) -> bool``: the working-range test, a finite run that
+  has left the range the model (or the instrument it models) is meant for: status
+  ``out_of_range``, its metrics kept (default: never);
 - ``sample_period`` (static, seconds, or ``None``) and ``discrete_update(t, y) -> y``: the
   digital part (zero-order holds, quantisers, PID memory). The engine integrates the continuous
   field between sample instants t_k = k * sample_period (k = 0, 1, ...) and applies
@@ -27,7 +29,14 @@ memory; no index arithmetic outside the system). Methods, all pure and traceable
 - ``derived_inputs(y0) -> {column: array}``: inputs that are only known after the case is built
   (a calibrated pitch, a length from a ratio), columns in ``derived_columns``;
 - ``equilibrium() -> y``: a state about which ``towjax.analysis.linear`` linearises, where the
-  system has one (the default raises ``NotImplementedError``).
+  system has one (the default raises ``NotImplementedError``);
+- ``consistent_initial_state(y0) -> y0``: the initial state made consistent with the system's
+  current leaves: every part of ``y0`` that the system's builder derives from parameter leaves
+  (a trim held by the controller's integrators, a calibrated offset) recomputed, traceably. The
+  tuner (``towjax.analysis.tune``) calls it inside the differentiated objective after it sets the
+  tuned leaves, so that a trial and a case built with those values start from the same state.
+  It must return a state built for the system's own leaves unchanged (bit for bit); the default
+  returns ``y0`` (an initial state that depends on no leaf).
 
 ``broadcasts = True`` declares that ``vector_field`` and ``outputs`` also run on a batch laid out
 with the case axis *last* (state leaves (..., B), parameter leaves (..., B)): the fixed-step batch
@@ -112,6 +121,13 @@ class System(eqx.Module):
         first = next(iter(channels.values()))
         return jnp.zeros(first.shape[1:], dtype=bool)
 
+    def out_of_range(self, channels: Mapping[str, Array]) -> Array:
+        """True where a saved run (finite, not diverged) has left the system's working range
+        (channels (n_save, ...) -> bool (...)): the run gets the status ``out_of_range`` and keeps
+        its metrics. Default: never."""
+        first = next(iter(channels.values()))
+        return jnp.zeros(first.shape[1:], dtype=bool)
+
     @property
     def sample_period(self) -> float | None:
         """The period [s] of ``discrete_update`` (static), or None for a purely continuous system."""
@@ -134,6 +150,12 @@ class System(eqx.Module):
         """``derived_columns`` of a batch (``self`` and ``y0`` numpy with a leading case axis; ``y0``
         is None for an analysis of the parameters alone, ``Analysis.parameters_only``)."""
         return {}
+
+    def consistent_initial_state(self, y0: Any) -> Any:
+        """``y0`` with every part that the builder derives from this system's leaves recomputed
+        from them (module docstring); traceable; identity on a state built for these leaves.
+        Default: ``y0`` (nothing in the initial state depends on a leaf)."""
+        return y0
 
     def equilibrium(self) -> Any:
         """A state y_eq with dy/dt = 0 (or steady in a moving frame) to linearise about."""

@@ -25,9 +25,13 @@ Nonlinearities and gradients: every nonlinearity here takes a static ``mode``:
 ``"exact"`` (the hardware function; its derivative is zero almost everywhere for a quantiser),
 ``"smooth"`` (a smooth surrogate, used forward and backward: identity for a quantiser,
 z-softened dead zone and saturation) or ``"ste"`` (straight-through estimator: the exact value
-forward, the surrogate's derivative backward, f = s(x) + stop_gradient(exact(x) - s(x));
+forward, the surrogate's derivative backward, f = stop_gradient(exact(x)) + (s(x) - stop_gradient(s(x)));
 Bengio, Leonard & Courville 2013, arXiv:1308.3432). Gradient tuning uses ``"ste"``, so that the
-forward run keeps the exact hardware while the gradient sees the surrogate.
+forward run keeps the exact hardware while the gradient sees the surrogate. Written this way the
+forward value is exact(x) bit for bit (s - s = 0 exactly), so a tuner's run and a plain
+``"exact"`` run of the same gains give the same objective; the form s + stop_gradient(exact - s)
+differs from exact(x) in the last bit, which a quantiser or the dead zone can turn into a
+different command.
 """
 
 from __future__ import annotations
@@ -48,7 +52,8 @@ def _combine(exact: Array, smooth: Array, mode: str) -> Array:
     if mode == "smooth":
         return smooth
     if mode == "ste":
-        return smooth + jax.lax.stop_gradient(exact - smooth)
+        # forward: exact bit for bit (s - s = 0); gradient: the surrogate's alone
+        return jax.lax.stop_gradient(exact) + (smooth - jax.lax.stop_gradient(smooth))
     raise ValueError(f"nonlinearity mode: expected one of {list(MODES)}, got {mode!r}")
 
 

@@ -134,6 +134,40 @@ def _simulate_batched(options: Any, settings: Mapping[str, Any], timeseries: tup
 RERUN_SOLVER = "tsit5"
 
 
+# the rerun's compiled programs of this process: (options, structure, shapes) -> callable
+_RETRY_PROGRAMS: dict[Any, Any] = {}
+
+
+def _retry_program(args: tuple[Any, Any, Any], options: Any) -> Any:
+    """``simulate_and_measure(system, y0, window_start, options)`` of one case as a compiled
+    callable, once per process and structure; with the command's compilation cache on, from the
+    exported program there (``program_cache``), so that a later sweep's rerun neither traces nor
+    lowers diffrax's adaptive loop again (about 8 s for the tug-towline-barge system, issue 32)."""
+    import jax
+
+    from towjax.analysis.run import simulate_and_measure
+    from towjax.sweep import program_cache
+
+    def run(system: Any, y0: Any, window_start: Any) -> dict[str, Any]:  # plain containers: the cache pickles them
+        traj, metrics = simulate_and_measure(system, y0, window_start, options)
+        fields = ("status", "num_steps", "num_accepted_steps", "num_rejected_steps")
+        return {**{k: getattr(traj, k) for k in fields}, "channels": dict(traj.channels), "metrics": dict(metrics)}
+
+    leaves = jax.tree.leaves(args)
+    key = (options, str(jax.tree.structure(args)), tuple((np.shape(x), np.asarray(x).dtype.str) for x in leaves))
+    if key not in _RETRY_PROGRAMS:
+        if program_cache.cache_folder() is None:
+            _RETRY_PROGRAMS[key] = jax.jit(run)
+        else:
+            entry = entry_of_type(type(args[0]))
+            modules = (entry.registering_module,) if entry is not None else ()
+            try:
+                _RETRY_PROGRAMS[key] = program_cache.exported_program(repr(("retry",) + key), run, args, modules)
+            except NotImplementedError:  # a program with host callbacks (equinox's checks, EQX_ON_ERROR
+                _RETRY_PROGRAMS[key] = jax.jit(run)  # unset before equinox was imported) is not exported
+    return _RETRY_PROGRAMS[key]
+
+
 def _simulate_retry(raw: dict[str, np.ndarray], systems: Any, y0s: Any, window_starts: np.ndarray, options: Any,
                     timeseries: tuple[int, tuple[str, ...]] | None) -> dict[str, np.ndarray]:  # fmt: skip
     """Rerun, one by one with ``RERUN_SOLVER`` (the scenario's rtol, atol, max_steps), the cases
@@ -142,7 +176,6 @@ def _simulate_retry(raw: dict[str, np.ndarray], systems: Any, y0s: Any, window_s
 
     import jax
 
-    from towjax.analysis.run import simulate_and_measure
     from towjax.analysis.simulate import FIXED_STEP_SOLVERS, STATUS_NAN
 
     raw["adaptive_rerun"] = np.zeros(len(raw["status"]), dtype=bool)
@@ -156,24 +189,25 @@ def _simulate_retry(raw: dict[str, np.ndarray], systems: Any, y0s: Any, window_s
     raw = {k: np.array(v, copy=True) for k, v in raw.items()}  # the caller's arrays stay as they were
     for i in bad:
         system, y0 = jax.tree.map(lambda x, i=i: x[i], (systems, y0s))
-        traj, metrics = jax.device_get(simulate_and_measure(system, y0, window_starts[i], adaptive))
+        args = (system, y0, np.asarray(window_starts[i]))
+        out = jax.device_get(_retry_program(args, adaptive)(*args))
         for k in ("status", "num_steps", "num_accepted_steps", "num_rejected_steps"):
-            raw[k][i] = getattr(traj, k)
-        for k, v in metrics.items():
+            raw[k][i] = out[k]
+        for k, v in out["metrics"].items():
             raw[f"metric/{k}"][i] = v
         if timeseries is not None:
             stride, channels = timeseries
             for c in channels:
-                raw[f"channel/{c}"][i] = np.asarray(traj.channels[c])[::stride]
+                raw[f"channel/{c}"][i] = np.asarray(out["channels"][c])[::stride]
         raw["adaptive_rerun"][i] = True
     return raw
 
 
 def _simulate_finish(raw: dict[str, np.ndarray], systems: Any) -> AnalysisOutput:
-    from towjax.analysis.simulate import STATUS_NAMES, STATUS_OK
+    from towjax.analysis.simulate import STATUS_NAMES, measured
 
     codes = np.asarray(raw["status"])
-    ok = codes == STATUS_OK
+    ok = np.asarray(measured(codes))  # ok or out_of_range: the metrics are kept
     columns: dict[str, np.ndarray] = {
         "status": np.array([STATUS_NAMES.get(int(c), f"unknown_{int(c)}") for c in codes], dtype=object)
     }

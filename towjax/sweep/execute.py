@@ -135,14 +135,14 @@ def prepare_chunk(task: ChunkTask) -> PreparedChunk:
     built: list[Any] = []
     errors: list[str] = []
     seeds = task.seeds or (0,) * len(task.configs)
-    for cfg, seed in zip(task.configs, seeds, strict=True):
-        try:
-            built.append(entry.build_case(cfg, seed))
-            errors.append("")
-        except ValueError as exc:  # ScenarioError / ConfigError carry every (path, message)
+    for result in entry.build_many(list(task.configs), list(seeds)):  # the system may batch its builds
+        if isinstance(result, ValueError):  # ScenarioError / ConfigError carry every (path, message)
             built.append(None)
-            errs = getattr(exc, "errors", None) or [("case", str(exc))]
+            errs = getattr(result, "errors", None) or [("case", str(result))]
             errors.append("; ".join(f"{p}: {m}" for p, m in errs))
+        else:
+            built.append(result)
+            errors.append("")
     valid = np.array([b is not None for b in built])
     if not valid.any():
         return PreparedChunk(task, None, None, np.zeros(0), None, valid, errors, time.perf_counter() - t0)
@@ -536,6 +536,11 @@ class RunSummary:
     @property
     def all_ok(self) -> bool:
         return set(self.status_counts) <= {"ok"}
+
+    @property
+    def all_measured(self) -> bool:
+        """Every case ok or out_of_range (finite, its metrics kept; ``simulate.MEASURED_STATUSES``)."""
+        return set(self.status_counts) <= {"ok", "out_of_range"}
 
     def as_dict(self) -> dict[str, Any]:
         d = {k: getattr(self, k) for k in self.__dataclass_fields__}

@@ -66,7 +66,8 @@ CONVENTIONS: dict[str, str] = {
     "axes": "earth X north, Y east; ship x forward, y starboard; psi from X clockwise; beta=-atan(v/u)",
     "wave_direction": "waves and current: the direction they travel to, measured like psi (from X north, "
     "clockwise); waves coming from the west have heading 90 deg",
-    "status": "ok | max_steps | nan | failed | diverged | invalid; metrics are NaN unless status is ok",
+    "status": "ok | out_of_range | max_steps | nan | failed | diverged | invalid; metrics are NaN unless status "
+    "is ok or out_of_range (finite, but beyond the system's working range)",
     "case_id": "first 16 hex digits of sha256 of the canonical JSON of the resolved scenario and seed",
 }
 

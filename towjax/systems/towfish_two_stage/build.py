@@ -9,7 +9,8 @@ Sections and keys (units in the names; left out: the presets' values)::
                  model = "spring" | "elastic" (the paper's spring-damper / the elastic lumped-mass line),
                  and for the elastic line: elements, diameter_m, mass_per_length_kg_per_m,
                  submerged_weight_N_per_m, normal_drag, tangential_drag, normal_added_mass, line_damping_ratio
-    [towfish]    mass_kg, buoyancy_fraction, r_cg_cm = [x, y, z], r_cg_scale = 1 (a factor on r_cg, a sweep axis)
+    [towfish]    mass_kg, buoyancy_fraction, r_cg_cm = [x, y, z], r_cg_scale = 1 (a factor on r_cg, a sweep axis),
+                 working_roll_deg = 15, working_pitch_deg = 20 (the instrument's working range: status out_of_range)
     [fins]       chord_m, span_m, x_m, stall_angle_deg
     [actuator]   limit_deg, motor_rate_deg_per_s, gear_speedup, time_constant_s, encoder_resolution_deg
     [controller] feedback = true, mode = "digital" | "continuous", nonlinearity = "exact" | "smooth" | "ste",
@@ -59,6 +60,7 @@ from towjax.systems.towfish_two_stage.model import (
     PIDGains,
     Tow,
     TowfishSystem,
+    WorkingRange,
 )
 
 PRESET_FILE = "two_stage_towfish_2005.toml"
@@ -84,7 +86,8 @@ def _defaults() -> dict[str, Any]:
         "pigtail": {**{k: p["pigtail"][k] for k in ("length_m", "reference_tension_N", "normal_load_N_per_m",
                                                      "axial_stiffness_N", "damping_ratio")},
                     "model": "spring", **{k: p["pigtail"]["elastic"][k] for k in ELASTIC_KEYS}},
-        "towfish": {**{k: p["towfish"][k] for k in ("mass_kg", "buoyancy_fraction", "r_cg_cm")}, "r_cg_scale": 1.0},
+        "towfish": {**{k: p["towfish"][k] for k in ("mass_kg", "buoyancy_fraction", "r_cg_cm", "working_roll_deg",
+                                                     "working_pitch_deg")}, "r_cg_scale": 1.0},
         "fins": {k: p["fins"][k] for k in ("chord_m", "span_m", "x_m", "stall_angle_deg")},
         "actuator": {k: p["actuator"][k] for k in ("limit_deg", "motor_rate_deg_per_s", "gear_speedup",
                                                     "time_constant_s", "encoder_resolution_deg")},
@@ -115,7 +118,8 @@ _BOUNDS: dict[str, tuple[float, bool] | None] = {
     "pigtail.submerged_weight_N_per_m": None, "pigtail.normal_drag": (0.0, True),
     "pigtail.tangential_drag": (0.0, True),
     "pigtail.normal_added_mass": (0.0, True), "pigtail.line_damping_ratio": (0.0, True),
-    "towfish.mass_kg": (0.0, False), "towfish.r_cg_scale": (0.0, True), "towfish.buoyancy_fraction": (-0.5, False),
+    "towfish.mass_kg": (0.0, False), "towfish.r_cg_scale": (0.0, True), "towfish.working_roll_deg": (0.0, False),
+    "towfish.working_pitch_deg": (0.0, False), "towfish.buoyancy_fraction": (-0.5, False),
     "fins.chord_m": (0.0, False), "fins.span_m": (0.0, False), "fins.x_m": None, "fins.stall_angle_deg": (0.0, False),
     "actuator.limit_deg": (0.0, False), "actuator.motor_rate_deg_per_s": (0.0, False),
     "actuator.gear_speedup": (0.0, False), "actuator.time_constant_s": (0.0, False),
@@ -305,8 +309,10 @@ def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:
     waves = build_waves(config, seed)
     period = float(ct["sample_period_s"]) if ct["mode"] == "digital" else None
     line = elastic_pigtail(pg, rho) if pg["model"] == "elastic" else None
+    working = WorkingRange(roll=f(rad(tf["working_roll_deg"])), pitch=f(rad(tf["working_pitch_deg"])))
     return TowfishSystem(hull=hull, fins=fins, actuator=actuator, controller=controller, tow=tow,
-                         waves=jax.tree.map(np.asarray, waves), density=f(rho), gravity=f(GRAVITY), pigtail_line=line,
+                         waves=jax.tree.map(np.asarray, waves), density=f(rho), gravity=f(GRAVITY),
+                         working_range=working, pigtail_line=line,
                          period=period, mode=ct["mode"], nonlinearity=ct["nonlinearity"],
                          pigtail_model=pg["model"])  # fmt: skip
 
@@ -456,18 +462,9 @@ def initial_state(system: TowfishSystem, start: str = "equilibrium") -> Any:
         y["fish"]["euler"] = e
         R = np.asarray(__import__("towjax.physics.rigid_body_6dof", fromlist=["x"]).body_to_inertial(e))
         y["fish"]["velocity"] = R.T @ np.array([float(system.tow.speed), 0.0, 0.0])
-    if feedback and start == "equilibrium":
-        planes = np.asarray(y["planes"])
-        de, da = 0.5 * (planes[0] + planes[1]), 0.5 * (planes[0] - planes[1])
-        u_pitch, u_roll = float(c.static_elevator) - de, float(c.static_aileron) - da
-        integral = np.array(
-            [
-                u_pitch * float(c.pitch.integral_time) / max(float(c.pitch.gain), 1e-12),
-                u_roll * float(c.roll.integral_time) / max(float(c.roll.gain), 1e-12),
-            ]
-        )
-        y["pid"] = {"command": planes, "integral": integral, "previous": np.zeros(2)}
-    return y
+    # the integrators holding the planes (the trim) for the gains: the system's own rule, which the
+    # tuner applies to each trial of the gains (TowfishSystem.consistent_initial_state)
+    return jax.tree.map(np.asarray, system.consistent_initial_state(y))
 
 
 def build_case(config: dict[str, Any], seed: int = 0) -> Case:

@@ -155,6 +155,14 @@ class Tow(eqx.Module):
     baumgarte: Array
 
 
+class WorkingRange(eqx.Module):
+    """The instrument's working range: ``roll``, ``pitch`` [rad] (|angle| beyond either anywhere in a
+    run: status ``out_of_range``, ``TowfishSystem.out_of_range``)."""
+
+    roll: Array
+    pitch: Array
+
+
 def _mix(system: TowfishSystem, u_pitch: Array, u_roll: Array) -> Array:
     c = system.controller
     de = c.static_elevator - c.feedback * u_pitch
@@ -176,6 +184,7 @@ class TowfishSystem(System):
     waves: WaveComponents
     density: Array
     gravity: Array
+    working_range: WorkingRange
     pigtail_line: ElasticLine | None = None
     period: float | None = eqx.field(static=True, default=0.1)
     mode: str = eqx.field(static=True, default="digital")
@@ -330,6 +339,25 @@ class TowfishSystem(System):
         command = quantise(saturate(_mix(self, u[0], u[1]), a.limit, m), a.encoder_resolution, m)
         return {**y, "pid": {"command": command, "integral": integral, "previous": e_d}}
 
+    def consistent_initial_state(self, y0: Any) -> Any:
+        """``y0`` with the PID integrators holding its plane angles for this system's gains (the
+        start of ``build.initial_state``): per channel integral = u Ti / Kc, u = static command -
+        the state's elevator (aileron), delta_e = (delta_s + delta_p) / 2, delta_a = (delta_s -
+        delta_p) / 2; unchanged without feedback (the integrators then stay as built, at zero).
+        The tuner calls it for each trial of the gains, so a trial starts from the trim held by
+        its own integrators, as a case built with those gains does. The trim itself (positions,
+        attitude, plane angles) depends on the hull, fin, tow and pigtail leaves but on no leaf of
+        the controller, and is kept: a tuned physical leaf would need the static solve
+        (``build.static_equilibrium``) inside the objective, which this does not do."""
+        c = self.controller
+        planes = y0["planes"]
+        de, da = (planes[0] + planes[1]) / 2.0, (planes[0] - planes[1]) / 2.0
+        u = jnp.stack([c.static_elevator - de, c.static_aileron - da])
+        ti = jnp.stack([c.pitch.integral_time, c.roll.integral_time])
+        kc = jnp.maximum(jnp.stack([c.pitch.gain, c.roll.gain]), 1e-12)
+        integral = jnp.where(c.feedback > 0, u * ti / kc, y0["pid"]["integral"])
+        return {**y0, "pid": {**y0["pid"], "integral": integral}}
+
     def outputs(self, t: Array, y: Any) -> dict[str, Array]:
         _, _, on_depressor, tension, _ = self.fish_wrench(t, y)
         _, link_tension = self.depressor_acceleration(t, y, on_depressor)
@@ -342,8 +370,18 @@ class TowfishSystem(System):
         }  # fmt: skip
 
     def diverged(self, channels: Any) -> Array:
+        """The numerical divergence test: roll beyond 1.5 rad or pitch beyond 1.2 rad (the Euler
+        angles' singularity at 90 deg of pitch near; the state no longer means a towed body)."""
         big = (jnp.max(jnp.abs(channels["roll"]), axis=0) > 1.5) | (jnp.max(jnp.abs(channels["pitch"]), axis=0) > 1.2)
         return big
+
+    def out_of_range(self, channels: Any) -> Array:
+        """The instrument's working range (``working_range``, 15 deg of roll and 20 deg of pitch by
+        default): a run whose |roll| or |pitch| exceeds it anywhere is flagged ``out_of_range``, its
+        metrics kept (a tumbling towfish, or the passive tow's -22.6 deg roll bias)."""
+        w = self.working_range
+        roll = jnp.max(jnp.abs(channels["roll"]), axis=0) > w.roll
+        return roll | (jnp.max(jnp.abs(channels["pitch"]), axis=0) > w.pitch)
 
     # -- metrics ------------------------------------------------------------------------------
     def metrics(self, ts: Array, channels: Any, window_start: Array | float) -> dict[str, Array]:
@@ -366,7 +404,9 @@ def tilt_metrics(ts: Array, channels: Any, window_start: Array | float) -> dict[
     """The spec's reductions of one run (SI, radians) over t >= ``window_start`` (module tables)."""
     m = window_mask(ts, window_start)
     roll, pitch = channels["roll"], channels["pitch"]
-    duration = jnp.maximum(jnp.sum(m) * (ts[1] - ts[0]), 1e-9)
+    # the window's length: its n samples span n - 1 save intervals (the up-crossings are counted over
+    # those intervals), 150 s from 50 to 200 s, not n dt = 150.2 s
+    duration = jnp.maximum((jnp.sum(m) - 1) * (ts[1] - ts[0]), 1e-9)
 
     def std(x: Array) -> Array:
         mean = masked_mean(x, m)
@@ -398,5 +438,5 @@ def with_nonlinearity(system: TowfishSystem, nonlinearity: str) -> TowfishSystem
     return dataclasses.replace(system, nonlinearity=nonlinearity)
 
 
-__all__ = ["Actuator", "Controller", "Fins", "Hull", "PIDGains", "Tow", "TowfishSystem", "tilt_metrics",
-           "with_nonlinearity"]  # fmt: skip
+__all__ = ["Actuator", "Controller", "Fins", "Hull", "PIDGains", "Tow", "TowfishSystem", "WorkingRange",
+           "tilt_metrics", "with_nonlinearity"]  # fmt: skip
