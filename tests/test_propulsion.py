@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -244,3 +245,41 @@ def test_batched_case_building_equals_one_by_one():
         for a, b in zip(jax.tree.leaves((got.system, got.initial_state)),
                         jax.tree.leaves((want.system, want.initial_state)), strict=True):  # fmt: skip
             np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=4 * np.finfo(float).eps, atol=0)
+
+
+def test_precomputed_tables_change_nothing_but_the_program_size(points):
+    """``System.precomputed`` (issue 32: the B-series tables collapsed once per run, not in every
+    right-hand side) gives the same right-hand side and channels bit for bit (the same
+    arithmetic), makes the right-hand side's jaxpr smaller by at least the 86 terms' products, and
+    leaves the gradient in the screw's blade-area ratio flowing (the tables are computed from
+    the leaves inside the run; checked against a central difference, relative 1e-6)."""
+    from towjax.physics.propeller import precompute_open_water
+    from towjax.systems.tug_towline_barge.model import vector_field
+
+    c = points["tow_7kn"][0]
+    s, y = c.system, c.initial_state
+    ready = s.precomputed()
+    assert ready.propeller.open_water_tables is not None and s.propeller.open_water_tables is None
+    for a, b in zip(jax.tree.leaves(vector_field(0.0, y, s)), jax.tree.leaves(vector_field(0.0, y, ready)),
+                    strict=True):  # fmt: skip
+        np.testing.assert_array_equal(a, b)
+    for k, v in outputs(s, y).items():
+        np.testing.assert_array_equal(v, outputs(ready, y)[k], err_msg=k)
+
+    def size(system):
+        return len(jax.make_jaxpr(lambda q: vector_field(0.0, y, q))(system).eqns)
+
+    assert size(s) - size(ready) > 2 * 86, (size(s), size(ready))
+    mmg = points["tug_alone_mmg"][0].system.propeller
+    assert precompute_open_water(mmg) is mmg  # the MMG model's tables are trace-time constants
+
+    def thrust(area):
+        prop = precompute_open_water(eqx.tree_at(lambda p: p.blade_area_ratio, s.propeller, area))
+        return propeller_surge_force(prop, s.rho, jnp.asarray(3.0))
+
+    a0 = jnp.asarray(s.propeller.blade_area_ratio)
+    g = jax.grad(thrust)(a0)
+    h = 1e-5
+    fd = (thrust(a0 + h) - thrust(a0 - h)) / (2 * h)
+    assert abs(float(g)) > 0.0
+    np.testing.assert_allclose(g, fd, rtol=1e-6)

@@ -130,6 +130,9 @@ class Propeller(eqx.Module):
     wageningen: bool = eqx.field(static=True, default=False)
     power_limited: bool = eqx.field(static=True, default=False)
     count: int = eqx.field(static=True, default=2)
+    # (K_T, K_Q) tables collapsed over (A_E/A_0, Z), {(s, t): c_st}: None as built; filled once per
+    # run by ``physics.propeller.precompute_open_water`` (``System.precomputed``), never by hand
+    open_water_tables: Any = None
 
     def revolutions_per_second(self) -> Array:
         return self.rpm / 60.0

@@ -190,6 +190,8 @@ def simulate(
         return simulate_fixed(
             system, y0, t_end=t_end, save_dt=save_dt, dt=dt0, vector_field=vector_field, output_fn=output_fn
         )
+    hook = getattr(system, "precomputed", None)  # leaf-only tables once per run (core.System)
+    system = system if hook is None else hook()
     solver_obj = diffrax_solver(solver)
     field = vector_field if vector_field is not None else (lambda t, y, args: args.vector_field(t, y))
     out = (lambda t, y, args: output_fn(args, y)) if output_fn is not None else (lambda t, y, args: args.outputs(t, y))

@@ -28,6 +28,11 @@ memory; no index arithmetic outside the system). Methods, all pure and traceable
   columns (``metric_columns`` gives each column's unit and description);
 - ``derived_inputs(y0) -> {column: array}``: inputs that are only known after the case is built
   (a calibrated pitch, a length from a ratio), columns in ``derived_columns``;
+- ``precomputed() -> system``: the system with what depends only on its leaves (a propeller's
+  open-water tables) computed once; the engine (``simulate``, ``fixed_step``) calls it at the
+  start of a run, inside the traced program, so that the loop's right-hand sides read it instead
+  of recomputing it (a smaller program: less to compile and run, issue 32). Every method must
+  give the same values on the system and on its ``precomputed()`` (default: the system itself);
 - ``equilibrium() -> y``: a state about which ``towjax.analysis.linear`` linearises, where the
   system has one (the default raises ``NotImplementedError``);
 - ``consistent_initial_state(y0) -> y0``: the initial state made consistent with the system's
@@ -156,6 +161,11 @@ class System(eqx.Module):
         from them (module docstring); traceable; identity on a state built for these leaves.
         Default: ``y0`` (nothing in the initial state depends on a leaf)."""
         return y0
+
+    def precomputed(self) -> Any:
+        """The system with its leaf-only quantities computed once for a run (module docstring);
+        traceable; the same values from every method. Default: the system itself."""
+        return self
 
     def equilibrium(self) -> Any:
         """A state y_eq with dy/dt = 0 (or steady in a moving frame) to linearise about."""

@@ -36,6 +36,7 @@ bollard pull); for the B-series J_ref = P/D, the nominal slip of Yoshimura & Nom
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import jax
@@ -61,7 +62,27 @@ def _mmg_kt(prop: Propeller, J: Array, pitch: Array) -> Array:
 
 
 def _b_table(prop: Propeller, terms: tuple[tuple[float, int, int, int, int], ...]) -> wageningen_b.Table:
+    """The B-series table of ``terms`` (K_T's or K_Q's) collapsed over the screw's (A_E/A_0, Z):
+    the one ``precompute_open_water`` stored, or computed here from the leaves."""
+    if prop.open_water_tables is not None:
+        return prop.open_water_tables[0 if terms is wageningen_b.KT_TERMS else 1]
     return wageningen_b.collapsed_table(terms, prop.blade_area_ratio, prop.blade_count)
+
+
+def precompute_open_water(prop: Propeller) -> Propeller:
+    """``prop`` with its B-series (K_T, K_Q) tables collapsed over (A_E/A_0, Z) once, from its
+    leaves (``Propeller.open_water_tables``), for a run's loop to read instead of collapsing the
+    39 + 47 terms in every right-hand side (issue 32: about 430 of the 530 operations the B-series
+    reading adds to one right-hand side). Traceable and differentiable (the tables are functions
+    of the leaves, computed inside the run); the same arithmetic, so the same values. The MMG
+    model's tables are constants folded at trace time: returned unchanged."""
+    if not prop.wageningen or prop.open_water_tables is not None:
+        return prop
+    tables = tuple(
+        wageningen_b.collapsed_table(terms, prop.blade_area_ratio, prop.blade_count)
+        for terms in (wageningen_b.KT_TERMS, wageningen_b.KQ_TERMS)
+    )
+    return dataclasses.replace(prop, open_water_tables=tables)
 
 
 def thrust_coefficient(prop: Propeller, J: Array, pitch: Array | None = None) -> Array:

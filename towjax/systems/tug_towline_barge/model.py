@@ -50,7 +50,12 @@ from towjax.physics.bridle import (
 from towjax.physics.controllers import autopilot_command, steering_rate
 from towjax.physics.hull_mmg import hull_forces, munk_correction
 from towjax.physics.numerics import prefix_sum, sincos, sincos_stored, solve_symmetric_tridiagonal
-from towjax.physics.propeller import propeller_operating_point, propeller_power, propeller_surge_force
+from towjax.physics.propeller import (
+    precompute_open_water,
+    propeller_operating_point,
+    propeller_power,
+    propeller_surge_force,
+)
 from towjax.physics.rudder import rudder_forces
 from towjax.physics.towline_lumped_mass import (
     node_drag,
@@ -87,6 +92,11 @@ class TowingOutputs:
     metric_columns = tables.METRIC_COLUMNS
     derived_columns = tables.DERIVED_COLUMNS
     metric_units = METRIC_UNITS
+
+    def precomputed(self) -> TowingOutputs:
+        """The system with its propeller's open-water tables collapsed once for a run
+        (``core.System.precomputed``, ``physics.propeller.precompute_open_water``)."""
+        return eqx.tree_at(lambda s: s.propeller, self, precompute_open_water(self.propeller))
 
     def diverged(self, channels: Mapping[str, Array]) -> Array:
         """A speed u1, v1, u2 or v2 above ``tables.DIVERGENCE_SPEED`` (50 m/s) anywhere in the run,

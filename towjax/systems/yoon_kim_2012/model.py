@@ -56,7 +56,7 @@ from towjax.physics.bridle import Bridle, bridle_loads, rigid_apex, solve_apex
 from towjax.physics.current import Current, current_velocity, relative_velocity_ship
 from towjax.physics.hull_kijima import KijimaHull, hull_forces
 from towjax.physics.hydrostatics import restoring_force
-from towjax.physics.propeller import propeller_surge_force
+from towjax.physics.propeller import precompute_open_water, propeller_surge_force
 from towjax.physics.radiation import RadiationStateSpace, memory_derivative, memory_force
 from towjax.physics.rigid_body_6dof import body_to_inertial
 from towjax.physics.rudder import rudder_forces
@@ -164,6 +164,11 @@ class YoonKimTow(System):
 
     def outputs(self, t: Array, y: YKState) -> dict[str, Array]:
         return outputs(self, t, y)
+
+    def precomputed(self) -> YoonKimTow:
+        """The tow with its propeller's open-water tables collapsed once for a run
+        (``core.System.precomputed``)."""
+        return eqx.tree_at(lambda s: s.propeller, self, precompute_open_water(self.propeller))
 
     def diverged(self, channels: Mapping[str, Array]) -> Array:
         """A speed above 50 m/s, a tug roll above 60 deg, a line longer than twice its length or
