@@ -19,7 +19,6 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from towjax.core.registry import ConfigError
 from towjax.physics import towline_elastic as te
 
 derivatives = eqx.filter_jit(te.line_derivatives)  # one compile per line structure, shared by the tests
@@ -430,13 +429,13 @@ def test_breaking_flag_and_parted_line():
 def test_bad_input_names_the_field(field, value):
     """Every non-positive stiffness, diameter, length or mass (and a negative damping ratio, a NaN)
     is reported with its dotted path and value, before any compiling; ``check_line`` raises
-    ``ConfigError`` carrying the same (path, message) pairs."""
+    ``LineError`` (a ``ValueError``) carrying the same (path, message) pairs."""
     line = te.yoon_kim_2012_line(11, **{field: value})
     errors = te.validate_line(line, "towline")
     assert [p for p, _ in errors] == [f"towline.{field}"]
-    with pytest.raises(ConfigError) as info:
+    with pytest.raises(te.LineError) as info:
         te.check_line(line)
-    assert info.value.errors == errors
+    assert isinstance(info.value, ValueError) and info.value.errors == errors
 
 
 def test_bad_element_count_and_all_errors_at_once():

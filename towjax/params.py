@@ -1,4 +1,9 @@
-"""Parameter pytrees of the components of the towing systems (frozen ``equinox.Module`` dataclasses).
+"""Parameter pytrees of the tug-towline-barge components, and their validation.
+
+The component classes (``Hull``, ``Propeller``, ``Rudder``, ``Autopilot``, ``Towline``) live
+beside their force functions in ``towjax.physics`` (``hull_mmg``, ``propeller``, ``rudder``,
+``controllers``, ``towline_lumped_mass``), so that ``physics`` imports nothing above it (issue
+27); they are re-exported here. The classes are frozen ``equinox.Module`` dataclasses.
 
 Every physical number is an array leaf, so a batch of cases is one pytree whose leaves carry a
 leading batch axis and ``jax.vmap`` / ``jax.grad`` see every number. Only structure is static:
@@ -18,184 +23,33 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from typing import TYPE_CHECKING, Any
+from typing import Any, TypeVar
 
 import equinox as eqx
-import jax.numpy as jnp
-from jax import Array
 
-if TYPE_CHECKING:
-    from towjax.systems.tug_towline_barge.model import TowingSystem
+from towjax.physics.controllers import Autopilot
+from towjax.physics.hull_mmg import DERIVATIVE_NAMES, Hull
+from towjax.physics.propeller import Propeller
+from towjax.physics.rudder import Rudder
+from towjax.physics.towline_lumped_mass import Towline
 
-Scalar = Array | float
+_S = TypeVar("_S")
 
-DERIVATIVE_NAMES: tuple[str, ...] = (
-    "Xuu", "Xvv", "Xvr", "Xrr",
-    "Yv", "Yr", "Yvvv", "Yvvr", "Yvrr", "Yrrr",
-    "Nv", "Nr", "Nvvv", "Nvvr", "Nvrr", "Nrrr",
-    "mx", "my", "Jz",
-)  # fmt: skip
-
-
-def _f(x: Scalar) -> Array:
-    return jnp.asarray(x, dtype=float)
+__all__ = [
+    "DERIVATIVE_NAMES", "Autopilot", "Hull", "ParameterError", "Propeller", "Rudder", "Towline",
+    "deg", "iter_leaves", "knots", "leaf_errors", "show", "validate",
+]  # fmt: skip
 
 
-class Hull(eqx.Module):
-    """One ship's hull: principal dimensions (Table 1) and MMG derivatives (Table 2).
-
-    Attributes are SI (m, m^3); derivatives are primed (non-dimensional, Table 4).
-    ``mx, my, Jz`` are the primed added mass in surge and sway and added yaw inertia.
-    """
-
-    length: Array
-    breadth: Array
-    draft: Array
-    volume: Array
-    kzz_over_L: Array
-    Xuu: Array
-    Xvv: Array
-    Xvr: Array
-    Xrr: Array
-    Yv: Array
-    Yr: Array
-    Yvvv: Array
-    Yvvr: Array
-    Yvrr: Array
-    Yrrr: Array
-    Nv: Array
-    Nr: Array
-    Nvvv: Array
-    Nvvr: Array
-    Nvrr: Array
-    Nrrr: Array
-    mx: Array
-    my: Array
-    Jz: Array
-
-    def mass(self, rho: Array) -> Array:
-        """Displacement mass rho * volume [kg]."""
-        return rho * self.volume
-
-    def virtual_masses(self, rho: Array) -> tuple[Array, Array, Array]:
-        """(m + m_x, m + m_y, I_zz + J_zz) [kg, kg, kg m^2], Table 4 dimensionalisation."""
-        m = self.mass(rho)
-        half_ld = 0.5 * rho * self.length**2 * self.draft
-        inertia = m * (self.kzz_over_L * self.length) ** 2
-        return (
-            m + self.mx * half_ld,
-            m + self.my * half_ld,
-            inertia + self.Jz * 0.5 * rho * self.length**4 * self.draft,
-        )
-
-    def course_stability_index(self) -> Array:
-        """C = N'r / (Y'r - m' - m'x) - N'v / Y'v, m' = volume / ((1/2) L^2 d).
-
-        Positive means stable on course (Table 2 of Fitriadhy & Yasukawa 2011).
-        """
-        m_prime = self.volume / (0.5 * self.length**2 * self.draft)
-        return self.Nr / (self.Yr - m_prime - self.mx) - self.Nv / self.Yv
 
 
-class Propeller(eqx.Module):
-    """Twin controllable-pitch propellers of the tug (section 2.4.2, eq. (18); section 4.1).
-
-    J = u1 (1 - wp) / (n D). Two open-water models, chosen by the static ``wageningen`` (a model
-    choice is structure: a case compiles only the model it uses, and the sweep engine groups cases
-    by it, issue 32):
-
-    - ``wageningen`` False: the MMG standard curve K_T(J) = kt0 + kt1 (J/p) + kt2 (J/p)^2 with the
-      CPP setting represented by p = ``pitch_factor`` (towjax's first model), and K_Q(J/p) of
-      the B4-43 screw at P/D = 0.721, the propeller that curve comes from (KVLCC2);
-    - ``wageningen`` True: the Wageningen B-series K_T(J, P/D), K_Q(J, P/D) with
-      ``blade_count`` Z and ``blade_area_ratio`` A_E/A_0, the CPP setting P/D = ``pitch_factor``.
-
-    ``max_power`` [W] is the engines' total power; with the static ``power_limited`` True the pitch
-    is taken back whenever the propellers would absorb more (``physics.propeller``); False compiles
-    no limiter at all. ``pitch_factor`` is calibrated by the scenario (``propeller.calibration``)
-    unless given.
-    """
-
-    diameter: Array
-    rpm: Array
-    kt0: Array
-    kt1: Array
-    kt2: Array
-    pitch_factor: Array
-    wake_fraction: Array
-    thrust_deduction: Array
-    blade_count: Array
-    blade_area_ratio: Array
-    max_power: Array
-    wageningen: bool = eqx.field(static=True, default=False)
-    power_limited: bool = eqx.field(static=True, default=False)
-    count: int = eqx.field(static=True, default=2)
-    # (K_T, K_Q) tables collapsed over (A_E/A_0, Z), {(s, t): c_st}: None as built; filled once per
-    # run by ``physics.propeller.precompute_open_water`` (``System.precomputed``), never by hand
-    open_water_tables: Any = None
-
-    def revolutions_per_second(self) -> Array:
-        return self.rpm / 60.0
 
 
-class Rudder(eqx.Module):
-    """Twin rudders of the tug with the steering machine (Table 3, eqs. (19)-(24)).
-
-    ``area`` [m^2] of one rudder; ``max_angle`` [rad]; ``max_rate`` [rad/s] (2 deg/s in the
-    paper); ``time_constant`` [s] of the first-order steering machine before the rate limit.
-    ``kappa`` is the propeller-flow correction of eq. (24) (0.6 / epsilon). ``race_inflow``
-    1.0: the rudders sit in the propeller race, u_R of eq. (24); 0.0: they see the hull's wake
-    only, u_R = epsilon u (1 - w_p) (``physics.rudder``; a leaf so both readings batch together).
-    """
-
-    area: Array
-    f_alpha: Array
-    tR: Array
-    aH: Array
-    xH_prime: Array
-    xR_prime: Array
-    epsilon: Array
-    gammaR: Array
-    lR_prime: Array
-    eta: Array
-    kappa: Array
-    max_angle: Array
-    max_rate: Array
-    time_constant: Array
-    race_inflow: Array
-    count: int = eqx.field(static=True, default=2)
 
 
-class Autopilot(eqx.Module):
-    """Autopilot of eq. (25): delta_cmd = -G1 (psi1 - psi_target) - G2 r1.
-
-    ``G1`` [-] (rad of rudder per rad of heading error), ``G2`` [s]. ``engaged`` is 1.0 (on)
-    or 0.0 (rudder held amidships); a leaf, so cases with and without autopilot batch together.
-    """
-
-    G1: Array
-    G2: Array
-    psi_target: Array
-    engaged: Array
 
 
-class Towline(eqx.Module):
-    """2-D lumped-mass towline of section 2.2 (eqs. (1), (4), (5)).
 
-    ``n_nodes`` = N lumped masses joined by N + 1 rigid, equal segments of ``length`` / (N + 1).
-    Each node carries ``mass_per_length * length / N`` and the drag area
-    ``diameter * length / N`` (so the whole line's mass and profile area are kept exactly).
-    ``CD`` normal and ``CF`` axial drag coefficients, ``kF`` added-mass coefficient (normal to
-    the segment).
-    """
-
-    length: Array
-    mass_per_length: Array
-    diameter: Array
-    CD: Array
-    CF: Array
-    kF: Array
-    n_nodes: int = eqx.field(static=True, default=30)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -222,7 +76,7 @@ class ParameterError(ValueError):
         super().__init__("invalid parameters:\n" + "\n".join(f"  {p}: {m}" for p, m in errors))
 
 
-def validate(system: TowingSystem) -> TowingSystem:
+def validate(system: _S) -> _S:
     """Check every leaf of ``system`` is finite and physical; raise ParameterError naming them
     (``leaf_errors``). Returns ``system`` unchanged so it can be chained. The checks that relate
     leaves to each other are the system's own (the tug-towline-barge system's tow points on
@@ -294,12 +148,3 @@ def deg(value_deg: float) -> float:
     """Degrees to radians."""
     return math.radians(value_deg)
 
-
-def __getattr__(name: str) -> Any:
-    """``TowingSystem`` lives with its system (``towjax.systems.tug_towline_barge.model``); kept
-    importable from here for existing code."""
-    if name == "TowingSystem":
-        from towjax.systems.tug_towline_barge.model import TowingSystem
-
-        return TowingSystem
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

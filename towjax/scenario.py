@@ -64,13 +64,13 @@ from towjax.params import (
     ParameterError,
     Propeller,
     Rudder,
-    TowingSystem,
     Towline,
     knots,
 )
 from towjax.physics.bridle import ChainBridle, chain_bridle_for_tow_angle
 from towjax.systems import tug_towline_barge as ttb
 from towjax.systems.tug_towline_barge import propulsion
+from towjax.systems.tug_towline_barge.model import TowingSystem
 
 HULL_KEYS = (*HULL_DIMENSIONS, *DERIVATIVE_NAMES)
 

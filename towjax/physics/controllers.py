@@ -3,10 +3,24 @@ machine (rate limit of section 4.1). Gains are parameter leaves; the rudder angl
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax.numpy as jnp
 from jax import Array
 
-from towjax.params import Autopilot, Rudder
+from towjax.physics.rudder import Rudder
+
+
+class Autopilot(eqx.Module):
+    """Autopilot of eq. (25): delta_cmd = -G1 (psi1 - psi_target) - G2 r1.
+
+    ``G1`` [-] (rad of rudder per rad of heading error), ``G2`` [s]. ``engaged`` is 1.0 (on)
+    or 0.0 (rudder held amidships); a leaf, so cases with and without autopilot batch together.
+    """
+
+    G1: Array
+    G2: Array
+    psi_target: Array
+    engaged: Array
 
 
 def autopilot_command(autopilot: Autopilot, psi1: Array, r1: Array) -> Array:

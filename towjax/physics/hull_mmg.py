@@ -12,10 +12,73 @@ contain the Munk moment: the yaw equation is I_z r_dot = N (no (m_y - m_x) u v t
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax.numpy as jnp
 from jax import Array
 
-from towjax.params import Hull
+DERIVATIVE_NAMES: tuple[str, ...] = (
+    "Xuu", "Xvv", "Xvr", "Xrr",
+    "Yv", "Yr", "Yvvv", "Yvvr", "Yvrr", "Yrrr",
+    "Nv", "Nr", "Nvvv", "Nvvr", "Nvrr", "Nrrr",
+    "mx", "my", "Jz",
+)  # fmt: skip
+
+
+class Hull(eqx.Module):
+    """One ship's hull: principal dimensions (Table 1) and MMG derivatives (Table 2).
+
+    Attributes are SI (m, m^3); derivatives are primed (non-dimensional, Table 4).
+    ``mx, my, Jz`` are the primed added mass in surge and sway and added yaw inertia.
+    """
+
+    length: Array
+    breadth: Array
+    draft: Array
+    volume: Array
+    kzz_over_L: Array
+    Xuu: Array
+    Xvv: Array
+    Xvr: Array
+    Xrr: Array
+    Yv: Array
+    Yr: Array
+    Yvvv: Array
+    Yvvr: Array
+    Yvrr: Array
+    Yrrr: Array
+    Nv: Array
+    Nr: Array
+    Nvvv: Array
+    Nvvr: Array
+    Nvrr: Array
+    Nrrr: Array
+    mx: Array
+    my: Array
+    Jz: Array
+
+    def mass(self, rho: Array) -> Array:
+        """Displacement mass rho * volume [kg]."""
+        return rho * self.volume
+
+    def virtual_masses(self, rho: Array) -> tuple[Array, Array, Array]:
+        """(m + m_x, m + m_y, I_zz + J_zz) [kg, kg, kg m^2], Table 4 dimensionalisation."""
+        m = self.mass(rho)
+        half_ld = 0.5 * rho * self.length**2 * self.draft
+        inertia = m * (self.kzz_over_L * self.length) ** 2
+        return (
+            m + self.mx * half_ld,
+            m + self.my * half_ld,
+            inertia + self.Jz * 0.5 * rho * self.length**4 * self.draft,
+        )
+
+    def course_stability_index(self) -> Array:
+        """C = N'r / (Y'r - m' - m'x) - N'v / Y'v, m' = volume / ((1/2) L^2 d).
+
+        Positive means stable on course (Table 2 of Fitriadhy & Yasukawa 2011).
+        """
+        m_prime = self.volume / (0.5 * self.length**2 * self.draft)
+        return self.Nr / (self.Yr - m_prime - self.mx) - self.Nv / self.Yv
+
 
 _SPEED_FLOOR = 1e-6  # m/s, regularises U in the cubic terms only
 

@@ -38,13 +38,56 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
+from typing import Any
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 from jax import Array
 
-from towjax.params import Hull, Propeller
 from towjax.physics import wageningen_b
+from towjax.physics.hull_mmg import Hull
+
+
+class Propeller(eqx.Module):
+    """Twin controllable-pitch propellers of the tug (section 2.4.2, eq. (18); section 4.1).
+
+    J = u1 (1 - wp) / (n D). Two open-water models, chosen by the static ``wageningen`` (a model
+    choice is structure: a case compiles only the model it uses, and the sweep engine groups cases
+    by it, issue 32):
+
+    - ``wageningen`` False: the MMG standard curve K_T(J) = kt0 + kt1 (J/p) + kt2 (J/p)^2 with the
+      CPP setting represented by p = ``pitch_factor`` (towjax's first model), and K_Q(J/p) of
+      the B4-43 screw at P/D = 0.721, the propeller that curve comes from (KVLCC2);
+    - ``wageningen`` True: the Wageningen B-series K_T(J, P/D), K_Q(J, P/D) with
+      ``blade_count`` Z and ``blade_area_ratio`` A_E/A_0, the CPP setting P/D = ``pitch_factor``.
+
+    ``max_power`` [W] is the engines' total power; with the static ``power_limited`` True the pitch
+    is taken back whenever the propellers would absorb more (``physics.propeller``); False compiles
+    no limiter at all. ``pitch_factor`` is calibrated by the scenario (``propeller.calibration``)
+    unless given.
+    """
+
+    diameter: Array
+    rpm: Array
+    kt0: Array
+    kt1: Array
+    kt2: Array
+    pitch_factor: Array
+    wake_fraction: Array
+    thrust_deduction: Array
+    blade_count: Array
+    blade_area_ratio: Array
+    max_power: Array
+    wageningen: bool = eqx.field(static=True, default=False)
+    power_limited: bool = eqx.field(static=True, default=False)
+    count: int = eqx.field(static=True, default=2)
+    # (K_T, K_Q) tables collapsed over (A_E/A_0, Z), {(s, t): c_st}: None as built; filled once per
+    # run by ``physics.propeller.precompute_open_water`` (``System.precomputed``), never by hand
+    open_water_tables: Any = None
+
+    def revolutions_per_second(self) -> Array:
+        return self.rpm / 60.0
 
 # the screw the MMG standard K_T curve comes from (KVLCC2: 4 blades, A_E/A_0 = 0.431, P/D = 0.721)
 MMG_STANDARD_SCREW = {"pitch_ratio": 0.721, "area_ratio": 0.431, "blades": 4.0}

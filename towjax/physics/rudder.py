@@ -15,16 +15,45 @@ Both rudders see the same inflow (the paper's twin-rudder sums are taken as twic
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax.numpy as jnp
 from jax import Array
 
-from towjax.params import Propeller, Rudder
 from towjax.physics.propeller import (
+    Propeller,
     advance_ratio,
     effective_pitch,
     race_reference_advance_ratio,
     slip_ratio,
 )
+
+
+class Rudder(eqx.Module):
+    """Twin rudders of the tug with the steering machine (Table 3, eqs. (19)-(24)).
+
+    ``area`` [m^2] of one rudder; ``max_angle`` [rad]; ``max_rate`` [rad/s] (2 deg/s in the
+    paper); ``time_constant`` [s] of the first-order steering machine before the rate limit.
+    ``kappa`` is the propeller-flow correction of eq. (24) (0.6 / epsilon). ``race_inflow``
+    1.0: the rudders sit in the propeller race, u_R of eq. (24); 0.0: they see the hull's wake
+    only, u_R = epsilon u (1 - w_p) (``physics.rudder``; a leaf so both readings batch together).
+    """
+
+    area: Array
+    f_alpha: Array
+    tR: Array
+    aH: Array
+    xH_prime: Array
+    xR_prime: Array
+    epsilon: Array
+    gammaR: Array
+    lR_prime: Array
+    eta: Array
+    kappa: Array
+    max_angle: Array
+    max_rate: Array
+    time_constant: Array
+    race_inflow: Array
+    count: int = eqx.field(static=True, default=2)
 
 
 def rudder_inflow(

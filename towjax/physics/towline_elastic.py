@@ -96,6 +96,7 @@ __all__ = [
     "axial_frequencies",
     "line_energy",
     "validate_line",
+    "LineError",
     "check_line",
     "breaking_state",
     "first_break",
@@ -757,15 +758,22 @@ def validate_line(
     return errors
 
 
+class LineError(ValueError):
+    """An invalid elastic line; ``errors`` lists every (dotted path, message) found."""
+
+    def __init__(self, errors: list[tuple[str, str]]):
+        self.errors = errors
+        super().__init__("invalid towline:\n" + "\n".join(f"  {p}: {m}" for p, m in errors))
+
+
 def check_line(
     line: ElasticLine | dict[str, Any],
     path: str = "towline",
     end_a_position: ArrayLike | None = None,
     end_b_position: ArrayLike | None = None,
 ) -> None:
-    """Raise ``towjax.core.registry.ConfigError`` with every problem ``validate_line`` finds."""
+    """Raise ``LineError`` with every problem ``validate_line`` finds (a system's schema turns
+    the same (path, message) pairs into its ``ConfigError``)."""
     errors = validate_line(line, path, end_a_position, end_b_position)
     if errors:
-        from towjax.core.registry import ConfigError
-
-        raise ConfigError(errors)
+        raise LineError(errors)

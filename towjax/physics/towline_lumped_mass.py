@@ -24,11 +24,30 @@ here takes one case (``theta`` (N + 1,), parameters scalar) or a batch with the 
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax.numpy as jnp
 from jax import Array
 
-from towjax.params import Towline
 from towjax.physics.numerics import prefix_sum
+
+
+class Towline(eqx.Module):
+    """2-D lumped-mass towline of section 2.2 (eqs. (1), (4), (5)).
+
+    ``n_nodes`` = N lumped masses joined by N + 1 rigid, equal segments of ``length`` / (N + 1).
+    Each node carries ``mass_per_length * length / N`` and the drag area
+    ``diameter * length / N`` (so the whole line's mass and profile area are kept exactly).
+    ``CD`` normal and ``CF`` axial drag coefficients, ``kF`` added-mass coefficient (normal to
+    the segment).
+    """
+
+    length: Array
+    mass_per_length: Array
+    diameter: Array
+    CD: Array
+    CF: Array
+    kF: Array
+    n_nodes: int = eqx.field(static=True, default=30)
 
 
 def segment_length(line: Towline) -> Array:

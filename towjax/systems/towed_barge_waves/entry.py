@@ -249,8 +249,8 @@ def build_system(cfg: dict[str, Any]) -> TowedBargeWaves:
     """The parameters of a checked, merged configuration (module docstring)."""
     from towjax import presets
     from towjax.hydro import database
-    from towjax.params import Hull
     from towjax.physics.bridle import Bridle, legs_for_tow_angle
+    from towjax.physics.hull_mmg import Hull
     from towjax.physics.towline_spring import SpringLine
     from towjax.physics.wave_kinematics import GRAVITY, WaveComponents
     from towjax.systems.towed_barge_waves.hydro import fitted, scale_database

@@ -48,9 +48,8 @@ from towjax.analysis.metrics import half_range, masked_max, masked_mean, window_
 from towjax.core import Column, System
 from towjax.core.system import angle, si
 from towjax.hydro.database import HydroDatabase
-from towjax.params import Hull
 from towjax.physics.bridle import Bridle, bridle_loads, rigid_apex
-from towjax.physics.hull_mmg import hull_forces
+from towjax.physics.hull_mmg import Hull, hull_forces
 from towjax.physics.hydrostatics import restoring_force
 from towjax.physics.radiation import RadiationStateSpace, memory_derivative, memory_force
 from towjax.physics.rigid_body_6dof import body_to_inertial

@@ -1,7 +1,7 @@
 """Linear course stability of a tug, towline and towed ship: section 3 of Fitriadhy & Yasukawa (2011).
 
-Three ways to the same question, from the same parameter pytree (``towjax.params.TowingSystem``)
-that the nonlinear simulation uses; all are pure JAX (jit, vmap, grad).
+Three ways to the same question, from the same parameter pytree (``model.TowingSystem``) that the
+nonlinear simulation uses; all are pure JAX (jit, vmap, grad).
 
 1. The towed ship alone (section 3.1, ``towed_ship_coefficients``): the tug's tow point moves
    straight at U (with surge acceleration X0''), the towline is straight and inextensible of

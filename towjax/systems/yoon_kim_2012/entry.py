@@ -295,10 +295,10 @@ def build_system(config: dict[str, Any], seed: int = 0) -> Any:
     """The ``YoonKimTow`` of a checked configuration (numpy leaves)."""
     import jax.numpy as jnp
 
-    from towjax.params import Propeller, Rudder
     from towjax.physics import towline_elastic
     from towjax.physics.hull_kijima import kijima_hull
-    from towjax.physics.propeller import pitch_for_thrust
+    from towjax.physics.propeller import Propeller, pitch_for_thrust
+    from towjax.physics.rudder import Rudder
     from towjax.systems.yoon_kim_2012.model import Barge, Manoeuvre, Tug, YoonKimTow
 
     p, a = preset(), preset()["assumptions"]

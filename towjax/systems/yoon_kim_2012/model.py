@@ -50,16 +50,15 @@ from jax import Array
 
 from towjax.core.system import System
 from towjax.hydro.database import HydroDatabase
-from towjax.params import Propeller, Rudder
 from towjax.physics import towline_elastic
 from towjax.physics.bridle import Bridle, bridle_loads, rigid_apex, solve_apex
 from towjax.physics.current import Current, current_velocity, relative_velocity_ship
 from towjax.physics.hull_kijima import KijimaHull, hull_forces
 from towjax.physics.hydrostatics import restoring_force
-from towjax.physics.propeller import precompute_open_water, propeller_surge_force
+from towjax.physics.propeller import Propeller, precompute_open_water, propeller_surge_force
 from towjax.physics.radiation import RadiationStateSpace, memory_derivative, memory_force
 from towjax.physics.rigid_body_6dof import body_to_inertial
-from towjax.physics.rudder import rudder_forces
+from towjax.physics.rudder import Rudder, rudder_forces
 from towjax.physics.towline_spring import SpringLine
 from towjax.physics.wave_excitation import wave_excitation_force
 from towjax.physics.wave_kinematics import WaveComponents
