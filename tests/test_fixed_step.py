@@ -134,6 +134,43 @@ def test_rk4_converges_at_fourth_order():
     assert np.all((orders > 3.6) & (orders < 4.4)), orders
 
 
+def test_rk4_stage_loop_is_the_textbook_step_with_one_traced_field():
+    """``rk4_step`` runs its four stages as a scan (issue 32: one copy of the right-hand side in
+    the program, not four): on a nonlinear pytree field with time dependence it equals the
+    textbook unrolled step to round-off (relative 1e-14: the same stages, the weighted sum in
+    another order), and the field is traced exactly once per step."""
+    from towjax.analysis.fixed_step import rk4_step
+
+    calls = []
+
+    def field(t, y, p):
+        calls.append(1)
+        return {"a": -p * y["a"] * y["b"] + jnp.sin(t), "b": y["a"] ** 2 - 0.3 * y["b"]}
+
+    def textbook(t, y, dt, p):
+        def f(tau, z):
+            return field(tau, z, p)
+
+        def ax(z, k, h):
+            return jax.tree.map(lambda u, v: u + h * v, z, k)
+
+        k1 = f(t, y)
+        k2 = f(t + dt / 2, ax(y, k1, dt / 2))
+        k3 = f(t + dt / 2, ax(y, k2, dt / 2))
+        k4 = f(t + dt, ax(y, k3, dt))
+        return jax.tree.map(lambda u, a, b, c, d: u + dt / 6 * (a + 2 * b + 2 * c + d), y, k1, k2, k3, k4)
+
+    y = {"a": jnp.array([0.7, -1.2]), "b": jnp.array([0.4, 2.0])}
+    for dt in (0.01, 0.3):
+        got = jax.jit(lambda y, dt=dt: rk4_step(field, 1.3, 0.4, y, dt))(y)
+        want = textbook(0.4, y, dt, 1.3)
+        for k in y:
+            np.testing.assert_allclose(got[k], want[k], rtol=1e-14, atol=1e-15)
+    calls.clear()
+    jax.make_jaxpr(lambda y: rk4_step(field, 1.3, 0.4, y, 0.1))(y)
+    assert len(calls) == 1
+
+
 @pytest.mark.slow  # two 650 s solves (about 25 s); the fourth-order convergence test covers RK4 by default
 def test_rk4_metrics_agree_with_adaptive_tsit5():
     """RK4 at 0.1 s against the adaptive default (rtol = atol = 1e-6) over 100 s of the default

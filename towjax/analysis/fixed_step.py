@@ -52,19 +52,26 @@ def steps_per_sample(dt: float, period: float) -> int:
 
 
 def rk4_step(vector_field: Callable[[Array, Any, Any], Any], system: Any, t: Array | float, y: Any, dt: float) -> Any:
-    """One classical RK4 step of ``vector_field(t, y, system)`` from time ``t`` [s], size ``dt`` [s]."""
+    """One classical RK4 step of ``vector_field(t, y, system)`` from time ``t`` [s], size ``dt`` [s].
 
-    def f(tau: Any, state: Any) -> Any:
-        return vector_field(tau, state, system)
+    The four stages run as a ``lax.scan`` over their nodes c = (0, 1/2, 1/2, 1) and weights
+    b = (1, 2, 2, 1) / 6, so the right-hand side is traced and compiled once per step, not four
+    times (issue 32: the program of a sweep's group, and its compile time, shrink by about the
+    three copies): stage i evaluates k_i = f(t + c_i dt, y + c_i dt k_(i-1)) and the step
+    accumulates y_(n+1) = y_n + dt sum b_i k_i. The same method as the textbook's unrolled form;
+    the sum's order differs, so results agree with it to round-off."""
 
-    def axpy(a: Any, x: Any, b: float) -> Any:
-        return jax.tree.map(lambda u, v: u + b * v, a, x)
+    def stage(carry: tuple[Any, Any], cw: tuple[Array, Array]) -> tuple[tuple[Any, Any], None]:
+        k, acc = carry
+        c, w = cw
+        k = vector_field(t + c * dt, jax.tree.map(lambda u, v: u + (c * dt) * v, y, k), system)
+        return (k, jax.tree.map(lambda a, v: a + w * v, acc, k)), None
 
-    k1 = f(t, y)
-    k2 = f(t + 0.5 * dt, axpy(y, k1, 0.5 * dt))
-    k3 = f(t + 0.5 * dt, axpy(y, k2, 0.5 * dt))
-    k4 = f(t + dt, axpy(y, k3, dt))
-    return jax.tree.map(lambda u, a, b, c, d: u + (dt / 6.0) * (a + 2.0 * (b + c) + d), y, k1, k2, k3, k4)
+    zero = jax.tree.map(jnp.zeros_like, y)
+    nodes = jnp.array([0.0, 0.5, 0.5, 1.0])
+    weights = jnp.array([1.0, 2.0, 2.0, 1.0]) * (dt / 6.0)
+    (_, acc), _ = jax.lax.scan(stage, (zero, zero), (nodes, weights))
+    return jax.tree.map(lambda u, a: u + a, y, acc)
 
 
 def _system_field(t: Array, y: Any, system: Any) -> Any:
