@@ -21,7 +21,7 @@ the documented assumptions of ``towjax/presets/yoon_kim_2012.toml``)::
     [propeller]
     design_speed_mps = 2.0      # the pitch is set so that the tow runs at this speed
     [initial]
-    tow_point_distance_m = 60.0 # horizontal distance of the tow points at rest (<= the line length)
+    tow_point_distance_m = 30.0 # horizontal distance of the tow points at rest (<= the line length)
     [waves]                     # towjax.environment_config; an empty table is calm water
     [current]                   # speed_kn, direction_deg (flowing TO, from north)
     [simulation]
