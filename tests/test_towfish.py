@@ -155,7 +155,8 @@ def test_pid_holds_roll_within_half_a_degree_at_sea_state_2(findings, speed):
 def test_sea_state_5_roll_is_held_and_pitch_is_not(findings):
     """Fig. 13: at sea state 5 the roll stays within the spec at every speed (< 1 deg; measured
     0.54, 0.22, 0.06 deg) while pitch leaves the +-0.5 deg regulation band at 1 and 2 m/s, and at
-    1 m/s it leaves +-1 deg (at 3 m/s the model's pitch stays inside, 0.48 deg; see the docs)."""
+    1 m/s it leaves +-1 deg (at 3 m/s the model's pitch stays inside, 0.48 deg: the strict xfail
+    below)."""
     rows = findings["rows"]
     for U in SPEEDS:
         assert rows[("pid5", U)]["roll_max_abs"] * DEG < 1.0
@@ -165,9 +166,19 @@ def test_sea_state_5_roll_is_held_and_pitch_is_not(findings):
     assert rows[("pid5", 1.0)]["pitch_max_abs"] * DEG > 1.0
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "paper (Fig. 13): at sea state 5 the roll is held but the pitch is not; model (seed 1, 150 s, from 50 s): at "
+    "3 m/s the pitch stays inside the +-0.5 deg regulation band, max 0.48 deg "
+    "(docs/towfish_two_stage.md)"))  # fmt: skip
+def test_sea_state_5_pitch_leaves_the_regulation_band_at_3_mps(findings):
+    """Fig. 13 at 3 m/s: pitch beyond +-0.5 deg at sea state 5 (missed: strict xfail)."""
+    assert findings["rows"][("pid5", 3.0)]["pitch_max_abs"] * DEG > 0.5
+
+
 def test_pitch_excursions_are_rare_at_sea_state_3(findings):
     """Fig. 14: at sea state 3 the count of |pitch| > 0.5 deg excursions per 100 s is at most 2 at
-    2 and 3 m/s, fewer than at sea state 5 there. At 1 m/s this model departs from the paper: the
+    2 and 3 m/s, fewer than at sea state 5 there. At 1 m/s this model misses it (the strict xfail
+    below carries the numbers): the
     tilt limit-cycles at about 0.5-0.7 deg through the dead zone (tens of excursions per 100 s,
     whatever the sea): inside the dead zone the planes are held, and the trimmed tow with its
     planes held is open-loop unstable at 1 m/s (tests/test_towfish_pigtail.py,
@@ -176,7 +187,15 @@ def test_pitch_excursions_are_rare_at_sea_state_3(findings):
     ss3 = [rows[("pid3", U)]["pitch_excursions_per_100s"] for U in (2.0, 3.0)]
     ss5 = [rows[("pid5", U)]["pitch_excursions_per_100s"] for U in (2.0, 3.0)]
     assert max(ss3) <= 2.0 and sum(ss5) > sum(ss3)
-    assert rows[("pid3", 1.0)]["pitch_excursions_per_100s"] > 5.0  # the documented departure
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "paper (Fig. 14): at sea state 3 pitch excursions beyond 0.5 deg are rare at every speed; model (seed 1, "
+    "150 s, from 50 s): 32 per 100 s at 1 m/s, max pitch 1.19 deg, the dead-zone limit cycle of the open-loop "
+    "unstable trimmed tow (docs/towfish_two_stage.md, 'The 1 m/s departures')"))  # fmt: skip
+def test_pitch_excursions_are_rare_at_sea_state_3_and_1_mps(findings):
+    """Fig. 14 at 1 m/s: at most 2 excursions per 100 s, as at 2 and 3 m/s (missed: strict xfail)."""
+    assert findings["rows"][("pid3", 1.0)]["pitch_excursions_per_100s"] <= 2.0
 
 
 def test_static_trim_is_the_static_solve(findings):

@@ -32,7 +32,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from towjax.analysis.simulate import FIXED_STEP_SOLVERS, Trajectory, classify, select_tree
+from towjax.analysis.simulate import FIXED_STEP_SOLVERS, Trajectory, classify, precomputed, select_tree
 
 
 def steps_per_save(dt: float, save_dt: float) -> int:
@@ -78,12 +78,6 @@ def _system_field(t: Array, y: Any, system: Any) -> Any:
     return system.vector_field(t, y)
 
 
-def _precomputed(system: Any) -> Any:
-    """``system.precomputed()`` where the system has it (``core.System``), else the system."""
-    hook = getattr(system, "precomputed", None)
-    return system if hook is None else hook()
-
-
 def simulate_fixed(
     system: Any,
     y0: Any,
@@ -104,7 +98,7 @@ def simulate_fixed(
     override the system's own. Differentiable: reverse mode stores the state once per save
     interval and recomputes the steps in between.
     """
-    system = _precomputed(system)  # leaf-only tables once per run, not in every right-hand side
+    system = precomputed(system)  # leaf-only tables once per run, not in every right-hand side
     field = vector_field if vector_field is not None else _system_field
     out = (lambda t, y: output_fn(system, y)) if output_fn is not None else system.outputs
     per_save = steps_per_save(dt, save_dt)

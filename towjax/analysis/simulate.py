@@ -151,6 +151,13 @@ def sampling(system: Any, save_dt: float) -> tuple[float, int, int] | None:
     return (small, k, 1) if period <= save_dt else (small, 1, k)
 
 
+def precomputed(system: Any) -> Any:
+    """``system.precomputed()`` where the system has it (``core.System``), else the system: what
+    the engine runs, at the start of a run, inside the traced program."""
+    hook = getattr(system, "precomputed", None)
+    return system if hook is None else hook()
+
+
 def select_tree(pred: Array, a: Any, b: Any) -> Any:
     """``a`` where ``pred`` else ``b``, leaf by leaf (``pred`` a scalar or broadcastable)."""
     return jax.tree.map(lambda x, y: jnp.where(pred, x, y), a, b)
@@ -190,8 +197,7 @@ def simulate(
         return simulate_fixed(
             system, y0, t_end=t_end, save_dt=save_dt, dt=dt0, vector_field=vector_field, output_fn=output_fn
         )
-    hook = getattr(system, "precomputed", None)  # leaf-only tables once per run (core.System)
-    system = system if hook is None else hook()
+    system = precomputed(system)  # leaf-only tables once per run, not in every right-hand side
     solver_obj = diffrax_solver(solver)
     field = vector_field if vector_field is not None else (lambda t, y, args: args.vector_field(t, y))
     out = (lambda t, y, args: output_fn(args, y)) if output_fn is not None else (lambda t, y, args: args.outputs(t, y))
