@@ -28,8 +28,8 @@ import numpy as np
 import towjax
 from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch
 from towjax.physics.propeller import advance_ratio, thrust_coefficient, zero_thrust_advance_ratio
-from towjax.scenario import build_case
 from towjax.systems import tug_towline_barge as ttb
+from towjax.systems.tug_towline_barge.scenario import build_case
 
 jax.config.update("jax_enable_x64", True)  # towjax computes in float64; importing it sets nothing
 

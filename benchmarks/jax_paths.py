@@ -29,9 +29,9 @@ import numpy as np
 
 from towjax.analysis import fixed_step
 from towjax.analysis.fixed_step import simulate_fixed_and_measure_batch
-from towjax.scenario import SimulationOptions
 from towjax.systems import tug_towline_barge as ttb
 from towjax.systems.tug_towline_barge.metrics import towing_metrics
+from towjax.systems.tug_towline_barge.scenario import SimulationOptions
 
 
 def cast_tree(tree: Any, dtype) -> Any:

@@ -15,7 +15,6 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from towjax.params import Towline
 from towjax.physics.controllers import steering_rate
 from towjax.physics.hull_mmg import munk_correction
 from towjax.physics.towline_lumped_mass import node_drag, node_mass, segment_length
@@ -26,6 +25,7 @@ from towjax.systems.tug_towline_barge import (
     tug_hydrodynamic_forces,
 )
 from towjax.systems.tug_towline_barge.model import TowingSystem
+from towjax.systems.tug_towline_barge.params import Towline
 
 
 def node_velocities(line: Towline, Xd0: Array, Yd0: Array, theta: Array, theta_dot: Array) -> tuple[Array, Array]:

@@ -36,11 +36,11 @@ jax.config.update("jax_enable_x64", True)
 
 from towjax.analysis.run import simulate_and_measure_batch  # noqa: E402
 from towjax.analysis.simulate import simulate  # noqa: E402
-from towjax.params import knots  # noqa: E402
-from towjax.presets import propeller_fields  # noqa: E402
-from towjax.scenario import build_case  # noqa: E402
 from towjax.systems.tug_towline_barge import linear, propulsion  # noqa: E402
 from towjax.systems.tug_towline_barge.model import initial_state, straight_towing_speed  # noqa: E402
+from towjax.systems.tug_towline_barge.params import knots  # noqa: E402
+from towjax.systems.tug_towline_barge.presets import propeller_fields  # noqa: E402
+from towjax.systems.tug_towline_barge.scenario import build_case  # noqa: E402
 
 RK4 = ["simulation.solver=rk4", "simulation.adaptive=false", f"simulation.dt0_s={1 / 7!r}"]
 # Table 5 of the paper (copied from seed 000, also in tests/test_paper.py)

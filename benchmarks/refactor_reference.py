@@ -30,8 +30,8 @@ except ImportError:  # before it (commit 503b553)
     from towjax.analysis import stability as st  # noqa: E402
 from towjax.analysis import tune as T  # noqa: E402
 from towjax.analysis.run import simulate_and_measure_batch  # noqa: E402
-from towjax.scenario import build_case  # noqa: E402
 from towjax.systems.tug_towline_barge import tune as towing  # noqa: E402
+from towjax.systems.tug_towline_barge.scenario import build_case  # noqa: E402
 
 
 def _stack(cases):

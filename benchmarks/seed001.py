@@ -28,7 +28,7 @@ jax.config.update("jax_enable_x64", True)
 
 import numpy as np  # noqa: E402
 
-from towjax import scenario  # noqa: E402
+import towjax.systems.tug_towline_barge.scenario as scenario  # noqa: E402
 from towjax.analysis.run import simulate_and_measure_batch  # noqa: E402
 from towjax.core import registry  # noqa: E402
 

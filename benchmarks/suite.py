@@ -80,13 +80,13 @@ import systems_bench  # noqa: E402
 
 import towjax  # noqa: E402
 from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch  # noqa: E402
-from towjax.scenario import build_case as _build_case  # noqa: E402
 from towjax.systems import tug_towline_barge as ttb  # noqa: E402
 from towjax.systems.tug_towline_barge.propulsion import FIRST_READING  # noqa: E402
+from towjax.systems.tug_towline_barge.scenario import build_case as _build_case  # noqa: E402
 
 
 def build_case(config=None, overrides=None):
-    """``towjax.scenario.build_case`` with towjax's first propulsion (``FIRST_READING``): the
+    """``towjax.systems.tug_towline_barge.scenario.build_case`` with towjax's first propulsion (``FIRST_READING``): the
     NumPy baseline implements that model, and the suite's published numbers were measured with it."""
     return _build_case(config, [*FIRST_READING, *(overrides or [])])
 

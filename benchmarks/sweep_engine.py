@@ -29,9 +29,9 @@ import jax
 import numpy as np
 
 from towjax.analysis.run import simulate_and_measure_batch
-from towjax.scenario import build_case
 from towjax.sweep import parse, run_sweep
 from towjax.sweep.cases import build_table, plan_chunks
+from towjax.systems.tug_towline_barge.scenario import build_case
 
 jax.config.update("jax_enable_x64", True)  # towjax computes in float64; importing it sets nothing
 

@@ -27,8 +27,8 @@ import numpy as np
 import towjax
 from towjax.analysis import tune as T
 from towjax.analysis.run import simulate_and_measure
-from towjax.scenario import build_case
 from towjax.systems.tug_towline_barge import tune as towing
+from towjax.systems.tug_towline_barge.scenario import build_case
 
 jax.config.update("jax_enable_x64", True)  # towjax computes in float64; importing it sets nothing
 

@@ -90,8 +90,8 @@ def timed(fn, *args, repeats: int) -> tuple[float, float]:
 def towing_rhs_time(batch: int, steps: int, repeats: int) -> tuple[float, int]:
     """(seconds per step of the default tug-towline-barge vector field vmapped over ``batch``,
     its number of towline nodes)."""
-    from towjax.scenario import build_case
     from towjax.systems.tug_towline_barge.model import vector_field
+    from towjax.systems.tug_towline_barge.scenario import build_case
 
     case = build_case()
     systems = jax.tree.map(lambda x: jnp.broadcast_to(jnp.asarray(x), (batch, *jnp.shape(x))), case.system)

@@ -17,7 +17,7 @@ import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
 from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch  # noqa: E402
-from towjax.scenario import Case, build_case  # noqa: E402
+from towjax.systems.tug_towline_barge.scenario import Case, build_case  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)  # towjax computes in float64; importing it sets nothing
 # start JAX's backend now: one CPU device in every test process (pytest-xdist runs several),

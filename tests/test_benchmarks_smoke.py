@@ -13,9 +13,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from towjax.scenario import build_case
 from towjax.systems import tug_towline_barge as ttb
 from towjax.systems.tug_towline_barge.propulsion import FIRST_READING
+from towjax.systems.tug_towline_barge.scenario import build_case
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from conftest import run_batch
 
-from towjax import scenario
+import towjax.systems.tug_towline_barge.scenario as scenario
 from towjax.analysis.simulate import STATUS_OK, simulate
 from towjax.physics import bridle as br
 from towjax.systems import tug_towline_barge as ttb

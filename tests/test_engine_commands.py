@@ -12,7 +12,8 @@ import oscillator_system as osc  # noqa: F401  (registers the test system)
 import pyarrow.parquet as pq
 import pytest
 
-from towjax import cli, scenario
+import towjax.systems.tug_towline_barge.scenario as scenario
+from towjax import cli
 from towjax.analysis import tune as T
 from towjax.core import registry
 from towjax.sweep import cases as C

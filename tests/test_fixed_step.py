@@ -19,10 +19,10 @@ from conftest import case, run, run_batch, runaway_case, stack
 from towjax.analysis.fixed_step import cases_last, simulate_fixed
 from towjax.analysis.simulate import STATUS_DIVERGED, STATUS_NAN, STATUS_OK
 from towjax.physics.numerics import prefix_sum, sincos, sincos_stored, solve_symmetric_tridiagonal
-from towjax.scenario import ScenarioError, build_case
 from towjax.sweep import read_cases
 from towjax.systems import tug_towline_barge as ttb
 from towjax.systems.tug_towline_barge.propulsion import FIRST_READING
+from towjax.systems.tug_towline_barge.scenario import ScenarioError, build_case
 
 RK4 = dict(solver="rk4", adaptive=False, dt0=0.1)
 COARSE = "towline.nodes=8"

@@ -246,8 +246,8 @@ def test_presets_lists_every_system_the_tug_first_and_unchanged(capsys):
 
 
 def test_system_names_come_from_the_registry():
-    from towjax import scenario
-    from towjax.config_schema import system_names
+    import towjax.systems.tug_towline_barge.scenario as scenario
+    from towjax.systems.tug_towline_barge.schema import system_names
 
     assert system_names() == tuple(registry.names()) and osc.NAME in system_names()
     ((path, msg),) = scenario.check({"system": "no_such_system"})
@@ -258,12 +258,12 @@ def test_system_names_come_from_the_registry():
 
 
 def test_the_tow_point_check_is_the_tug_entrys():
-    """``towjax.params.validate`` checks leaves only; the tug's entry adds its tow points on their
+    """``tug_towline_barge.params.validate`` checks leaves only; the tug's entry adds its tow points on their
     hulls with the same message as before (element-wise on a batch, via validate_parameters)."""
     import equinox as eqx
 
-    from towjax import scenario
-    from towjax.params import validate
+    import towjax.systems.tug_towline_barge.scenario as scenario
+    from towjax.systems.tug_towline_barge.params import validate
 
     entry = registry.get("tug_towline_barge")
     s = scenario.build_system(scenario.resolve())

@@ -67,7 +67,7 @@ def short_runs():
 def test_rigid_is_the_default_and_unchanged():
     """Leaving ``towline.model`` out or giving "rigid" builds the same case as before (bitwise the
     same pytree, state and options), and the parameters-only path gives the same pytree."""
-    from towjax import scenario
+    import towjax.systems.tug_towline_barge.scenario as scenario
 
     base = {"towline": {"length_over_L2": 2.0, "nodes": SHORT["nodes"]}}
     before = scenario.build_case(base)  # the system's case as it was built before the option
@@ -92,7 +92,7 @@ def test_bad_line_model_input_is_rejected_naming_the_field():
         ({"towline": {"model": "elastic"}, "simulation": {"step_fraction": 1.5}}, "simulation.step_fraction"),
     ]
     for cfg, path in cases:
-        from towjax import scenario
+        import towjax.systems.tug_towline_barge.scenario as scenario
 
         errors = check(scenario.merge(scenario.DEFAULT_SCENARIO, cfg))
         assert path in [p for p, _ in errors], (cfg, errors)

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from towjax import presets
-from towjax.params import ParameterError, validate
+import towjax.systems.tug_towline_barge.presets as presets
 from towjax.physics.hull_mmg import hull_forces
 from towjax.physics.propeller import propeller_surge_force
-from towjax.scenario import ScenarioError, build_case, resolve
+from towjax.systems.tug_towline_barge.params import ParameterError, validate
+from towjax.systems.tug_towline_barge.scenario import ScenarioError, build_case, resolve
 
 
 @pytest.mark.parametrize(
@@ -88,7 +88,7 @@ BAD = [
 
 @pytest.mark.parametrize(("assignment", "path", "shown"), BAD)
 def test_bad_input_rejected_naming_field_and_value(assignment, path, shown, monkeypatch):
-    import towjax.scenario as scenario
+    import towjax.systems.tug_towline_barge.scenario as scenario
 
     def must_not_build(*args, **kwargs):
         raise AssertionError("a parameter pytree was built from an invalid scenario")
@@ -143,7 +143,7 @@ SCHEMA_BAD = [
     ({"towline": 3}, "towline", "must be a table, got 3"),
     ({"towline": {"colour": 3}}, "towline.colour", "unknown key; expected one of ['CD', 'CF', 'axial_stiffness_N'"),
     ({"ropes": {"length": 3}}, "ropes", "unknown section; expected one of ['autopilot'"),
-    # physical ranges (issue 16), the reason of each bound beside it in towjax.config_schema
+    # physical ranges (issue 16), the reason of each bound beside it in towjax.systems.tug_towline_barge.schema
     ({"tow_points": {"barge_over_L2": 500.0}}, "tow_points.barge_over_L2", "must be in [-0.5, 2], got 500.0"),
     ({"tow_points": {"tug_over_L1": -0.6}}, "tow_points.tug_over_L1", "must be in [-0.5, 0.5], got -0.6"),
     ({"autopilot": {"G1": -500.0}}, "autopilot.G1", "must be in [0, 100], got -500.0"),
@@ -159,7 +159,7 @@ SCHEMA_BAD = [
 
 @pytest.mark.parametrize(("override", "path", "shown"), SCHEMA_BAD)
 def test_schema_rejects_with_path_and_message(override, path, shown):
-    from towjax import scenario
+    import towjax.systems.tug_towline_barge.scenario as scenario
 
     errors = scenario.check(scenario.merge(scenario.DEFAULT_SCENARIO, override))
     assert [p for p, _ in errors] == [path], errors
@@ -167,7 +167,7 @@ def test_schema_rejects_with_path_and_message(override, path, shown):
 
 
 def test_schema_accepts_what_today_accepts():
-    from towjax import scenario
+    import towjax.systems.tug_towline_barge.scenario as scenario
 
     ok = {
         "towline": {"nodes": 8, "length_over_L2": 3},  # an int where a float is expected
@@ -193,21 +193,21 @@ def test_cross_field_errors_reported_with_the_others():
 
 
 def test_system_key_optional_and_the_default_implied():
-    from towjax import scenario
-    from towjax.config_schema import DEFAULT_SYSTEM, system_names
+    import towjax.systems.tug_towline_barge.scenario as scenario
     from towjax.core import registry
+    from towjax.systems.tug_towline_barge.schema import NAME, system_names
 
-    assert DEFAULT_SYSTEM == "tug_towline_barge" and system_names() == tuple(registry.names())
-    assert DEFAULT_SYSTEM in system_names() and "yoon_kim_2012" in system_names()  # from the registry
+    assert NAME == registry.DEFAULT_SYSTEM == "tug_towline_barge" and system_names() == tuple(registry.names())
+    assert NAME in system_names() and "yoon_kim_2012" in system_names()  # from the registry
     cfg = resolve({"system": "tug_towline_barge", "towline": {"nodes": 8}})
-    assert "system" not in cfg and scenario.system_of(cfg) == DEFAULT_SYSTEM
-    assert resolve() == resolve({"system": DEFAULT_SYSTEM})
+    assert "system" not in cfg and registry.system_of(cfg) == NAME
+    assert resolve() == resolve({"system": NAME}) == scenario.without_default_system({**resolve(), "system": NAME})
 
 
 def test_presets_literals_come_from_the_preset_data():
     import typing
 
-    from towjax.config_schema import SOLVER_NAMES, Barge, Simulation, Tug
+    from towjax.systems.tug_towline_barge.schema import SOLVER_NAMES, Barge, Simulation, Tug
 
     assert list(typing.get_args(Tug.model_fields["preset"].annotation)) == presets.tug_names()
     assert list(typing.get_args(Barge.model_fields["preset"].annotation)) == presets.barge_names()
@@ -218,7 +218,7 @@ def test_presets_literals_come_from_the_preset_data():
 def test_parameter_checks_derive_from_the_schema(default_case):
     import equinox as eqx
 
-    from towjax.config_schema import leaf_bounds
+    from towjax.systems.tug_towline_barge.schema import leaf_bounds
 
     b = leaf_bounds()
     assert b["towline.length"] == (0, False, None, False)  # from towline.length_over_L2 > 0
@@ -239,7 +239,7 @@ def test_check_is_fast():
     """A sweep checks every case: the validator is built once, a check costs microseconds."""
     import timeit
 
-    from towjax import scenario
+    import towjax.systems.tug_towline_barge.scenario as scenario
 
     cfg = scenario.merge(scenario.DEFAULT_SCENARIO, {"towline": {"nodes": 20}, "autopilot": {"G1": 2.0}})
     per_case = min(timeit.repeat(lambda: scenario.check(cfg), number=200, repeat=3)) / 200

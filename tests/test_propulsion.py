@@ -18,9 +18,9 @@ from conftest import case
 
 from towjax.physics import wageningen_b
 from towjax.physics.propeller import propeller_power, propeller_surge_force
-from towjax.scenario import ScenarioError
 from towjax.systems.tug_towline_barge import linear, propulsion
 from towjax.systems.tug_towline_barge.model import outputs
+from towjax.systems.tug_towline_barge.scenario import ScenarioError
 
 SEVEN_KNOTS = 7.0 * 1852.0 / 3600.0  # m/s
 RPM = 300.0
@@ -223,7 +223,7 @@ def test_batched_case_building_equals_one_by_one():
     calibration may round its last bit differently; observed 1 ulp)."""
     import jax.tree_util as jtu
 
-    from towjax.scenario import build_case, build_cases, resolve
+    from towjax.systems.tug_towline_barge.scenario import build_case, build_cases, resolve
 
     variants = [
         [],

@@ -98,7 +98,7 @@ def test_table5_sweep_matches_single_runs(tmp_path: Path) -> None:
     """sweeps/table5.toml (l' = 1, 2, 3, 650 s) gives the metrics of three `towjax simulate` runs
     (simulate_and_measure of the same resolved scenarios, display units as the CLI prints)."""
     from towjax.analysis.run import simulate_and_measure
-    from towjax.scenario import build_case
+    from towjax.systems.tug_towline_barge.scenario import build_case
 
     spec = parse((REPO / "sweeps" / "table5.toml").read_text(), source="table5.toml")
     assert spec.n_cases == 3
@@ -284,8 +284,8 @@ def test_resume_refuses_another_sweep_file(quick_runs: dict[int, Path], tmp_path
 def test_case_failing_its_checks_when_built_is_flagged_invalid(quick_runs: dict[int, Path]) -> None:
     """A case whose parameters fail the checks only when built (validation missed a combination)
     becomes a row with status "invalid"; the rest of its chunk runs normally."""
-    from towjax.scenario import set_path
     from towjax.sweep.execute import ChunkTask, run_chunk
+    from towjax.systems.tug_towline_barge.scenario import set_path
 
     spec = parse(QUICK, source="quick.toml")
     configs = list(spec.case_configs[:7])

@@ -1,7 +1,7 @@
 """The barge towed in waves on a spring towline or a bridle (issue 14; seeds 002 and 003, Fitriadhy et
 al., FLOW-3D CFD of a 1:50 barge in head waves), system ``towed_barge_waves``.
 
-Reference numbers are copied here with their source (also in towjax/presets/bridle_towline_cfd.toml).
+Reference numbers are copied here with their source (also in towjax/systems/towed_barge_waves/bridle_towline_cfd.toml).
 The CFD found trends that a low-order model need not share; where the model disagrees the test
 states the model's own result and docs/towed_barge_waves.md says why (no constant is tuned).
 """

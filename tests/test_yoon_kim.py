@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from towjax import scenario
+import towjax.systems.tug_towline_barge.scenario as scenario
 from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch
 from towjax.core import registry
 from towjax.core.registry import ConfigError

@@ -3,9 +3,43 @@
 Importing towjax changes no global setting (neither JAX's configuration nor Matplotlib's
 backend). towjax computes in float64: call ``towjax.enable_x64()`` before using it from Python
 (the ``towjax`` command does it itself).
+
+The Python API, for every registered system (``towjax.api``; imported on first use, so that
+``import towjax`` stays light):
+
+- ``build_case(config=None, *, system=None, overrides=(), seed=0)``: a validated case;
+- ``simulate(case)``: (trajectory, metrics) of one case;
+- ``tune(case, parameters=None, *, weights=None, options=None)``: gradient tuning of its gains;
+- ``run_sweep(spec, results_dir, ...)``: a sweep into a parquet results directory;
+- ``registry``: the systems by name (``registry.names()``, ``registry.get(name)``).
 """
 
+from __future__ import annotations
+
+from typing import Any
+
 __version__ = "0.1.0"
+
+_LAZY = {
+    "build_case": ("towjax.api", "build_case"),
+    "simulate": ("towjax.api", "simulate"),
+    "tune": ("towjax.api", "tune"),
+    "run_sweep": ("towjax.api", "run_sweep"),
+    "registry": ("towjax.core.registry", None),
+}
+
+
+def __getattr__(name: str) -> Any:
+    """The API's names, imported on first use (PEP 562)."""
+    if name not in _LAZY:
+        raise AttributeError(f"module 'towjax' has no attribute {name!r}")
+    import importlib
+
+    module_name, attr = _LAZY[name]
+    module = importlib.import_module(module_name)
+    value = module if attr is None else getattr(module, attr)
+    globals()[name] = value
+    return value
 
 
 def enable_x64() -> None:
@@ -75,4 +109,7 @@ def use_compilation_cache(path: str | None = None) -> str | None:
     return folder
 
 
-__all__ = ["CACHE_ENV", "__version__", "default_cache_dir", "enable_x64", "require_x64", "use_compilation_cache"]
+__all__ = [
+    "CACHE_ENV", "__version__", "build_case", "default_cache_dir", "enable_x64", "registry", "require_x64",
+    "run_sweep", "simulate", "tune", "use_compilation_cache",
+]  # fmt: skip

@@ -2,7 +2,8 @@
 ``plot``, ``verify``, ``presets`` and ``stability``; ``main`` is the entry point.
 
 This module only parses arguments, prints, writes files and chooses exit codes; the physics,
-the scenario checks and the metrics live in ``towjax.scenario`` and ``towjax.analysis``.
+the case building lives in ``towjax.api``, each system's checks in its folder, the metrics in
+``towjax.analysis``.
 
 Exit codes: 0 success; 1 a file could not be written; 2 invalid scenario or usage (nothing is
 written); 3 the integration did not end "ok" or "out_of_range" (outputs are still written, with a
@@ -651,8 +652,8 @@ def cmd_stability(args: SimpleNamespace) -> int:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from towjax import __version__, scenario
-    from towjax.core import registry
+    from towjax import __version__
+    from towjax.core import registry, tables
     from towjax.sweep import spec as sweep_spec
     from towjax.sweep import stability_run
     from towjax.sweep.execute import BackendError, run_sweep
@@ -695,12 +696,12 @@ def cmd_stability(args: SimpleNamespace) -> int:
             shutil.rmtree(results_dir, ignore_errors=True)
     (xaxis, xr), (yaxis, yr) = stability_run.plane_ranges(diagram, plane, args.x_range, args.y_range)
     coords = {"x": np.linspace(*xr, args.n), "y": np.linspace(*yr, args.n)}
-    config = scenario.merge(dict(entry.default_config), {})  # the base of the last variant, as resolved
+    config = tables.merge(dict(entry.default_config), {})  # the base of the last variant, as resolved
     for o in diagram.options:
         if o.kind == "base":
-            config = scenario.set_path(config, o.path, stability_run.option_value(choices[o.flag]))
-    config = scenario.set_path(config, diagram.variant_path, diagram.variants[variant][-1])
-    config = scenario.without_default_system(config)
+            config = tables.set_path(config, o.path, stability_run.option_value(choices[o.flag]))
+    config = tables.set_path(config, diagram.variant_path, diagram.variants[variant][-1])
+    config = tables.without_system(config, registry.DEFAULT_SYSTEM)
     maps = {diagram.variant_labels.get(k, f"{diagram.variant_path} = {k}"): m for k, m in margins.items()}
     compile_s = sum(sum(v) for v in summary.compile_s.values())
     timings = {"wall_s": summary.wall_s, "build_s": summary.build_s, "compile_s": compile_s, "run_s": summary.run_s,
@@ -914,7 +915,8 @@ def _default_plot_metric(meta: Mapping[str, Any]) -> str | None:
 
 def cmd_plot(args: SimpleNamespace) -> int:
     """``towjax plot``: a line plot or heat map of a sweep's cases table, saved as PNG."""
-    from towjax import scenario
+    from towjax.core import tables
+    from towjax.core.registry import ConfigError
     from towjax.sweep import store as sweep_store
 
     output = Path(args.output)
@@ -944,7 +946,7 @@ def cmd_plot(args: SimpleNamespace) -> int:
     try:
         x, y, color, metric = (column(getattr(args, k), f"--{k}") for k in ("x", "y", "color", "metric"))
         for text in args.where:
-            key, value = scenario.parse_assignment(text)
+            key, value = tables.parse_assignment(text)
             col = column(key, "--where")
             df = df[df[col].astype(str) == str(value)] if not isinstance(value, int | float) else df[df[col] == value]
         if df.empty:
@@ -968,7 +970,7 @@ def cmd_plot(args: SimpleNamespace) -> int:
             raise ValueError(f"{metric!r} is not a metric; metrics: {outputs}")
         if x not in inputs:
             raise ValueError(f"--x {x!r} is not an input column")
-    except (ValueError, scenario.ScenarioError) as exc:
+    except (ValueError, ConfigError) as exc:
         _error(str(exc))
         return EXIT_USAGE
 
@@ -1022,26 +1024,13 @@ def _error(msg: str) -> None:
 
 
 def build_scenario(config: dict[str, Any] | None, overrides: list[str], seed: int = 0) -> tuple[Any, Any]:
-    """(registry entry, built case) of a scenario: the system it names (``system = "..."``,
-    default the tug-towline-barge system), its defaults merged with ``config`` then each
-    ``--set`` override, checked by the system (every error at once, ``ConfigError``), built with
-    ``seed``. Nothing is compiled before the checks pass."""
-    from towjax import scenario
-    from towjax.core import registry
+    """(registry entry, built case) of a scenario (``towjax.api.build``: the system it names,
+    default the CLI's ``registry.DEFAULT_SYSTEM``, its defaults merged with ``config`` then each
+    ``--set`` override, every error at once as ``ConfigError``). Nothing is compiled before the
+    checks pass."""
+    from towjax import api
 
-    config = dict(config or {})
-    name = config.pop("system", registry.DEFAULT_SYSTEM)
-    if not isinstance(name, str) or name not in registry.names():
-        raise registry.ConfigError([("system", f"unknown system {name!r}; choose one of {registry.names()}")])
-    entry = registry.get(name)
-    merged = scenario.merge(dict(entry.default_config), config)
-    for text in overrides:
-        path, value = scenario.parse_assignment(text)
-        merged = scenario.set_path(merged, path, value)
-    errors = entry.check(merged)
-    if errors:
-        raise registry.ConfigError(errors)
-    return entry, entry.build_case(merged, seed)
+    return api.build(config, overrides=overrides, seed=seed)
 
 
 def _memory_problem(case: Any) -> str | None:
@@ -1066,8 +1055,7 @@ def _memory_problem(case: Any) -> str | None:
 
 
 def cmd_simulate(args: SimpleNamespace) -> int:
-    from towjax import scenario
-    from towjax.core import registry
+    from towjax.core import registry, tables
 
     output = Path(args.output)
     plot = Path(args.plot) if args.plot else None
@@ -1084,9 +1072,9 @@ def cmd_simulate(args: SimpleNamespace) -> int:
             except OSError as exc:
                 _error(f"cannot read scenario file {args.scenario!r}: {exc.strerror or exc}")
                 return EXIT_USAGE
-            config = scenario.load_toml(text)
+            config = tables.load_toml(text)
         entry, case = build_scenario(config, args.set, getattr(args, "seed", 0))
-    except (scenario.ScenarioError, registry.ConfigError) as exc:
+    except registry.ConfigError as exc:
         source = f" ({args.scenario})" if args.scenario else ""
         _error(f"{exc}{source}")
         return EXIT_USAGE

@@ -16,7 +16,7 @@ from matplotlib.colors import SymLogNorm
 from matplotlib.figure import Figure
 
 
-def _figure(figsize: tuple[float, float]) -> Figure:
+def new_figure(figsize: tuple[float, float]) -> Figure:
     """A figure on its own Agg canvas (object-oriented API: no pyplot, no global backend)."""
     fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
@@ -48,7 +48,7 @@ def figure_stability_maps(
     vmax = float(np.quantile(finite, 0.98))
     norm = SymLogNorm(linthresh=max(vmax * 1e-2, 1e-5), vmin=-vmax, vmax=vmax, base=10)
     n = len(panels)
-    fig = _figure(figsize=(5.2 * n + 1.0, 4.6))
+    fig = new_figure(figsize=(5.2 * n + 1.0, 4.6))
     axes = fig.subplots(1, n, squeeze=False)
     mesh = None
     for ax, (name, m) in zip(axes[0], panels.items(), strict=True):

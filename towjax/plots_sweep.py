@@ -24,7 +24,7 @@ MAX_LEGEND_ENTRIES = 12
 MAX_ANNOTATED_CELLS = 144
 
 
-def _figure(figsize: tuple[float, float]) -> Figure:
+def new_figure(figsize: tuple[float, float]) -> Figure:
     """A figure on its own Agg canvas (object-oriented API: no pyplot, no global backend)."""
     fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
@@ -64,7 +64,7 @@ def figure_sweep_line(
     """Metric ``y`` against input ``x``, one line per value of input ``color`` (a colour scale
     and markers when ``color`` takes more than 12 values or ``x`` is not a grid, as in random
     designs). ``df``: rows of the cases table; ``units``: column -> unit for the labels."""
-    fig = _figure(figsize=(7.5, 4.8))
+    fig = new_figure(figsize=(7.5, 4.8))
     ax = fig.subplots()
     ok = df[np.isfinite(pd.to_numeric(df[y], errors="coerce"))]
     keys = [x] + ([color] if color else [])
@@ -120,7 +120,7 @@ def figure_sweep_heatmap(
     """Metric ``value`` over inputs ``x`` and ``y``: a heat map when the cases form a grid (cells
     centred on the values, annotated when there are at most 144), else a scatter coloured by
     the metric (random designs). Grey cells: no ok case there."""
-    fig = _figure(figsize=(7.5, 5.6))
+    fig = new_figure(figsize=(7.5, 5.6))
     ax = fig.subplots()
     vals = pd.to_numeric(df[value], errors="coerce")
     data = df.assign(**{value: vals})

@@ -19,7 +19,7 @@ from towjax.analysis.spectral import periodogram
 __all__ = ["figure_elevation", "figure_spectrum"]
 
 
-def _figure(figsize: tuple[float, float]) -> Figure:
+def new_figure(figsize: tuple[float, float]) -> Figure:
     fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
     return fig
@@ -51,7 +51,7 @@ def figure_spectrum(
     t, eta = np.asarray(t, dtype=float), np.asarray(eta, dtype=float)
     w_p, p = (np.asarray(a) for a in periodogram(eta, float(t[1] - t[0])))
     w_s, p_s = _band_averaged(w_p, p, smoothing_bins)
-    fig = _figure((7.2, 4.0))
+    fig = new_figure((7.2, 4.0))
     ax = fig.subplots()
     hs = 4.0 * np.sqrt(np.trapezoid(density, omega))
     ax.plot(omega, density, "k-", lw=2, label=f"spectrum (Hs = {hs:.2f} m)")
@@ -72,7 +72,7 @@ def figure_elevation(t: Any, eta: Any, *, labels: Sequence[str] | None = None, t
     """Wave elevation records ``eta`` [m] (one (n,) record or (k, n) records) against time ``t`` [s]."""
     t = np.asarray(t, dtype=float)
     records = np.atleast_2d(np.asarray(eta, dtype=float))
-    fig = _figure((7.2, 3.0))
+    fig = new_figure((7.2, 3.0))
     ax = fig.subplots()
     for i, record in enumerate(records):
         ax.plot(t, record, lw=1, label=None if labels is None else labels[i])

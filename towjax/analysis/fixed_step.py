@@ -32,7 +32,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from towjax.analysis.simulate import FIXED_STEP_SOLVERS, Trajectory, classify, precomputed, select_tree
+from towjax.analysis.common import FIXED_STEP_SOLVERS, Trajectory, classify, precomputed, select_tree
 
 
 def steps_per_save(dt: float, save_dt: float) -> int:

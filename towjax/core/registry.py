@@ -232,6 +232,9 @@ class SystemEntry:
       sweep's groups, and every case of a group runs one compiled program;
       ``static_defaults``: path -> value of a static path that neither a configuration nor
       ``default_config`` gives (a preset's node count);
+    - ``group_label(structure) -> str``: the readable start of a group's name from its structure
+      (``towjax.sweep.cases.structure``: the static paths' values with dots as underscores,
+      ``simulation``, ...), before the structure's digest (optional; default the system's name);
     - ``integer_paths``: paths whose values are integers;
     - ``presets()``: named presets per section, for ``towjax presets``, with
       ``preset_details(section, name) -> str`` a one-line description of one (optional);
@@ -268,6 +271,7 @@ class SystemEntry:
     build_case: Callable[[dict[str, Any], int], Case]
     static_paths: tuple[str, ...] = ()
     static_defaults: Mapping[str, Any] = field(default_factory=dict)
+    group_label: Callable[[Mapping[str, Any]], str] | None = None
     integer_paths: frozenset[str] = frozenset()
     presets: Callable[[], dict[str, list[str]]] = dict
     preset_details: Callable[[str, str], str] | None = None

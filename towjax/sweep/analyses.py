@@ -145,8 +145,8 @@ def _retry_program(args: tuple[Any, Any, Any], options: Any) -> Any:
     lowers diffrax's adaptive loop again (about 8 s for the tug-towline-barge system, issue 32)."""
     import jax
 
+    import towjax.sweep.program_cache as program_cache
     from towjax.analysis.run import simulate_and_measure
-    from towjax.sweep import program_cache
 
     def run(system: Any, y0: Any, window_start: Any) -> dict[str, Any]:  # plain containers: the cache pickles them
         traj, metrics = simulate_and_measure(system, y0, window_start, options)

@@ -3,7 +3,7 @@
 - ``case_id``: the first 16 hex digits of the sha256 of the canonical JSON of the case's resolved
   inputs (the full scenario after defaults, base and axes, numbers as floats except integer
   paths, keys sorted) and its seed. The same inputs give the same id in any sweep, any order and
-  any chunking. "Resolved" is as ``towjax.scenario.resolve`` has it: values that come from a
+  any chunking. "Resolved" is as the system's builder (``towjax.api.resolve``) has it: values that come from a
   preset (a hull's derivatives, the propeller's diameter, the default G1) are not expanded, so
   stating a preset's own value explicitly makes a different id for the same physics.
 - Input columns: every key of the resolved scenario, named ``SECTION_KEY`` with the unit
@@ -133,10 +133,16 @@ def _static_value(entry: Any, config: dict[str, Any], path: str) -> Any:
 
 
 def group_name(struct: dict[str, Any]) -> str:
+    """``<label>-<digest>`` of a group's structure: the label the system's entry gives
+    (``SystemEntry.group_label``, default the system's name), the first 8 hex digits of the
+    structure's SHA-256."""
+    from towjax.core import registry
+
     digest = hashlib.sha256(canonical_json(struct).encode()).hexdigest()[:8]
-    if "towline_nodes" in struct:
-        return f"N{struct['towline_nodes']}-{digest}"
-    return f"{struct.get('system', 'group')}-{digest}"
+    name = struct.get("system")
+    entry = registry.get(name) if isinstance(name, str) and name in registry.names() else None
+    label = entry.group_label(struct) if entry is not None and entry.group_label is not None else name or "group"
+    return f"{label}-{digest}"
 
 
 @dataclass(frozen=True)

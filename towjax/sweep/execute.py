@@ -253,7 +253,7 @@ def _compiled(prep: PreparedChunk, args: tuple[Any, ...]) -> tuple[Any, float, b
             batched = jax.shard_map(
                 batched, mesh=mesh, in_specs=(cases, cases, cases), out_specs=cases, check_vma=False
             )
-        from towjax.sweep import program_cache
+        import towjax.sweep.program_cache as program_cache
 
         if program_cache.cache_folder() is not None:  # the command's cache: the exported program
             module = registry.get(task.system).registering_module

@@ -49,7 +49,7 @@ balance (scipy's warning is silenced; choose n = 2^k for the best properties). I
 
 ``load`` reports every problem at once as ``SweepError.errors`` = [(path in the file, message)]:
 unknown keys, wrong types, NaN or infinite numbers, empty axes, duplicate values or paths,
-non-physical values (``towjax.scenario.check`` and the parameter checks on the base, on every
+non-physical values (the system's ``SystemEntry.check`` and the parameter checks on the base, on every
 listed value and on the extremes of ranges), invalid combinations, and a design whose chunks or
 case table would not fit in ``run.memory_limit_gb``. An invalid base does not hide the axis
 values' own errors (those at the axis' path). Nothing is run or written by this module.
@@ -71,8 +71,8 @@ from typing import Any
 
 import numpy as np
 
-from towjax import scenario
-from towjax.core.registry import DEFAULT_WORK_LIMIT
+from towjax.core import tables
+from towjax.core.registry import DEFAULT_WORK_LIMIT, ConfigError
 
 # paths whose values are integers in every system (the system's own: ``SystemEntry.integer_paths``)
 GENERIC_INTEGER_PATHS = frozenset({"simulation.max_steps"})
@@ -416,7 +416,7 @@ class _Parser:
         else:
             self.err("system", f"unknown system {_fmt(name)}; choose one of {registry.names()}")
             return None, base_file, base_text
-        cfg = scenario.merge(dict(self.entry.default_config), table)
+        cfg = tables.merge(dict(self.entry.default_config), table)
         if system is not None:  # the top-level key of the sweep file goes into the base scenario
             if "system" in table and table["system"] != system:
                 self.err("system", f"is {_fmt(system)} but the base scenario says system = {_fmt(table['system'])}")
@@ -431,7 +431,7 @@ class _Parser:
         if errors:
             return None, base_file, base_text
         if cfg.get("system") == registry.DEFAULT_SYSTEM:
-            cfg = scenario.without_default_system(cfg)  # case ids of default-system sweeps unchanged
+            cfg = tables.without_system(cfg, registry.DEFAULT_SYSTEM)  # case ids of default-system sweeps unchanged
         try:
             self.entry.build_parameters(cfg)
         except ValueError as exc:
@@ -882,8 +882,8 @@ class _Parser:
                     to_build = None
                 for where, v in checks:
                     try:
-                        cfg = scenario.set_path(base, a.path, v)
-                    except scenario.ScenarioError:  # an invalid base whose section is not a table
+                        cfg = tables.set_path(base, a.path, v)
+                    except ConfigError:  # an invalid base whose section is not a table
                         continue
                     errs = self.entry.check(cfg)
                     if own_errors_only:

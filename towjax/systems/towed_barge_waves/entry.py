@@ -75,7 +75,7 @@ BOOL_KEYS = {"simulation.adaptive"}
 def _presets() -> dict[str, Any]:
     from towjax import presets
 
-    return presets.load(PRESET_FILE)
+    return presets.load(PRESET_FILE, __package__)
 
 
 def _hulls() -> dict[str, dict[str, Any]]:

@@ -43,6 +43,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+import towjax.systems.towfish_two_stage.coefficients as coefficients
 from towjax import presets
 from towjax.core import ConfigError, SimulationOptions
 from towjax.core.registry import Case
@@ -51,7 +52,6 @@ from towjax.physics import towline_elastic
 from towjax.physics.pigtail_spring_damper import irvine_stiffness, rest_length
 from towjax.physics.rigid_body_6dof import body_to_inertial
 from towjax.physics.wave_kinematics import WaveComponents
-from towjax.systems.towfish_two_stage import coefficients
 from towjax.systems.towfish_two_stage.model import (
     Actuator,
     Controller,
@@ -71,8 +71,8 @@ ELASTIC_KEYS = ("elements", "diameter_m", "mass_per_length_kg_per_m", "submerged
 
 
 def preset() -> dict[str, Any]:
-    """The raw presets table (``towjax/presets/two_stage_towfish_2005.toml``)."""
-    return copy.deepcopy(presets.load(PRESET_FILE))
+    """The raw presets table (``towjax/systems/towfish_two_stage/two_stage_towfish_2005.toml``)."""
+    return copy.deepcopy(presets.load(PRESET_FILE, __package__))
 
 
 def _defaults() -> dict[str, Any]:

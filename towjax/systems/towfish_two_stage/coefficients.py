@@ -1,6 +1,6 @@
 """Semi-empirical hull and fin coefficients of the towfish (the paper estimates them without
 tabulating them; these are the documented standard methods, and the presets file
-``towjax/presets/two_stage_towfish_2005.toml`` holds their results, which a test recomputes).
+``towjax/systems/towfish_two_stage/two_stage_towfish_2005.toml`` holds their results, which a test recomputes).
 
 Hull: a prolate spheroid of the frame's length L (80 in) and the diameter d that displaces the
 towfish's volume (mass (1 + buoyancy fraction) / rho), truncated at the fin station to a base

@@ -5,9 +5,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+import towjax.systems.towfish_two_stage.build as build
+import towjax.systems.towfish_two_stage.tuning as tuning
 from towjax.core.registry import SystemEntry, TuneSpec
 from towjax.environment_config import WAVES_INTEGER_PATHS, WAVES_STATIC_PATHS
-from towjax.systems.towfish_two_stage import build, tuning
 from towjax.systems.towfish_two_stage.model import TowfishSystem
 
 NAME = "towfish_two_stage"

@@ -7,6 +7,8 @@ from typing import Any
 
 from towjax.core.registry import Case, DiagramAxis, DiagramOption, StabilityDiagram, SystemEntry, TuneSpec
 from towjax.systems.tug_towline_barge.model import TowingSystem
+from towjax.systems.tug_towline_barge.params import tow_point_errors as tow_point_errors
+from towjax.systems.tug_towline_barge.params import validate_towing as validate
 
 NAME = "tug_towline_barge"
 
@@ -67,7 +69,7 @@ def stability(system: TowingSystem, settings: Mapping[str, Any]) -> dict[str, An
     if not isinstance(off, jax.core.Tracer):
         offset = np.abs(np.asarray(off, float))
         if np.any(offset > 1e-9 * np.asarray(length, float)):
-            from towjax import scenario
+            import towjax.systems.tug_towline_barge.scenario as scenario
 
             raise scenario.ScenarioError([("bridle.tow_angle_deg", "the linear analysis (eq. (50)) linearises about "
                                            "straight towing on the centreline; an asymmetric bridle (apex off the "
@@ -79,11 +81,11 @@ def stability(system: TowingSystem, settings: Mapping[str, Any]) -> dict[str, An
 
 
 def build_case(config: dict[str, Any], seed: int = 0) -> Case:
-    """``towjax.scenario.build_case`` (the system has no randomness: ``seed`` is not used); with
+    """``scenario.build_case`` (the system has no randomness: ``seed`` is not used); with
     ``towline.model = "elastic"`` the elastic-line case of it (``line_model.elastic_case``)."""
-    from towjax import scenario
+    import towjax.systems.tug_towline_barge.line_model as line_model
+    import towjax.systems.tug_towline_barge.scenario as scenario
     from towjax.core.registry import ConfigError
-    from towjax.systems.tug_towline_barge import line_model
 
     errors = line_model.check(config)
     if errors:
@@ -94,11 +96,11 @@ def build_case(config: dict[str, Any], seed: int = 0) -> Case:
 
 def build_cases(configs: Sequence[dict[str, Any]], seeds: Sequence[int]) -> list[Case | ValueError]:
     """``build_case`` of many configurations, the rigid chain's calibrations, straight-towing
-    speeds and initial states batched (``towjax.scenario.build_cases``); each failure is its
+    speeds and initial states batched (``towjax.systems.tug_towline_barge.scenario.build_cases``); each failure is its
     ``ConfigError`` in the list."""
-    from towjax import scenario
+    import towjax.systems.tug_towline_barge.line_model as line_model
+    import towjax.systems.tug_towline_barge.scenario as scenario
     from towjax.core.registry import ConfigError
-    from towjax.systems.tug_towline_barge import line_model
 
     out: list[Any] = [None] * len(configs)
     todo: list[int] = []
@@ -119,38 +121,38 @@ def build_cases(configs: Sequence[dict[str, Any]], seeds: Sequence[int]) -> list
 
 
 def build_parameters(config: dict[str, Any]) -> Any:
-    """``towjax.scenario.build_system``, or its elastic-line system (``towline.model``)."""
-    from towjax import scenario
-    from towjax.systems.tug_towline_barge import line_model
+    """``towjax.systems.tug_towline_barge.scenario.build_system``, or its elastic-line system (``towline.model``)."""
+    import towjax.systems.tug_towline_barge.line_model as line_model
+    import towjax.systems.tug_towline_barge.scenario as scenario
 
     system = scenario.build_system(config)
     return line_model.elastic_parameters(system, config) if line_model.line_model(config) == "elastic" else system
 
 
 def check(config: dict[str, Any]) -> list[tuple[str, str]]:
-    from towjax import scenario
-    from towjax.systems.tug_towline_barge import line_model
+    import towjax.systems.tug_towline_barge.line_model as line_model
+    import towjax.systems.tug_towline_barge.scenario as scenario
 
     return scenario.check(config) + line_model.check(config)
 
 
 def presets() -> dict[str, list[str]]:
-    from towjax import presets as p
+    import towjax.systems.tug_towline_barge.presets as p
 
     return {"tug": p.tug_names(), "barge": p.barge_names()}
 
 
 def preset_details(section: str, name: str) -> str:
     """The main dimensions of a hull preset (Table 1 of the paper), for ``towjax presets``."""
-    from towjax import presets as p
+    import towjax.systems.tug_towline_barge.presets as p
 
     f = p.hull_fields(section, name)
     return f"L = {f['length']:g} m, B = {f['breadth']:g} m, d = {f['draft']:g} m"
 
 
 def plot_run(ts: Any, channels: Mapping[str, Any], title: str = "") -> Any:
-    """Fig. 7-style figure of one run (``towjax.plots.figure_run``; matplotlib imported on use)."""
-    from towjax.plots import figure_run
+    """Fig. 7-style figure of one run (``plots.figure_run`` of this folder; matplotlib imported on use)."""
+    from towjax.systems.tug_towline_barge.plots import figure_run
 
     return figure_run(ts, channels, title=title)
 
@@ -188,43 +190,10 @@ LEAF_PATHS = {
 }
 
 
-def tow_point_errors(system: TowingSystem, errors: list[tuple[str, str]] = ()) -> list[tuple[str, str]]:
-    """The tow points on their hulls, or a bridle's apex ahead of the barge
-    (``config_schema.OnHull*``): l_T in [-0.5, 0.5] L1 and l_B in [-0.5, 2] L2 of the CG
-    (element-wise on a stacked pytree); a tow point already named in ``errors`` is skipped."""
-    import numpy as np
-
-    from towjax.params import show
-
-    out: list[tuple[str, str]] = []
-    for leaf, hull, ahead in (("tow_point_tug", "tug", 0.5), ("tow_point_barge", "barge", 2.0)):
-        if hasattr(system, leaf) and hasattr(system, hull) and not any(p == leaf for p, _ in errors):
-            x = np.asarray(getattr(system, leaf), float)
-            length = np.asarray(getattr(system, hull).length, float)
-            ok = (x >= -0.5 * length * (1 + 1e-12)) & (x <= ahead * length * (1 + 1e-12))
-            if not np.all(ok):
-                out.append((leaf, f"must lie within [-0.5, {ahead:g}] {hull}.length of the {hull}'s CG, "
-                                  f"got {show(x, ok)}"))  # fmt: skip
-    return out
-
-
-def validate(system: TowingSystem) -> TowingSystem:
-    """Every leaf finite and physical (``towjax.params.leaf_errors``) and the tow points on their
-    hulls (``tow_point_errors``); raises ``towjax.params.ParameterError`` naming them all.
-    Element-wise on a stacked pytree; returns ``system`` unchanged."""
-    from towjax.params import ParameterError, leaf_errors
-
-    errors = leaf_errors(system)
-    errors += tow_point_errors(system, errors)
-    if errors:
-        raise ParameterError(errors)
-    return system
-
-
 def validate_parameters(systems: TowingSystem) -> TowingSystem:
     """``validate`` (element-wise on a stacked pytree), as a ``ScenarioError``."""
-    from towjax import scenario
-    from towjax.params import ParameterError
+    import towjax.systems.tug_towline_barge.scenario as scenario
+    from towjax.systems.tug_towline_barge.params import ParameterError
 
     try:
         return validate(systems)
@@ -284,7 +253,7 @@ def diagram_annotations(
 ) -> tuple[str, list[tuple[float, str]]]:
     """Title and horizontal lines of the diagram's plot: the fixed ratio of the plane, the bow
     (l'_B = 0.5) and l'_B = N'v/Y'v of the towed ship."""
-    from towjax import scenario
+    import towjax.systems.tug_towline_barge.scenario as scenario
 
     fixed = "l'_T = {:g}".format(config["tow_points"]["tug_over_L1"]) if plane == "lprime-lB" else (
         "l' = {:g}".format(config["towline"]["length_over_L2"]))  # fmt: skip
@@ -298,7 +267,7 @@ def stability_diagram() -> StabilityDiagram:
     """The diagram of Figs. 11 and 12 of Fitriadhy & Yasukawa (2011): the eq. (50) margin over
     (l', l'_B) at l'_T = -0.44 (``lprime-lB``) or (l'_T, l'_B) at l' = 2.0 (``lT-lB``), tug
     SL_0_66, autopilot off and/or on (G1 = 5, G2 = 10 s)."""
-    from towjax import presets as p
+    import towjax.systems.tug_towline_barge.presets as p
     from towjax.systems.tug_towline_barge.linear import PLANES
 
     def axis(name: str, default_range: tuple[float, float]) -> DiagramAxis:
@@ -368,7 +337,7 @@ def tune_weights(settings: Mapping[str, Any]) -> Any:
     """``tune.ObjectiveWeights`` from the checked ``weights`` and ``references`` (degrees) tables."""
     import math
 
-    from towjax.systems.tug_towline_barge import tune
+    import towjax.systems.tug_towline_barge.tune as tune
 
     ref = settings.get("references", {})
     return tune.ObjectiveWeights(
@@ -381,16 +350,16 @@ def tune_weights(settings: Mapping[str, Any]) -> Any:
 
 def tune_prepare_for(paths: tuple[str, ...]) -> Any:
     """The hook for tuning ``paths``: the autopilot engaged if one of its leaves is tuned, else none."""
+    import towjax.systems.tug_towline_barge.tune as tune
     from towjax.analysis.tune import no_prepare
-    from towjax.systems.tug_towline_barge import tune
 
     return tune.engage_autopilot if any(p.startswith("autopilot.") for p in paths) else no_prepare
 
 
 def make_entry() -> SystemEntry:
-    from towjax import presets as presets_module
-    from towjax import scenario
-    from towjax.systems.tug_towline_barge import tune
+    import towjax.systems.tug_towline_barge.presets as presets_module
+    import towjax.systems.tug_towline_barge.scenario as scenario
+    import towjax.systems.tug_towline_barge.tune as tune
 
     return SystemEntry(
         name=NAME,
@@ -402,6 +371,7 @@ def make_entry() -> SystemEntry:
         build_cases=build_cases,
         # the propeller's open-water model and engine limit are code paths (issue 32): a case
         # compiles only its own, so cases that differ in them run as separate groups
+        group_label=lambda struct: f"N{struct['towline_nodes']}",  # the node count, as the sweep's groups were named
         static_paths=("towline.nodes", "towline.model", "bridle.legs", "propeller.open_water", "propeller.power_limit"),
         static_defaults={"towline.nodes": presets_module.towline_fields()["nodes"],  # the line preset's
                          "towline.model": "rigid",  # line_model: the chain unless "elastic"

@@ -54,7 +54,7 @@ def elastic_case(case: Case) -> Case:
     """The elastic-line case of a built rigid-line ``case`` (module docstring): parameters, the
     initial state mapped from the chain's, the fixed RK4 options; ``ConfigError`` on
     ``simulation.dt0_s`` where a given rk4 step is above the line's stable step."""
-    from towjax.systems.tug_towline_barge import model_elastic as me
+    import towjax.systems.tug_towline_barge.model_elastic as me
 
     system = elastic_parameters(case.system, case.config)
     y0 = jax.tree.map(np.asarray, me._from_rigid_state_jit(case.system, system, case.initial_state))

@@ -74,10 +74,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
-from towjax.params import Hull
+import towjax.systems.tug_towline_barge.model as ttb
 from towjax.physics.rudder import rudder_forces
-from towjax.systems.tug_towline_barge import model as ttb
 from towjax.systems.tug_towline_barge.model import TowingSystem, effective_tow_point_barge
+from towjax.systems.tug_towline_barge.params import Hull
 
 # Table 2 of Fitriadhy & Yasukawa (2011): the tug's linear rudder derivatives (non-dimensional by
 # (1/2) rho L1 d1 U^2 and (1/2) rho L1^2 d1 U^2, Table 4). Not in the Hull pytree.

@@ -38,8 +38,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
+import towjax.systems.tug_towline_barge.tables as tables
 from towjax.core.system import System
-from towjax.params import Autopilot, Hull, Propeller, Rudder, Towline
 from towjax.physics.bridle import (
     ChainBridle,
     chain_angle_inverse,
@@ -64,8 +64,8 @@ from towjax.physics.towline_lumped_mass import (
     node_positions,
     segment_length,
 )
-from towjax.systems.tug_towline_barge import tables
 from towjax.systems.tug_towline_barge.metrics import METRIC_UNITS, towing_metrics
+from towjax.systems.tug_towline_barge.params import Autopilot, Hull, Propeller, Rudder, Towline
 
 
 class TowState(eqx.Module):

@@ -65,7 +65,6 @@ import numpy as np
 from jax import Array
 
 from towjax.core.system import System
-from towjax.params import Autopilot, Hull, Propeller, Rudder, Towline
 from towjax.physics import towline_elastic
 from towjax.physics.controllers import autopilot_command, steering_rate
 from towjax.physics.propeller import propeller_power
@@ -80,6 +79,7 @@ from towjax.systems.tug_towline_barge.model import (
     quasi_velocities,
     tug_hydrodynamic_forces,
 )
+from towjax.systems.tug_towline_barge.params import Autopilot, Hull, Propeller, Rudder, Towline
 
 LINE_DEPTH = 1.0  # m, depth of the (planar) line below the surface: fully submerged (d = 0.075 m)
 GRAVITY = 9.80665  # m/s^2

@@ -7,7 +7,7 @@ beam seas and a side current.
 Files: ``model`` (``YoonKimTow``, the state and the equations of motion), ``tables`` (channels,
 metric and derived columns), ``metrics`` (the ITTC/IMO manoeuvre metrics), ``entry`` (the
 scenario schema, the case builder and the registry entry), ``plots``. Data:
-``towjax/presets/yoon_kim_2012.toml``.
+``towjax/systems/yoon_kim_2012/yoon_kim_2012.toml``.
 """
 
 from towjax.core.registry import register_lazy as _register_lazy

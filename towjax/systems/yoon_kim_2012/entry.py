@@ -1,7 +1,7 @@
 """The scenario schema, the case builder and the registry entry of the yoon_kim_2012 system.
 
 Scenario file (units in the key names; every key optional, the defaults are seed 001's data and
-the documented assumptions of ``towjax/presets/yoon_kim_2012.toml``)::
+the documented assumptions of ``towjax/systems/yoon_kim_2012/yoon_kim_2012.toml``)::
 
     system = "yoon_kim_2012"
     [manoeuvre]
@@ -42,6 +42,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import model_validator
 
+import towjax.systems.tug_towline_barge.presets as tug_presets
 from towjax import presets as presets_module
 from towjax.core.config import ConfigModel, Count, Finite, NonNegative, Positive, field_errors
 from towjax.core.config import check as config_check
@@ -56,8 +57,8 @@ RELATIVE_SPEED = 5.0  # m/s, the largest line speed through the water the drag's
 
 @cache
 def preset() -> dict[str, Any]:
-    """The seed's tables and the assumptions (``towjax/presets/yoon_kim_2012.toml``)."""
-    return presets_module.load(PRESET_FILE)
+    """The seed's tables and the assumptions (``towjax/systems/yoon_kim_2012/yoon_kim_2012.toml``)."""
+    return presets_module.load(PRESET_FILE, __package__)
 
 
 def default_config() -> dict[str, Any]:
@@ -344,7 +345,7 @@ def build_system(config: dict[str, Any], seed: int = 0) -> Any:
         added_mass_surge=f(bd["a0"][0, 0]), added_mass_sway=f(bd["a0"][1, 1]), added_inertia_yaw=f(bd["a0"][5, 5]),
         tow_point_x=f(float(cb["tow_point_x_m"])), tow_point_z=f(float(cb["tow_point_z_m"])),
     )  # fmt: skip
-    rf = presets_module.rudder_fields()
+    rf = tug_presets.rudder_fields()  # seed 000's rudder (documented assumption of seed 001)
     rudder = Rudder(
         area=f(a["rudder_area_m2"]), f_alpha=f(rf["f_alpha"]), tR=f(rf["tR"]), aH=f(rf["aH"]),
         xH_prime=f(rf["xH_prime"]), xR_prime=f(rf["xR_prime"]), epsilon=f(rf["epsilon"]), gammaR=f(rf["gammaR"]),

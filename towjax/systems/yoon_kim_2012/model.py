@@ -48,6 +48,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
+import towjax.systems.yoon_kim_2012.tables as tables
 from towjax.core.system import System
 from towjax.hydro.database import HydroDatabase
 from towjax.physics import towline_elastic
@@ -62,7 +63,6 @@ from towjax.physics.rudder import Rudder, rudder_forces
 from towjax.physics.towline_spring import SpringLine
 from towjax.physics.wave_excitation import wave_excitation_force
 from towjax.physics.wave_kinematics import WaveComponents
-from towjax.systems.yoon_kim_2012 import tables
 
 MANOEUVRES: tuple[str, ...] = ("straight", "course_change", "zigzag", "turning")
 VERTICAL = (2, 3, 4)  # heave, roll, pitch

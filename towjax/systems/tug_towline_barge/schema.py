@@ -1,8 +1,8 @@
 """The scenario file of the tug-towline-barge system, declared as pydantic models.
 
 One model per section; units are in the key names where they are not SI; ratios are to ship
-lengths as in the paper. Each constraint is declared once, here: ``towjax.scenario.check``
-validates scenario files against ``Scenario`` and ``towjax.params.validate`` checks the leaves
+lengths as in the paper. Each constraint is declared once, here: ``towjax.systems.tug_towline_barge.scenario.check``
+validates scenario files against ``Scenario`` and ``towjax.systems.tug_towline_barge.params.validate`` checks the leaves
 of built parameter pytrees against the same bounds (``leaf_bounds``).
 
 A key left out is ``None`` here and is filled from the presets when the system is built.
@@ -16,7 +16,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationInfo, create_model, field_validator, model_validator
 
-from towjax import presets
+import towjax.systems.tug_towline_barge.presets as presets
 from towjax.analysis.simulate import FIXED_STEP_SOLVERS, SOLVERS
 from towjax.core.config import (
     Bounds,
@@ -33,9 +33,9 @@ from towjax.core.config import (
     or_words,
     raw_value,
 )
-from towjax.params import DERIVATIVE_NAMES
+from towjax.physics.hull_mmg import DERIVATIVE_NAMES
 
-DEFAULT_SYSTEM = "tug_towline_barge"
+NAME = "tug_towline_barge"  # this system's registry name
 
 
 def system_names() -> tuple[str, ...]:
@@ -50,7 +50,7 @@ def system_names() -> tuple[str, ...]:
 SOLVER_NAMES: tuple[str, ...] = (*sorted(SOLVERS), *FIXED_STEP_SOLVERS)
 
 # principal dimensions of a hull (then its primed MMG derivatives, DERIVATIVE_NAMES)
-HULL_DIMENSIONS: tuple[str, ...] = ("length", "breadth", "draft", "volume", "kzz_over_L")
+HULL_DIMENSIONS = presets.HULL_DIMENSIONS
 
 # ---- physical ranges (issue 16): each bound with its reason --------------------------------------
 # the yaw radius of gyration over the length: a hull with all its mass at bow and stern has 0.5
@@ -291,7 +291,7 @@ class Metrics(ConfigModel):
 class Scenario(ConfigModel):
     """A scenario file of the tug-towline-barge system."""
 
-    system: choice_of(system_names, "system") = DEFAULT_SYSTEM  # type: ignore[valid-type]
+    system: choice_of(system_names, "system") = NAME  # type: ignore[valid-type]
     tug: Tug = None
     barge: Barge = None
     propeller: PropellerSection = None
@@ -333,7 +333,7 @@ PARAMETER_SECTIONS: tuple[str, ...] = tuple(s for s in SECTIONS if s not in _NOT
 
 # config key -> (parameter-pytree leaf, the factor from the key's unit to the leaf's), where they
 # differ. A ratio times a ship length has no fixed factor (None): a bound at zero carries over (a
-# positive scaling), any other is checked on the ratio only (``towjax.params.validate`` checks the
+# positive scaling), any other is checked on the ratio only (``params.validate`` checks the
 # tow points against the hull lengths itself).
 _LEAVES: dict[str, tuple[str, float | None]] = {
     "water.rho": ("rho", 1.0),
@@ -361,7 +361,7 @@ def _section_model(section: str) -> Any:
 @cache
 def leaf_bounds() -> dict[str, Bounds]:
     """Bounds of the parameter-pytree leaves (``"towline.length"``, ``"rho"``, ...), derived
-    from the scenario declarations: what ``towjax.params.validate`` checks besides finiteness."""
+    from the scenario declarations: what ``params.validate`` checks besides finiteness."""
     out: dict[str, Bounds] = {}
     for section in PARAMETER_SECTIONS:
         for key, info in _section_model(section).model_fields.items():

@@ -37,7 +37,7 @@ _S = TypeVar("_S")
 
 __all__ = [
     "DERIVATIVE_NAMES", "Autopilot", "Hull", "ParameterError", "Propeller", "Rudder", "Towline",
-    "deg", "iter_leaves", "knots", "leaf_errors", "show", "validate",
+    "deg", "iter_leaves", "knots", "leaf_errors", "show", "tow_point_errors", "validate", "validate_towing",
 ]  # fmt: skip
 
 
@@ -80,7 +80,7 @@ def validate(system: _S) -> _S:
     """Check every leaf of ``system`` is finite and physical; raise ParameterError naming them
     (``leaf_errors``). Returns ``system`` unchanged so it can be chained. The checks that relate
     leaves to each other are the system's own (the tug-towline-barge system's tow points on
-    their hulls: ``towjax.systems.tug_towline_barge.entry.validate``)."""
+    their hulls: ``validate_towing``)."""
     errors = leaf_errors(system)
     if errors:
         raise ParameterError(errors)
@@ -90,15 +90,15 @@ def validate(system: _S) -> _S:
 def leaf_errors(system: Any) -> list[tuple[str, str]]:
     """Every (path, message) of a leaf of ``system`` that is not finite or not physical.
 
-    The bounds are those the scenario schema declares (``towjax.config_schema.leaf_bounds``:
+    The bounds are those the scenario schema declares (``towjax.systems.tug_towline_barge.schema.leaf_bounds``:
     lengths and masses > 0, drag coefficients >= 0, the wake fraction in [0, 1), ...), so
     there is one list of constraints; static counts must be integers >= 1. Works on concrete
     values only (call it before ``jit``); a batched pytree is checked element-wise.
     """
     import numpy as np
 
-    from towjax.config_schema import leaf_bounds
     from towjax.core.config import bounds_message, within
+    from towjax.systems.tug_towline_barge.schema import leaf_bounds
 
     bounds = leaf_bounds()
     errors: list[tuple[str, str]] = []
@@ -119,6 +119,35 @@ def leaf_errors(system: Any) -> list[tuple[str, str]]:
             if not np.all(ok):
                 errors.append((path, f"{bounds_message(b)}, got {show(arr, ok)}"))
     return errors
+
+
+def tow_point_errors(system: Any, errors: list[tuple[str, str]] = ()) -> list[tuple[str, str]]:
+    """The tow points on their hulls, or a bridle's apex ahead of the barge
+    (``schema.OnHull*``): l_T in [-0.5, 0.5] L1 and l_B in [-0.5, 2] L2 of the CG
+    (element-wise on a stacked pytree); a tow point already named in ``errors`` is skipped."""
+    import numpy as np
+
+    out: list[tuple[str, str]] = []
+    for leaf, hull, ahead in (("tow_point_tug", "tug", 0.5), ("tow_point_barge", "barge", 2.0)):
+        if hasattr(system, leaf) and hasattr(system, hull) and not any(p == leaf for p, _ in errors):
+            x = np.asarray(getattr(system, leaf), float)
+            length = np.asarray(getattr(system, hull).length, float)
+            ok = (x >= -0.5 * length * (1 + 1e-12)) & (x <= ahead * length * (1 + 1e-12))
+            if not np.all(ok):
+                out.append((leaf, f"must lie within [-0.5, {ahead:g}] {hull}.length of the {hull}'s CG, "
+                                  f"got {show(x, ok)}"))  # fmt: skip
+    return out
+
+
+def validate_towing(system: Any) -> Any:
+    """Every leaf finite and physical (``leaf_errors``) and the tow points on their
+    hulls (``tow_point_errors``); raises ``towjax.systems.tug_towline_barge.params.ParameterError`` naming them all.
+    Element-wise on a stacked pytree; returns ``system`` unchanged."""
+    errors = leaf_errors(system)
+    errors += tow_point_errors(system, errors)
+    if errors:
+        raise ParameterError(errors)
+    return system
 
 
 def show(arr: Any, ok: Any = None) -> str:

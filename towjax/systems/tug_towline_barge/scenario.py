@@ -18,7 +18,7 @@ are in the key names where they are not SI; ratios are to ship lengths as in the
     [tow_points] tug_over_L1 (l'_T, negative aft of the tug's CG), barge_over_L2 (l'_B; with a
                  bridle, the bow points' x)
     [bridle]     legs (0: none, the default; 2: a bridle), apex_distance_over_B, bow_spread_over_B,
-                 tow_angle_deg (``config_schema.BridleSection``, ``physics.bridle.ChainBridle``)
+                 tow_angle_deg (``schema.BridleSection``, ``physics.bridle.ChainBridle``)
     [autopilot]  engaged (bool), G1, G2_s, psi_target_deg
     [water]      rho
     [initial]    line_angle_deg, speed_mps (a number or "equilibrium"), psi1_deg, psi2_deg
@@ -28,11 +28,11 @@ are in the key names where they are not SI; ratios are to ship lengths as in the
     [metrics]    window_start_s
 
 An optional top-level key ``system = "tug_towline_barge"`` names the system (the only one so
-far; ``towjax.config_schema.system_names``). It is implied when left out, and ``resolve`` drops
+far; ``towjax.core.registry.names``). It is implied when left out, and ``resolve`` drops
 it when it is the default, so resolved configs are tables of sections only.
 
 Everything is checked here, before anything is traced, against the declarations of
-``towjax.config_schema``: unknown sections or keys, wrong types (a bool is not a number, 8.9
+``towjax.systems.tug_towline_barge.schema``: unknown sections or keys, wrong types (a bool is not a number, 8.9
 nodes is not an integer), NaN or infinite values, non-positive lengths, masses and node counts,
 ranges and the cross-field rules; all errors are reported together, each with its dotted path
 and value (``ScenarioError``).
@@ -40,11 +40,9 @@ and value (``ScenarioError``).
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import functools
 import math
-import tomllib
 from dataclasses import dataclass
 from typing import Any
 
@@ -52,13 +50,20 @@ import jax
 import numpy as np
 from jax import Array
 
-from towjax import presets
-from towjax.config_schema import DEFAULT_SYSTEM, HULL_DIMENSIONS, Scenario
+import towjax.systems.tug_towline_barge.presets as presets
+import towjax.systems.tug_towline_barge.propulsion as propulsion
 from towjax.core.config import check as config_check
 from towjax.core.registry import Case as _Case
 from towjax.core.registry import ConfigError
 from towjax.core.registry import SimulationOptions as _SimulationOptions
-from towjax.params import (
+from towjax.core.tables import load_toml as _load_toml
+from towjax.core.tables import merge as merge
+from towjax.core.tables import parse_assignment as parse_assignment
+from towjax.core.tables import set_path as set_path
+from towjax.core.tables import without_system
+from towjax.physics.bridle import ChainBridle, chain_bridle_for_tow_angle
+from towjax.systems.tug_towline_barge.model import TowingSystem, initial_state, straight_towing_speed
+from towjax.systems.tug_towline_barge.params import (
     DERIVATIVE_NAMES,
     Autopilot,
     ParameterError,
@@ -67,10 +72,7 @@ from towjax.params import (
     Towline,
     knots,
 )
-from towjax.physics.bridle import ChainBridle, chain_bridle_for_tow_angle
-from towjax.systems import tug_towline_barge as ttb
-from towjax.systems.tug_towline_barge import propulsion
-from towjax.systems.tug_towline_barge.model import TowingSystem
+from towjax.systems.tug_towline_barge.schema import HULL_DIMENSIONS, NAME, Scenario
 
 HULL_KEYS = (*HULL_DIMENSIONS, *DERIVATIVE_NAMES)
 
@@ -110,80 +112,38 @@ SimulationOptions = _SimulationOptions
 Case = _Case
 
 
-def merge(base: dict[str, dict[str, Any]], override: dict[str, Any]) -> dict[str, dict[str, Any]]:
-    """Section-wise merge of ``override`` into a deep copy of ``base`` (unknown keys kept for
-    ``check`` to report)."""
-    out = copy.deepcopy(base)
-    for section, table in override.items():
-        if isinstance(table, dict) and isinstance(out.get(section), dict):
-            out[section].update(copy.deepcopy(table))
-        else:
-            out[section] = copy.deepcopy(table)
-    return out
-
-
-def parse_assignment(text: str) -> tuple[str, Any]:
-    """``PATH=VALUE`` of ``--set``: VALUE read as a TOML value, else taken as a bare string."""
-    if "=" not in text:
-        raise ScenarioError([(text, "expected PATH=VALUE, e.g. towline.length_over_L2=3.0")])
-    path, raw = text.split("=", 1)
-    path, raw = path.strip(), raw.strip()
-    try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw
-    return path, value
-
-
-def set_path(config: dict[str, Any], path: str, value: Any) -> dict[str, Any]:
-    """Return a copy of ``config`` with ``section.key`` set to ``value``."""
-    parts = path.split(".")
-    if len(parts) != 2:
-        raise ScenarioError([(path, "a path is SECTION.KEY, e.g. towline.nodes")])
-    out = copy.deepcopy(config)
-    section = out.setdefault(parts[0], {})
-    if not isinstance(section, dict):
-        raise ScenarioError([(parts[0], f"is not a table, got {section!r}")])
-    section[parts[1]] = value
-    return out
-
-
 def check(config: dict[str, Any]) -> list[tuple[str, str]]:
     """Every problem of ``config`` as (dotted path, message); empty when valid. The rules are
-    the declarations of ``towjax.config_schema.Scenario``; nothing is built or compiled."""
+    the declarations of ``schema.Scenario``; nothing is built or compiled."""
     return config_check(Scenario, config)
 
 
 def resolve(config: dict[str, Any] | None = None, overrides: list[str] | None = None) -> dict[str, dict[str, Any]]:
     """Default scenario merged with ``config`` and ``--set`` style ``overrides``; validated."""
     merged = merge(DEFAULT_SCENARIO, config or {})
-    for text in overrides or []:
-        path, value = parse_assignment(text)
-        merged = set_path(merged, path, value)
+    try:
+        for text in overrides or []:
+            path, value = parse_assignment(text)
+            merged = set_path(merged, path, value)
+    except ConfigError as exc:
+        raise ScenarioError(exc.errors) from None
     errors = check(merged)
     if errors:
         raise ScenarioError(errors)
     return without_default_system(merged)
 
 
-def system_of(config: dict[str, Any]) -> str:
-    """The system a (valid) scenario names: its ``system`` key, else the default."""
-    return config.get("system", DEFAULT_SYSTEM)
-
-
 def without_default_system(config: dict[str, Any]) -> dict[str, Any]:
-    """``config`` without its top-level ``system`` key where that names the default system."""
-    if config.get("system", DEFAULT_SYSTEM) != DEFAULT_SYSTEM:
-        return config
-    return {k: v for k, v in config.items() if k != "system"}
+    """``config`` without its top-level ``system`` key where that names this system."""
+    return without_system(config, NAME)
 
 
 def load_toml(text: str) -> dict[str, Any]:
     """Parse scenario TOML text; a syntax error becomes a ScenarioError."""
     try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError([("<file>", f"not valid TOML: {exc}")]) from None
+        return _load_toml(text)
+    except ConfigError as exc:
+        raise ScenarioError(exc.errors) from None
 
 
 def _a(x: float) -> np.ndarray:
@@ -318,7 +278,7 @@ def _stack(trees: list[Any]) -> Any:
 
 
 def _validated(system: TowingSystem) -> TowingSystem:
-    from towjax.systems.tug_towline_barge.entry import validate as validate_towing
+    from towjax.systems.tug_towline_barge.params import validate_towing
 
     try:
         return validate_towing(system)
@@ -396,13 +356,13 @@ def _options(cfg: dict[str, Any]) -> SimulationOptions:
 @jax.jit
 def _initial_states(systems: TowingSystem, speeds: Array, angles: Array, psi1: Array, psi2: Array) -> Any:
     """``initial_state`` of a stack of systems (leading case axis), vmapped."""
-    return jax.vmap(ttb.initial_state)(systems, speeds, angles, psi1, psi2)
+    return jax.vmap(initial_state)(systems, speeds, angles, psi1, psi2)
 
 
 @jax.jit
 def _straight_towing_speeds(systems: TowingSystem) -> Array:
     """``straight_towing_speed`` of a stack of canonical systems, vmapped."""
-    return jax.vmap(ttb.straight_towing_speed)(systems)
+    return jax.vmap(straight_towing_speed)(systems)
 
 
 def build_cases(configs: list[dict[str, Any]]) -> list[Case | ScenarioError]:
