@@ -164,3 +164,32 @@ def test_the_top_level_package_imports_nothing_until_its_api_is_used() -> None:
     assert all(isinstance(n, ast.ImportFrom) and n.module in ("__future__", "typing") for n in top)
     assert set(towjax._LAZY) <= set(towjax.__all__)
     assert math.isfinite(float(towjax.build_case(system=osc.NAME).window_start))
+
+
+# ---- one [simulation] section for every system (issue 27) ---------------------------------------
+
+SECTION_SYSTEMS = ("tug_towline_barge", "towed_barge_waves", "towfish_two_stage")
+
+
+@pytest.mark.parametrize("name", SECTION_SYSTEMS)
+def test_every_system_checks_simulation_with_the_shared_section(name: str) -> None:
+    """The solvers a system accepts are the integrators' table (``analysis.config.SOLVER_NAMES``,
+    the towed barge accepted 7 of 12 before), and the same mistake gets the same message."""
+    from towjax.analysis.config import SOLVER_NAMES
+    from towjax.core import registry
+    from towjax.core.tables import merge
+
+    entry = registry.get(name)
+
+    def sim_errors(table: dict) -> list[tuple[str, str]]:
+        cfg = merge(dict(entry.default_config), {"simulation": table})
+        return [(p, m) for p, m in entry.check(cfg) if p.startswith("simulation.")]
+
+    for solver in SOLVER_NAMES:
+        assert sim_errors({"solver": solver}) == [], solver
+    (path, msg), = sim_errors({"solver": "rk99"})
+    assert path == "simulation.solver" and "'rk99'" in msg and "tsit5" in msg
+    t_end = float(entry.default_config["simulation"]["t_end_s"])
+    assert [p for p, _ in sim_errors({"save_dt_s": t_end / 2.5})] == ["simulation.save_dt_s"]
+    both = sim_errors({"max_steps": 8.5, "rtol": -1.0})  # both reported, each at its path
+    assert sorted(p for p, _ in both) == ["simulation.max_steps", "simulation.rtol"]

@@ -12,7 +12,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from towjax import __version__
-from towjax.cli import COLUMNS, main
+from towjax.cli import _columns, main
 from towjax.systems.tug_towline_barge.metrics import DISPLAY_METRICS, display_metrics
 
 SHORT = ["--set", "simulation.t_end_s=20", "--set", "metrics.window_start_s=0"]
@@ -112,8 +112,9 @@ def test_display_metrics_units():
 
 def test_columns_cover_all_channels():
     from towjax.systems.tug_towline_barge.metrics import METRIC_UNITS
+    from towjax.systems.tug_towline_barge.model import TowingSystem
 
-    assert ["t_s", *COLUMNS] == EXPECTED_COLUMNS
+    assert ["t_s", *_columns(TowingSystem)] == EXPECTED_COLUMNS
     assert set(METRIC_UNITS) == {
         "u1_mean", "psi1_amplitude", "psi2_amplitude", "delta1_amplitude", "Y1_amplitude", "Y2_amplitude",
         "psi2_period", "tension_tug_peak", "tension_tug_mean", "tension_barge_peak", "tension_barge_mean",

@@ -149,7 +149,7 @@ def test_tune_per_case_through_the_engine_equals_tune_leaves_per_case(tune_run_d
     cases = [entry.build_case(c, 0) for c in spec.case_configs]
     systems = osc_stack([c.system for c in cases])
     y0s = osc_stack([c.initial_state for c in cases])
-    _, _, options = components(spec.analysis_settings)
+    _, _, options = components(spec.analysis_settings, registry.get(spec.system))
     r = T.tune_leaves_per_case(systems, y0s, cases[0].window_start, cases[0].options, ("gain",), np.full((2, 1), 0.2),
                                np.array([0.0]), np.array([2.0]), entry.tune.objective_terms, T.no_prepare,
                                entry.tune.weights, options)  # fmt: skip

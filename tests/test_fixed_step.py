@@ -262,7 +262,7 @@ def test_sweep_split_over_two_cpu_devices_equals_one_device(tmp_path: Path):
 
 
 def test_cpu_devices_left_alone_once_jax_has_started(monkeypatch: pytest.MonkeyPatch):
-    from towjax.cli import use_cpu_devices
+    from towjax.devices import use_cpu_devices
 
     jnp.zeros(1).block_until_ready()  # the backend is running in this process
     monkeypatch.setenv("TOWJAX_CPU_DEVICES", "2")

@@ -197,7 +197,9 @@ def test_cases_table_columns_and_metadata(quick_runs: dict[int, Path]) -> None:
     assert sorted(ts["t_s"].unique().tolist()) == [0.0, 10.0, 20.0, 30.0, 40.0]
     assert len(ts) == N_QUICK * 5
     # the CLI's time-series columns and these are the same
-    assert {c: (ch, f, u) for ch, (c, f, u) in CHANNEL_COLUMNS.items()} == cli.COLUMNS
+    from towjax.systems.tug_towline_barge.model import TowingSystem
+
+    assert {c: (ch, f, u) for ch, (c, f, u) in CHANNEL_COLUMNS.items()} == cli._columns(TowingSystem)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -291,7 +293,7 @@ def test_case_failing_its_checks_when_built_is_flagged_invalid(quick_runs: dict[
     configs = list(spec.case_configs[:7])
     configs[3] = set_path(configs[3], "propeller.wake_fraction", 1.5)
     ts = spec.timeseries
-    task = ChunkTask(0, "g", 7, tuple(configs), "simulate", {}, ts.every_s, ts.channels)
+    task = ChunkTask(0, "g", 7, tuple(configs), "simulate", {}, ts.every_s, ts.channels, system=spec.system)
     res = run_chunk(task)  # the chunk-7 program of the fixture: no compilation
     assert res.compile_s == 0.0
     status = res.output.columns["status"].tolist()

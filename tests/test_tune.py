@@ -297,12 +297,15 @@ def test_leaf_bounds_rejected_before_compiling():
 
 
 def test_tune_settings_checked_with_key_paths():
+    from towjax.core import registry
     from towjax.sweep.analysis_tune import check_settings, parameter_spec
+
+    tug = registry.get("tug_towline_barge")
 
     good = {"parameters": {"autopilot.G1": {"min": 0.05, "max": 30.0, "initial": 5.0},
                            "autopilot.G2": {"min": 0.0, "max": 60.0}}}  # fmt: skip
-    assert check_settings(good) == []
-    paths, lo, hi, ini, generic = parameter_spec(good)
+    assert check_settings(good, tug) == []
+    paths, lo, hi, ini, generic = parameter_spec(good, tug)
     assert paths == ("autopilot.G1", "autopilot.G2") and generic and ini[0] == 5.0 and np.isnan(ini[1])
     bad = {
         "parameters": {
@@ -315,14 +318,14 @@ def test_tune_settings_checked_with_key_paths():
         "bounds": {"G1_max": 0.01},
         "references": {"psi1_deg": 0},
     }
-    errors = dict(check_settings(bad))
+    errors = dict(check_settings(bad, tug))
     for key in ("parameters.autopilot.G1.max", "parameters.autopilot.G2.max", "parameters.autopilot.nothing",
                 "parameters.towline.length.initial", "parameters.towline.length.step", "parameters.tug.length.min",
                 "bounds", "bounds.G1_max", "references.psi1_deg"):  # fmt: skip
         assert key in errors, key
     # the legacy keys keep working
-    assert check_settings({"bounds": {"G1_min": 1.0, "G1_max": 20.0, "G2_max_s": 30.0}}) == []
-    assert parameter_spec({})[0] == TT.GAIN_PATHS
+    assert check_settings({"bounds": {"G1_min": 1.0, "G1_max": 20.0, "G2_max_s": 30.0}}, tug) == []
+    assert parameter_spec({}, tug)[0] == TT.GAIN_PATHS
 
 
 def test_sweep_file_with_bad_parameters_is_refused_naming_the_key():

@@ -23,7 +23,7 @@ from towjax.core import registry
 from towjax.core.registry import Case, ConfigError, SystemEntry
 from towjax.core.tables import merge, parse_assignment, set_path
 
-__all__ = ["build", "build_case", "resolve", "run_sweep", "simulate", "tune"]
+__all__ = ["build", "build_case", "memory_problem", "resolve", "run_sweep", "simulate", "tune"]
 
 
 def _system_name(config: Mapping[str, Any], system: str | None) -> str:
@@ -91,6 +91,27 @@ def simulate(case: Case) -> tuple[Any, dict[str, Any]]:
     from towjax.analysis.run import simulate_and_measure
 
     return simulate_and_measure(case.system, case.initial_state, case.window_start, case.options)
+
+
+def memory_problem(case: Case) -> str | None:
+    """Why a run would not fit in memory (None if it does), before anything is compiled: its
+    saved outputs (``t_end / save_dt + 1`` samples of every output, shapes from
+    ``jax.eval_shape`` of the system's ``outputs``, float64) against half of this machine's
+    memory (``towjax.sweep.spec.default_memory_limit_gb``)."""
+    import jax
+    import numpy as np
+
+    from towjax.sweep.spec import default_memory_limit_gb
+
+    shapes = jax.eval_shape(case.system.outputs, 0.0, case.initial_state)
+    per_sample = sum(int(np.prod(x.shape)) for x in jax.tree.leaves(shapes)) * 8
+    n_save = int(round(case.options.t_end / case.options.save_dt)) + 1
+    need_gb, limit_gb = 2 * n_save * per_sample / 1e9, default_memory_limit_gb()  # the outputs, then their copy
+    if need_gb > limit_gb:
+        return (f"simulation.t_end_s / simulation.save_dt_s: {n_save:,} saved samples need about {need_gb:.3g} GB, "
+                f"more than the {limit_gb:.3g} GB this machine allows (half its memory); shorten the run or save "
+                "less often")  # fmt: skip
+    return None
 
 
 def tune(

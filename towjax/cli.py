@@ -16,7 +16,6 @@ from __future__ import annotations
 import io
 import json
 import math
-import os
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -47,13 +46,6 @@ def _columns(system_type: type | None = None) -> dict[str, tuple[str, float, str
 
         system_type = registry.get(registry.DEFAULT_SYSTEM).system_type
     return {c.column: (ch, c.factor, c.display_unit) for ch, c in system_type.channels.items()}
-
-
-def __getattr__(name: str) -> Any:
-    # the default system's channel columns, built on first use (the system's modules import JAX)
-    if name == "COLUMNS":
-        return _columns()
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 CONVENTIONS: dict[str, Any] = {
@@ -143,12 +135,50 @@ def _towjax(
     towing a barge through a lumped-mass towline (Fitriadhy & Yasukawa 2011)."""
 
 
+# The engine's options, one definition for every command that runs the sweep engine (sweep, tune,
+# stability). "The run's directory" is -o RESULTS_DIR of towjax sweep, -o OUT_DIR of towjax tune
+# (per_case mode) and --results-dir of towjax stability.
+ResumeOption = Annotated[
+    bool,
+    typer.Option(
+        "--resume",
+        help="require the run's directory to hold an unfinished run of these inputs and finish it (rerunning "
+        "without --resume also resumes)",
+    ),
+]
+ChunkSizeOption = Annotated[
+    int | None,
+    typer.Option(
+        metavar="N",
+        show_default=False,
+        help="cases per jit(vmap) call (default: the file's [run] chunk_size; towjax stability: 10000 grid points)",
+    ),
+]
+SchedulerOption = Annotated[
+    str | None,
+    typer.Option(
+        metavar="tcp://HOST:PORT", show_default=False, help="run the chunks on this Dask cluster (not with --workers)"
+    ),
+]
+WorkersOption = Annotated[
+    int | None,
+    typer.Option(
+        metavar="N",
+        show_default=False,
+        help="run the chunks on a local Dask cluster of N processes (not with --scheduler)",
+    ),
+]
+QuietOption = Annotated[bool, typer.Option("--quiet", help="no progress bar")]
+
+
+
 def _start_jax() -> None:
     """Before a command computes anything: the persistent compilation cache
     (``towjax.use_compilation_cache``; ``TOWJAX_COMPILATION_CACHE=off`` turns it off), one CPU
-    device per core (``use_cpu_devices``) and JAX's float64 mode (``towjax.enable_x64``), which
+    device per core (``towjax.devices.use_cpu_devices``) and JAX's float64 mode (``towjax.enable_x64``), which
     towjax needs and no longer sets at import."""
     from towjax import enable_x64, use_compilation_cache
+    from towjax.devices import use_cpu_devices
 
     use_compilation_cache()
     use_cpu_devices()
@@ -218,8 +248,9 @@ def simulate(
     system's default case, that of Fitriadhy & Yasukawa (2011), section 5 (tug SL_0_66, barge 2B,
     l' = 2.0, autopilot on, 650 s), merged with SCENARIO.toml if given, then with each --set.
     Sections: tug, barge, propeller, rudder, towline, tow_points, autopilot, water, initial,
-    simulation, metrics (see towjax.scenario). A scenario file with a top-level system = "NAME" runs that registered
-    system instead, from its own defaults; the columns, metrics and plot are then its own.
+    simulation, metrics (see towjax.systems.tug_towline_barge.scenario). A scenario file with a
+    top-level system = "NAME" runs that registered system instead, from its own defaults; the
+    columns, metrics and plot are then its own.
     Everything is validated before the run; an invalid scenario writes nothing.
     """
     _start_jax()
@@ -248,35 +279,11 @@ def sweep(
             help="the sweep file (default: the embedded Table 5 sweep, a copy of sweeps/table5.toml)",
         ),
     ] = None,
-    resume: Annotated[
-        bool,
-        typer.Option(
-            "--resume",
-            help="require RESULTS_DIR to hold an unfinished run of this sweep file and finish it (rerunning "
-            "without --resume also resumes)",
-        ),
-    ] = False,
-    chunk_size: Annotated[
-        int | None,
-        typer.Option(metavar="N", show_default=False, help="cases per jit(vmap) call (default: [run] chunk_size)"),
-    ] = None,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(
-            metavar="tcp://HOST:PORT",
-            show_default=False,
-            help="run the chunks on this Dask cluster (not with --workers)",
-        ),
-    ] = None,
-    workers: Annotated[
-        int | None,
-        typer.Option(
-            metavar="N",
-            show_default=False,
-            help="run the chunks on a local Dask cluster of N processes (not with --scheduler)",
-        ),
-    ] = None,
-    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
+    resume: ResumeOption = False,
+    chunk_size: ChunkSizeOption = None,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
+    quiet: QuietOption = False,
     json_: Annotated[bool, typer.Option("--json", help="print the run summary as one JSON object")] = False,
 ) -> None:
     """Run a sweep file's cases in batches; write a parquet results directory (resumable).
@@ -309,31 +316,11 @@ def sweep(
 def tune(
     spec: Annotated[str, typer.Argument(metavar="SPEC.toml", help='sweep file with [analysis] kind = "tune"')],
     output: Annotated[str, typer.Option("-o", "--output", metavar="OUT_DIR", help="results directory (created)")],
-    resume: Annotated[
-        bool,
-        typer.Option(
-            "--resume",
-            help="per_case: require OUT_DIR to hold an unfinished run of this file and finish it (rerunning "
-            "without --resume also resumes)",
-        ),
-    ] = False,
-    chunk_size: Annotated[
-        int | None,
-        typer.Option(metavar="N", show_default=False, help="per_case: cases per chunk (default: [run] chunk_size)"),
-    ] = None,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(
-            metavar="tcp://HOST:PORT", show_default=False, help="per_case: run the chunks on this Dask cluster"
-        ),
-    ] = None,
-    workers: Annotated[
-        int | None,
-        typer.Option(
-            metavar="N", show_default=False, help="per_case: run the chunks on a local Dask cluster of N processes"
-        ),
-    ] = None,
-    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
+    resume: ResumeOption = False,
+    chunk_size: ChunkSizeOption = None,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
+    quiet: QuietOption = False,
 ) -> None:
     """Tune a system's parameters by gradient descent through the simulation.
 
@@ -515,22 +502,11 @@ def stability(
             "summary.json; rerunning the same command resumes it); default: a temporary directory, removed",
         ),
     ] = None,
-    resume: Annotated[
-        bool, typer.Option("--resume", help="require --results-dir to hold an unfinished run of this diagram")
-    ] = False,
-    chunk_size: Annotated[
-        int | None,
-        typer.Option(metavar="N", show_default=False, help="grid points per jit(vmap) call (default 10000)"),
-    ] = None,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(metavar="tcp://HOST:PORT", show_default=False, help="run the chunks on this Dask cluster"),
-    ] = None,
-    workers: Annotated[
-        int | None,
-        typer.Option(metavar="N", show_default=False, help="run the chunks on a local Dask cluster of N processes"),
-    ] = None,
-    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
+    resume: ResumeOption = False,
+    chunk_size: ChunkSizeOption = None,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
+    quiet: QuietOption = False,
 ) -> None:
     """Linear stability diagram of a system over a plane of its parameters.
 
@@ -1033,27 +1009,6 @@ def build_scenario(config: dict[str, Any] | None, overrides: list[str], seed: in
     return api.build(config, overrides=overrides, seed=seed)
 
 
-def _memory_problem(case: Any) -> str | None:
-    """Why a run would not fit in memory (None if it does), before anything is compiled: its
-    saved outputs (``t_end / save_dt + 1`` samples of every output, shapes from
-    ``jax.eval_shape`` of the system's ``outputs``, float64) against half of this machine's
-    memory (``towjax.sweep.spec.default_memory_limit_gb``)."""
-    import jax
-    import numpy as np
-
-    from towjax.sweep.spec import default_memory_limit_gb
-
-    shapes = jax.eval_shape(case.system.outputs, 0.0, case.initial_state)
-    per_sample = sum(int(np.prod(x.shape)) for x in jax.tree.leaves(shapes)) * 8
-    n_save = int(round(case.options.t_end / case.options.save_dt)) + 1
-    need_gb, limit_gb = 2 * n_save * per_sample / 1e9, default_memory_limit_gb()  # the outputs, then their copy
-    if need_gb > limit_gb:
-        return (f"simulation.t_end_s / simulation.save_dt_s: {n_save:,} saved samples need about {need_gb:.3g} GB, "
-                f"more than the {limit_gb:.3g} GB this machine allows (half its memory); shorten the run or save "
-                "less often")  # fmt: skip
-    return None
-
-
 def cmd_simulate(args: SimpleNamespace) -> int:
     from towjax.core import registry, tables
 
@@ -1091,7 +1046,9 @@ def cmd_simulate(args: SimpleNamespace) -> int:
     if not (limit > 0 and np.isfinite(limit)):
         _error(f"--work-limit: must be a number > 0, got {limit!r}")
         return EXIT_USAGE
-    problem = work_problem(case.initial_state, case.options, limit, "--work-limit") or _memory_problem(case)
+    from towjax import api
+
+    problem = work_problem(case.initial_state, case.options, limit, "--work-limit") or api.memory_problem(case)
     if problem:
         _error(problem)
         return EXIT_USAGE
@@ -1162,33 +1119,6 @@ def cmd_simulate(args: SimpleNamespace) -> int:
         )
         return EXIT_NOT_OK
     return EXIT_OK
-
-
-CPU_DEVICES_ENV = "TOWJAX_CPU_DEVICES"
-
-
-def use_cpu_devices() -> int:
-    """Give XLA one CPU device per core this process may use (``TOWJAX_CPU_DEVICES`` overrides),
-    so that the sweep engine splits each chunk over them (``sweep.execute._place``). Takes effect
-    only before JAX starts its backend, and not when ``XLA_FLAGS`` already sets a device count
-    or JAX runs on an accelerator. Returns the count asked for (1: left as it is)."""
-    import jax
-    from jax._src import xla_bridge
-
-    wanted = os.environ.get(CPU_DEVICES_ENV)
-    try:
-        count = int(wanted) if wanted else len(os.sched_getaffinity(0))
-    except (ValueError, AttributeError):
-        count = os.cpu_count() or 1
-    if (
-        count < 2
-        or xla_bridge.backends_are_initialized()
-        or "xla_force_host_platform_device_count" in os.environ.get("XLA_FLAGS", "")
-        or os.environ.get("JAX_PLATFORMS", "cpu") not in ("", "cpu")
-    ):
-        return 1
-    jax.config.update("jax_num_cpu_devices", count)
-    return count
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -491,6 +491,14 @@ def system_of(config: Mapping[str, Any]) -> str:
     return name if isinstance(name, str) else DEFAULT_SYSTEM
 
 
+def without_implied_system(config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` without its top-level ``system`` key where that names the system a configuration
+    without the key means (``DEFAULT_SYSTEM``), so that both spellings resolve (and hash) alike."""
+    if config.get("system", DEFAULT_SYSTEM) != DEFAULT_SYSTEM:
+        return config
+    return {k: v for k, v in config.items() if k != "system"}
+
+
 def case_key(seed: int) -> Any:
     """The PRNG key data (uint32 (2,), numpy) of a case with seed ``seed``: ``jax.random.key_data``
     of ``jax.random.PRNGKey(seed)``, the same in every process. Systems with randomness hold it as

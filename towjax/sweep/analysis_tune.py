@@ -72,13 +72,12 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, _NUMBER) and not isinstance(v, bool)
 
 
-def _entry(entry: Any = None) -> Any:
-    """``entry``, or the default system's registry entry."""
-    if entry is not None:
-        return entry
-    from towjax.core import registry
-
-    return registry.get(registry.DEFAULT_SYSTEM)
+def _entry(entry: Any) -> Any:
+    """``entry``, the registry entry of the sweep's system (a TypeError where it is missing: the
+    sweep layer knows no default system)."""
+    if entry is None:
+        raise TypeError("the tune analysis needs the registry entry of the sweep's system")
+    return entry
 
 
 def column_stem(path: str) -> str:
@@ -113,7 +112,7 @@ def _tune_spec(entry: Any) -> Any:
     return entry.tune
 
 
-def check_settings(settings: Mapping[str, Any], entry: Any = None) -> list[tuple[str, str]]:
+def check_settings(settings: Mapping[str, Any], entry: Any) -> list[tuple[str, str]]:
     """Problems of the extra ``[analysis]`` keys as (key path, message), all at once, for the
     system of ``entry`` (default the default system)."""
     entry = _entry(entry)
@@ -217,7 +216,7 @@ def _check_parameters(value: Any, entry: Any) -> list[tuple[str, str]]:
     return errors
 
 
-def components(settings: Mapping[str, Any], entry: Any = None) -> tuple[Any, dict[str, float], Any]:
+def components(settings: Mapping[str, Any], entry: Any) -> tuple[Any, dict[str, float], Any]:
     """(objective weights, bounds of the default leaves by ``bounds`` key, TuneOptions) from
     validated ``[analysis]`` settings for the system of ``entry`` (default the default system):
     the weights from ``TuneSpec.weights_from`` (else ``TuneSpec.weights``)."""
@@ -237,7 +236,7 @@ def components(settings: Mapping[str, Any], entry: Any = None) -> tuple[Any, dic
 
 
 def parameter_spec(
-    settings: Mapping[str, Any], entry: Any = None
+    settings: Mapping[str, Any], entry: Any
 ) -> tuple[tuple[str, ...], np.ndarray, np.ndarray, Any, bool]:
     """(paths, lower (P,), upper (P,), initial, generic) of validated settings: the
     ``parameters`` table, or else the system's default leaves (``TuneSpec.parameters``) with
@@ -258,7 +257,7 @@ def parameter_spec(
     return paths, lower, upper, np.full(len(paths), np.nan), False
 
 
-def prepare_for(paths: tuple[str, ...], entry: Any = None) -> Any:
+def prepare_for(paths: tuple[str, ...], entry: Any) -> Any:
     """The ``prepare`` hook for tuning ``paths`` of the system of ``entry``: its
     ``TuneSpec.prepare_for(paths)``, else its ``prepare``, else none."""
     from towjax.analysis import tune as T

@@ -10,7 +10,7 @@ in-process and on Dask (split over two devices, each device runs half a chunk, a
 agree with a one-device run to rounding, ~1e-13).
 
 In-process, a chunk is split over this process's CPU devices (``_place``): ``towjax``'s CLI
-asks XLA for one device per core (``cli.use_cpu_devices``; ``TOWJAX_CPU_DEVICES=1`` turns it
+asks XLA for one device per core (``towjax.devices.use_cpu_devices``; ``TOWJAX_CPU_DEVICES=1`` turns it
 off), which ran the default fixed-step sweep 1.8 times faster on 2 cores than one device with
 XLA's own threading (benchmarks/results/suite.md). Dask workers keep one device each.
 
@@ -89,7 +89,7 @@ class ChunkTask:
     timeseries_every_s: float | None
     timeseries_channels: tuple[str, ...] | None
     seeds: tuple[int, ...] = ()  # per case: the PRNG key of a system with randomness (``registry.case_key``)
-    system: str = registry.DEFAULT_SYSTEM  # the registered system of every case
+    system: str = ""  # the registered system of every case (always given: ``tasks_for``)
     system_module: str = ""  # the module that registers it (imported by a worker that lacks it)
 
 

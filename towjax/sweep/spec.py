@@ -216,26 +216,14 @@ def integer_paths(system: str) -> frozenset[str]:
     return GENERIC_INTEGER_PATHS | registry.get(system).integer_paths
 
 
-def canonical_value(path: str, value: Any, integers: frozenset[str] | None = None) -> Any:
-    """The value as it is hashed and stored: integers on the ``integers`` paths (default: the
-    default system's, ``integer_paths``), other numbers as floats."""
+def canonical_value(path: str, value: Any, integers: frozenset[str]) -> Any:
+    """The value as it is hashed and stored: integers on the ``integers`` paths (the system's,
+    ``integer_paths``), other numbers as floats."""
     if isinstance(value, bool) or isinstance(value, str):
         return value
     if isinstance(value, int | float | np.integer | np.floating):
-        if integers is None:
-            from towjax.core import registry
-
-            integers = integer_paths(registry.DEFAULT_SYSTEM)
         return int(value) if path in integers else float(value)
     return value
-
-
-def __getattr__(name: str) -> Any:
-    if name == "INTEGER_PATHS":  # the constant before systems had their own integer paths
-        from towjax.core import registry
-
-        return integer_paths(registry.DEFAULT_SYSTEM)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -388,7 +376,7 @@ class _Parser:
         from towjax.core import registry
 
         base_file = base_text = None
-        self.entry = registry.get(registry.DEFAULT_SYSTEM)
+        self.entry = registry.get(registry.system_of({}))  # until the base names its system
         self.invalid_base: dict[str, Any] = dict(self.entry.default_config)
         if base is None:
             table: dict[str, Any] = {}
@@ -410,7 +398,7 @@ class _Parser:
         else:
             self.err("base", f"must be a table of scenario sections or a scenario file name, got {_fmt(base)}")
             return None, None, None
-        name = system if system is not None else table.get("system", registry.DEFAULT_SYSTEM)
+        name = system if system is not None else table.get("system", registry.system_of({}))
         if isinstance(name, str) and name in registry.names():
             self.entry = registry.get(name)
         else:
@@ -430,8 +418,7 @@ class _Parser:
         self.invalid_base = cfg
         if errors:
             return None, base_file, base_text
-        if cfg.get("system") == registry.DEFAULT_SYSTEM:
-            cfg = tables.without_system(cfg, registry.DEFAULT_SYSTEM)  # case ids of default-system sweeps unchanged
+        cfg = registry.without_implied_system(cfg)  # case ids of sweeps of the implied system unchanged
         try:
             self.entry.build_parameters(cfg)
         except ValueError as exc:

@@ -47,6 +47,7 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
+from towjax.analysis.config import check_simulation
 from towjax.core.registry import Case, ConfigError, SimulationOptions, SystemEntry
 from towjax.systems.towed_barge_waves.model import DOF_NAMES, TowedBargeWaves
 
@@ -68,8 +69,8 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "metrics": {"window_start_s": 20.0},
 }  # fmt: skip
 
-TEXT_KEYS = {"barge.preset", "barge.dofs", "barge.derivatives", "simulation.solver"}
-BOOL_KEYS = {"simulation.adaptive"}
+TEXT_KEYS = {"barge.preset", "barge.dofs", "barge.derivatives"}
+BOOL_KEYS: set[str] = set()
 
 
 def _presets() -> dict[str, Any]:
@@ -119,6 +120,9 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
     for section, table in cfg.items():
         if section not in DEFAULT_CONFIG:
             errors.append((section, f"unknown section; expected one of {sorted(DEFAULT_CONFIG)}"))
+            continue
+        if section == "simulation":  # the section every system shares (``towjax.analysis.config``)
+            errors += check_simulation(table)
             continue
         if not isinstance(table, dict):
             errors.append((section, "must be a table"))
@@ -191,19 +195,7 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
                                                   f"{w['wavelength_over_L']!r}"))  # fmt: skip
     positive("waves.height_m", w["height_m"], strict=False)
     positive("waves.ramp_s", w["ramp_s"], strict=False)
-    positive("simulation.t_end_s", s["t_end_s"])
-    positive("simulation.save_dt_s", s["save_dt_s"])
-    positive("simulation.dt0_s", s["dt0_s"])
-    if s["solver"] not in ("rk4", "tsit5", "dopri5", "dopri8", "bosh3", "heun", "kvaerno5"):
-        errors.append(("simulation.solver", f"unknown solver {s['solver']!r}"))
     if not errors:
-        ratio = s["t_end_s"] / s["save_dt_s"]
-        if abs(ratio - round(ratio)) > 1e-9 * ratio:
-            errors.append(("simulation.save_dt_s", f"must divide t_end_s = {s['t_end_s']!r}"))
-        if s["solver"] == "rk4" and not s["adaptive"]:
-            q = s["save_dt_s"] / s["dt0_s"]
-            if abs(q - round(q)) > 1e-9 * q:
-                errors.append(("simulation.dt0_s", f"must divide save_dt_s = {s['save_dt_s']!r}"))
         if not 0.0 <= m["window_start_s"] < s["t_end_s"]:
             errors.append(("metrics.window_start_s", f"must lie in [0, t_end_s), got {m['window_start_s']!r}"))
     if not errors:

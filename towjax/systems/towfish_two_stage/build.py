@@ -128,8 +128,7 @@ _BOUNDS: dict[str, tuple[float, bool] | None] = {
     "controller.static_elevator_deg": None, "controller.static_aileron_deg": None,
     "controller.pitch_Kc": (0.0, True), "controller.pitch_Ti_s": (0.0, False), "controller.pitch_Td_s": (0.0, True),
     "controller.roll_Kc": (0.0, True), "controller.roll_Ti_s": (0.0, False), "controller.roll_Td_s": (0.0, True),
-    "simulation.t_end_s": (0.0, False), "simulation.save_dt_s": (0.0, False), "simulation.dt0_s": (0.0, False),
-    "simulation.rtol": (0.0, False), "simulation.atol": (0.0, False), "metrics.window_start_s": (0.0, True),
+    "metrics.window_start_s": (0.0, True),  # [simulation]: ``towjax.analysis.config.SimulationSection``
 }  # fmt: skip
 _CHOICES = {"controller.mode": ("digital", "continuous"), "controller.nonlinearity": ("exact", "smooth", "ste"),
             "initial.start": ("equilibrium", "level"), "pigtail.model": ("spring", "elastic")}  # fmt: skip
@@ -142,7 +141,7 @@ def _is_number(v: Any) -> bool:
 
 def check(config: dict[str, Any]) -> list[tuple[str, str]]:
     """Every problem of a merged configuration as (dotted path, message naming the value)."""
-    from towjax.analysis.simulate import solver_choices
+    from towjax.analysis.config import check_simulation
 
     errors: list[tuple[str, str]] = []
     for section, table in config.items():
@@ -154,6 +153,9 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
         if section == "waves":
             errors += check_waves(table, "waves")
             continue
+        if section == "simulation":  # the section every system shares (``towjax.analysis.config``)
+            errors += check_simulation(table)
+            continue
         if not isinstance(table, dict):
             errors.append((section, f"must be a table, got {table!r}"))
             continue
@@ -164,15 +166,9 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
             elif path in _CHOICES:
                 if value not in _CHOICES[path]:
                     errors.append((path, f"must be one of {list(_CHOICES[path])}, got {value!r}"))
-            elif path == "controller.feedback" or path == "simulation.adaptive":
+            elif path == "controller.feedback":
                 if not isinstance(value, bool):
                     errors.append((path, f"must be true or false, got {value!r}"))
-            elif path == "simulation.solver":
-                if value not in solver_choices():
-                    errors.append((path, f"unknown solver {value!r}; choose one of {solver_choices()}"))
-            elif path == "simulation.max_steps":
-                if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                    errors.append((path, f"must be an integer >= 1, got {value!r}"))
             elif path == "pigtail.elements":
                 if isinstance(value, bool) or not isinstance(value, int) or value < 2:
                     errors.append((path, f"must be an integer >= 2 (one interior node at least), got {value!r}"))
@@ -201,8 +197,6 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
     t_end, save, dt0 = (sim.get(k) if isinstance(sim, dict) else None for k in ("t_end_s", "save_dt_s", "dt0_s"))
     period = ctrl.get("sample_period_s") if isinstance(ctrl, dict) else None
     if not errors and all(_is_number(v) and v > 0 for v in (t_end, save, dt0, period)):
-        if abs(round(t_end / save) * save - t_end) > 1e-9 * t_end:
-            errors.append(("simulation.save_dt_s", f"must divide t_end_s = {t_end:g}, got {save!r}"))
         if ctrl.get("mode") == "digital":
             small, large = sorted((period, save))
             if abs(round(large / small) * small - large) > 1e-9 * large:
@@ -214,8 +208,6 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
                 )
             if sim.get("solver") == "rk4" and abs(round(period / dt0) * dt0 - period) > 1e-9 * period:
                 errors.append(("simulation.dt0_s", f"must divide controller.sample_period_s = {period:g}, got {dt0!r}"))
-        if sim.get("solver") == "rk4" and abs(round(save / dt0) * dt0 - save) > 1e-9 * save:
-            errors.append(("simulation.dt0_s", f"must divide simulation.save_dt_s = {save:g}, got {dt0!r}"))
     return errors
 
 

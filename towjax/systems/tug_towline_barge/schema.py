@@ -17,7 +17,8 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, ValidationInfo, create_model, field_validator, model_validator
 
 import towjax.systems.tug_towline_barge.presets as presets
-from towjax.analysis.simulate import FIXED_STEP_SOLVERS, SOLVERS
+from towjax.analysis.config import SOLVER_NAMES as SOLVER_NAMES
+from towjax.analysis.config import SimulationSection
 from towjax.core.config import (
     Bounds,
     ConfigModel,
@@ -47,7 +48,6 @@ def system_names() -> tuple[str, ...]:
     return tuple(registry.names())
 
 
-SOLVER_NAMES: tuple[str, ...] = (*sorted(SOLVERS), *FIXED_STEP_SOLVERS)
 
 # principal dimensions of a hull (then its primed MMG derivatives, DERIVATIVE_NAMES)
 HULL_DIMENSIONS = presets.HULL_DIMENSIONS
@@ -249,37 +249,11 @@ class Initial(ConfigModel):
     psi2_deg: Finite = None
 
 
-def _divides(whole: float, part: float) -> bool:
-    k = whole / part
-    return round(k) >= 1 and abs(k - round(k)) <= 1e-9 * max(1.0, k)
+class Simulation(SimulationSection):
+    """[simulation]: the shared section (``towjax.analysis.config.SimulationSection``) and the
+    elastic line's automatic fixed step, ``step_fraction`` of the line's stable RK4 step."""
 
-
-class Simulation(ConfigModel):
-    """[simulation]: a diffrax solver (adaptive or not) or the fixed-step "rk4", whose constant
-    step ``dt0_s`` must divide ``save_dt_s``, which must divide ``t_end_s``."""
-
-    t_end_s: Positive = None
-    save_dt_s: Positive = None
-    solver: literal_of(SOLVER_NAMES) = None  # type: ignore[valid-type]
-    adaptive: bool = None
-    dt0_s: Positive = None
-    rtol: Positive = None
-    atol: Positive = None
-    max_steps: Count = None
-    # elastic line only: the automatic fixed step, this fraction of the line's stable RK4 step
     step_fraction: Annotated[float, Field(gt=0, le=1)] = None
-
-    @model_validator(mode="after")
-    def _steps_divide(self) -> Simulation:
-        errors = []
-        t_end, dt, step = self.t_end_s, self.save_dt_s, self.dt0_s
-        if t_end is not None and dt is not None and not _divides(t_end, dt):
-            errors.append(("save_dt_s", f"must divide t_end_s = {t_end}, got {dt}"))
-        if self.solver in FIXED_STEP_SOLVERS and step is not None and dt is not None and not _divides(dt, step):
-            errors.append(("dt0_s", f"the fixed step of {self.solver!r} must divide save_dt_s = {dt}, got {step}"))
-        if errors:
-            raise field_errors(*errors)
-        return self
 
 
 class Metrics(ConfigModel):

@@ -1,0 +1,73 @@
+"""The ``[simulation]`` section every system's configuration shares, declared once.
+
+``SimulationSection`` is a ``towjax.core.config.ConfigModel`` whose solver choices are the
+integrators' own table (``towjax.analysis.common.SOLVERS`` and ``FIXED_STEP_SOLVERS``), so a
+system's accepted solvers cannot drift from what ``simulate`` runs. Keys (units in the names):
+
+    t_end_s    run length [s] (> 0)
+    save_dt_s  output interval [s] (> 0; must divide t_end_s)
+    solver     a diffrax solver name or the fixed-step "rk4"
+    adaptive   adaptive steps (diffrax solvers)
+    dt0_s      first step [s]; the constant step of "rk4", which must divide save_dt_s
+    rtol, atol the adaptive step's tolerances (> 0)
+    max_steps  the step bound (integer >= 1)
+
+A system with more keys subclasses it (the tug's elastic line adds ``step_fraction``) and adds
+its own cross-field rules as model validators. ``check_simulation(table)`` validates one section
+on its own, for the systems whose other sections are checked by hand.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import model_validator
+
+from towjax.analysis.common import FIXED_STEP_SOLVERS, SOLVERS
+from towjax.core.config import ConfigModel, Count, Positive, field_errors, literal_of
+from towjax.core.config import check as config_check
+
+__all__ = ["SOLVER_NAMES", "SimulationSection", "check_simulation", "divides"]
+
+SOLVER_NAMES: tuple[str, ...] = (*sorted(SOLVERS), *FIXED_STEP_SOLVERS)
+
+
+def divides(whole: float, part: float) -> bool:
+    """Whether ``part`` goes a whole number (>= 1) of times into ``whole``, to 1e-9 relative."""
+    k = whole / part
+    return round(k) >= 1 and abs(k - round(k)) <= 1e-9 * max(1.0, k)
+
+
+class SimulationSection(ConfigModel):
+    """[simulation]: a diffrax solver (adaptive or not) or the fixed-step "rk4", whose constant
+    step ``dt0_s`` must divide ``save_dt_s``, which must divide ``t_end_s``."""
+
+    t_end_s: Positive = None
+    save_dt_s: Positive = None
+    solver: literal_of(SOLVER_NAMES) = None  # type: ignore[valid-type]
+    adaptive: bool = None
+    dt0_s: Positive = None
+    rtol: Positive = None
+    atol: Positive = None
+    max_steps: Count = None
+
+    @model_validator(mode="after")
+    def _steps_divide(self) -> SimulationSection:
+        errors = []
+        t_end, dt, step = self.t_end_s, self.save_dt_s, self.dt0_s
+        if t_end is not None and dt is not None and not divides(t_end, dt):
+            errors.append(("save_dt_s", f"must divide t_end_s = {t_end}, got {dt}"))
+        if self.solver in FIXED_STEP_SOLVERS and step is not None and dt is not None and not divides(dt, step):
+            errors.append(("dt0_s", f"the fixed step of {self.solver!r} must divide save_dt_s = {dt}, got {step}"))
+        if errors:
+            raise field_errors(*errors)
+        return self
+
+
+class _SimulationOnly(ConfigModel):
+    simulation: SimulationSection = None
+
+
+def check_simulation(table: Any) -> list[tuple[str, str]]:
+    """Every problem of a ``[simulation]`` table, as (``simulation.<key>``, message)."""
+    return config_check(_SimulationOnly, {"simulation": table})
