@@ -46,7 +46,8 @@ from towjax.core import registry
 from towjax.analysis.run import simulate_and_measure_batch
 entry = registry.get(system)
 over = [f"simulation.t_end_s={t_end}"]
-ws = entry.default_config.get("metrics", {}).get("window_start_s")
+defaults = entry.configuration.defaults if hasattr(entry, "configuration") else entry.default_config  # before issue 27
+ws = defaults.get("metrics", {}).get("window_start_s")
 if ws is not None and float(ws) >= t_end:
     over.append("metrics.window_start_s=0.0")
 cases = [build_scenario({"system": system}, over, seed)[1] for seed in range(min(batch, 4))]

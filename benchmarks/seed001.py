@@ -58,14 +58,14 @@ def main() -> None:
     t0 = time.perf_counter()
     cases = []
     for row in design(args.cases):
-        cfg = scenario.merge(dict(entry.default_config), {
+        cfg = scenario.merge(dict(entry.configuration.defaults), {
             "manoeuvre": {"type": "course_change", "direction": "port", "start_s": args.start},
             "towline": {"length_m": row["length"], "elements": args.elements},
             "waves": {"spectrum": "ittc", "components": 10, "sea_state": row["sea_state"],
                       "heading_deg": row["heading"]},
             "simulation": {"t_end_s": args.t_end},
         })  # fmt: skip
-        cases.append(entry.build_case(cfg, row["seed"]))
+        cases.append(entry.configuration.build_case(cfg, row["seed"]))
     build_s = time.perf_counter() - t0
     # one step for the whole batch: the smallest of the cases' (the engine's groups do the same per chunk)
     dt = min(c.options.dt0 for c in cases)

@@ -7,7 +7,7 @@ in both source trees (``git worktree add --detach`` of each revision; NEW_REV de
 ``--cases`` cases of the design's first structural group (its first and last cases, spread), caps
 their run at ``--t-end`` seconds (the metric window start at half of that, so each metric sees
 samples; the same cap on both sides), builds them with the system's own batch builder
-(``SystemEntry.build_many``) and runs them as one batch (``analysis.run.simulate_and_measure_batch``,
+(``Configuration.build_many``) and runs them as one batch (``analysis.run.simulate_and_measure_batch``,
 the engine's path). Each tree runs in its own subprocess with its own ``towjax``; the metrics are
 written with ``float.hex`` and compared exactly. The sweep's analysis (stability, tune) is not
 run: the simulation and its metrics are.
@@ -65,7 +65,8 @@ for path in sorted(sys.argv[4:]):
             configs.append(cfg)
             seeds.append(int(table.frame["seed"].iloc[idx[k]]))
         entry = registry.get(spec.system)
-        built = entry.build_many(configs, seeds)
+        # SystemEntry.configuration from issue 27's split on; the entry itself before it (older trees)
+        built = getattr(entry, "configuration", entry).build_many(configs, seeds)
         bad = [str(b) for b in built if isinstance(b, Exception)]
         if bad:
             out[name] = {"error": bad[0][:300]}

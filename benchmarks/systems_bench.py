@@ -75,7 +75,7 @@ def default_case(name: str, t_end: float, seed: int = 0) -> tuple[Any, Any, list
 
     entry = registry.get(name)
     overrides = [f"simulation.t_end_s={t_end}"]
-    ws = entry.default_config.get("metrics", {}).get("window_start_s")
+    ws = entry.configuration.defaults.get("metrics", {}).get("window_start_s")
     if ws is not None and float(ws) >= t_end:
         overrides.append("metrics.window_start_s=0.0")
     _, case = build_scenario({"system": name}, overrides, seed)

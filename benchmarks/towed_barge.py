@@ -56,7 +56,7 @@ def one_case(repeats: int) -> dict:
     from towjax.analysis.simulate import simulate
     from towjax.core import registry
 
-    case = registry.get("towed_barge_waves").build_case({})
+    case = registry.get("towed_barge_waves").configuration.build_case({})
     run = jax.jit(lambda s, y: simulate(s, y, **case.options.kwargs()))
     t0 = time.perf_counter()
     jax.block_until_ready(run(case.system, case.initial_state).ts)

@@ -20,7 +20,7 @@ import numpy as np
 
 from towjax.analysis.metrics import half_range, masked_mean, window_mask
 from towjax.core import Channel, Column, ConfigError, SimulationOptions, System, SystemEntry, TuneSpec, case_key
-from towjax.core.registry import Case, register
+from towjax.core.registry import Case, Configuration, register
 
 NAME = "test_oscillator"
 
@@ -142,10 +142,9 @@ ENTRY = register(
         name=NAME,
         description="forced damped oscillator with a sampled P controller (tests only)",
         system_type=Oscillator,
-        default_config=DEFAULT_CONFIG,
-        check=check,
-        build_case=build_case,
-        static_paths=("controller.sample_period_s",),
+        configuration=Configuration(
+            defaults=DEFAULT_CONFIG, check=check, build_case=build_case, static_paths=("controller.sample_period_s",)
+        ),
         tune=TuneSpec(objective_terms=objective_terms, parameters={"gain": (0.0, 5.0)}),
     )
 )

@@ -182,14 +182,14 @@ def test_every_system_checks_simulation_with_the_shared_section(name: str) -> No
     entry = registry.get(name)
 
     def sim_errors(table: dict) -> list[tuple[str, str]]:
-        cfg = merge(dict(entry.default_config), {"simulation": table})
-        return [(p, m) for p, m in entry.check(cfg) if p.startswith("simulation.")]
+        cfg = merge(dict(entry.configuration.defaults), {"simulation": table})
+        return [(p, m) for p, m in entry.configuration.check(cfg) if p.startswith("simulation.")]
 
     for solver in SOLVER_NAMES:
         assert sim_errors({"solver": solver}) == [], solver
     (path, msg), = sim_errors({"solver": "rk99"})
     assert path == "simulation.solver" and "'rk99'" in msg and "tsit5" in msg
-    t_end = float(entry.default_config["simulation"]["t_end_s"])
+    t_end = float(entry.configuration.defaults["simulation"]["t_end_s"])
     assert [p for p, _ in sim_errors({"save_dt_s": t_end / 2.5})] == ["simulation.save_dt_s"]
     both = sim_errors({"max_steps": 8.5, "rtol": -1.0})  # both reported, each at its path
     assert sorted(p for p, _ in both) == ["simulation.max_steps", "simulation.rtol"]

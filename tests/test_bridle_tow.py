@@ -205,8 +205,8 @@ def yk_entry():
 
 
 def _yk_case(entry, bridle: dict, **changes):
-    cfg = scenario.merge(entry.default_config, {"bridle": bridle, "towline": {"elements": 4}, **changes})
-    return entry.build_case(cfg)
+    cfg = scenario.merge(entry.configuration.defaults, {"bridle": bridle, "towline": {"elements": 4}, **changes})
+    return entry.configuration.build_case(cfg)
 
 
 def _mirror(y):
@@ -296,5 +296,5 @@ def test_the_chain_coordinate_round_trips_far_outside_the_cone():
     ],
 )
 def test_seed001_bad_bridle_input_names_the_field(yk_entry, bridle, path):
-    cfg = scenario.merge(yk_entry.default_config, {"bridle": bridle})
-    assert path in [p for p, _ in yk_entry.check(cfg)]
+    cfg = scenario.merge(yk_entry.configuration.defaults, {"bridle": bridle})
+    assert path in [p for p, _ in yk_entry.configuration.check(cfg)]

@@ -19,6 +19,7 @@ from towjax.core import registry
 from towjax.sweep import cases as C
 from towjax.sweep import spec as S
 from towjax.sweep import stability_run
+from towjax.sweep.batch import parameters_batch
 from towjax.sweep.execute import run_sweep
 from towjax.sweep.store import read_cases
 from towjax.systems.tug_towline_barge import linear
@@ -31,8 +32,8 @@ N = 3  # grid points per axis: 2 x 9 cases
 def stability_run_dir(tmp_path_factory):
     """The lT-lB diagram (both autopilot settings, table2 derivatives) run by the engine in
     chunks of 4 (5 chunks, the last padded)."""
-    diagram = registry.get("tug_towline_barge").stability_diagram
-    choices = {"--barge": "2Bs", "--rudder-derivatives": "table2"}
+    diagram = registry.get("tug_towline_barge").diagram
+    choices = {"barge": "2Bs", "rudder-derivatives": "table2"}
     text = stability_run.sweep_text("tug_towline_barge", diagram, choices, "both", "lT-lB", N, None, (0.2, 1.5))
     spec = S.parse(text, source="towjax stability", chunk_size=4)
     root = tmp_path_factory.mktemp("stab") / "res"
@@ -43,8 +44,8 @@ def stability_run_dir(tmp_path_factory):
 def test_stability_through_the_engine_equals_stability_batch(stability_run_dir):
     spec, root, summary = stability_run_dir
     assert summary.n_chunks == 5 and summary.all_ok
-    diagram = registry.get("tug_towline_barge").stability_diagram
-    df, maps = stability_run.diagram_table(root, diagram, {"--barge": "2Bs"}, N)
+    diagram = registry.get("tug_towline_barge").diagram
+    df, maps = stability_run.diagram_table(root, diagram, {"barge": "2Bs"}, N)
     assert len(df) == 2 * N * N and list(maps) == [False, True]
     for k, engaged in enumerate([False, True]):
         case = scenario.build_case(overrides=["barge.preset=2Bs", f"autopilot.engaged={str(engaged).lower()}"])
@@ -146,7 +147,7 @@ def test_tune_per_case_through_the_engine_equals_tune_leaves_per_case(tune_run_d
     spec, out, result = tune_run_dir
     assert result["summary"].n_chunks == 2 and result["summary"].chunks_run == 2
     entry = registry.get("test_oscillator")
-    cases = [entry.build_case(c, 0) for c in spec.case_configs]
+    cases = [entry.configuration.build_case(c, 0) for c in spec.case_configs]
     systems = osc_stack([c.system for c in cases])
     y0s = osc_stack([c.initial_state for c in cases])
     _, _, options = components(spec.analysis_settings, registry.get(spec.system))
@@ -213,7 +214,7 @@ def test_case_table_fast_path_equals_the_per_case_one(monkeypatch):
 
 
 def test_leaf_paths_set_the_same_parameters_as_building_each_case():
-    """``SystemEntry.leaf_paths`` of the towing system against ``build_parameters``, bitwise."""
+    """``Configuration.leaf_paths`` of the towing system against ``build_parameters``, bitwise."""
     import jax
 
     entry = registry.get("tug_towline_barge")
@@ -226,13 +227,13 @@ def test_leaf_paths_set_the_same_parameters_as_building_each_case():
         cfg["tow_points"]["barge_over_L2"] = float(rng.uniform(0.0, 2.0))
         cfg["autopilot"].update(G1=float(rng.uniform(1, 10)), G2_s=float(rng.uniform(1, 20)), engaged=bool(k % 2))
         configs.append(cfg)
-    batch, errors = entry.build_parameters_batch(configs)
+    batch, errors = parameters_batch(entry.configuration, configs)
     assert errors == [""] * 6
-    each = osc_stack([entry.build_parameters(c) for c in configs])
+    each = osc_stack([entry.configuration.build_parameters(c) for c in configs])
     for a, b in zip(jax.tree.leaves(batch), jax.tree.leaves(each), strict=True):
         np.testing.assert_array_equal(a, b)
     assert jax.tree.structure(batch) == jax.tree.structure(each)
     # an invalid value falls back to building each case, which names it
     configs[4]["tow_points"]["barge_over_L2"] = float("nan")
-    _, errors = entry.build_parameters_batch(configs)
+    _, errors = parameters_batch(entry.configuration, configs)
     assert [bool(e) for e in errors] == [False] * 4 + [True, False] and "tow_point_barge" in errors[4]

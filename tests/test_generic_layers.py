@@ -1,5 +1,5 @@
 """The generic layers know no one system (DESIGN.md, "Systems: the one interface"): ``towjax
-stability`` draws any system's diagram from its registry entry (``SystemEntry.stability_diagram``),
+stability`` draws any system's diagram from its registry entry (``SystemEntry.stability.diagram``),
 ``towjax presets`` lists every system's presets, the accepted ``system`` names come from the
 registry, and the tow-point check lives in the tug's entry.
 
@@ -28,7 +28,7 @@ def _osc_table(cases, choices):
 
     return pd.DataFrame(
         {
-            "force_mps2": float(choices["--force"]),
+            "force_mps2": float(choices["force"]),
             "gain_per_s2": cases["controller_gain_per_s2"].to_numpy(float),
             "zeta": cases["oscillator_zeta"].to_numpy(float),
             "omega_rad_per_s": cases["oscillator_omega_rad_per_s"].to_numpy(float),
@@ -45,8 +45,8 @@ OSC_DIAGRAM = StabilityDiagram(
         )
     },
     default_plane="zeta-omega",
-    options=(DiagramOption("--force", "oscillator.force_mps2", ("0.5", "1.0"), "0.5", "forcing amplitude"),),
-    variant_flag="--control",
+    options=(DiagramOption("force", "oscillator.force_mps2", ("0.5", "1.0"), "0.5", "forcing amplitude"),),
+    variant_name="control",
     variant_path="controller.gain_per_s2",
     variant_column="gain_per_s2",
     variants={"off": (0.0,), "both": (0.0, 3.0)},
@@ -54,7 +54,7 @@ OSC_DIAGRAM = StabilityDiagram(
     variant_labels={0.0: "no control", 3.0: "K = 3"},
     margin_column="margin_per_s",
     table=_osc_table,
-    annotate=lambda config, plane, choices: (f"oscillator, F = {choices['--force']}", [(1.0, "omega = 1")]),
+    annotate=lambda config, plane, choices: (f"oscillator, F = {choices['force']}", [(1.0, "omega = 1")]),
     analysis="generic linear stability at the equilibrium",
     units={"margin_per_s": "1/s"},
 )
@@ -63,7 +63,7 @@ OSC_DIAGRAM = StabilityDiagram(
 @pytest.fixture
 def osc_with_diagram(monkeypatch):
     """The test oscillator's entry with ``OSC_DIAGRAM``, for the duration of one test."""
-    entry = dataclasses.replace(registry.get(osc.NAME), stability_diagram=OSC_DIAGRAM)
+    entry = dataclasses.replace(registry.get(osc.NAME), stability=registry.Stability(diagram=OSC_DIAGRAM))
     monkeypatch.setitem(registry._REGISTRY, osc.NAME, entry)
     return entry
 
@@ -114,7 +114,7 @@ def test_stability_system_options_are_listed_and_checked(osc_with_diagram, tmp_p
 
 def test_stability_refuses_a_system_without_a_diagram_naming_system(tmp_path, capsys):
     out = tmp_path / "s.parquet"
-    assert registry.get(osc.NAME).stability_diagram is None
+    assert registry.get(osc.NAME).diagram is None
     assert cli.main(["stability", "--system", osc.NAME, "-o", str(out)]) == 2
     err = capsys.readouterr().err
     assert f"--system: system {osc.NAME!r} has no stability diagram" in err and "tug_towline_barge" in err
@@ -201,7 +201,7 @@ def test_tune_without_a_parameters_table_tunes_the_systems_default_leaves(tmp_pa
     assert "gain_initial" in printed and "gain_tuned" in printed and "G1_initial" not in printed
     spec = S.parse(OSC_DEFAULT_TUNE)
     entry = registry.get(osc.NAME)
-    cases = [entry.build_case(c, s) for c, s in zip(spec.case_configs, spec.case_seeds, strict=True)]
+    cases = [entry.configuration.build_case(c, s) for c, s in zip(spec.case_configs, spec.case_seeds, strict=True)]
     stack = lambda trees: jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *trees)  # noqa: E731
     _, bounds, options = components(spec.analysis_settings, entry)
     assert bounds == {"gain_min": 0.0, "gain_max": 2.0}
@@ -235,10 +235,10 @@ def test_presets_lists_every_system_the_tug_first_and_unchanged(capsys):
     assert first.startswith("system tug_towline_barge ") and rest.startswith(TUG_PRESETS)
     for name in registry.names():
         entry = registry.get(name)
-        if not entry.presets():
+        if not entry.configuration.presets():
             continue
         block = out.split(f"system {name} ", 1)[1].split("\nsystem ", 1)[0]
-        for section, choices in entry.presets().items():
+        for section, choices in entry.configuration.presets().items():
             assert f"{section} presets" in block, (name, section)
             for choice in choices:
                 assert f"\n  {choice}" in block, (name, choice)
@@ -270,5 +270,5 @@ def test_the_tow_point_check_is_the_tug_entrys():
     bad = eqx.tree_at(lambda x: x.tow_point_tug, s, np.asarray(0.6 * float(s.tug.length)))
     assert validate(bad) is bad
     with pytest.raises(scenario.ScenarioError) as info:
-        entry.validate_parameters(bad)
+        entry.configuration.validate_parameters(bad)
     assert info.value.errors == [("tow_point_tug", "must lie within [-0.5, 0.5] tug.length of the tug's CG, got 24.0")]

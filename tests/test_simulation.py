@@ -1,4 +1,10 @@
-"""simulate under vmap and grad, failure statuses, and compile caching."""
+"""simulate under vmap and grad, failure statuses, and compile caching.
+
+The engine's own behaviour (no retrace for new values, the max-steps status) is checked on the
+test oscillator (``tests/oscillator_system.py``: cheap to compile, exact); the checks that are
+about the tug system's batched kernels, gradients and step choice stay on the tug, the long ones
+behind the slow marker (``test_system_interface`` checks batch against single runs on the
+oscillator by default)."""
 
 from __future__ import annotations
 
@@ -6,6 +12,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import oscillator_system as osc
 import pytest
 from conftest import case, run, run_batch, runaway_case
 
@@ -31,6 +38,7 @@ def eight_cases():
     return [case(COARSE, *v, **SHORT) for v in variants]
 
 
+@pytest.mark.slow  # about the tug's batched kernels; the engine's batch = single runs by default on the oscillator
 def test_vmap_equals_single_runs():
     """Batched and single runs agree to 1e-7 relative: XLA's batched kernels sum in another
     order (1e-16 differences), which the adaptive step controller carries forward."""
@@ -46,13 +54,20 @@ def test_vmap_equals_single_runs():
     assert np.ptp(batch_metrics["tension_tug_mean"]) > 1e3
 
 
+def oscillator_case(seed: int = 0, **sections):
+    """The test oscillator's default case with ``sections`` merged in (section -> {key: value})."""
+    from towjax.core.tables import merge
+
+    return osc.build_case(merge(osc.DEFAULT_CONFIG, sections), seed)
+
+
 def test_no_retrace_on_second_call():
-    c = case(COARSE, **SHORT)
-    run(c)
+    """New values of the same structure (parameters, initial state, seed) reuse the compiled run."""
+    run(oscillator_case())
     before = simulate_and_measure._cache_size()
-    c2 = case(COARSE, "towline.length_over_L2=1.7", "autopilot.G1=3.0", **SHORT)
-    run(c2)
+    traj, _ = run(oscillator_case(3, oscillator={"zeta": 0.3, "omega_rad_per_s": 1.7}, initial={"x_m": -0.5}))
     assert simulate_and_measure._cache_size() == before
+    assert int(traj.status) == STATUS_OK and traj.channels["x"][0] == -0.5
 
 
 @pytest.mark.parametrize(
@@ -95,9 +110,12 @@ def test_divergent_case_flagged_without_poisoning_the_batch():
 
 
 def test_max_steps_reported_as_status():
-    c = case(COARSE, **SHORT, max_steps=10)
-    traj, _ = run(c)
+    """An adaptive run that needs more steps than ``max_steps`` ends with that status, not an
+    exception (adaptive Tsit5 at rtol 1e-10 over 20 s needs hundreds of steps; 10 are allowed)."""
+    adaptive = {"solver": "tsit5", "adaptive": True}
+    traj, _ = run(oscillator_case(simulation={**adaptive, "max_steps": 10}))
     assert int(traj.status) == STATUS_MAX_STEPS
+    assert int(run(oscillator_case(simulation=adaptive))[0].status) == STATUS_OK  # with the default limit
 
 
 @pytest.mark.slow

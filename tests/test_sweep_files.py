@@ -277,9 +277,9 @@ def test_every_shipped_sweep_file_groups_cases_that_share_a_program(path):
         rows = np.flatnonzero(frame["group"].to_numpy() == group)
         first, last = (table.configs[i] for i in (rows[0], rows[-1]))
         if spec.analysis == "stability":  # parameters only
-            a, b = entry.build_parameters(first), entry.build_parameters(last)
+            a, b = entry.configuration.build_parameters(first), entry.configuration.build_parameters(last)
             assert jax.tree.structure(a) == jax.tree.structure(b), group
             continue
-        ca, cb = entry.build_case(first, 0), entry.build_case(last, 0)
+        ca, cb = entry.configuration.build_case(first, 0), entry.configuration.build_case(last, 0)
         assert ca.options == cb.options, group
         assert jax.tree.structure(ca.system) == jax.tree.structure(cb.system), group

@@ -49,7 +49,7 @@ def pct(a: float, b: float) -> float:
 def run_batch(configs: list[dict]) -> list[dict]:
     """Build, vmap-simulate (one compilation) and measure cases of one structure."""
     entry = registry.get(NAME)
-    cases = [entry.build_case(c) for c in configs]
+    cases = [entry.configuration.build_case(c) for c in configs]
     systems = jax.tree.map(lambda *x: jnp.stack(x), *[c.system for c in cases])
     y0 = jax.tree.map(lambda *x: jnp.stack(x), *[c.initial_state for c in cases])
     opts = cases[0].options.kwargs()
@@ -280,10 +280,10 @@ def test_bad_input_is_rejected_naming_the_field(override, path):
     bow spread), a tow angle at or above 90 deg, a zero wavelength and others: a ConfigError naming
     the field, before anything is built or compiled."""
     entry = registry.get(NAME)
-    errors = entry.check(override)
+    errors = entry.configuration.check(override)
     assert any(p == path for p, _ in errors), errors
     with pytest.raises(ConfigError) as info:
-        entry.build_case(override)
+        entry.configuration.build_case(override)
     assert any(p == path for p, _ in info.value.errors)
 
 
@@ -293,9 +293,9 @@ def test_full_scale_is_the_froude_scaled_model():
     heave and pitch amplitudes scale as lengths (x 50) and angles (x 1) to 1e-6 -- the database and
     the radiation model are scaled consistently (``hydro``)."""
     entry = registry.get(NAME)
-    model = entry.build_case({"barge": {"initial_trim_deg": 0.0}}).system
+    model = entry.configuration.build_case({"barge": {"initial_trim_deg": 0.0}}).system
     lam = 50.0
-    full = entry.build_case({"barge": {"scale": 1.0, "initial_trim_deg": 0.0},
+    full = entry.configuration.build_case({"barge": {"scale": 1.0, "initial_trim_deg": 0.0},
                              "tow": {"speed_mps": 0.509 * math.sqrt(lam), "towline_stiffness_N_per_m": 7.347 * lam**2},
                              "waves": {"height_m": 0.03 * lam}}).system  # fmt: skip
     xm, wm = response(model)

@@ -28,11 +28,12 @@ RHO = 1025.0
 
 
 def entry():
-    return registry.get(NAME)
+    """The system's configuration (``SystemEntry.configuration``: ``check``, ``build_case``)."""
+    return registry.get(NAME).configuration
 
 
 def config(**sections):
-    cfg = scenario.merge(dict(entry().default_config), {})
+    cfg = scenario.merge(dict(entry().defaults), {})
     for section, table in sections.items():
         cfg[section] = {**cfg.get(section, {}), **table}
     return cfg

@@ -26,7 +26,7 @@ import numpy as np
 
 from towjax.analysis.metrics import masked_max, masked_mean, window_mask
 from towjax.core import Channel, Column, ConfigError, SimulationOptions, System, SystemEntry, TuneSpec
-from towjax.core.registry import Case, register
+from towjax.core.registry import Case, Configuration, register
 
 NAME = "test_trimmed_oscillator"
 
@@ -139,9 +139,7 @@ ENTRY = register(
         name=NAME,
         description="damped oscillator under a load, held by a sampled PI controller started trimmed (tests only)",
         system_type=TrimmedOscillator,
-        default_config=DEFAULT_CONFIG,
-        check=check,
-        build_case=build_case,
+        configuration=Configuration(defaults=DEFAULT_CONFIG, check=check, build_case=build_case),
         tune=TuneSpec(objective_terms=objective_terms, parameters={"gain": (0.1, 5.0), "integral_time": (0.5, 20.0)}),
     )
 )

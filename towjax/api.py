@@ -47,7 +47,7 @@ def resolve(
     config = dict(config or {})
     entry = registry.get(_system_name(config, system))
     config.pop("system", None)
-    merged = merge(dict(entry.default_config), config)
+    merged = merge(dict(entry.configuration.defaults), config)
     errors: list[tuple[str, str]] = []
     for text in overrides:
         try:
@@ -57,7 +57,7 @@ def resolve(
             errors.extend(exc.errors)
     if errors:
         raise ConfigError(errors)
-    errors = entry.check(merged)
+    errors = entry.configuration.check(merged)
     if errors:
         raise ConfigError(errors)
     return entry, merged
@@ -68,7 +68,7 @@ def build(
 ) -> tuple[SystemEntry, Case]:
     """(registry entry, built case): ``resolve`` then the system's builder with wave seed ``seed``."""
     entry, merged = resolve(config, system=system, overrides=overrides)
-    return entry, entry.build_case(merged, seed)
+    return entry, entry.configuration.build_case(merged, seed)
 
 
 def build_case(

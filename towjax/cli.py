@@ -438,7 +438,7 @@ def cmd_verify(args: SimpleNamespace) -> int:
 def presets() -> None:
     """List the presets of every registered system.
 
-    List each system's named presets (SystemEntry.presets), the default system first (its ship
+    List each system's named presets (SystemEntry.configuration.presets), the default system first (its ship
     presets: Table 1 of Fitriadhy & Yasukawa 2011).
     """
     _start_jax()
@@ -512,7 +512,7 @@ def stability(
 
     The margin (largest real part of the eigenvalues of the system's linear stability analysis)
     over an N x N grid of one of the system's planes, for each of its variants, as the system's
-    registry entry declares it (SystemEntry.stability_diagram). The default system's diagram is
+    registry entry declares it (SystemEntry.stability.diagram). The default system's diagram is
     that of Figs. 11 and 12 of Fitriadhy & Yasukawa (2011): eq. (50) over (l', l'B) at
     l'T = -0.44 (--plane lprime-lB) or (l'T, l'B) at l' = 2.0 (--plane lT-lB), tug SL_0_66, with
     and/or without the autopilot (--autopilot on|off|both), towed ship --barge 2B|2Bs, rudder
@@ -540,21 +540,27 @@ def _diagram_of(name: str | None) -> tuple[Any, Any]:
     if name not in registry.names():
         raise ValueError(f"--system: unknown system {name!r}; choose one of {registry.names()}")
     entry = registry.get(name)
-    if entry.stability_diagram is None:
-        with_diagram = [k for k in registry.names() if registry.get(k).stability_diagram is not None]
-        raise ValueError(f"--system: system {name!r} has no stability diagram (SystemEntry.stability_diagram); "
+    if entry.diagram is None:
+        with_diagram = [k for k in registry.names() if registry.get(k).diagram is not None]
+        raise ValueError(f"--system: system {name!r} has no stability diagram (SystemEntry.stability.diagram); "
                          f"systems with one: {with_diagram}")  # fmt: skip
-    return entry, entry.stability_diagram
+    return entry, entry.diagram
+
+
+def _diagram_flag(name: str) -> str:
+    """The command-line flag of a diagram's option or variant ``name`` (``barge`` -> ``--barge``)."""
+    return f"--{name}"
 
 
 def _diagram_choices(diagram: Any, extra: list[str]) -> tuple[dict[str, str], str]:
-    """The values of the diagram's own options (by flag, defaults filled in) and its variant,
-    parsed from the command's extra arguments (``--flag VALUE`` or ``--flag=VALUE``); a
-    ValueError naming the option for an unknown option or value."""
-    options = {o.flag: o for o in diagram.options}
-    choices: dict[str, Any] = {o.flag: o.default for o in diagram.options}
+    """The values of the diagram's own options (by name, defaults filled in) and its variant,
+    parsed from the command's extra arguments (``--NAME VALUE`` or ``--NAME=VALUE``, one flag per
+    option of ``diagram.options`` and one for its variant); a ValueError naming the flag for an
+    unknown option or value."""
+    options = {_diagram_flag(o.name): o for o in diagram.options}
+    choices: dict[str, Any] = {o.name: o.default for o in diagram.options}
     variant = diagram.variant_default
-    known = [*options, diagram.variant_flag]
+    known = [*options, _diagram_flag(diagram.variant_name)]
     i = 0
     while i < len(extra):
         arg = extra[i]
@@ -571,10 +577,37 @@ def _diagram_choices(diagram: Any, extra: list[str]) -> tuple[dict[str, str], st
         if value not in allowed:
             raise ValueError(f"{flag}: {value!r} is not one of {', '.join(repr(a) for a in allowed)}")
         if flag in options:
-            choices[flag] = value
+            choices[options[flag].name] = value
         else:
             variant = value
     return choices, variant
+
+
+def _diagram_command(diagram: Any, choices: dict[str, str], variant: str, plane: str, n: int) -> str:
+    """The ``towjax stability`` command line of a diagram's sweep (its description)."""
+    flags = [f"{_diagram_flag(o.name)} {choices[o.name]}" for o in diagram.options if o.kind == "base"]
+    flags += [f"{_diagram_flag(diagram.variant_name)} {variant}", f"--plane {plane}", f"--n {n}"]
+    return "towjax stability " + " ".join(flags)
+
+
+def _diagram_errors(diagram: Any, errors: list[tuple[str, str]]) -> list[str]:
+    """The diagram sweep's (path, message) errors named by the command's options: its axes are the
+    variant, --y-range and --x-range in that order (``axes[2].range.start`` -> ``--x-range MIN``);
+    the design's size is --n squared."""
+    axis_flags = (_diagram_flag(diagram.variant_name), "--y-range", "--x-range")
+    out = []
+    for path, msg in errors:
+        for k, option in enumerate(axis_flags):
+            prefix = f"axes[{k}]"
+            if path.startswith(prefix):
+                rest = path[len(prefix) :]
+                path = option + {".range.start": " MIN", ".range.stop": " MAX"}.get(rest, "")
+                break
+        else:
+            if path == "axes":  # the design as a whole: its size is --n squared
+                path, msg = "--n", msg.replace("; split the sweep into several files", "; use a smaller --n")
+        out.append(f"{path}: {msg}")
+    return out
 
 
 def cmd_stability(args: SimpleNamespace) -> int:
@@ -594,10 +627,10 @@ def cmd_stability(args: SimpleNamespace) -> int:
     if getattr(args, "system_options", False):
         print(f"towjax stability --system {entry.name}: options of its diagram")
         print(f"  --plane {'|'.join(diagram.planes)}  (default {diagram.default_plane})")
-        print(f"  {diagram.variant_flag} {'|'.join(diagram.variants)}  {diagram.variant_help} "
+        print(f"  {_diagram_flag(diagram.variant_name)} {'|'.join(diagram.variants)}  {diagram.variant_help} "
               f"(default {diagram.variant_default})")  # fmt: skip
         for o in diagram.options:
-            print(f"  {o.flag} {'|'.join(o.choices)}  {o.help} (default {o.default})")
+            print(f"  {_diagram_flag(o.name)} {'|'.join(o.choices)}  {o.help} (default {o.default})")
         return EXIT_OK
     output = Path(args.output)
     plot = Path(args.plot) if args.plot else None
@@ -635,12 +668,13 @@ def cmd_stability(args: SimpleNamespace) -> int:
     from towjax.sweep.execute import BackendError, run_sweep
     from towjax.sweep.store import StoreError
 
-    text = stability_run.sweep_text(entry.name, diagram, choices, variant, plane, args.n, args.x_range, args.y_range)
+    text = stability_run.sweep_text(entry.name, diagram, choices, variant, plane, args.n, args.x_range, args.y_range,
+                                    description=_diagram_command(diagram, choices, variant, plane, args.n))
     try:
         chunk_size = stability_run.DEFAULT_CHUNK_SIZE if args.chunk_size is None else args.chunk_size
         spec = sweep_spec.parse(text, source="towjax stability", chunk_size=chunk_size)
     except sweep_spec.SweepError as exc:
-        for line in stability_run.option_errors(diagram, exc.errors):
+        for line in _diagram_errors(diagram, exc.errors):
             _error(line)
         return EXIT_USAGE
     if args.scheduler or args.workers:
@@ -672,10 +706,10 @@ def cmd_stability(args: SimpleNamespace) -> int:
             shutil.rmtree(results_dir, ignore_errors=True)
     (xaxis, xr), (yaxis, yr) = stability_run.plane_ranges(diagram, plane, args.x_range, args.y_range)
     coords = {"x": np.linspace(*xr, args.n), "y": np.linspace(*yr, args.n)}
-    config = tables.merge(dict(entry.default_config), {})  # the base of the last variant, as resolved
+    config = tables.merge(dict(entry.configuration.defaults), {})  # the base of the last variant, as resolved
     for o in diagram.options:
         if o.kind == "base":
-            config = tables.set_path(config, o.path, stability_run.option_value(choices[o.flag]))
+            config = tables.set_path(config, o.path, stability_run.option_value(choices[o.name]))
     config = tables.set_path(config, diagram.variant_path, diagram.variants[variant][-1])
     config = tables.without_system(config, registry.DEFAULT_SYSTEM)
     maps = {diagram.variant_labels.get(k, f"{diagram.variant_path} = {k}"): m for k, m in margins.items()}
@@ -689,7 +723,7 @@ def cmd_stability(args: SimpleNamespace) -> int:
         "x": xaxis.name,
         "y": yaxis.name,
         "n": args.n,
-        **{o.path: stability_run.option_value(choices[o.flag]) for o in diagram.options if o.kind == "setting"},
+        **{o.path: stability_run.option_value(choices[o.name]) for o in diagram.options if o.kind == "setting"},
         "scenario": config,
         "units": dict(diagram.units),
         "compute_seconds": timings,
@@ -728,7 +762,7 @@ def cmd_stability(args: SimpleNamespace) -> int:
     except OSError as exc:
         _error(f"cannot write output: {exc}")
         return EXIT_IO
-    lead = " ".join(str(choices[o.flag]) for o in diagram.options if o.kind == "base")
+    lead = " ".join(str(choices[o.name]) for o in diagram.options if o.kind == "base")
     for label, m in maps.items():
         print(f"{lead} {plane} {label}: {100 * float(np.mean(m < 0)):.1f} % stable, "
               f"margin {float(np.min(m)):.3g} .. {float(np.max(m)):.3g} 1/s".lstrip())  # fmt: skip
@@ -882,11 +916,11 @@ def format_sweep_summary(summary: Any) -> str:
 
 
 def _default_plot_metric(meta: Mapping[str, Any]) -> str | None:
-    """The results' system's ``SystemEntry.plot_metric`` (None for an unknown system or none set)."""
+    """The results' system's ``SystemEntry.outputs.plot_metric`` (None for an unknown system or none set)."""
     from towjax.core import registry
 
     name = meta.get("system", registry.DEFAULT_SYSTEM)
-    return registry.get(name).plot_metric if name in registry.names() else None
+    return registry.get(name).outputs.plot_metric if name in registry.names() else None
 
 
 def cmd_plot(args: SimpleNamespace) -> int:
@@ -972,7 +1006,7 @@ def cmd_plot(args: SimpleNamespace) -> int:
 
 
 def cmd_presets(args: SimpleNamespace) -> int:
-    """``towjax presets``: every registered system's presets (``SystemEntry.presets``), the
+    """``towjax presets``: every registered system's presets (``SystemEntry.configuration.presets``), the
     default system first, each under a line naming the system; a section whose defaults have a
     ``preset`` key shows the ``--set`` that picks one."""
     from towjax.core import registry
@@ -981,16 +1015,17 @@ def cmd_presets(args: SimpleNamespace) -> int:
     names = [registry.DEFAULT_SYSTEM] + [n for n in names if n != registry.DEFAULT_SYSTEM]
     for k, name in enumerate(names):
         entry = registry.get(name)
-        sections = entry.presets()
+        sections = entry.configuration.presets()
         if not sections:
             continue
         print(("" if k == 0 else "\n") + f'system {name} (system = "{name}"): {entry.description}')
         for section, choices in sections.items():
-            defaults = entry.default_config.get(section)
+            defaults = entry.configuration.defaults.get(section)
             pick = f" (--set {section}.preset=NAME)" if isinstance(defaults, Mapping) and "preset" in defaults else ""
             print(f"{section} presets{pick}:")
+            describe = entry.configuration.preset_details
             for choice in choices:
-                details = entry.preset_details(section, choice) if entry.preset_details is not None else ""
+                details = describe(section, choice) if describe is not None else ""
                 print(f"  {choice:<8}  {details}" if details else f"  {choice}")
     return EXIT_OK
 
@@ -1073,18 +1108,17 @@ def cmd_simulate(args: SimpleNamespace) -> int:
         "metrics_si": {k: float(v) for k, v in metrics.items()},
         "metric_units_si": dict(getattr(system_type, "metric_units", {})),
         "columns": {"t_s": "s", **{c: u for c, (_, _, u) in _columns(system_type).items()}},
-        "conventions": {**CONVENTIONS, **entry.conventions},
+        "conventions": {**CONVENTIONS, **entry.outputs.conventions},
     }
 
     # Everything is rendered in memory first, so that nothing is written if any step fails.
     table = trajectory_table(ts, channels, metadata, system_type)
     png: bytes | None = None
     if plot is not None:
-        title = (
-            entry.summary(case.config) + ", " if entry.summary is not None else f"{entry.name}, "
-        ) + f"status {status}"
-        if "run" in entry.plots:
-            fig = entry.plots["run"](ts, channels, title=title)
+        summary = entry.configuration.summary
+        title = (summary(case.config) + ", " if summary is not None else f"{entry.name}, ") + f"status {status}"
+        if "run" in entry.outputs.plots:
+            fig = entry.outputs.plots["run"](ts, channels, title=title)
         else:
             from towjax.plots import figure_channels
 

@@ -12,9 +12,11 @@ How to add a system (the whole list; nothing in ``analysis/``, ``sweep/`` or ``c
    the tables ``channels``, ``metric_columns`` (and, where it has them, ``metrics``,
    ``diverged``, ``sample_period``/``discrete_update``, ``equilibrium``); new force models go in
    ``towjax/physics/``, one file each.
-2. ``towjax/systems/<name>/__init__.py``: a ``SystemEntry`` (below) with the configuration's
-   defaults and check, ``build_case(config, seed) -> Case``, the static paths, and
-   optionally the tuning objective, stability metrics and plots; then ``register(entry)``.
+2. ``towjax/systems/<name>/entry.py``: a ``SystemEntry`` (below) of the physics (the
+   ``System`` subclass), its ``Configuration`` (defaults, check, ``build_case(config, seed) ->
+   Case``, the static paths) and, optionally, its capabilities (a ``TuneSpec``, a
+   ``Stability`` analysis and diagram, ``Outputs``: plots and conventions); the folder's
+   ``__init__.py`` registers it (``register_lazy(name, make_entry)``).
 3. One line in ``towjax/systems/__init__.py`` importing the folder (built-in systems), or, for a
    system of your own, a module that calls ``towjax.core.registry.register(entry)`` when
    imported, made known to every process (the CLI, Dask workers) by one of: an entry point in
@@ -159,12 +161,12 @@ class DiagramAxis:
 
 @dataclass(frozen=True)
 class DiagramOption:
-    """A command-line option of a system's stability diagram (``towjax stability --system NAME``):
-    ``flag`` (e.g. ``--barge``), ``choices`` (text), ``default``, ``help``; ``path`` the
-    configuration path it sets in the sweep's base (kind ``"base"``) or the analysis setting it
-    sets (kind ``"setting"``)."""
+    """An option of a system's stability diagram: ``name`` (e.g. ``barge``; the CLI reads it as
+    ``--barge``), ``choices`` (text), ``default``, ``help``; ``path`` the configuration path it
+    sets in the sweep's base (kind ``"base"``) or the analysis setting it sets (kind
+    ``"setting"``)."""
 
-    flag: str
+    name: str
     path: str
     choices: tuple[str, ...]
     default: str
@@ -174,28 +176,30 @@ class DiagramOption:
 
 @dataclass(frozen=True)
 class StabilityDiagram:
-    """What ``towjax stability`` needs of a system: the margin of the ``stability`` analysis over
-    an n x n grid of one of ``planes`` (name -> (x axis, y axis)), per variant.
+    """A stability diagram of a system: the margin of the ``stability`` analysis over an n x n
+    grid of one of ``planes`` (name -> (x axis, y axis)), per variant.
 
     - ``options``: the system's own options (``DiagramOption``: base settings, analysis settings),
       in the order they appear in the sweep's description;
-    - ``variant_flag``, ``variant_path``, ``variants`` (choice -> the values of ``variant_path``
+    - ``variant_name``, ``variant_path``, ``variants`` (choice -> the values of ``variant_path``
       mapped, in order), ``variant_default``, ``variant_labels`` (value -> label of its map),
       ``variant_help``: the first axis of the sweep (e.g. the autopilot off and on);
     - ``margin_column``: the analysis column whose (n, n) maps are drawn, stable where < 0 [1/s];
     - ``table(cases, choices) -> DataFrame``: the diagram's rows from the engine's case table
-      (``towjax.sweep.store.read_cases``), ``choices`` the values of ``options`` by flag; it must
+      (``towjax.sweep.store.read_cases``), ``choices`` the values of ``options`` by name; it must
       hold ``variant_column`` and ``margin_column``;
     - ``annotate(config, plane, choices) -> (title, hlines)``: the plot's title and horizontal
       lines ((y, label), ...) for the resolved base configuration (the last variant);
     - ``analysis``: one line naming the analysis, for the output's metadata; ``units``: column ->
-      unit of the table's dimensional columns, plus any note (key -> text). Each line the
-      command prints starts with the values of the base options, then the plane and the variant.
+      unit of the table's dimensional columns, plus any note (key -> text).
+
+    Names only: the command line that offers these options (``towjax stability``) declares its
+    own flags from them.
     """
 
     planes: Mapping[str, tuple[DiagramAxis, DiagramAxis]]
     default_plane: str
-    variant_flag: str
+    variant_name: str
     variant_path: str
     variant_column: str
     variants: Mapping[str, tuple[Any, ...]]
@@ -211,11 +215,10 @@ class StabilityDiagram:
 
 
 @dataclass(frozen=True)
-class SystemEntry:
-    """Everything the engine needs of one system, by name.
+class Configuration:
+    """A system's configuration: its sections, their checks, and how a case is built from them.
 
-    - ``system_type``: the ``towjax.core.System`` subclass (its channel and column tables);
-    - ``default_config``: the default scenario (sections of keys, units in the names);
+    - ``defaults``: the default scenario (sections of keys, units in the names);
     - ``check(config) -> [(path, message)]``: every problem of a merged configuration, before
       anything is built or compiled (empty when valid);
     - ``build_case(config, seed) -> Case``: parameters, initial state and options of a checked
@@ -226,69 +229,40 @@ class SystemEntry:
       (optional; the sweep engine builds a chunk with it, so a system can batch what a case
       computes when built: calibrations, equilibria, initial states; ``build_many`` falls back to
       ``build_case`` one by one);
+    - ``parameters(config) -> System``: the parameter pytree alone, a cheaper check of a
+      configuration's physics than ``build_case`` (optional);
     - ``static_paths``: configuration paths that change the parameter pytree's structure (node
       counts, model choices) or the run options the case builder derives (an elastic line's
       fixed step from its length and stiffness); with the ``simulation`` section they key the
       sweep's groups, and every case of a group runs one compiled program;
       ``static_defaults``: path -> value of a static path that neither a configuration nor
-      ``default_config`` gives (a preset's node count);
-    - ``group_label(structure) -> str``: the readable start of a group's name from its structure
-      (``towjax.sweep.cases.structure``: the static paths' values with dots as underscores,
-      ``simulation``, ...), before the structure's digest (optional; default the system's name);
+      ``defaults`` gives (a preset's node count);
     - ``integer_paths``: paths whose values are integers;
-    - ``presets()``: named presets per section, for ``towjax presets``, with
-      ``preset_details(section, name) -> str`` a one-line description of one (optional);
-    - ``tune``: the tuning objective (``TuneSpec``), or None;
-    - ``stability(system, settings) -> {name: scalar}`` with ``stability_columns`` (name ->
-      (column, unit)): the system's own linear analysis for the ``stability`` sweep analysis,
-      or None for the generic one (eigenvalues of the Jacobian at ``System.equilibrium``);
-    - ``plot_metric``: the metric column ``towjax plot`` draws when none is named (None: the user
-      must name one)
-    - ``stability_diagram``: the ``towjax stability`` diagram of the system
-      (``StabilityDiagram``), or None (the command then refuses the system);
-    - ``plots``: name -> function drawing a figure from a saved run or a results table;
-    - ``summary(config) -> str``: a one-line description of a case for the CLI;
-    - ``parameters(config) -> System``: the parameter pytree alone, a cheaper check of a
-      configuration's physics than ``build_case`` (optional);
-    - ``conventions``: name -> text of the system's own conventions (subscripts, what is
-      modelled), added to the generic ones in every results directory's manifest;
-    - ``module``: the module whose import registers this entry (default: the module of
-      ``system_type``), imported by a worker process that does not know the system yet.
     - ``leaf_paths``: configuration path -> ``set(systems, values) -> systems`` for paths whose
       value enters the parameter pytree only through leaves that ``set`` writes, from the
       stacked pytree ``systems`` (leading case axis n) and ``values`` (n,) in the path's units,
-      exactly as ``parameters`` computes them (optional; ``build_parameters_batch`` then builds
-      one pytree per distinct rest of the configuration instead of one per case), with
-      ``validate_parameters(systems)``, the parameter checks of a stacked pytree (element-wise;
-      raises a ``ValueError``).
+      exactly as ``parameters`` computes them (optional; the sweep engine's
+      ``towjax.sweep.batch.parameters_batch`` then builds one pytree per distinct rest of the
+      configuration instead of one per case), with ``validate_parameters(systems)``, the
+      parameter checks of a stacked pytree (element-wise; raises a ``ValueError``);
+    - ``presets()``: named presets per section, for ``towjax presets``, with
+      ``preset_details(section, name) -> str`` a one-line description of one (optional);
+    - ``summary(config) -> str``: a one-line description of a case (optional).
     """
 
-    name: str
-    description: str
-    system_type: type
-    default_config: Mapping[str, Any]
+    defaults: Mapping[str, Any]
     check: Callable[[dict[str, Any]], list[tuple[str, str]]]
     build_case: Callable[[dict[str, Any], int], Case]
+    build_cases: Callable[[Sequence[dict[str, Any]], Sequence[int]], list[Any]] | None = None
+    parameters: Callable[[dict[str, Any]], Any] | None = None
     static_paths: tuple[str, ...] = ()
     static_defaults: Mapping[str, Any] = field(default_factory=dict)
-    group_label: Callable[[Mapping[str, Any]], str] | None = None
     integer_paths: frozenset[str] = frozenset()
-    presets: Callable[[], dict[str, list[str]]] = dict
-    preset_details: Callable[[str, str], str] | None = None
-    tune: TuneSpec | None = None
-    stability: Callable[[Any, Mapping[str, Any]], dict[str, Any]] | None = None
-    stability_columns: Mapping[str, tuple[str, str]] = field(default_factory=dict)
-    stability_settings: Callable[[Mapping[str, Any]], list[tuple[str, str]]] | None = None
-    stability_diagram: StabilityDiagram | None = None
-    plot_metric: str | None = None
-    plots: Mapping[str, Callable[..., Any]] = field(default_factory=dict)
-    summary: Callable[[dict[str, Any]], str] | None = None
-    parameters: Callable[[dict[str, Any]], Any] | None = None
-    module: str | None = None
-    conventions: Mapping[str, str] = field(default_factory=dict)
     leaf_paths: Mapping[str, Callable[[Any, Any], Any]] = field(default_factory=dict)
     validate_parameters: Callable[[Any], Any] | None = None
-    build_cases: Callable[[Sequence[dict[str, Any]], Sequence[int]], list[Any]] | None = None
+    presets: Callable[[], dict[str, list[str]]] = dict
+    preset_details: Callable[[str, str], str] | None = None
+    summary: Callable[[dict[str, Any]], str] | None = None
 
     def build_many(self, configs: Sequence[dict[str, Any]], seeds: Sequence[int]) -> list[Any]:
         """Per configuration its ``Case`` or the ``ValueError`` that building it raised
@@ -303,104 +277,88 @@ class SystemEntry:
                 out.append(exc)
         return out
 
+    def build_parameters(self, config: dict[str, Any], seed: int = 0) -> Any:
+        """The parameter pytree of a checked configuration (``parameters``, or ``build_case``'s
+        system): raises a ``ValueError`` with ``errors`` for values the parameter checks reject."""
+        if self.parameters is not None:
+            return self.parameters(config)
+        return self.build_case(config, seed).system
+
+
+@dataclass(frozen=True)
+class Stability:
+    """A system's linear stability analysis, for the ``stability`` sweep analysis and its diagram.
+
+    - ``analysis(system, settings) -> {name: scalar}`` with ``columns`` (name -> (column, unit)):
+      the system's own linear theory, or None for the generic one (eigenvalues of the Jacobian
+      at ``System.equilibrium``); ``check_settings(settings) -> [(key, message)]`` the checks of
+      its ``[analysis]`` settings (optional);
+    - ``diagram``: the ``towjax stability`` diagram of the system (``StabilityDiagram``), or None
+      (the command then refuses the system).
+    """
+
+    analysis: Callable[[Any, Mapping[str, Any]], dict[str, Any]] | None = None
+    columns: Mapping[str, tuple[str, str]] = field(default_factory=dict)
+    check_settings: Callable[[Mapping[str, Any]], list[tuple[str, str]]] | None = None
+    diagram: StabilityDiagram | None = None
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """How a system's results are named and shown.
+
+    - ``plots``: name -> function drawing a figure from a saved run (``run(ts, channels,
+      title=...)``) or a results table;
+    - ``plot_metric``: the metric column ``towjax plot`` draws when none is named (None: the user
+      must name one);
+    - ``group_label(structure) -> str``: the readable start of a sweep group's name from its
+      structure (``towjax.sweep.cases.structure``: the static paths' values with dots as
+      underscores, ``simulation``, ...), before the structure's digest (optional; default the
+      system's name);
+    - ``conventions``: name -> text of the system's own conventions (subscripts, what is
+      modelled), added to the generic ones in every results directory's manifest.
+    """
+
+    plots: Mapping[str, Callable[..., Any]] = field(default_factory=dict)
+    plot_metric: str | None = None
+    group_label: Callable[[Mapping[str, Any]], str] | None = None
+    conventions: Mapping[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SystemEntry:
+    """One system, by name, in three concerns:
+
+    - the physics: ``system_type``, the ``towjax.core.System`` subclass (its equations, channel
+      and column tables);
+    - its configuration: ``configuration`` (``Configuration``: defaults, checks, static paths,
+      the case builder, presets);
+    - optional capabilities: ``tune`` (the tuning objective, ``TuneSpec``), ``stability``
+      (``Stability``: its linear analysis and diagram), ``outputs`` (``Outputs``: plots,
+      conventions, group names).
+
+    ``module``: the module whose import registers this entry (default: the module of
+    ``system_type``), imported by a worker process that does not know the system yet.
+    """
+
+    name: str
+    description: str
+    system_type: type
+    configuration: Configuration
+    tune: TuneSpec | None = None
+    stability: Stability | None = None
+    outputs: Outputs = field(default_factory=Outputs)
+    module: str | None = None
+
     @property
     def registering_module(self) -> str:
         """The module to import in a fresh process to have this entry registered."""
         return self.module or self.system_type.__module__
 
-    def build_parameters(self, config: dict[str, Any]) -> Any:
-        """The parameter pytree of a checked configuration (``parameters``, or ``build_case``'s
-        system): raises a ``ValueError`` with ``errors`` for values the parameter checks reject."""
-        if self.parameters is not None:
-            return self.parameters(config)
-        return self.build_case(config, 0).system
-
-    def build_parameters_batch(
-        self, configs: Sequence[dict[str, Any]], seeds: Sequence[int] | None = None
-    ) -> tuple[Any, list[str]]:
-        """The parameter pytrees of ``configs`` stacked along a leading case axis (numpy leaves),
-        and per case "" or its errors ("path: message; ..."). ``seeds``: the cases' seeds, for a
-        system without ``parameters`` (its pytree is then ``build_case(config, seed).system``).
-
-        Cases that differ only at ``leaf_paths`` (and whose values there are numbers or
-        booleans) share one ``build_parameters`` of the first of them; the leaves of those paths
-        are then set for the whole batch by their setters and the batch is checked by
-        ``validate_parameters`` (element-wise). Where the batch check fails, or without
-        ``leaf_paths`` and ``validate_parameters``, every case is built on its own, so the
-        errors name each invalid case, whose place in the batch then holds a copy of the last
-        valid case. Returns (systems, errors); ``systems`` is None when no case is valid.
-        """
-        import jax
-        import numpy as np
-
-        configs = list(configs)
-        fast = self._batch_by_templates(configs) if self.leaf_paths and self.validate_parameters else None
-        if fast is not None:
-            return fast, [""] * len(configs)
-        built: list[Any] = []
-        errors: list[str] = []
-        for cfg, seed in zip(configs, seeds if seeds is not None else [0] * len(configs), strict=True):
-            try:
-                built.append(self.parameters(cfg) if self.parameters is not None else self.build_case(cfg, seed).system)
-                errors.append("")
-            except ValueError as exc:
-                built.append(None)
-                errs = getattr(exc, "errors", None) or [("case", str(exc))]
-                errors.append("; ".join(f"{p}: {m}" for p, m in errs))
-        if all(b is None for b in built):
-            return None, errors
-        fill = next(b for b in reversed(built) if b is not None)
-        built = [fill if b is None else b for b in built]
-        return jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *built), errors
-
-    def _batch_by_templates(self, configs: list[dict[str, Any]]) -> Any:
-        """``build_parameters_batch``'s shared builds, or None to build case by case."""
-        import jax
-        import numpy as np
-
-        by_section: dict[str, set[str]] = {}
-        for path in self.leaf_paths:
-            section, key = path.split(".", 1)
-            by_section.setdefault(section, set()).add(key)
-
-        def rest(cfg: dict[str, Any]) -> dict[str, Any]:
-            return {
-                s: {k: v for k, v in t.items() if k not in by_section[s]} if s in by_section and isinstance(t, dict)
-                else t
-                for s, t in cfg.items()
-            }  # fmt: skip
-
-        templates: list[dict[str, Any]] = []
-        index = np.empty(len(configs), dtype=np.int64)
-        for i, cfg in enumerate(configs):
-            r = rest(cfg)
-            for j, t in enumerate(templates):
-                if r == t:
-                    index[i] = j
-                    break
-            else:
-                templates.append(r)
-                index[i] = len(templates) - 1
-        first = {j: configs[int(np.argmax(index == j))] for j in range(len(templates))}
-        try:
-            built = [self.build_parameters(first[j]) for j in range(len(templates))]
-        except ValueError:
-            return None
-        stacked = jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *built)
-        systems = jax.tree.map(lambda x: np.take(x, index, axis=0), stacked)
-        for path, setter in self.leaf_paths.items():
-            section, key = path.split(".", 1)
-            values = [c[section].get(key) if isinstance(c.get(section), dict) else None for c in configs]
-            if all(v is None for v in values):
-                continue  # the templates' own value (the configuration leaves the path out)
-            if any(v is None or isinstance(v, str) for v in values):
-                return None  # a mix of given and left-out values, or text: build case by case
-            systems = setter(systems, np.asarray(values))
-        try:
-            self.validate_parameters(systems)
-        except ValueError:
-            return None
-        return jax.tree.map(np.asarray, systems)
+    @property
+    def diagram(self) -> StabilityDiagram | None:
+        """The system's stability diagram (``stability.diagram``), or None."""
+        return self.stability.diagram if self.stability is not None else None
 
 
 _REGISTRY: dict[str, SystemEntry] = {}

@@ -75,7 +75,7 @@ class Analysis:
       devices, the engine runs ``batched`` on each device's share of the chunk separately
       (``shard_map``, no communication); otherwise it lets XLA partition the batch (GSPMD);
     - ``parameters_only``: ``batched`` reads only the parameter pytrees (a linear analysis): the
-      engine then builds each chunk's parameters alone (``SystemEntry.build_parameters_batch``,
+      engine then builds each chunk's parameters alone (``towjax.sweep.batch.parameters_batch``,
       no initial states or simulation options) and passes ``y0s = None``, window starts 0;
     - ``split_over_devices``: False runs each chunk on this process's first device only, not
       split over several CPU devices (``execute._place``).

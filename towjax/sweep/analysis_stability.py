@@ -1,14 +1,14 @@
 """The "stability" analysis: linear stability of every case inside the sweep engine.
 
 Selected in a sweep file by ``[analysis] kind = "stability"``. A system whose registry entry
-brings its own linear theory (``SystemEntry.stability``; the tug-towline-barge system: eq. (50)
+brings its own linear theory (``SystemEntry.stability``, a ``Stability``; the tug-towline-barge system: eq. (50)
 and the Hurwitz coefficients of Fitriadhy & Yasukawa 2011, sections 3 and 6, settings
-``rudder_derivatives`` and ``autodiff``) gets its columns (``SystemEntry.stability_columns``);
+``rudder_derivatives`` and ``autodiff``) gets its columns (``Stability.columns``);
 any other system gets the generic eigen-analysis of the Jacobian at its declared equilibrium
 (``towjax.analysis.linear.linear_metrics``: ``margin_per_s``, ``stable``, ``n_unstable``).
 ``status`` is "ok" when the margin is finite, else "nan". No simulation runs, so no time series;
 the analysis needs only the parameters (``Analysis.parameters_only``), which the engine builds
-for a whole chunk at once where the system allows (``SystemEntry.build_parameters_batch``).
+for a whole chunk at once where the system allows (``towjax.sweep.batch.parameters_batch``).
 """
 
 from __future__ import annotations
@@ -27,18 +27,26 @@ def _entry_of(system_type: type) -> Any:
     return entry_of_type(system_type)
 
 
+def _own(entry: Any) -> Any:
+    """The system's own ``Stability`` analysis, or None for the generic one."""
+    own = entry.stability if entry is not None else None
+    return own if own is not None and own.analysis is not None else None
+
+
 def _columns(entry: Any) -> dict[str, tuple[str, str]]:
     from towjax.analysis.linear import GENERIC_COLUMNS
 
-    return dict(entry.stability_columns) if entry is not None and entry.stability is not None else GENERIC_COLUMNS
+    own = _own(entry)
+    return dict(own.columns) if own is not None else GENERIC_COLUMNS
 
 
 def _check(entry: Any, settings: Mapping[str, Any]) -> list[tuple[str, str]]:
-    if entry.stability is not None and entry.stability_settings is not None:
-        return entry.stability_settings(settings)
+    own = _own(entry)
+    if own is not None and own.check_settings is not None:
+        return own.check_settings(settings)
     from towjax.core.system import System
 
-    if entry.stability is None and entry.system_type.equilibrium is System.equilibrium:
+    if own is None and entry.system_type.equilibrium is System.equilibrium:
         return [("kind", f"system {entry.name!r} declares no equilibrium to linearise about")]
     return [(k, "unknown key; the generic stability analysis takes only kind") for k in settings]
 
@@ -49,9 +57,9 @@ def _batched(options: Any, settings: Mapping[str, Any], timeseries: Any):
     from towjax.analysis.linear import linear_metrics
 
     def batch(systems: Any, y0s: Any, window_starts: Any) -> dict[str, Any]:
-        entry = _entry_of(type(systems))
-        if entry is not None and entry.stability is not None:
-            return jax.vmap(lambda s: entry.stability(s, settings))(systems)
+        own = _own(_entry_of(type(systems)))
+        if own is not None:
+            return jax.vmap(lambda s: own.analysis(s, settings))(systems)
         out = jax.vmap(linear_metrics)(systems)
         out.pop("eigenvalues")
         return out

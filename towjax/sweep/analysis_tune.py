@@ -178,7 +178,7 @@ def _default_system(name: str) -> Any:
     from towjax.core import registry
 
     entry = registry.get(name)
-    return entry.build_parameters({k: v for k, v in entry.default_config.items()})
+    return entry.configuration.build_parameters({k: v for k, v in entry.configuration.defaults.items()})
 
 
 def _check_for(entry: Any, settings: Mapping[str, Any]) -> list[tuple[str, str]]:

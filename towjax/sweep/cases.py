@@ -111,7 +111,7 @@ def structure(config: dict[str, dict[str, Any]], spec: SweepSpec) -> dict[str, A
     from towjax.core import registry
 
     entry = registry.get(spec.system)
-    static = {p.replace(".", "_"): _static_value(entry, config, p) for p in entry.static_paths}
+    static = {p.replace(".", "_"): _static_value(entry, config, p) for p in entry.configuration.static_paths}
     ts = spec.timeseries
     return {
         "system": spec.system,
@@ -126,22 +126,23 @@ def structure(config: dict[str, dict[str, Any]], spec: SweepSpec) -> dict[str, A
 def _static_value(entry: Any, config: dict[str, Any], path: str) -> Any:
     value = _get(config, path)
     if value is None:
-        value = _get(dict(entry.default_config), path)
+        value = _get(dict(entry.configuration.defaults), path)
     if value is None:
-        value = entry.static_defaults.get(path)
-    return int(value) if path in entry.integer_paths and value is not None else value
+        value = entry.configuration.static_defaults.get(path)
+    return int(value) if path in entry.configuration.integer_paths and value is not None else value
 
 
 def group_name(struct: dict[str, Any]) -> str:
     """``<label>-<digest>`` of a group's structure: the label the system's entry gives
-    (``SystemEntry.group_label``, default the system's name), the first 8 hex digits of the
+    (``SystemEntry.outputs.group_label``, default the system's name), the first 8 hex digits of the
     structure's SHA-256."""
     from towjax.core import registry
 
     digest = hashlib.sha256(canonical_json(struct).encode()).hexdigest()[:8]
     name = struct.get("system")
     entry = registry.get(name) if isinstance(name, str) and name in registry.names() else None
-    label = entry.group_label(struct) if entry is not None and entry.group_label is not None else name or "group"
+    label_of = entry.outputs.group_label if entry is not None else None
+    label = label_of(struct) if label_of is not None else name or "group"
     return f"{label}-{digest}"
 
 
@@ -236,14 +237,14 @@ def build_table(spec: SweepSpec) -> CaseTable:
     from towjax.core import registry
 
     entry = registry.get(spec.system)
-    structural = [p for p in spec.axis_paths if p.startswith("simulation.") or p in entry.static_paths]
+    structural = [p for p in spec.axis_paths if p.startswith("simulation.") or p in entry.configuration.static_paths]
     if fast and not structural and configs:  # no axis changes the structure: one group
         struct = structure(configs[0], spec)
         groups[group_name(struct)] = struct
         group_of = [group_name(struct)] * len(configs)
     else:
         for c in configs:
-            key = canonical_json([c["simulation"], [_get(c, p) for p in entry.static_paths]])
+            key = canonical_json([c["simulation"], [_get(c, p) for p in entry.configuration.static_paths]])
             if key not in cache:
                 struct = structure(c, spec)
                 cache[key] = group_name(struct)
@@ -252,7 +253,7 @@ def build_table(spec: SweepSpec) -> CaseTable:
 
     # input columns: every key of the resolved scenario, sections in scenario order
     first = configs[0] if configs else spec.base
-    defaults = dict(entry.default_config)
+    defaults = dict(entry.configuration.defaults)
     order = list(defaults) + [s for s in first if s not in defaults]
     paths: list[str] = [f"{s}.{k}" for s in order if s in first and isinstance(first[s], dict) for k in first[s]]
     data: dict[str, Any] = {

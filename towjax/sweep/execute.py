@@ -135,7 +135,7 @@ def prepare_chunk(task: ChunkTask) -> PreparedChunk:
     built: list[Any] = []
     errors: list[str] = []
     seeds = task.seeds or (0,) * len(task.configs)
-    for result in entry.build_many(list(task.configs), list(seeds)):  # the system may batch its builds
+    for result in entry.configuration.build_many(list(task.configs), list(seeds)):  # the system may batch its builds
         if isinstance(result, ValueError):  # ScenarioError / ConfigError carry every (path, message)
             built.append(None)
             errs = getattr(result, "errors", None) or [("case", str(result))]
@@ -162,13 +162,15 @@ def prepare_chunk(task: ChunkTask) -> PreparedChunk:
 
 def _prepare_parameters(task: ChunkTask, entry: Any, t0: float) -> PreparedChunk:
     """``prepare_chunk`` of an analysis of the parameters alone (``Analysis.parameters_only``):
-    the chunk's parameter pytrees from ``entry.build_parameters_batch`` (one build per distinct
+    the chunk's parameter pytrees from ``towjax.sweep.batch.parameters_batch`` (one build per distinct
     configuration outside the entry's ``leaf_paths``), padded to ``task.shape`` by repeating the
     last case; no initial states (None), window starts 0 and no simulation options (None)."""
     import jax
 
+    from towjax.sweep.batch import parameters_batch
+
     n = len(task.configs)
-    systems, errors = entry.build_parameters_batch(task.configs, task.seeds or None)
+    systems, errors = parameters_batch(entry.configuration, task.configs, task.seeds or None)
     valid = np.array([not e for e in errors], dtype=bool)
     if systems is None:
         return PreparedChunk(task, None, None, np.zeros(0), None, valid, errors, time.perf_counter() - t0)

@@ -49,7 +49,7 @@ balance (scipy's warning is silenced; choose n = 2^k for the best properties). I
 
 ``load`` reports every problem at once as ``SweepError.errors`` = [(path in the file, message)]:
 unknown keys, wrong types, NaN or infinite numbers, empty axes, duplicate values or paths,
-non-physical values (the system's ``SystemEntry.check`` and the parameter checks on the base, on every
+non-physical values (the system's ``SystemEntry.configuration.check`` and the parameter checks on the base, on every
 listed value and on the extremes of ranges), invalid combinations, and a design whose chunks or
 case table would not fit in ``run.memory_limit_gb``. An invalid base does not hide the axis
 values' own errors (those at the axis' path). Nothing is run or written by this module.
@@ -74,7 +74,7 @@ import numpy as np
 from towjax.core import tables
 from towjax.core.registry import DEFAULT_WORK_LIMIT, ConfigError
 
-# paths whose values are integers in every system (the system's own: ``SystemEntry.integer_paths``)
+# paths whose values are integers in every system (the system's own: ``SystemEntry.configuration.integer_paths``)
 GENERIC_INTEGER_PATHS = frozenset({"simulation.max_steps"})
 DEFAULT_CHUNK_SIZE = 64
 _MAX_LISTED_CASE_ERRORS = 8
@@ -213,7 +213,7 @@ def integer_paths(system: str) -> frozenset[str]:
     """Paths of ``system``'s configuration whose values are integers (they may fix shapes)."""
     from towjax.core import registry
 
-    return GENERIC_INTEGER_PATHS | registry.get(system).integer_paths
+    return GENERIC_INTEGER_PATHS | registry.get(system).configuration.integer_paths
 
 
 def canonical_value(path: str, value: Any, integers: frozenset[str]) -> Any:
@@ -377,7 +377,7 @@ class _Parser:
 
         base_file = base_text = None
         self.entry = registry.get(registry.system_of({}))  # until the base names its system
-        self.invalid_base: dict[str, Any] = dict(self.entry.default_config)
+        self.invalid_base: dict[str, Any] = dict(self.entry.configuration.defaults)
         if base is None:
             table: dict[str, Any] = {}
         elif isinstance(base, str):
@@ -404,14 +404,14 @@ class _Parser:
         else:
             self.err("system", f"unknown system {_fmt(name)}; choose one of {registry.names()}")
             return None, base_file, base_text
-        cfg = tables.merge(dict(self.entry.default_config), table)
+        cfg = tables.merge(dict(self.entry.configuration.defaults), table)
         if system is not None:  # the top-level key of the sweep file goes into the base scenario
             if "system" in table and table["system"] != system:
                 self.err("system", f"is {_fmt(system)} but the base scenario says system = {_fmt(table['system'])}")
             else:
                 cfg["system"] = system
         where = f"base ({base_file})" if base_file else "base"
-        errors = self.entry.check(cfg)
+        errors = self.entry.configuration.check(cfg)
         for path, msg in errors:
             at = "system" if path == "system" and system is not None else f"base.{path}"
             self.err(at, msg if not base_file else f"{msg} (in {base_file})")
@@ -420,7 +420,7 @@ class _Parser:
             return None, base_file, base_text
         cfg = registry.without_implied_system(cfg)  # case ids of sweeps of the implied system unchanged
         try:
-            self.entry.build_parameters(cfg)
+            self.entry.configuration.build_parameters(cfg)
         except ValueError as exc:
             for path, msg in getattr(exc, "errors", [("", str(exc))]):
                 self.err(f"base.{path}", f"{msg} ({where})")
@@ -528,7 +528,7 @@ class _Parser:
             self.err(f"{where}.path", f"must be SECTION.KEY, e.g. towline.length_over_L2, got {path!r}")
             return None
         probe = {parts[0]: {parts[1]: _probe(path, self.entry.name)}}
-        errs = [m for p, m in self.entry.check(probe) if p in (path, parts[0])]
+        errs = [m for p, m in self.entry.configuration.check(probe) if p in (path, parts[0])]
         if any(m.startswith(("unknown section", "unknown key")) for m in errs):
             self.err(f"{where}.path", f"{path!r}: {errs[0]}")
             return None
@@ -872,14 +872,14 @@ class _Parser:
                         cfg = tables.set_path(base, a.path, v)
                     except ConfigError:  # an invalid base whose section is not a table
                         continue
-                    errs = self.entry.check(cfg)
+                    errs = self.entry.configuration.check(cfg)
                     if own_errors_only:
                         errs = [(p, m) for p, m in errs if p == a.path]
                     for p, m in errs:
                         self.err(where, f"{a.path} = {v!r}: {m}" if p == a.path else f"{a.path} = {v!r} makes {p}: {m}")
                     if not errs and not own_errors_only and (to_build is None or v in to_build):
                         try:
-                            self.entry.build_parameters(cfg)
+                            self.entry.configuration.build_parameters(cfg)
                         except ValueError as exc:
                             for p, m in getattr(exc, "errors", [("", str(exc))]):
                                 self.err(where, f"{a.path} = {v!r} gives {p}: {m}")
@@ -941,7 +941,7 @@ class _Parser:
         bad = 0
         for i in todo:
             cfg, ov = configs[i], overrides[i]
-            errs = self.entry.check(cfg)
+            errs = self.entry.configuration.check(cfg)
             if errs:
                 bad += 1
                 if bad <= _MAX_LISTED_CASE_ERRORS:
@@ -971,7 +971,7 @@ class _Parser:
         ``jax.eval_shape`` of the analysis (``Analysis.bytes_per_case``), nothing compiled."""
         worst, worst_cfg = 0, None
         seen: set[Any] = set()
-        static = self.entry.static_paths
+        static = self.entry.configuration.static_paths
         for cfg in configs:
             sim = cfg.get("simulation")
             try:  # a tuple of the scalars: hashing it is ~20x faster than a JSON text per case
@@ -987,9 +987,9 @@ class _Parser:
                 if analysis.parameters_only:  # no initial state to build (nor its compilation)
                     from towjax.core.registry import Case
 
-                    case = Case(self.entry.build_parameters(cfg), None, None, 0.0, cfg)
+                    case = Case(self.entry.configuration.build_parameters(cfg), None, None, 0.0, cfg)
                 else:
-                    case = self.entry.build_case(cfg, 0)
+                    case = self.entry.configuration.build_case(cfg, 0)
             except ValueError:
                 continue  # reported by the case checks
             if not analysis.parameters_only:  # the work limit of one run (issue 16), before any compilation
@@ -997,7 +997,7 @@ class _Parser:
 
                 problem = work_problem(case.initial_state, case.options, self.work_limit, "run.work_limit")
                 if problem:
-                    static = ", ".join(f"{p} = {_get(cfg, p)!r}" for p in self.entry.static_paths)
+                    static = ", ".join(f"{p} = {_get(cfg, p)!r}" for p in self.entry.configuration.static_paths)
                     self.err("run.work_limit", f"a case ({static}): {problem}")
                     continue
             b = analysis.bytes_per_case(case, settings, ts)

@@ -1,6 +1,6 @@
 """``towjax stability`` through the sweep engine: a stability diagram as an in-memory sweep.
 
-A system with a diagram (``SystemEntry.stability_diagram``, a ``towjax.core.registry.
+A system with a diagram (``SystemEntry.stability.diagram``, a ``towjax.core.registry.
 StabilityDiagram``; e.g. Figs. 11 and 12 of Fitriadhy & Yasukawa (2011) for the
 tug-towline-barge system) is swept by ``sweep_text``: base the diagram's base options, axes the
 variant path (its values in order), the plane's y path and its x path (``range``, n values each,
@@ -23,11 +23,6 @@ import pandas as pd
 from towjax.core.registry import DiagramAxis, StabilityDiagram
 
 DEFAULT_CHUNK_SIZE = 10_000  # cases per chunk: 8 chunks for --n 200 with two variants
-
-
-def axis_options(diagram: StabilityDiagram) -> tuple[str, str, str]:
-    """The options that set the sweep's axes in order, for naming errors by them."""
-    return (diagram.variant_flag, "--y-range", "--x-range")
 
 
 def plane_ranges(
@@ -69,46 +64,33 @@ def sweep_text(
     n: int,
     x_range: tuple[float, float] | None = None,
     y_range: tuple[float, float] | None = None,
+    description: str | None = None,
 ) -> str:
     """The sweep file (TOML) of a diagram of system ``system``: ``choices`` the values of the
-    diagram's options by flag (missing ones take their defaults), ``variant`` a key of
+    diagram's options by name (missing ones take their defaults), ``variant`` a key of
     ``diagram.variants``, an ``n`` x ``n`` grid of ``plane`` over ``x_range``, ``y_range`` (in the
-    axes' units; default the plane's)."""
+    axes' units; default the plane's). ``description``: the sweep's description (the command
+    that asked for it; default the options as ``name = value``). The axes are, in order, the
+    variant, y and x (``axes[0]``, ``axes[1]``, ``axes[2]`` in the sweep's errors)."""
     (xaxis, (x0, x1)), (yaxis, (y0, y1)) = plane_ranges(diagram, plane, x_range, y_range)
-    values = {o.flag: option_value(choices.get(o.flag, o.default)) for o in diagram.options}
+    values = {o.name: option_value(choices.get(o.name, o.default)) for o in diagram.options}
     base = [o for o in diagram.options if o.kind == "base"]
     settings = [o for o in diagram.options if o.kind == "setting"]
-    described = " ".join(f"{o.flag} {choices.get(o.flag, o.default)}" for o in base)
-    described += f" {diagram.variant_flag} {variant} --plane {plane} --n {n}"
-    flags = ", ".join(_toml(v) for v in diagram.variants[variant])
+    if description is None:
+        described = [f"{o.name} = {choices.get(o.name, o.default)}" for o in base]
+        described += [f"{diagram.variant_name} = {variant}", f"plane = {plane}", f"n = {n}"]
+        description = f"stability diagram of {system}: " + ", ".join(described)
+    mapped = ", ".join(_toml(v) for v in diagram.variants[variant])
     return (
         f'name = "stability"\n'
-        f'description = "towjax stability {described.strip()}"\n'
+        f"description = {_toml(description)}\n"
         f"system = {_toml(system)}\n\n"
-        "[base]\n" + "".join(f"{o.path} = {_toml(values[o.flag])}\n" for o in base) + "\n"
-        f'[[axes]]\npath = "{diagram.variant_path}"\nvalues = [{flags}]\n\n'
+        "[base]\n" + "".join(f"{o.path} = {_toml(values[o.name])}\n" for o in base) + "\n"
+        f'[[axes]]\npath = "{diagram.variant_path}"\nvalues = [{mapped}]\n\n'
         f'[[axes]]\npath = "{yaxis.path}"\nrange = {{start = {_toml(y0)}, stop = {_toml(y1)}, num = {int(n)}}}\n\n'
         f'[[axes]]\npath = "{xaxis.path}"\nrange = {{start = {_toml(x0)}, stop = {_toml(x1)}, num = {int(n)}}}\n\n'
-        '[analysis]\nkind = "stability"\n' + "".join(f"{o.path} = {_toml(values[o.flag])}\n" for o in settings)
+        '[analysis]\nkind = "stability"\n' + "".join(f"{o.path} = {_toml(values[o.name])}\n" for o in settings)
     )
-
-
-def option_errors(diagram: StabilityDiagram, errors: list[tuple[str, str]]) -> list[str]:
-    """The sweep's (path, message) errors named by the command's options (``axes[2].range.start``
-    -> ``--x-range MIN``)."""
-    out = []
-    for path, msg in errors:
-        for k, option in enumerate(axis_options(diagram)):
-            prefix = f"axes[{k}]"
-            if path.startswith(prefix):
-                rest = path[len(prefix) :]
-                path = option + {".range.start": " MIN", ".range.stop": " MAX"}.get(rest, "")
-                break
-        else:
-            if path == "axes":  # the design as a whole: its size is --n squared
-                path, msg = "--n", msg.replace("; split the sweep into several files", "; use a smaller --n")
-        out.append(f"{path}: {msg}")
-    return out
 
 
 def diagram_table(
@@ -119,7 +101,7 @@ def diagram_table(
     (``diagram.margin_column``), [i_y, i_x] (x fastest)."""
     from towjax.sweep.store import read_cases
 
-    values = {o.flag: choices.get(o.flag, o.default) for o in diagram.options}
+    values = {o.name: choices.get(o.name, o.default) for o in diagram.options}
     df = diagram.table(read_cases(results_dir), values)
     maps = {}
     for value in dict.fromkeys(df[diagram.variant_column].tolist()):

@@ -320,7 +320,7 @@ class Store:
                 "settings": spec.analysis_settings,
                 "description": self.analysis.description,
             },
-            "conventions": {**CONVENTIONS, **registry.get(spec.system).conventions},
+            "conventions": {**CONVENTIONS, **registry.get(spec.system).outputs.conventions},
             "columns": columns,
             "input_paths": self.table.paths,
             "axis_columns": [c for c, p in self.table.paths.items() if p in spec.axis_paths],

@@ -90,9 +90,10 @@ def _check_cases(spec: SweepSpec, table: Any, paths: tuple[str, ...], lower: np.
     and the starting values (``initial`` or each case's own) lie within the bounds."""
     from towjax.analysis import tune as T
     from towjax.core import registry
+    from towjax.sweep.batch import parameters_batch
 
     entry = registry.get(spec.system)
-    systems, errors = entry.build_parameters_batch(table.configs, table.frame["seed"].tolist())
+    systems, errors = parameters_batch(entry.configuration, table.configs, table.frame["seed"].tolist())
     bad = [(i, e) for i, e in enumerate(errors) if e]
     if bad:
         raise TuneRunError("; ".join(f"case {i}: {e}" for i, e in bad[:8]))

@@ -48,7 +48,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from towjax.analysis.config import check_simulation
-from towjax.core.registry import Case, ConfigError, SimulationOptions, SystemEntry
+from towjax.core.registry import Case, ConfigError, Configuration, Outputs, SimulationOptions, SystemEntry
 from towjax.systems.towed_barge_waves.model import DOF_NAMES, TowedBargeWaves
 
 NAME = "towed_barge_waves"
@@ -345,19 +345,23 @@ def make_entry() -> SystemEntry:
         name=NAME,
         description="barge towed in regular waves on a spring towline or bridle, 6-DOF Cummins + MMG (seeds 002/003)",
         system_type=TowedBargeWaves,
-        default_config=DEFAULT_CONFIG,
-        check=check,
-        build_case=build_case,
-        static_paths=("barge.preset", "barge.dofs", "bridle.legs"),
-        integer_paths=frozenset({"bridle.legs", "simulation.max_steps"}),
-        presets=presets_listing,
-        summary=summary,
-        parameters=parameters,
+        configuration=Configuration(
+            defaults=DEFAULT_CONFIG,
+            check=check,
+            build_case=build_case,
+            parameters=parameters,
+            static_paths=("barge.preset", "barge.dofs", "bridle.legs"),
+            integer_paths=frozenset({"bridle.legs", "simulation.max_steps"}),
+            presets=presets_listing,
+            summary=summary,
+        ),
+        outputs=Outputs(
+            conventions={
+                "wave_direction": "waves.heading_deg: the direction waves travel TO relative to the tow's course "
+                                  "(north); 180 = head seas",
+                "heave": "heave positive down (database axes); pitch positive bow up",
+                "scale": "barge.scale = lambda of Froude scaling (50 model, 1 full scale); SI at that scale",
+            },
+        ),
         module="towjax.systems.towed_barge_waves",
-        conventions={
-            "wave_direction": "waves.heading_deg: the direction waves travel TO relative to the tow's course "
-                              "(north); 180 = head seas",
-            "heave": "heave positive down (database axes); pitch positive bow up",
-            "scale": "barge.scale = lambda of Froude scaling (50 model, 1 full scale); SI at that scale",
-        },
     )  # fmt: skip

@@ -7,7 +7,7 @@ from typing import Any
 
 import towjax.systems.towfish_two_stage.build as build
 import towjax.systems.towfish_two_stage.tuning as tuning
-from towjax.core.registry import SystemEntry, TuneSpec
+from towjax.core.registry import Configuration, Outputs, SystemEntry, TuneSpec
 from towjax.environment_config import WAVES_INTEGER_PATHS, WAVES_STATIC_PATHS
 from towjax.systems.towfish_two_stage.model import TowfishSystem
 
@@ -53,32 +53,37 @@ def make_entry() -> SystemEntry:
         name=NAME,
         description="6-DOF towfish with digital PID stern planes on a two-stage tow (seed 004, 2005)",
         system_type=TowfishSystem,
-        default_config=build.DEFAULT_CONFIG,
-        check=build.check,
-        build_case=build.build_case,
-        static_paths=(
-            "controller.mode",
-            "controller.nonlinearity",
-            "controller.sample_period_s",
-            "initial.start",
-            "pigtail.model",
-            "pigtail.elements",
-            *WAVES_STATIC_PATHS,
-        ),  # fmt: skip
-        integer_paths=frozenset({"simulation.max_steps", "pigtail.elements", *WAVES_INTEGER_PATHS}),
-        presets=lambda: {"towfish": ["hokiestone_2005"]},
+        configuration=Configuration(
+            defaults=build.DEFAULT_CONFIG,
+            check=build.check,
+            build_case=build.build_case,
+            parameters=build.parameters,
+            static_paths=(
+                "controller.mode",
+                "controller.nonlinearity",
+                "controller.sample_period_s",
+                "initial.start",
+                "pigtail.model",
+                "pigtail.elements",
+                *WAVES_STATIC_PATHS,
+            ),
+            integer_paths=frozenset({"simulation.max_steps", "pigtail.elements", *WAVES_INTEGER_PATHS}),
+            presets=lambda: {"towfish": ["hokiestone_2005"]},
+            summary=summary,
+        ),
         tune=TuneSpec(
             objective_terms=tuning.objective_terms,
             weights=tuning.Weights(),
             prepare=tuning.prepare,
             parameters=tuning.default_parameters(),
         ),
-        summary=summary,
-        plots={"run": plot_run},
-        conventions={
-            "frames": "inertial NED, x north = tow direction; towfish body x fwd, y stbd, z down at the CB",
-            "angles": "roll starboard down positive, pitch nose up positive; stern planes trailing edge down positive",
-            "wave_direction": "waves.heading_deg: the direction the waves travel TO (180 = head seas)",
-        },
-        parameters=build.parameters,
-    )
+        outputs=Outputs(
+            plots={"run": plot_run},
+            conventions={
+                "frames": "inertial NED, x north = tow direction; towfish body x fwd, y stbd, z down at the CB",
+                "angles": "roll starboard down positive, pitch nose up positive; stern planes trailing edge down "
+                          "positive",
+                "wave_direction": "waves.heading_deg: the direction the waves travel TO (180 = head seas)",
+            },
+        ),
+    )  # fmt: skip

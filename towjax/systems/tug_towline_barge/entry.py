@@ -5,7 +5,17 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from towjax.core.registry import Case, DiagramAxis, DiagramOption, StabilityDiagram, SystemEntry, TuneSpec
+from towjax.core.registry import (
+    Case,
+    Configuration,
+    DiagramAxis,
+    DiagramOption,
+    Outputs,
+    Stability,
+    StabilityDiagram,
+    SystemEntry,
+    TuneSpec,
+)
 from towjax.systems.tug_towline_barge.model import TowingSystem
 from towjax.systems.tug_towline_barge.params import tow_point_errors as tow_point_errors
 from towjax.systems.tug_towline_barge.params import validate_towing as validate
@@ -177,7 +187,7 @@ def _setter(leaf: Any, scale: Any = None, kind: str = "float") -> Any:
     return set_leaf
 
 
-# scenario paths that enter the parameters through one leaf each (``SystemEntry.leaf_paths``):
+# scenario paths that enter the parameters through one leaf each (``Configuration.leaf_paths``):
 # the sweep engine builds one system per distinct rest of a chunk's configurations and sets these
 # (not the towline length: with the default propulsion reading, the tow at 7 kn, the pitch is
 # calibrated on the whole tow in straight running, whose resistance includes the line's drag)
@@ -230,7 +240,7 @@ def diagram_table(cases: Any, choices: Mapping[str, str]) -> Any:
     L1, L2 = cases["L1_m"].to_numpy(float), cases["L2_m"].to_numpy(float)
     return pd.DataFrame(
         {
-            "barge": choices["--barge"],
+            "barge": choices["barge"],
             "autopilot_engaged": cases["autopilot_engaged"].to_numpy(bool),
             "towline_length_over_L2": cases["towline_length_m"].to_numpy(float) / L2,
             "tow_point_tug_over_L1": cases["tow_point_tug_m"].to_numpy(float) / L1,
@@ -258,8 +268,8 @@ def diagram_annotations(
     fixed = "l'_T = {:g}".format(config["tow_points"]["tug_over_L1"]) if plane == "lprime-lB" else (
         "l' = {:g}".format(config["towline"]["length_over_L2"]))  # fmt: skip
     hull = scenario.build_system(config).barge
-    title = (f"Course stability, eq. (50): tug {config['tug']['preset']}, towed ship {choices['--barge']}, {fixed}, "
-             f"rudder derivatives: {choices['--rudder-derivatives']}")  # fmt: skip
+    title = (f"Course stability, eq. (50): tug {config['tug']['preset']}, towed ship {choices['barge']}, {fixed}, "
+             f"rudder derivatives: {choices['rudder-derivatives']}")  # fmt: skip
     return title, [(0.5, "bow (l'_B = 0.5)"), (float(hull.Nv / hull.Yv), "l'_B = N'v/Y'v")]
 
 
@@ -278,12 +288,12 @@ def stability_diagram() -> StabilityDiagram:
         planes={k: (axis(*v["x"]), axis(*v["y"])) for k, v in PLANES.items()},
         default_plane="lprime-lB",
         options=(
-            DiagramOption("--barge", "barge.preset", tuple(p.barge_names()), "2B", "towed ship preset"),
-            DiagramOption("--rudder-derivatives", "rudder_derivatives", ("model", "table2"), "model",
+            DiagramOption("barge", "barge.preset", tuple(p.barge_names()), "2B", "towed ship preset"),
+            DiagramOption("rudder-derivatives", "rudder_derivatives", ("model", "table2"), "model",
                           "tug rudder derivatives: from the rudder model or Table 2 (Y'd = -0.05, N'd = 0.025)",
                           kind="setting"),  # fmt: skip
         ),
-        variant_flag="--autopilot",
+        variant_name="autopilot",
         variant_path="autopilot.engaged",
         variant_column="autopilot_engaged",
         variants={"on": (True,), "off": (False,), "both": (False, True)},
@@ -365,22 +375,28 @@ def make_entry() -> SystemEntry:
         name=NAME,
         description="MMG tug, 2-D lumped-mass towline and barge of Fitriadhy & Yasukawa (2011)",
         system_type=TowingSystem,
-        default_config=scenario.DEFAULT_SCENARIO,
-        check=check,
-        build_case=build_case,
-        build_cases=build_cases,
-        # the propeller's open-water model and engine limit are code paths (issue 32): a case
-        # compiles only its own, so cases that differ in them run as separate groups
-        group_label=lambda struct: f"N{struct['towline_nodes']}",  # the node count, as the sweep's groups were named
-        static_paths=("towline.nodes", "towline.model", "bridle.legs", "propeller.open_water", "propeller.power_limit"),
-        static_defaults={"towline.nodes": presets_module.towline_fields()["nodes"],  # the line preset's
-                         "towline.model": "rigid",  # line_model: the chain unless "elastic"
-                         "bridle.legs": scenario.DEFAULT_BRIDLE["legs"],
-                         "propeller.open_water": presets_module.propeller_fields()["open_water"],
-                         "propeller.power_limit": presets_module.propeller_fields()["power_limit"]},  # fmt: skip
-        integer_paths=frozenset({"towline.nodes", "simulation.max_steps", "bridle.legs"}),
-        presets=presets,
-        preset_details=preset_details,
+        configuration=Configuration(
+            defaults=scenario.DEFAULT_SCENARIO,
+            check=check,
+            build_case=build_case,
+            build_cases=build_cases,
+            parameters=build_parameters,
+            # the propeller's open-water model and engine limit are code paths (issue 32): a case
+            # compiles only its own, so cases that differ in them run as separate groups
+            static_paths=("towline.nodes", "towline.model", "bridle.legs", "propeller.open_water",
+                          "propeller.power_limit"),
+            static_defaults={"towline.nodes": presets_module.towline_fields()["nodes"],  # the line preset's
+                             "towline.model": "rigid",  # line_model: the chain unless "elastic"
+                             "bridle.legs": scenario.DEFAULT_BRIDLE["legs"],
+                             "propeller.open_water": presets_module.propeller_fields()["open_water"],
+                             "propeller.power_limit": presets_module.propeller_fields()["power_limit"]},
+            integer_paths=frozenset({"towline.nodes", "simulation.max_steps", "bridle.legs"}),
+            leaf_paths=LEAF_PATHS,
+            validate_parameters=validate_parameters,
+            presets=presets,
+            preset_details=preset_details,
+            summary=summary,
+        ),  # fmt: skip
         tune=TuneSpec(
             objective_terms=tune.objective_terms,
             weights=tune.ObjectiveWeights(),
@@ -394,18 +410,19 @@ def make_entry() -> SystemEntry:
             description="see towjax.analysis.tune: weighted mean squares of psi1, Y1/L1, delta1, psi2, Y2/L2 and a "
             "soft peak of the tug-end tension over straight towing; gains G1 [-], G2 [s]",
         ),
-        stability=stability,
-        stability_columns=STABILITY_COLUMNS,
-        stability_settings=check_stability_settings,
-        stability_diagram=stability_diagram(),
-        plot_metric="psi2_amplitude_deg",  # the towed ship's slewing, the paper's headline result
-        summary=summary,
-        plots={"run": plot_run},
-        conventions={
-            "subscripts": "1 tug, 2 towed ship",
-            "wave_direction": "calm water: this model has no waves or current",
-        },
-        parameters=build_parameters,
-        leaf_paths=LEAF_PATHS,
-        validate_parameters=validate_parameters,
+        stability=Stability(
+            analysis=stability,
+            columns=STABILITY_COLUMNS,
+            check_settings=check_stability_settings,
+            diagram=stability_diagram(),
+        ),
+        outputs=Outputs(
+            plots={"run": plot_run},
+            plot_metric="psi2_amplitude_deg",  # the towed ship's slewing, the paper's headline result
+            group_label=lambda struct: f"N{struct['towline_nodes']}",  # the node count, as groups were named
+            conventions={
+                "subscripts": "1 tug, 2 towed ship",
+                "wave_direction": "calm water: this model has no waves or current",
+            },
+        ),
     )

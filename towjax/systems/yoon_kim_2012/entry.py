@@ -46,7 +46,7 @@ import towjax.systems.tug_towline_barge.presets as tug_presets
 from towjax import presets as presets_module
 from towjax.core.config import ConfigModel, Count, Finite, NonNegative, Positive, field_errors
 from towjax.core.config import check as config_check
-from towjax.core.registry import Case, ConfigError, SimulationOptions, SystemEntry
+from towjax.core.registry import Case, ConfigError, Configuration, Outputs, SimulationOptions, SystemEntry
 from towjax.environment_config import build_current, build_waves, check_current, check_waves
 
 NAME = "yoon_kim_2012"
@@ -468,27 +468,31 @@ def make_entry() -> SystemEntry:
         name=NAME,
         description="6-DOF tug, elastic multi-element towline and 3-DOF barge of Yoon & Kim (2012), manoeuvres",
         system_type=YoonKimTow,
-        default_config=default_config(),
-        check=check,
-        build_case=build_case,
-        # static: the structure, and the line's keys that set each case's fixed RK4 step (``time_step``):
-        # cases of one group share one compiled program, hence one step
-        static_paths=("manoeuvre.type", "towline.elements", "waves.components", "waves.spectrum", "bridle.legs",
-                      "towline.length_m", "towline.axial_stiffness_N", "towline.mass_per_length_kg_per_m",
-                      "towline.diameter_m", "towline.damping_ratio"),
-        integer_paths=frozenset({"towline.elements", "waves.sea_state", "waves.components", "waves.seed",
-                                 "bridle.legs"}),
-        presets=presets,
-        summary=summary,
-        plots=_plots(),
-        conventions={
-            "subscripts": "1 tug, 2 barge",
-            "frames": "earth X north, Y east, Z down; ship x forward, y starboard, z down; roll + starboard down",
-            "wave_direction": "waves.heading_deg: direction the waves travel TO, clockwise from north",
-            "current_direction": "current.direction_deg: direction the water flows TO, clockwise from north",
-        },
+        configuration=Configuration(
+            defaults=default_config(),
+            check=check,
+            build_case=build_case,
+            # static: the structure, and the line's keys that set each case's fixed RK4 step (``time_step``):
+            # cases of one group share one compiled program, hence one step
+            static_paths=("manoeuvre.type", "towline.elements", "waves.components", "waves.spectrum", "bridle.legs",
+                          "towline.length_m", "towline.axial_stiffness_N", "towline.mass_per_length_kg_per_m",
+                          "towline.diameter_m", "towline.damping_ratio"),
+            integer_paths=frozenset({"towline.elements", "waves.sea_state", "waves.components", "waves.seed",
+                                     "bridle.legs"}),
+            presets=presets,
+            summary=summary,
+        ),
+        outputs=Outputs(
+            plots=_plots(),
+            conventions={
+                "subscripts": "1 tug, 2 barge",
+                "frames": "earth X north, Y east, Z down; ship x forward, y starboard, z down; roll + starboard down",
+                "wave_direction": "waves.heading_deg: direction the waves travel TO, clockwise from north",
+                "current_direction": "current.direction_deg: direction the water flows TO, clockwise from north",
+            },
+        ),
         module="towjax.systems.yoon_kim_2012",
-    )
+    )  # fmt: skip
 
 
 def _plots() -> dict[str, Any]:
