@@ -1,7 +1,8 @@
 """The system interface, the registry of systems, shared types and conventions.
 
 - ``towjax.core.system``: ``System`` (the base of every coupled model), ``Channel``, ``Column``;
-- ``towjax.core.registry``: ``SystemEntry``, ``register``, ``get``, ``Case``,
+- ``towjax.core.registry``: ``SystemEntry`` (with its ``Configuration``, ``TuneSpec``,
+  ``Stability`` and ``Outputs``), ``register``, ``get``, ``Case``,
   ``SimulationOptions``, ``ConfigError``, ``case_key``.
 
 Conventions everywhere: SI units and radians inside the code; degrees, knots and ratios only at
@@ -16,6 +17,15 @@ from towjax.core.registry import (
 )
 from towjax.core.registry import (
     ConfigError as ConfigError,
+)
+from towjax.core.registry import (
+    Configuration as Configuration,
+)
+from towjax.core.registry import (
+    Outputs as Outputs,
+)
+from towjax.core.registry import (
+    Stability as Stability,
 )
 from towjax.core.registry import (
     SimulationOptions as SimulationOptions,
