@@ -25,10 +25,10 @@ from towjax.core.registry import (
     Outputs as Outputs,
 )
 from towjax.core.registry import (
-    Stability as Stability,
+    SimulationOptions as SimulationOptions,
 )
 from towjax.core.registry import (
-    SimulationOptions as SimulationOptions,
+    Stability as Stability,
 )
 from towjax.core.registry import (
     SystemEntry as SystemEntry,
