@@ -344,3 +344,24 @@ def test_seed003_bridle_against_single_line_and_tow_angle():
     assert bridle25["yaw_amplitude"] < 0.9 * single["yaw_amplitude"], (bridle25, single)
     sways = [r["metrics"]["sway_amplitude"] for r in angles] + [single["sway_amplitude"]]
     assert all(0.1 < s < 1.0 for s in sways), sways  # seed: 0.31 m at 5 deg
+
+
+def test_every_problem_is_reported_at_once_with_the_cross_field_rules():
+    """Single-field errors in three sections, a leg given alone (a rule across two keys) and a
+    window starting after the run (across sections): all reported by one check, while a rule
+    whose input is itself invalid (the encounter frequency needs a valid scale) is left out
+    rather than reported on a wrong value (``towjax.core.config.check_all``)."""
+    entry = registry.get(NAME)
+    errors = dict(entry.configuration.check({
+        "barge": {"scale": -1.0, "dofs": "surge,spin"},
+        "bridle": {"legs": 3, "leg_length_port_m": 0.5},
+        "waves": {"wavelength_over_L": 0.05},
+        "metrics": {"window_start_s": 100.0},
+    }))  # fmt: skip
+    assert set(errors) == {"barge.scale", "barge.dofs", "bridle.legs", "bridle.leg_length_port_m",
+                           "metrics.window_start_s"}, errors  # fmt: skip
+    assert "give both leg lengths or neither" in errors["bridle.leg_length_port_m"]
+    # with a valid scale the encounter rule runs, beside the other sections' errors
+    errors = dict(entry.configuration.check({"bridle": {"legs": 3}, "waves": {"wavelength_over_L": 0.05}}))
+    assert set(errors) == {"bridle.legs", "waves.wavelength_over_L"}, errors
+    assert "encounter frequency" in errors["waves.wavelength_over_L"]

@@ -13,7 +13,10 @@ NaN and infinities are rejected; unknown sections and keys are errors. Keys left
 Cross-field rules are model or field validators that raise ``field_errors((key, message),
 ...)``: each error is reported at ``<the validated model's path>.<key>``. A rule across
 sections reads the other section's valid value from ``info.data`` or, where that section has
-errors of its own, with ``raw_value`` (so its error is reported with the others).
+errors of its own, with ``raw_value`` (so its error is reported with the others). Rules that
+need the whole document (a preset's table, a frequency range) are ``Rule``s passed to
+``check_all``: each runs where every path it reads is valid on its own, so its errors come with
+the single-field ones, never after them.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import math
 import types
 import typing
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from functools import cache
 from typing import Annotated, Any, Literal
 
@@ -32,7 +36,7 @@ from pydantic_core import PydanticCustomError
 
 __all__ = [
     "ConfigModel", "Count", "Finite", "Fraction", "NonNegative", "Positive", "check", "field_errors",
-    "choice_of", "field_bounds", "literal_of", "message", "or_words", "raw_value",
+    "choice_of", "field_bounds", "literal_of", "message", "or_words", "raw_value", "Rule", "check_all",
 ]  # fmt: skip
 
 STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=False)
@@ -139,6 +143,38 @@ def check(model: type[BaseModel], data: Any) -> list[tuple[str, str]]:
     except ValidationError as exc:
         return errors_of(exc, model)
     return []
+
+
+@dataclass(frozen=True)
+class Rule:
+    """A cross-field rule of a whole configuration: ``inputs`` the dotted paths it reads,
+    ``check(data) -> [(path, message)]`` its errors (``data`` the document as given, every input
+    present and valid on its own)."""
+
+    inputs: tuple[str, ...]
+    check: Callable[[Any], list[tuple[str, str]]]
+
+
+def check_all(model: type[BaseModel], data: Any, rules: Iterable[Rule] = ()) -> list[tuple[str, str]]:
+    """``check(model, data)`` and then every rule whose inputs are present and have no error of
+    their own (an error at the path, above it or below it), in order: every problem at once."""
+    errors = check(model, data)
+    bad = [p for p, _ in errors]
+
+    def usable(path: str) -> bool:
+        if any(b == path or b.startswith(path + ".") or path.startswith(b + ".") for b in bad):
+            return False
+        node = data
+        for part in path.split("."):
+            if not isinstance(node, dict) or part not in node or node[part] is None:
+                return False
+            node = node[part]
+        return True
+
+    for rule in rules:
+        if all(usable(p) for p in rule.inputs):
+            errors += [e for e in rule.check(data) if e not in errors]
+    return errors
 
 
 def errors_of(exc: ValidationError, model: type[BaseModel]) -> list[tuple[str, str]]:

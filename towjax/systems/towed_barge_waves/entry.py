@@ -1,4 +1,4 @@
-"""Configuration, checks, case building and the registry entry of ``towed_barge_waves``.
+"""Configuration, case building and the registry entry of ``towed_barge_waves`` (its sections are declared in ``schema``).
 
 Scenario keys (units in the names; defaults: seed 002 at model scale, symmetrical bridle)::
 
@@ -47,12 +47,12 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
-from towjax.analysis.config import check_simulation
+import towjax.systems.towed_barge_waves.schema as schema
 from towjax.core.registry import Case, ConfigError, Configuration, Outputs, SimulationOptions, SystemEntry
-from towjax.systems.towed_barge_waves.model import DOF_NAMES, TowedBargeWaves
+from towjax.systems.towed_barge_waves.model import TowedBargeWaves
+from towjax.systems.towed_barge_waves.schema import parse_dofs as parse_dofs
 
 NAME = "towed_barge_waves"
-PRESET_FILE = "bridle_towline_cfd.toml"
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "barge": {"preset": "1B", "scale": 50.0, "dofs": "surge,heave,pitch", "kyy_over_L": 0.3266,
@@ -69,33 +69,6 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "metrics": {"window_start_s": 20.0},
 }  # fmt: skip
 
-TEXT_KEYS = {"barge.preset", "barge.dofs", "barge.derivatives"}
-BOOL_KEYS: set[str] = set()
-
-
-def _presets() -> dict[str, Any]:
-    from towjax import presets
-
-    return presets.load(PRESET_FILE, __package__)
-
-
-def _hulls() -> dict[str, dict[str, Any]]:
-    return _presets()["barge"]
-
-
-def parse_dofs(text: str) -> tuple[int, ...]:
-    """"surge,heave,pitch" -> (0, 2, 4); "all" -> (0, ..., 5). ValueError naming a bad name."""
-    if text.strip() == "all":
-        return tuple(range(6))
-    names = [n.strip() for n in text.split(",") if n.strip()]
-    bad = [n for n in names if n not in DOF_NAMES]
-    if bad or not names:
-        raise ValueError(f"unknown DOF {bad[0]!r}" if bad else "no DOF given")
-    if len(set(names)) != len(names):
-        raise ValueError("a DOF is named twice")
-    return tuple(sorted(DOF_NAMES.index(n) for n in names))
-
-
 def merged(config: Mapping[str, Any]) -> dict[str, Any]:
     """The defaults overlaid with ``config``'s sections (unknown sections and keys kept, for ``check``)."""
     out = copy.deepcopy(DEFAULT_CONFIG)
@@ -109,132 +82,10 @@ def merged(config: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-
-
 def check(config: dict[str, Any]) -> list[tuple[str, str]]:
-    """Every problem of a configuration (merged over the defaults), as (path, message)."""
-    cfg = merged(config)
-    errors: list[tuple[str, str]] = []
-    for section, table in cfg.items():
-        if section not in DEFAULT_CONFIG:
-            errors.append((section, f"unknown section; expected one of {sorted(DEFAULT_CONFIG)}"))
-            continue
-        if section == "simulation":  # the section every system shares (``towjax.analysis.config``)
-            errors += check_simulation(table)
-            continue
-        if not isinstance(table, dict):
-            errors.append((section, "must be a table"))
-            continue
-        for key, value in table.items():
-            path = f"{section}.{key}"
-            if key not in DEFAULT_CONFIG[section]:
-                errors.append((path, f"unknown key; expected one of {sorted(DEFAULT_CONFIG[section])}"))
-            elif path in TEXT_KEYS:
-                if not isinstance(value, str):
-                    errors.append((path, f"must be text, got {value!r}"))
-            elif path in BOOL_KEYS:
-                if not isinstance(value, bool):
-                    errors.append((path, f"must be true or false, got {value!r}"))
-            elif not _number(value):
-                errors.append((path, f"must be a finite number, got {value!r}"))
-    if errors:
-        return errors
-    b, t, br, w, s, m = (cfg[k] for k in ("barge", "tow", "bridle", "waves", "simulation", "metrics"))
-
-    def positive(path: str, value: float, strict: bool = True) -> None:
-        if (value <= 0) if strict else (value < 0):
-            errors.append((path, f"must be {'>' if strict else '>='} 0, got {value!r}"))
-
-    hulls = _hulls()
-    if b["preset"] not in hulls:
-        errors.append(("barge.preset", f"unknown barge {b['preset']!r}; choose one of {sorted(hulls)}"))
-    from towjax import presets
-
-    if b["derivatives"] not in presets.load()["hull_derivatives"]:
-        errors.append(("barge.derivatives", f"unknown MMG derivatives {b['derivatives']!r}; choose one of "
-                                            f"{sorted(presets.load()['hull_derivatives'])}"))  # fmt: skip
-    try:
-        parse_dofs(b["dofs"])
-    except ValueError as exc:
-        errors.append(("barge.dofs", f"{exc}; give names of {list(DOF_NAMES)} separated by commas, or 'all'"))
-    for key in ("scale", "kyy_over_L", "kzz_over_L", "kxx_over_B"):
-        positive(f"barge.{key}", b[key])
-    for key in ("initial_trim_deg", "initial_yaw_deg"):
-        if abs(b[key]) >= 30.0:
-            errors.append((f"barge.{key}", f"must lie in (-30, 30) deg (small angles), got {b[key]!r}"))
-    positive("tow.speed_mps", t["speed_mps"], strict=False)
-    positive("tow.towline_length_over_L", t["towline_length_over_L"])
-    positive("tow.towline_stiffness_N_per_m", t["towline_stiffness_N_per_m"], strict=False)
-    positive("tow.towline_damping_Ns_per_m", t["towline_damping_Ns_per_m"], strict=False)
-    if not 0.0 <= t["tow_point_x_over_L"] <= 0.5:
-        errors.append(("tow.tow_point_x_over_L", f"must lie on the hull, in [0, 0.5], got {t['tow_point_x_over_L']!r}"))
-    if br["legs"] not in (0, 2):
-        errors.append(("bridle.legs", f"must be 0 (single line) or 2 (bridle), got {br['legs']!r}"))
-    if not abs(br["tow_angle_deg"]) < 90.0:
-        errors.append(("bridle.tow_angle_deg", f"must lie in (-90, 90) deg (the apex ahead of the bow), got "
-                                               f"{br['tow_angle_deg']!r}"))  # fmt: skip
-    positive("bridle.apex_distance_over_B", br["apex_distance_over_B"])
-    if not 0.0 < br["bow_spread_over_B"] <= 1.0:
-        errors.append(("bridle.bow_spread_over_B", f"must lie in (0, 1] (bow points on the deck), got "
-                                                   f"{br['bow_spread_over_B']!r}"))  # fmt: skip
-    positive("bridle.leg_stiffness_over_towline", br["leg_stiffness_over_towline"])
-    legs_given = (br["leg_length_port_m"], br["leg_length_starboard_m"])
-    if (legs_given[0] == 0.0) != (legs_given[1] == 0.0):
-        errors.append(("bridle.leg_length_port_m", f"give both leg lengths or neither (0), got {legs_given}"))
-    elif legs_given[0] != 0.0 and b["preset"] in hulls and br["legs"] == 2 and b["scale"] > 0:
-        from towjax.physics.bridle import apex_error
-
-        spread = br["bow_spread_over_B"] * _dimensions(b)[1]
-        why = apex_error(spread, legs_given)
-        if why:
-            errors.append(("bridle.leg_length_port_m", why))
-    if w["wavelength_over_L"] <= 0:
-        errors.append(("waves.wavelength_over_L", f"must be > 0 (a wave length of zero has no wave), got "
-                                                  f"{w['wavelength_over_L']!r}"))  # fmt: skip
-    positive("waves.height_m", w["height_m"], strict=False)
-    positive("waves.ramp_s", w["ramp_s"], strict=False)
-    if not errors:
-        if not 0.0 <= m["window_start_s"] < s["t_end_s"]:
-            errors.append(("metrics.window_start_s", f"must lie in [0, t_end_s), got {m['window_start_s']!r}"))
-    if not errors:
-        errors += _check_encounter(cfg)
-    return errors
-
-
-def _dimensions(b: Mapping[str, Any]) -> tuple[float, float, float]:
-    """(L, B, d) [m] of the case's box at its scale."""
-    from towjax.hydro import database
-
-    dims = dict(database.load(_hulls()[b["preset"]]["hull"]).dimensions)
-    lam = float(b["scale"])
-    return dims["length_m"] / lam, dims["breadth_m"] / lam, dims["draft_m"] / lam
-
-
-def _wave(cfg: Mapping[str, Any]) -> tuple[float, float, float]:
-    """(omega [rad/s], k [rad/m], omega_e [rad/s]) of the case's regular wave (deep water)."""
-    from towjax.physics.wave_kinematics import GRAVITY
-
-    length = _dimensions(cfg["barge"])[0]
-    k = 2.0 * math.pi / (cfg["waves"]["wavelength_over_L"] * length)
-    omega = math.sqrt(GRAVITY * k)
-    mu = math.radians(cfg["waves"]["heading_deg"])
-    return omega, k, abs(omega - k * cfg["tow"]["speed_mps"] * math.cos(mu))
-
-
-def _check_encounter(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
-    from towjax.hydro import database
-
-    db = database.load(_hulls()[cfg["barge"]["preset"]]["hull"])
-    lam = float(cfg["barge"]["scale"])
-    lo, hi = (v * math.sqrt(lam) for v in db.frequency_range)
-    omega, _, omega_e = _wave(cfg)
-    if not lo <= omega_e <= hi:
-        return [("waves.wavelength_over_L", f"the encounter frequency {omega_e:.4g} rad/s (wave {omega:.4g} rad/s at "
-                 f"{cfg['tow']['speed_mps']:g} m/s) lies outside the database's range [{lo:.4g}, {hi:.4g}] rad/s "
-                 f"at scale 1:{lam:g}")]  # fmt: skip
-    return []
+    """Every problem of a configuration (merged over the defaults), as (path, message), at once:
+    the sections' declared checks and the cross-field rules (``schema``)."""
+    return schema.check(merged(config))
 
 
 def build_system(cfg: dict[str, Any]) -> TowedBargeWaves:
@@ -248,11 +99,11 @@ def build_system(cfg: dict[str, Any]) -> TowedBargeWaves:
     from towjax.systems.towed_barge_waves.hydro import fitted, scale_database
 
     b, t, br, w = cfg["barge"], cfg["tow"], cfg["bridle"], cfg["waves"]
-    hull_name = _hulls()[b["preset"]]["hull"]
+    hull_name = schema.hulls()[b["preset"]]["hull"]
     lam = float(b["scale"])
     free = parse_dofs(b["dofs"])
     db = scale_database(database.load(hull_name), lam)
-    length, breadth, draft = _dimensions(b)
+    length, breadth, draft = schema.dimensions(b)
     rho = float(db.water_density)
     mass = rho * float(db.displaced_volume)
     inertia = np.diag([mass, mass, mass, mass * (b["kxx_over_B"] * breadth) ** 2,
@@ -261,7 +112,7 @@ def build_system(cfg: dict[str, Any]) -> TowedBargeWaves:
     f = jnp.asarray
     hull = Hull(length=f(length), breadth=f(breadth), draft=f(draft), volume=f(float(db.displaced_volume)),
                 kzz_over_L=f(float(b["kzz_over_L"])), **{k: f(float(v)) for k, v in derivs.items()})  # fmt: skip
-    omega, k, _ = _wave(cfg)
+    omega, k, _ = schema.wave(cfg)
     mu = math.radians(w["heading_deg"])
     waves = WaveComponents(amplitude=f([0.5 * w["height_m"]]), frequency=f([omega]), wavenumber=f([k]),
                            phase=f([0.0]), direction=f([mu]), depth=f(np.inf), gravity=f(GRAVITY))  # fmt: skip
@@ -329,7 +180,7 @@ def parameters(config: dict[str, Any]) -> TowedBargeWaves:
 
 
 def presets_listing() -> dict[str, list[str]]:
-    return {"barge": sorted(_hulls())}
+    return {"barge": sorted(schema.hulls())}
 
 
 def summary(config: dict[str, Any]) -> str:

@@ -1,0 +1,226 @@
+"""The configuration of ``towed_barge_waves``, declared as pydantic models (``towjax.core.config``).
+
+One model per section (the keys and their defaults: ``entry.DEFAULT_CONFIG`` and the module
+docstring of ``entry``); ``[simulation]`` is the section every system shares
+(``towjax.analysis.config.SimulationSection``). Each single-field bound is declared once here,
+with its reason; the rules across fields and sections (a preset's table, the legs' geometry, the
+hydrodynamic database's frequency range) are ``towjax.core.config.Rule``s in ``RULES``, which
+``check`` runs wherever their inputs are valid on their own, so every problem is reported at
+once.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Annotated, Any, Literal
+
+from pydantic import Field, PlainValidator
+from pydantic_core import PydanticCustomError
+
+from towjax.analysis.config import SimulationSection
+from towjax.core.config import (
+    ConfigModel,
+    Finite,
+    NonNegative,
+    Positive,
+    Rule,
+    check_all,
+    choice_of,
+)
+from towjax.systems.towed_barge_waves.model import DOF_NAMES
+
+PRESET_FILE = "bridle_towline_cfd.toml"
+
+
+def hulls() -> dict[str, dict[str, Any]]:
+    """The barge presets of this system (``bridle_towline_cfd.toml``'s ``[barge.*]``)."""
+    from towjax import presets
+
+    return presets.load(PRESET_FILE, __package__)["barge"]
+
+
+def derivative_names() -> list[str]:
+    """The MMG derivative sets of seed 000's Table 2 (shared presets)."""
+    from towjax import presets
+
+    return sorted(presets.load()["hull_derivatives"])
+
+
+def parse_dofs(text: str) -> tuple[int, ...]:
+    """"surge,heave,pitch" -> (0, 2, 4); "all" -> (0, ..., 5). ValueError naming a bad name."""
+    if text.strip() == "all":
+        return tuple(range(6))
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    bad = [n for n in names if n not in DOF_NAMES]
+    if bad or not names:
+        raise ValueError(f"unknown DOF {bad[0]!r}" if bad else "no DOF given")
+    if len(set(names)) != len(names):
+        raise ValueError("a DOF is named twice")
+    return tuple(sorted(DOF_NAMES.index(n) for n in names))
+
+
+def _dofs(value: Any) -> Any:
+    if not isinstance(value, str):
+        raise PydanticCustomError("config_value_error", "{message}", {"message": f"must be text, got {value!r}"})
+    try:
+        parse_dofs(value)
+    except ValueError as exc:
+        text = f"{exc}; give names of {list(DOF_NAMES)} separated by commas, or 'all'"
+        raise PydanticCustomError("config_value_error", "{message}", {"message": text}) from None
+    return value
+
+
+Dofs = Annotated[str, PlainValidator(_dofs, json_schema_input_type=str)]
+# the radiation model, the hydrostatics and the towline's geometry are linear in the angles: the
+# starting trim and yaw are small disturbances (below 30 deg, where sin x = x is 5 % off)
+SmallAngle = Annotated[float, Field(gt=-30, lt=30)]
+# a tow point on the hull, from midship to the bow, in barge lengths (l'_b)
+ForeBody = Annotated[float, Field(ge=0, le=0.5)]
+# the bridle's apex ahead of the bow: at +-90 deg it would lie on the line through the bow points
+TowAngle = Annotated[float, Field(gt=-90, lt=90)]
+# the bow points lie on the deck: their distance is at most the breadth
+BowSpread = Annotated[float, Field(gt=0, le=1)]
+
+
+class BargeSection(ConfigModel):
+    """[barge]: the hull preset, its Froude scale, the free DOFs, radii of gyration, the MMG
+    derivatives of the manoeuvring forces and the starting disturbance."""
+
+    preset: choice_of(lambda: sorted(hulls()), "barge") = None  # type: ignore[valid-type]
+    scale: Positive = None  # Froude scale ratio lambda [-]
+    dofs: Dofs = None
+    kyy_over_L: Positive = None  # [-]
+    kzz_over_L: Positive = None  # [-]
+    kxx_over_B: Positive = None  # [-]
+    derivatives: choice_of(derivative_names, "MMG derivatives") = None  # type: ignore[valid-type]
+    initial_trim_deg: SmallAngle = None
+    initial_yaw_deg: SmallAngle = None
+
+
+class TowSection(ConfigModel):
+    """[tow]: the tug's constant speed and the main line (a linear spring with damping)."""
+
+    speed_mps: NonNegative = None
+    towline_length_over_L: Positive = None
+    towline_stiffness_N_per_m: NonNegative = None
+    towline_damping_Ns_per_m: NonNegative = None
+    tow_point_x_over_L: ForeBody = None
+    tow_point_height_m: Finite = None
+    tug_point_height_m: Finite = None
+
+
+class BridleSection(ConfigModel):
+    """[bridle]: 2 legs from the bow points to an apex, or 0 (a single line to the tow point)."""
+
+    legs: Literal[0, 2] = None
+    tow_angle_deg: TowAngle = None
+    apex_distance_over_B: Positive = None
+    bow_spread_over_B: BowSpread = None
+    leg_length_port_m: NonNegative = None  # 0: from the tow angle and apex distance
+    leg_length_starboard_m: NonNegative = None
+    leg_stiffness_over_towline: Positive = None
+
+
+class RegularWaveSection(ConfigModel):
+    """[waves]: one regular wave, ramped in over ``ramp_s``; ``heading_deg`` the direction it
+    travels to relative to the tow's course (180 head seas)."""
+
+    wavelength_over_L: Annotated[float, Field(gt=0)] = None  # a wave length of zero has no wave
+    height_m: NonNegative = None
+    heading_deg: Finite = None
+    ramp_s: NonNegative = None
+
+
+class MetricsSection(ConfigModel):
+    """[metrics]: the start of the window the metrics are taken over [s]."""
+
+    window_start_s: NonNegative = None
+
+
+class TowedBargeConfig(ConfigModel):
+    """The whole configuration (every section; ``system`` names the system)."""
+
+    system: str = None
+    barge: BargeSection = None
+    tow: TowSection = None
+    bridle: BridleSection = None
+    waves: RegularWaveSection = None
+    simulation: SimulationSection = None
+    metrics: MetricsSection = None
+
+
+def dimensions(barge: Mapping[str, Any]) -> tuple[float, float, float]:
+    """(L, B, d) [m] of the case's hull at its scale."""
+    from towjax.hydro import database
+
+    dims = dict(database.load(hulls()[barge["preset"]]["hull"]).dimensions)
+    lam = float(barge["scale"])
+    return dims["length_m"] / lam, dims["breadth_m"] / lam, dims["draft_m"] / lam
+
+
+def wave(cfg: Mapping[str, Any]) -> tuple[float, float, float]:
+    """(omega [rad/s], k [rad/m], omega_e [rad/s]) of the case's regular wave (deep water)."""
+    from towjax.physics.wave_kinematics import GRAVITY
+
+    length = dimensions(cfg["barge"])[0]
+    k = 2.0 * math.pi / (cfg["waves"]["wavelength_over_L"] * length)
+    omega = math.sqrt(GRAVITY * k)
+    mu = math.radians(cfg["waves"]["heading_deg"])
+    return omega, k, abs(omega - k * cfg["tow"]["speed_mps"] * math.cos(mu))
+
+
+def _both_legs_or_neither(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    legs = (cfg["bridle"]["leg_length_port_m"], cfg["bridle"]["leg_length_starboard_m"])
+    if (legs[0] == 0.0) != (legs[1] == 0.0):
+        return [("bridle.leg_length_port_m", f"give both leg lengths or neither (0), got {legs}")]
+    return []
+
+
+def _legs_reach_an_apex(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """Given leg lengths of a bridle must meet at an apex ahead of the bow points."""
+    from towjax.physics.bridle import apex_error
+
+    br = cfg["bridle"]
+    legs = (br["leg_length_port_m"], br["leg_length_starboard_m"])
+    if br["legs"] != 2 or legs[0] == 0.0 or legs[1] == 0.0:
+        return []  # no bridle, or no lengths given (or only one: ``_both_legs_or_neither``)
+    why = apex_error(br["bow_spread_over_B"] * dimensions(cfg["barge"])[1], legs)
+    return [("bridle.leg_length_port_m", why)] if why else []
+
+
+def _window_within_run(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    start, t_end = cfg["metrics"]["window_start_s"], cfg["simulation"]["t_end_s"]
+    return [] if start < t_end else [("metrics.window_start_s", f"must lie in [0, t_end_s), got {start!r}")]
+
+
+def _encounter_in_database(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """The encounter frequency must lie in the hydrodynamic database's range at the case's scale
+    (Froude: frequencies x sqrt(lambda)), where its coefficients were computed."""
+    from towjax.hydro import database
+
+    db = database.load(hulls()[cfg["barge"]["preset"]]["hull"])
+    lam = float(cfg["barge"]["scale"])
+    lo, hi = (v * math.sqrt(lam) for v in db.frequency_range)
+    omega, _, omega_e = wave(cfg)
+    if not lo <= omega_e <= hi:
+        return [("waves.wavelength_over_L", f"the encounter frequency {omega_e:.4g} rad/s (wave {omega:.4g} rad/s at "
+                 f"{cfg['tow']['speed_mps']:g} m/s) lies outside the database's range [{lo:.4g}, {hi:.4g}] rad/s "
+                 f"at scale 1:{lam:g}")]  # fmt: skip
+    return []
+
+
+RULES: tuple[Rule, ...] = (
+    Rule(("bridle.leg_length_port_m", "bridle.leg_length_starboard_m"), _both_legs_or_neither),
+    Rule(("barge.preset", "barge.scale", "bridle.legs", "bridle.bow_spread_over_B", "bridle.leg_length_port_m",
+          "bridle.leg_length_starboard_m"), _legs_reach_an_apex),
+    Rule(("metrics.window_start_s", "simulation.t_end_s"), _window_within_run),
+    Rule(("barge.preset", "barge.scale", "waves.wavelength_over_L", "waves.heading_deg", "tow.speed_mps"),
+         _encounter_in_database),
+)  # fmt: skip
+
+
+def check(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """Every problem of a configuration merged over the defaults, as (path, message): the
+    sections' own checks and every rule whose inputs are valid, at once."""
+    return check_all(TowedBargeConfig, dict(cfg), RULES)
