@@ -283,3 +283,13 @@ def test_the_trimmed_tow_is_open_loop_unstable_at_1_mps():
     slow1, slow2, slow3 = (least_stable(U) for U in (1.0, 2.0, 3.0))
     assert slow1.real > 0.01 and 50.0 < 2 * np.pi / abs(slow1.imag) < 150.0
     assert slow2.real < -0.005 and slow3.real < -0.005
+
+
+def test_cross_field_rules_are_reported_with_the_single_field_errors():
+    """A pigtail heavier than the water it displaces and a sample period that does not fit the
+    save interval (rules across keys and sections) come in the same report as a bad sea state
+    and a negative length: every problem at once (``towfish_two_stage.schema``)."""
+    cfg = _config(pigtail={"length_m": -5.0, "mass_per_length_kg_per_m": 0.4, "submerged_weight_N_per_m": 4.0},
+                  controller={"sample_period_s": 0.07}, waves={"sea_state": 9})  # fmt: skip
+    assert {p for p, _ in build.check(cfg)} == {"pigtail.length_m", "pigtail.submerged_weight_N_per_m",
+                                                "controller.sample_period_s", "waves.sea_state"}  # fmt: skip

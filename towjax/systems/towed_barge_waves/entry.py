@@ -1,4 +1,4 @@
-"""Configuration, case building and the registry entry of ``towed_barge_waves`` (its sections are declared in ``schema``).
+"""Configuration, case building and the registry entry of ``towed_barge_waves`` (sections: ``schema``).
 
 Scenario keys (units in the names; defaults: seed 002 at model scale, symmetrical bridle)::
 

@@ -44,10 +44,10 @@ import jax.numpy as jnp
 import numpy as np
 
 import towjax.systems.towfish_two_stage.coefficients as coefficients
+import towjax.systems.towfish_two_stage.schema as schema
 from towjax import presets
 from towjax.core import ConfigError, SimulationOptions
 from towjax.core.registry import Case
-from towjax.environment_config import check_waves
 from towjax.physics import towline_elastic
 from towjax.physics.pigtail_spring_damper import irvine_stiffness, rest_length
 from towjax.physics.rigid_body_6dof import body_to_inertial
@@ -107,108 +107,10 @@ def _defaults() -> dict[str, Any]:
 
 DEFAULT_CONFIG: dict[str, Any] = _defaults()
 
-# path -> (lower bound, whether the bound is allowed); None: any finite number
-_BOUNDS: dict[str, tuple[float, bool] | None] = {
-    "tow.speed_mps": (0.0, False), "tow.catenary_length_m": (0.0, False), "tow.catenary_drag_area_m2": (0.0, True),
-    "tow.depressor_mass_kg": (0.0, False), "tow.depressor_volume_m3": (0.0, True),
-    "tow.depressor_drag_area_m2": (0.0, True), "pigtail.length_m": (0.0, False),
-    "pigtail.reference_tension_N": (0.0, False), "pigtail.normal_load_N_per_m": (0.0, True),
-    "pigtail.axial_stiffness_N": (0.0, False), "pigtail.damping_ratio": (0.0, True),
-    "pigtail.diameter_m": (0.0, False), "pigtail.mass_per_length_kg_per_m": (0.0, False),
-    "pigtail.submerged_weight_N_per_m": None, "pigtail.normal_drag": (0.0, True),
-    "pigtail.tangential_drag": (0.0, True),
-    "pigtail.normal_added_mass": (0.0, True), "pigtail.line_damping_ratio": (0.0, True),
-    "towfish.mass_kg": (0.0, False), "towfish.r_cg_scale": (0.0, True), "towfish.working_roll_deg": (0.0, False),
-    "towfish.working_pitch_deg": (0.0, False), "towfish.buoyancy_fraction": (-0.5, False),
-    "fins.chord_m": (0.0, False), "fins.span_m": (0.0, False), "fins.x_m": None, "fins.stall_angle_deg": (0.0, False),
-    "actuator.limit_deg": (0.0, False), "actuator.motor_rate_deg_per_s": (0.0, False),
-    "actuator.gear_speedup": (0.0, False), "actuator.time_constant_s": (0.0, False),
-    "actuator.encoder_resolution_deg": (0.0, True), "controller.sample_period_s": (0.0, False),
-    "controller.sensor_resolution_deg": (0.0, True), "controller.dead_zone_deg": (0.0, True),
-    "controller.static_elevator_deg": None, "controller.static_aileron_deg": None,
-    "controller.pitch_Kc": (0.0, True), "controller.pitch_Ti_s": (0.0, False), "controller.pitch_Td_s": (0.0, True),
-    "controller.roll_Kc": (0.0, True), "controller.roll_Ti_s": (0.0, False), "controller.roll_Td_s": (0.0, True),
-    "metrics.window_start_s": (0.0, True),  # [simulation]: ``towjax.analysis.config.SimulationSection``
-}  # fmt: skip
-_CHOICES = {"controller.mode": ("digital", "continuous"), "controller.nonlinearity": ("exact", "smooth", "ste"),
-            "initial.start": ("equilibrium", "level"), "pigtail.model": ("spring", "elastic")}  # fmt: skip
-_OPTIONAL = {f"controller.{c}_{k}" for c in ("pitch", "roll") for k in ("Kc", "Ti_s", "Td_s")}
-
-
-def _is_number(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def check(config: dict[str, Any]) -> list[tuple[str, str]]:
-    """Every problem of a merged configuration as (dotted path, message naming the value)."""
-    from towjax.analysis.config import check_simulation
-
-    errors: list[tuple[str, str]] = []
-    for section, table in config.items():
-        if section == "system":
-            continue
-        if section not in DEFAULT_CONFIG:
-            errors.append((section, f"unknown section; expected one of {sorted(DEFAULT_CONFIG)}"))
-            continue
-        if section == "waves":
-            errors += check_waves(table, "waves")
-            continue
-        if section == "simulation":  # the section every system shares (``towjax.analysis.config``)
-            errors += check_simulation(table)
-            continue
-        if not isinstance(table, dict):
-            errors.append((section, f"must be a table, got {table!r}"))
-            continue
-        for key, value in table.items():
-            path = f"{section}.{key}"
-            if key not in DEFAULT_CONFIG[section]:
-                errors.append((path, f"unknown key; expected one of {sorted(DEFAULT_CONFIG[section])}"))
-            elif path in _CHOICES:
-                if value not in _CHOICES[path]:
-                    errors.append((path, f"must be one of {list(_CHOICES[path])}, got {value!r}"))
-            elif path == "controller.feedback":
-                if not isinstance(value, bool):
-                    errors.append((path, f"must be true or false, got {value!r}"))
-            elif path == "pigtail.elements":
-                if isinstance(value, bool) or not isinstance(value, int) or value < 2:
-                    errors.append((path, f"must be an integer >= 2 (one interior node at least), got {value!r}"))
-            elif path == "towfish.r_cg_cm":
-                if not (isinstance(value, list | tuple) and len(value) == 3 and all(_is_number(v) for v in value)):
-                    errors.append((path, f"must be 3 finite numbers [x, y, z] in cm, got {value!r}"))
-            elif value is None and path in _OPTIONAL:
-                continue
-            elif not _is_number(value):
-                errors.append((path, f"must be a finite number, got {value!r}"))
-            else:
-                bound = _BOUNDS.get(path)
-                if bound is not None:
-                    low, inclusive = bound
-                    if value < low or (value == low and not inclusive):
-                        errors.append((path, f"must be {'>=' if inclusive else '>'} {low:g}, got {value!r}"))
-    pg = config.get("pigtail", {})
-    if isinstance(pg, dict) and not any(p.startswith("pigtail.") for p, _ in errors):
-        w, ws = pg.get("mass_per_length_kg_per_m"), pg.get("submerged_weight_N_per_m")
-        if _is_number(w) and _is_number(ws) and ws >= w * GRAVITY:
-            errors.append(("pigtail.submerged_weight_N_per_m",
-                           f"must be below the weight in air, mass_per_length_kg_per_m x g = {w * GRAVITY:.4g} N/m "
-                           f"(the line would displace no water), got {ws!r}"))  # fmt: skip
-    sim = config.get("simulation", {})
-    ctrl = config.get("controller", {})
-    t_end, save, dt0 = (sim.get(k) if isinstance(sim, dict) else None for k in ("t_end_s", "save_dt_s", "dt0_s"))
-    period = ctrl.get("sample_period_s") if isinstance(ctrl, dict) else None
-    if not errors and all(_is_number(v) and v > 0 for v in (t_end, save, dt0, period)):
-        if ctrl.get("mode") == "digital":
-            small, large = sorted((period, save))
-            if abs(round(large / small) * small - large) > 1e-9 * large:
-                errors.append(
-                    (
-                        "controller.sample_period_s",
-                        f"and simulation.save_dt_s = {save:g} must be multiples of one another, got {period!r}",
-                    )
-                )
-            if sim.get("solver") == "rk4" and abs(round(period / dt0) * dt0 - period) > 1e-9 * period:
-                errors.append(("simulation.dt0_s", f"must divide controller.sample_period_s = {period:g}, got {dt0!r}"))
-    return errors
+    """Every problem of a merged configuration as (dotted path, message naming the value), at
+    once: the sections declared in ``schema`` and its cross-field rules."""
+    return schema.check(config)
 
 
 def merged(config: dict[str, Any] | None = None) -> dict[str, Any]:

@@ -1,0 +1,200 @@
+"""The configuration of the two-stage towfish, declared as pydantic models (``towjax.core.config``).
+
+One model per section (keys and defaults: ``build.DEFAULT_CONFIG`` and ``build``'s docstring);
+``[waves]`` is the sea-state layer's section (``towjax.environment_config.WavesSection``) and
+``[simulation]`` the section every system shares (``towjax.analysis.config.SimulationSection``).
+The rules across keys and sections (a pigtail that displaces water, a digital controller's
+sample period against the save interval and the RK4 step) are ``towjax.core.config.Rule``s
+(``RULES``), run wherever their inputs are valid on their own, so ``check`` reports every
+problem at once.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Annotated, Any
+
+from pydantic import Field, PlainValidator
+from pydantic_core import PydanticCustomError
+
+from towjax.analysis.config import SimulationSection
+from towjax.core.config import (
+    ConfigModel,
+    Finite,
+    NonNegative,
+    Positive,
+    Rule,
+    check_all,
+    literal_of,
+)
+from towjax.environment_config import WavesSection
+
+GRAVITY = 9.80665  # m/s^2, the weight in air of the pigtail's rule
+
+# a pigtail of the lumped-mass model has one interior node at least
+Elements = Annotated[int, Field(ge=2)]
+# the towfish's buoyancy over its weight minus one: above -0.5 it is not a stone (the paper's fish
+# is nearly neutral)
+BuoyancyFraction = Annotated[float, Field(gt=-0.5)]
+
+
+def _vector3(value: Any) -> Any:
+    def number(v: Any) -> bool:
+        return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+    ok = isinstance(value, list | tuple) and len(value) == 3 and all(number(v) for v in value)
+    if not ok:
+        text = f"must be 3 finite numbers [x, y, z] in cm, got {value!r}"
+        raise PydanticCustomError("config_value_error", "{message}", {"message": text})
+    return [float(v) for v in value]
+
+
+Vector3 = Annotated[list, PlainValidator(_vector3, json_schema_input_type=list)]
+
+
+class TowSection(ConfigModel):
+    """[tow]: the ship's speed, the first stage (a catenary) and the depressor."""
+
+    speed_mps: Positive = None
+    catenary_length_m: Positive = None
+    catenary_drag_area_m2: NonNegative = None
+    depressor_mass_kg: Positive = None
+    depressor_volume_m3: NonNegative = None
+    depressor_drag_area_m2: NonNegative = None
+
+
+class PigtailSection(ConfigModel):
+    """[pigtail]: the second stage, a spring-damper (the paper's) or an elastic lumped-mass line."""
+
+    length_m: Positive = None
+    reference_tension_N: Positive = None
+    normal_load_N_per_m: NonNegative = None
+    axial_stiffness_N: Positive = None
+    damping_ratio: NonNegative = None
+    model: literal_of(("spring", "elastic")) = None  # type: ignore[valid-type]
+    elements: Elements = None
+    diameter_m: Positive = None
+    mass_per_length_kg_per_m: Positive = None
+    submerged_weight_N_per_m: Finite = None  # below the weight in air (RULES)
+    normal_drag: NonNegative = None
+    tangential_drag: NonNegative = None
+    normal_added_mass: NonNegative = None
+    line_damping_ratio: NonNegative = None
+
+
+class TowfishSection(ConfigModel):
+    """[towfish]: mass, buoyancy, the centre of gravity below the centre of buoyancy and the
+    instrument's working range (beyond it a run's status is out_of_range)."""
+
+    mass_kg: Positive = None
+    buoyancy_fraction: BuoyancyFraction = None
+    r_cg_cm: Vector3 = None
+    r_cg_scale: NonNegative = None
+    working_roll_deg: Positive = None
+    working_pitch_deg: Positive = None
+
+
+class FinsSection(ConfigModel):
+    """[fins]: the stern planes' chord, span, position and stall angle."""
+
+    chord_m: Positive = None
+    span_m: Positive = None
+    x_m: Finite = None
+    stall_angle_deg: Positive = None
+
+
+class ActuatorSection(ConfigModel):
+    """[actuator]: the planes' limit, motor rate, gearing, lag and encoder resolution."""
+
+    limit_deg: Positive = None
+    motor_rate_deg_per_s: Positive = None
+    gear_speedup: Positive = None
+    time_constant_s: Positive = None
+    encoder_resolution_deg: NonNegative = None
+
+
+class ControllerSection(ConfigModel):
+    """[controller]: the PID loops of pitch and roll (gains left out, or None: the presets'
+    Ziegler-Nichols gains at the nearest speed), digital (sampled) or continuous."""
+
+    feedback: bool = None
+    mode: literal_of(("digital", "continuous")) = None  # type: ignore[valid-type]
+    nonlinearity: literal_of(("exact", "smooth", "ste")) = None  # type: ignore[valid-type]
+    sample_period_s: Positive = None
+    sensor_resolution_deg: NonNegative = None
+    dead_zone_deg: NonNegative = None
+    static_elevator_deg: Finite = None
+    static_aileron_deg: Finite = None
+    pitch_Kc: NonNegative | None = None
+    pitch_Ti_s: Positive | None = None
+    pitch_Td_s: NonNegative | None = None
+    roll_Kc: NonNegative | None = None
+    roll_Ti_s: Positive | None = None
+    roll_Td_s: NonNegative | None = None
+
+
+class InitialSection(ConfigModel):
+    """[initial]: start at the static trim ("equilibrium") or level at its positions ("level")."""
+
+    start: literal_of(("equilibrium", "level")) = None  # type: ignore[valid-type]
+
+
+class MetricsSection(ConfigModel):
+    """[metrics]: the start of the window the metrics are taken over [s]."""
+
+    window_start_s: NonNegative = None
+
+
+class TowfishConfig(ConfigModel):
+    """The whole configuration (every section; ``system`` names the system)."""
+
+    system: str = None
+    tow: TowSection = None
+    pigtail: PigtailSection = None
+    towfish: TowfishSection = None
+    fins: FinsSection = None
+    actuator: ActuatorSection = None
+    controller: ControllerSection = None
+    waves: WavesSection = None
+    initial: InitialSection = None
+    simulation: SimulationSection = None
+    metrics: MetricsSection = None
+
+
+def _pigtail_displaces_water(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    w, ws = cfg["pigtail"]["mass_per_length_kg_per_m"], cfg["pigtail"]["submerged_weight_N_per_m"]
+    if ws >= w * GRAVITY:
+        return [("pigtail.submerged_weight_N_per_m",
+                 f"must be below the weight in air, mass_per_length_kg_per_m x g = {w * GRAVITY:.4g} N/m "
+                 f"(the line would displace no water), got {ws!r}")]  # fmt: skip
+    return []
+
+
+def _sampling_fits_the_steps(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """A digital controller samples at instants the run saves and steps on: its period and the
+    save interval are multiples of one another, and RK4's step divides the period."""
+    ctrl, sim = cfg["controller"], cfg["simulation"]
+    if ctrl["mode"] != "digital":
+        return []
+    period, save, dt0 = ctrl["sample_period_s"], sim["save_dt_s"], sim["dt0_s"]
+    errors = []
+    small, large = sorted((period, save))
+    if abs(round(large / small) * small - large) > 1e-9 * large:
+        text = f"and simulation.save_dt_s = {save:g} must be multiples of one another, got {period!r}"
+        errors.append(("controller.sample_period_s", text))
+    if sim["solver"] == "rk4" and abs(round(period / dt0) * dt0 - period) > 1e-9 * period:
+        errors.append(("simulation.dt0_s", f"must divide controller.sample_period_s = {period:g}, got {dt0!r}"))
+    return errors
+
+
+RULES: tuple[Rule, ...] = (
+    Rule(("pigtail.mass_per_length_kg_per_m", "pigtail.submerged_weight_N_per_m"), _pigtail_displaces_water),
+    Rule(("controller.mode", "controller.sample_period_s", "simulation.save_dt_s", "simulation.dt0_s",
+          "simulation.solver"), _sampling_fits_the_steps),
+)  # fmt: skip
+
+
+def check(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """Every problem of a merged configuration as (dotted path, message naming the value), at once."""
+    return check_all(TowfishConfig, dict(cfg), RULES)
