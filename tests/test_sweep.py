@@ -2,8 +2,9 @@
 Dask, and the CLI's ``sweep`` and ``plot`` (sweep-file validation, designs and divergent cases:
 ``test_sweep_files.py``).
 
-Short cases (40 s, 8 towline nodes) everywhere except the Table 5 comparison, which runs the
-paper's three 650 s cases once. Tolerances, where results are compared across differently
+The engine's chunk-size and ordering properties on the test oscillator (cheap to compile); the
+tug system's sweeps in short cases (40 s, 8 towline nodes) except the Table 5 comparison, which
+runs the paper's three 650 s cases once. Tolerances, where results are compared across differently
 compiled programs, are stated next to each comparison with the reason.
 """
 
@@ -19,6 +20,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import oscillator_system as osc
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
@@ -76,14 +78,57 @@ INT_OUTPUTS = ["num_steps", "num_accepted_steps", "num_rejected_steps"]
 
 @pytest.fixture(scope="module")
 def quick_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[int, Path]:
-    """The QUICK sweep run in-process with chunk sizes 1, 7 and 64: results directories."""
+    """The QUICK sweep of the tug system run in-process with chunk sizes 1 and 7: results
+    directories (the engine's chunk-size and ordering properties are checked on the test
+    oscillator, ``osc_runs``; these runs are for what users read of the tug's sweeps and for
+    the kill -9, resume, verify and cache checks)."""
     root = tmp_path_factory.mktemp("quick")
     out = {}
-    for chunk in (1, 7, 64):
+    for chunk in (1, 7):
         spec = parse(QUICK, source="quick.toml", chunk_size=chunk)
         summary = run_sweep(spec, root / f"chunk{chunk}", progress=False)
         assert summary.status_counts == {"ok": N_QUICK}
         # every group compiles once, however many chunks it has
+        assert [len(v) for v in summary.compile_s.values()] == [1]
+        out[chunk] = root / f"chunk{chunk}"
+    return out
+
+
+# 20 cases of the test oscillator (tests/oscillator_system.py): zeta (5) x gain (4), seed 0 (its
+# forcing phase), adaptive Tsit5 (so a chunk size's program can change the step sequence), time series
+# every 1 s
+QUICK_OSC = """
+name = "quick-oscillator"
+system = "test_oscillator"
+[base]
+simulation = { solver = "tsit5", adaptive = true, rtol = 1e-8, atol = 1e-8, t_end_s = 20.0 }
+
+[[axes]]
+path = "oscillator.zeta"
+values = [0.02, 0.05, 0.1, 0.2, 0.4]
+
+[[axes]]
+path = "controller.gain_per_s2"
+values = [0.0, 0.5, 1.0, 2.0]
+
+[output]
+timeseries = { every_s = 1.0 }
+
+[run]
+chunk_size = 7
+"""
+OSC_FLOAT_OUTPUTS = list(osc.Oscillator.metric_columns)
+
+
+@pytest.fixture(scope="module")
+def osc_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[int, Path]:
+    """QUICK_OSC run in-process with chunk sizes 1, 7 and 64: results directories."""
+    root = tmp_path_factory.mktemp("quick_osc")
+    out = {}
+    for chunk in (1, 7, 64):
+        spec = parse(QUICK_OSC, source="quick_osc.toml", chunk_size=chunk)
+        summary = run_sweep(spec, root / f"chunk{chunk}", progress=False)
+        assert summary.status_counts == {"ok": N_QUICK}
         assert [len(v) for v in summary.compile_s.values()] == [1]
         out[chunk] = root / f"chunk{chunk}"
     return out
@@ -128,44 +173,47 @@ def test_table5_sweep_matches_single_runs(tmp_path: Path) -> None:
 # ---------------------------------------------------------------------------------------------
 
 
-def test_chunk_sizes_give_the_same_cases_table(quick_runs: dict[int, Path]) -> None:
-    tables = {k: read_cases(d) for k, d in quick_runs.items()}
+def test_chunk_sizes_give_the_same_cases_table(osc_runs: dict[int, Path]) -> None:
+    """Chunks of 1, 7 and 64 cases (three programs): the same case ids, order, statuses and
+    inputs bitwise; outputs to the integrator's tolerance (see RTOL_ACROSS_PROGRAMS)."""
+    tables = {k: read_cases(d) for k, d in osc_runs.items()}
     ref = tables[7]
     assert len(ref) == N_QUICK and ref["case_id"].is_unique
     for k, df in tables.items():
         assert df["case_id"].tolist() == ref["case_id"].tolist(), k
         assert df["status"].tolist() == ref["status"].tolist(), k
-        inputs = [c for c in df.columns if c not in FLOAT_OUTPUTS + INT_OUTPUTS]
+        inputs = [c for c in df.columns if c not in OSC_FLOAT_OUTPUTS + INT_OUTPUTS]
         assert_frames_equal(df[inputs], ref[inputs])
         # different programs per chunk size: see RTOL_ACROSS_PROGRAMS
         np.testing.assert_allclose(
-            df[FLOAT_OUTPUTS].to_numpy(float),
-            ref[FLOAT_OUTPUTS].to_numpy(float),
+            df[OSC_FLOAT_OUTPUTS].to_numpy(float),
+            ref[OSC_FLOAT_OUTPUTS].to_numpy(float),
             rtol=RTOL_ACROSS_PROGRAMS,
             atol=ATOL_ACROSS_PROGRAMS,
             err_msg=f"chunk {k}",
         )
         np.testing.assert_allclose(df[INT_OUTPUTS].to_numpy(float), ref[INT_OUTPUTS].to_numpy(float), rtol=0.02)
-    ts = {k: read_timeseries(d) for k, d in quick_runs.items()}
+    ts = {k: read_timeseries(d) for k, d in osc_runs.items()}
     for t in ts.values():
         assert t["case_id"].tolist() == ts[7]["case_id"].tolist()
-        cols = [c for c, _, _ in CHANNEL_COLUMNS.values()]
+        cols = [c for c, _, _ in channel_columns(osc.Oscillator).values()]
         np.testing.assert_allclose(t[cols].to_numpy(), ts[7][cols].to_numpy(), rtol=RTOL_ACROSS_PROGRAMS, atol=1e-6)
 
 
-def test_case_order_does_not_change_results(quick_runs: dict[int, Path], tmp_path: Path) -> None:
+def test_case_order_does_not_change_results(osc_runs: dict[int, Path], tmp_path: Path) -> None:
     """The same cases listed in reverse order (same chunk size, so the same program): same ids,
     bitwise the same values."""
-    reversed_text = QUICK.replace("[1.0, 1.5, 2.0, 2.5, 3.0]", "[3.0, 2.5, 2.0, 1.5, 1.0]").replace(
-        "[2.0, 5.0, 8.0, 11.0]", "[11.0, 8.0, 5.0, 2.0]"
+    reversed_text = QUICK_OSC.replace("[0.02, 0.05, 0.1, 0.2, 0.4]", "[0.4, 0.2, 0.1, 0.05, 0.02]").replace(
+        "[0.0, 0.5, 1.0, 2.0]", "[2.0, 1.0, 0.5, 0.0]"
     )
     spec = parse(reversed_text, source="reversed.toml")
     run_sweep(spec, tmp_path / "rev", progress=False)
     rev = read_cases(tmp_path / "rev").set_index("case_id")
-    ref = read_cases(quick_runs[7]).set_index("case_id")
+    ref = read_cases(osc_runs[7]).set_index("case_id")
     assert rev["case_index"].tolist() == list(range(N_QUICK))
     rev = rev.loc[ref.index]
-    assert_frames_equal(rev[FLOAT_OUTPUTS + INT_OUTPUTS + ["status"]], ref[FLOAT_OUTPUTS + INT_OUTPUTS + ["status"]])
+    cols = OSC_FLOAT_OUTPUTS + INT_OUTPUTS + ["status"]
+    assert_frames_equal(rev[cols], ref[cols])
 
 
 def test_cases_table_columns_and_metadata(quick_runs: dict[int, Path]) -> None:
