@@ -374,3 +374,41 @@ def test_a_run_above_the_work_limit_is_refused_and_the_option_lifts_it(tmp_path,
                  "simulation.adaptive=false", "-o", str(out)]) == 2  # fmt: skip
     err = capsys.readouterr().err
     assert "13,000 steps (simulation.t_end_s / simulation.dt0_s)" in err and not out.exists()
+
+
+# -- issue 30's edge cases that got through ---------------------------------------------------
+OSC_SWEEP = 'system = "test_oscillator"\n[[axes]]\npath = "oscillator.zeta"\nvalues = [0.1, 0.2]\n'
+
+
+def test_a_sweep_refused_for_a_non_empty_folder_leaves_the_folder_as_it_was(tmp_path, capsys):
+    """A folder of the user's that holds no results: refused (exit 2), and no lock file (or
+    anything else) left in it."""
+    import oscillator_system  # noqa: F401  (registers the test system)
+
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(OSC_SWEEP)
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "notes.txt").write_text("keep me")
+    assert main(["sweep", str(sweep), "-o", str(folder), "--quiet"]) == 2
+    assert "is not empty" in capsys.readouterr().err
+    assert sorted(p.name for p in folder.iterdir()) == ["notes.txt"]
+
+
+@pytest.mark.parametrize("seed", ["-1", str(2**70), str(2**63)])
+def test_simulate_refuses_a_seed_outside_the_case_tables_range_before_running(tmp_path, capsys, seed):
+    """Seeds are integers in [0, 2^63) (the case table's int64; each its own PRNG key): another
+    one is refused at once, naming the seed, with nothing written."""
+    out = tmp_path / "r.parquet"
+    assert main(["simulate", "--seed", seed, "--set", "simulation.t_end_s=1", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "seed" in err and seed in err
+    assert not out.exists()
+
+
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="needs Linux's /proc, where nothing can be created")
+def test_simulate_refuses_an_output_folder_that_cannot_be_created_before_running(capsys):
+    """A path under /proc passes the permission bits (for root) but nothing can be made there:
+    refused at once with exit 2, as sweep and tune refuse it, not after the run."""
+    assert main(["simulate", "--set", "simulation.t_end_s=1", "-o", "/proc/towjax-none/run.parquet"]) == 2
+    assert "cannot" in capsys.readouterr().err

@@ -283,3 +283,19 @@ def test_every_shipped_sweep_file_groups_cases_that_share_a_program(path):
         ca, cb = entry.configuration.build_case(first, 0), entry.configuration.build_case(last, 0)
         assert ca.options == cb.options, group
         assert jax.tree.structure(ca.system) == jax.tree.structure(cb.system), group
+
+
+@pytest.mark.parametrize(
+    ("seeds", "path"),
+    [("[2, 1180591620717411303424]", "seeds[1]"), ("[-1]", "seeds[0]"), ("{count = 3, start = 9223372036854775806}",
+                                                                        "seeds.count")],
+)  # fmt: skip
+def test_seeds_outside_the_case_tables_range_are_refused_naming_them(seeds, path):
+    """A seed at or above 2^63 (the case table's int64; 2^70 was a traceback) or below 0, or a
+    count that runs past 2^63 - 1: a SweepError at the seed's path, before anything is built."""
+    import oscillator_system  # noqa: F401  (registers the test system)
+
+    text = f'system = "test_oscillator"\nseeds = {seeds}\n[[axes]]\npath = "oscillator.zeta"\nvalues = [0.1]\n'
+    with pytest.raises(SweepError) as info:
+        parse(text, source="seeds.toml")
+    assert path in [p for p, _ in info.value.errors], info.value.errors

@@ -427,6 +427,7 @@ def test_jit_vmap_grad_over_sea_state_heading_and_seed():
         (lambda: ws.JONSWAP(-1.0, 8.0), "Hs_m"),
         (lambda: ws.JONSWAP(1.0, 0.0), "Tp_s"),
         (lambda: ws.JONSWAP(1.0, 8.0, 0.5), "gamma"),
+        (lambda: ws.JONSWAP(1.0, 8.0, 50.0), "gamma"),
         (lambda: ws.PiersonMoskowitz(float("nan"), 8.0), "Hs_m"),
         (lambda: realise(ws.JONSWAP(1.0, 8.0), case_key(0), 10, heading="north"), "heading"),
         (lambda: realise(ws.JONSWAP(1.0, 8.0), case_key(0), 0), "components"),
@@ -447,7 +448,7 @@ def test_config_errors_all_at_once_naming_field_and_value():
     )
     assert errors["waves.Hs_m"] == "must be > 0, got -1.0"
     assert "9" in errors["waves.sea_state"] and "[2, 3, 4, 5, 6, 7, 8]" in errors["waves.sea_state"]
-    assert errors["waves.gamma"] == "must be >= 1 or 'dnv', got 0.5"
+    assert errors["waves.gamma"] == "must be in [1, 7] or 'dnv', got 0.5"
     assert errors["waves.heading_deg"] == "must be a number, got 'north'"
     assert errors["waves.components"] == "must be an integer, got 2.5"
     assert errors["waves.colour"].startswith("unknown key")
@@ -462,6 +463,13 @@ def test_config_errors_all_at_once_naming_field_and_value():
         == "waves.omega_max_over_peak"
     )
     assert check_waves(3.0) == [("waves", "must be a table, got 3.0")]
+    # issue 30: gamma beyond DNV-RP-C205's JONSWAP range (at 50 the spectrum would be negative), a
+    # sea-state code that is not an integer, and a cross-key rule reported with a single-key error
+    too_peaked = check_waves({"Hs_m": 1.0, "Tp_s": 8.0, "gamma": 50.0})
+    assert too_peaked == [("waves.gamma", "must be in [1, 7] or 'dnv', got 50.0")]
+    assert [p for p, _ in check_waves({"sea_state": 2.0})] == ["waves.sea_state"]
+    assert dict(check_waves({"spectrum": "ittc", "gamma": 2.0, "Hs_m": -1.0, "Tp_s": 8.0})).keys() == {
+        "waves.Hs_m", "waves.gamma"}
 
 
 def test_build_waves_rejects_before_building(monkeypatch):

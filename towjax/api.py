@@ -66,8 +66,15 @@ def resolve(
 def build(
     config: Mapping[str, Any] | None = None, *, system: str | None = None, overrides: Sequence[str] = (), seed: int = 0
 ) -> tuple[SystemEntry, Case]:
-    """(registry entry, built case): ``resolve`` then the system's builder with wave seed ``seed``."""
-    entry, merged = resolve(config, system=system, overrides=overrides)
+    """(registry entry, built case): ``resolve`` then the system's builder with wave seed ``seed``
+    (an integer in [0, 2^63), ``registry.seed_problem``; its error comes with the configuration's)."""
+    seed_error = registry.seed_problem(seed)
+    try:
+        entry, merged = resolve(config, system=system, overrides=overrides)
+    except ConfigError as exc:
+        raise ConfigError([*exc.errors, ("seed", seed_error)] if seed_error else exc.errors) from None
+    if seed_error:
+        raise ConfigError([("seed", seed_error)])
     return entry, entry.configuration.build_case(merged, seed)
 
 

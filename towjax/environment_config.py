@@ -12,7 +12,7 @@ so key the sweep's groups. Keys (units in the names, SI otherwise)::
     sea_state = 3               # code of towjax/presets/sea_state_codes.toml: Hs and Tp from the table
     Hs_m = 0.9                  # significant wave height; with sea_state it must lie in the code's band
     Tp_s = 7.5                  # peak period; with sea_state it must lie in the code's range
-    gamma = 3.3                 # JONSWAP peak enhancement >= 1, or "dnv" (DNV-RP-C205 3.5.5.5)
+    gamma = 3.3                 # JONSWAP peak enhancement in [1, 7], or "dnv" (DNV-RP-C205 3.5.5.5)
     heading_deg = 90.0          # direction the waves travel TO, clockwise from north
     components = 10             # number of regular components
     spreading_s = 10.0          # cos-2s exponent: short-crested; left out: long-crested
@@ -40,12 +40,13 @@ from collections.abc import Mapping
 from functools import cache
 from typing import Annotated, Any
 
-from pydantic import Field, model_validator
+from pydantic import Field, PlainValidator, ValidationInfo, field_validator, model_validator
+from pydantic_core import PydanticCustomError
 
 from towjax import presets
 from towjax.core.config import ConfigModel, Count, Finite, Positive, field_errors, literal_of, or_words
 from towjax.core.config import check as config_check
-from towjax.core.registry import ConfigError, case_key
+from towjax.core.registry import MAX_SEED, ConfigError, case_key
 from towjax.physics.current import Current
 from towjax.physics.wave_kinematics import WaveComponents
 from towjax.physics.wave_realisation import DEFAULT_BAND, SELECTIONS, realise
@@ -87,20 +88,35 @@ def sea_state_codes() -> dict[int, dict[str, Any]]:
     return {int(code): dict(row) for code, row in presets.load(SEA_STATE_FILE)["code"].items()}
 
 
-def _codes_literal() -> Any:
-    from typing import Literal
+def _sea_state_code(value: Any) -> Any:
+    """A code of the sea-state table: an integer (2.0 and true are not codes)."""
+    codes = sorted(sea_state_codes())
+    if isinstance(value, bool) or not isinstance(value, int) or value not in codes:
+        raise _value_error(f"must be one of {codes}, got {value!r}")
+    return value
 
-    return Literal[tuple(sorted(sea_state_codes()))]  # type: ignore[valid-type]
+
+def _value_error(text: str) -> PydanticCustomError:
+    return PydanticCustomError("config_value_error", "{message}", {"message": text})
+
+
+SeaStateCode = Annotated[int, PlainValidator(_sea_state_code, json_schema_input_type=int)]
+# JONSWAP's peak enhancement: 1 is the Pierson-Moskowitz spectrum; DNV-RP-C205 (2010, 3.5.5) gives
+# the JONSWAP form for 1 <= gamma <= 7 (its own formula, "dnv", stays within [1, 5]); above about
+# 32.6 the normalising factor 1 - 0.287 ln gamma turns negative (a negative spectrum)
+PeakEnhancement = Annotated[float, Field(ge=1, le=7)]
 
 
 class WavesSection(ConfigModel):
-    """The ``[waves]`` table (module docstring); keys left out take ``WAVES_DEFAULTS``."""
+    """The ``[waves]`` table (module docstring); keys left out take ``WAVES_DEFAULTS``. Each rule
+    across keys is a validator of the key it names, reading the others as far as they are valid,
+    so its error comes with every other error of the table."""
 
     spectrum: literal_of(SPECTRA) | None = None  # type: ignore[valid-type]
-    sea_state: _codes_literal() | None = None  # type: ignore[valid-type]
+    sea_state: SeaStateCode | None = None
     Hs_m: Positive | None = None
     Tp_s: Positive | None = None
-    gamma: or_words(Annotated[float, Field(ge=1)], "dnv") | None = None  # type: ignore[valid-type]
+    gamma: or_words(PeakEnhancement, "dnv") | None = None  # type: ignore[valid-type]
     heading_deg: Finite | None = None
     components: Count | None = None
     spreading_s: Positive | None = None
@@ -108,29 +124,48 @@ class WavesSection(ConfigModel):
     omega_min_over_peak: Positive | None = None
     omega_max_over_peak: Positive | None = None
     depth_m: or_words(Positive, "deep") | None = None  # type: ignore[valid-type]
-    seed: Annotated[int, Field(ge=0)] | None = None
+    seed: Annotated[int, Field(ge=0, le=MAX_SEED)] | None = None
+
+    @field_validator("Hs_m", "Tp_s")
+    @classmethod
+    def _within_the_sea_states_band(cls, value: Any, info: ValidationInfo) -> Any:
+        code = info.data.get("sea_state")
+        row = sea_state_codes().get(code) if code is not None else None
+        if value is not None and row is not None:
+            band_key, unit = ("hs_range_m", "m") if info.field_name == "Hs_m" else ("tp_range_s", "s")
+            lo, hi = row[band_key]
+            if not lo <= value <= hi:
+                raise _value_error(f"must be in [{lo:g}, {hi:g}] {unit} (sea state {code}), got {value!r}")
+        return value
+
+    @field_validator("gamma")
+    @classmethod
+    def _only_jonswap_has_a_gamma(cls, value: Any, info: ValidationInfo) -> Any:
+        # an invalid spectrum is reported on its own (it is then absent from info.data)
+        spectrum = info.data.get("spectrum") or WAVES_DEFAULTS["spectrum"]
+        if value is not None and spectrum != "jonswap":
+            raise _value_error(f"only the jonswap spectrum has a gamma (spectrum is {spectrum!r})")
+        return value
+
+    @field_validator("omega_max_over_peak")
+    @classmethod
+    def _band_upper_above_lower(cls, value: Any, info: ValidationInfo) -> Any:
+        lo = info.data.get("omega_min_over_peak") or WAVES_DEFAULTS["omega_min_over_peak"]
+        hi = value or WAVES_DEFAULTS["omega_max_over_peak"]
+        if not lo < hi:
+            raise _value_error(f"must be > omega_min_over_peak = {lo:g}, got {hi!r}")
+        return value
 
     @model_validator(mode="after")
-    def _cross_rules(self) -> WavesSection:
+    def _a_height_and_a_period(self) -> WavesSection:
         errors: list[tuple[str, str]] = []
-        row = sea_state_codes().get(self.sea_state) if self.sea_state is not None else None
-        for key, band_key, unit in (("Hs_m", "hs_range_m", "m"), ("Tp_s", "tp_range_s", "s")):
-            value = getattr(self, key)
-            if value is None and row is None:
-                errors.append((key, f"missing: give {key} or sea_state"))
-            elif value is not None and row is not None:
-                lo, hi = row[band_key]
-                if not lo <= value <= hi:
-                    errors.append(
-                        (key, f"must be in [{lo:g}, {hi:g}] {unit} (sea state {self.sea_state}), got {value!r}")
-                    )
-        spectrum = self.spectrum or WAVES_DEFAULTS["spectrum"]
-        if self.gamma is not None and spectrum != "jonswap":
-            errors.append(("gamma", f"only the jonswap spectrum has a gamma (spectrum is {spectrum!r})"))
+        if self.sea_state is None:
+            errors += [(k, f"missing: give {k} or sea_state") for k in ("Hs_m", "Tp_s") if getattr(self, k) is None]
         lo = self.omega_min_over_peak or WAVES_DEFAULTS["omega_min_over_peak"]
-        hi = self.omega_max_over_peak or WAVES_DEFAULTS["omega_max_over_peak"]
-        if not lo < hi:
-            errors.append(("omega_max_over_peak", f"must be > omega_min_over_peak = {lo:g}, got {hi!r}"))
+        if self.omega_max_over_peak is None and not lo < WAVES_DEFAULTS["omega_max_over_peak"]:
+            default = WAVES_DEFAULTS["omega_max_over_peak"]
+            text = f"must be > omega_min_over_peak = {lo:g}, got {default!r} (the default)"
+            errors.append(("omega_max_over_peak", text))
         if errors:
             raise field_errors(*errors)
         return self

@@ -55,6 +55,14 @@ def output_problem(path: str | os.PathLike[str], *, directory: bool = False) -> 
         return f"cannot create {str(p)!r}: {str(parent)!r} is not a directory"
     if not os.access(parent, os.W_OK | os.X_OK):
         return f"cannot write {str(p)!r}: the folder {str(parent)!r} is not writable"
+    # the permission bits do not tell everything (a read-only or virtual file system, or root's
+    # access): make and remove an empty folder where the first missing one would go
+    import tempfile
+
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".towjax-probe-", dir=parent))
+    except OSError as exc:
+        return f"cannot write {str(p)!r}: cannot create anything in {str(parent)!r} ({exc.strerror or exc})"
     return None
 
 

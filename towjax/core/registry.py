@@ -457,12 +457,29 @@ def without_implied_system(config: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in config.items() if k != "system"}
 
 
+# A case's seed: an integer in [0, 2^63). The case table stores it as int64, and below 2^64 every
+# seed is its own PRNG key (``case_key`` keeps 64 bits: a larger seed would repeat a smaller one's sea).
+MAX_SEED = 2**63 - 1
+
+
+def seed_problem(seed: Any) -> str | None:
+    """Why ``seed`` is not a case's seed (None when it is): an integer (not a bool) in
+    [0, ``MAX_SEED``]."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        return f"must be an integer in [0, 2^63 - 1] (the case table stores seeds as int64), got {seed!r}"
+    return None
+
+
 def case_key(seed: int) -> Any:
     """The PRNG key data (uint32 (2,), numpy) of a case with seed ``seed``: ``jax.random.key_data``
     of ``jax.random.PRNGKey(seed)``, the same in every process. Systems with randomness hold it as
-    a leaf and split it for each random draw."""
+    a leaf and split it for each random draw. A ValueError for a seed outside [0, 2^63)
+    (``seed_problem``)."""
     import numpy as np
 
+    problem = seed_problem(int(seed) if isinstance(seed, np.integer) else seed)
+    if problem:
+        raise ValueError(f"seed: {problem}")
     seed = int(seed)
     # threefry2x32 key of PRNGKey(seed) for 0 <= seed < 2^64: (seed >> 32, seed & 0xffffffff)
     return np.array([(seed >> 32) & 0xFFFFFFFF, seed & 0xFFFFFFFF], dtype=np.uint32)

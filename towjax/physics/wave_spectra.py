@@ -43,6 +43,7 @@ __all__ = [
 ]  # fmt: skip
 
 # T1 / Tp of the Pierson-Moskowitz / Bretschneider shape: (4/5)^(1/4) / Gamma(3/4)
+GAMMA_MAX = 7.0  # JONSWAP's peak enhancement: DNV-RP-C205 (2010, 3.5.5) gives the form for 1 <= gamma <= 7
 ITTC_T1_OVER_TP: float = (4.0 / 5.0) ** 0.25 / math.gamma(0.75)
 
 
@@ -179,7 +180,8 @@ class ITTCSpectrum(PiersonMoskowitz):
 
 class JONSWAP(Spectrum):
     """JONSWAP spectrum (``jonswap``) of significant height ``hs`` [m], peak period ``tp`` [s] and
-    peak enhancement ``gamma`` [-] (>= 1; default 3.3, the mean of the JONSWAP data)."""
+    peak enhancement ``gamma`` [-] (in [1, 7], DNV-RP-C205's range for the JONSWAP form, where
+    A_gamma keeps 4 sqrt(m0) within about 1 % of Hs; default 3.3, the mean of the JONSWAP data)."""
 
     hs: Array
     tp: Array
@@ -189,6 +191,9 @@ class JONSWAP(Spectrum):
         check_number("Hs_m", hs, low=0.0)
         check_number("Tp_s", tp, low=0.0)
         check_number("gamma", gamma, low=1.0, low_inclusive=True)
+        if _is_concrete(gamma) and float(np.max(np.asarray(gamma, dtype=float))) > GAMMA_MAX:
+            raise ValueError(f"gamma: must be <= {GAMMA_MAX:g} (DNV-RP-C205's range for JONSWAP; above about 32.6 "
+                             f"the normalising factor 1 - 0.287 ln gamma is negative), got {gamma!r}")  # fmt: skip
         self.hs, self.tp = jnp.asarray(hs, dtype=float), jnp.asarray(tp, dtype=float)
         self.gamma = jnp.asarray(gamma, dtype=float)
 

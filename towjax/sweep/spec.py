@@ -429,6 +429,8 @@ class _Parser:
 
     # -- seeds ----------------------------------------------------------------------------
     def _seeds(self, seeds: Any) -> list[int]:
+        from towjax.core.registry import seed_problem
+
         if seeds is None:
             return [0]
         if isinstance(seeds, list):
@@ -437,8 +439,9 @@ class _Parser:
                 return [0]
             out = []
             for i, s in enumerate(seeds):
-                if not _is_int(s) or s < 0:
-                    self.err(f"seeds[{i}]", f"must be an integer >= 0, got {_fmt(s)}")
+                problem = seed_problem(s)
+                if problem:
+                    self.err(f"seeds[{i}]", problem)
                 elif s in out:
                     self.err(f"seeds[{i}]", f"repeats seed {s}")
                 else:
@@ -453,8 +456,14 @@ class _Parser:
             if not _is_int(count) or count < 1:
                 self.err("seeds.count", f"must be an integer >= 1, got {_fmt(count)}")
                 ok = False
-            if not _is_int(start) or start < 0:
-                self.err("seeds.start", f"must be an integer >= 0, got {_fmt(start)}")
+            if seed_problem(start):
+                self.err("seeds.start", seed_problem(start))
+                ok = False
+            elif ok and seed_problem(start + count - 1):
+                self.err("seeds.count", f"the last seed, start + count - 1 = {start + count - 1}, "
+                                        f"{seed_problem(start + count - 1)}")  # fmt: skip
+                ok = False
+            if ok and not self._fits(count, "seeds.count"):  # before the list of seeds is made
                 ok = False
             return list(range(start, start + count)) if ok else [0]
         self.err("seeds", f"must be a list of integers or {{count = N, start = 0}}, got {_fmt(seeds)}")

@@ -203,14 +203,19 @@ class Store:
             root.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise StoreError(f"cannot create the results directory {str(root)!r}: {exc.strerror or exc}") from None
+        had_lock = (root / LOCK_NAME).exists()
         lock = _lock(root)
         try:
             store, resumed = cls._open_locked(root, spec, table, chunks, resume=resume)
         except BaseException:
             lock.close()
-            if made:  # leave nothing behind for a refused run
+            # leave nothing behind for a refused run: the lock file it made, and the directory
+            # if it made that too (a folder of the user's that holds no results keeps its contents)
+            if not had_lock:
                 with contextlib.suppress(OSError):
                     (root / LOCK_NAME).unlink()
+            if made:
+                with contextlib.suppress(OSError):
                     root.rmdir()
             raise
         store._lock_file, store._made_root = lock, made
