@@ -373,7 +373,7 @@ def test_a_run_above_the_work_limit_is_refused_and_the_option_lifts_it(tmp_path,
     assert main(["simulate", "--work-limit", "1e5", "--set", "simulation.solver=\"rk4\"", "--set",
                  "simulation.adaptive=false", "-o", str(out)]) == 2  # fmt: skip
     err = capsys.readouterr().err
-    assert "13,000 steps (simulation.t_end_s / simulation.dt0_s)" in err and not out.exists()
+    assert "13,000 steps (simulation.t_end_s / the fixed step of 0.05 s)" in err and not out.exists()
 
 
 # -- issue 30's edge cases that got through ---------------------------------------------------

@@ -80,7 +80,9 @@ def case_work(state: Any, options: SimulationOptions) -> tuple[int, int, str]:
     elements = sum(int(np.size(x)) for x in jax.tree.leaves(state))
     if options.adaptive:
         return elements, int(options.max_steps), "simulation.max_steps"
-    return elements, int(math.ceil(options.t_end / options.dt0 - 1e-9)), "simulation.t_end_s / simulation.dt0_s"
+    # the fixed step by its value: a system may derive it (an elastic line's) rather than read simulation.dt0_s
+    steps = int(math.ceil(options.t_end / options.dt0 - 1e-9))
+    return elements, steps, f"simulation.t_end_s / the fixed step of {options.dt0:g} s"
 
 
 def work_problem(state: Any, options: SimulationOptions, limit: float, lift: str) -> str | None:
