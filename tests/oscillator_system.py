@@ -93,9 +93,14 @@ DEFAULT_CONFIG: dict[str, Any] = {
 
 
 def check(config: dict[str, Any]) -> list[tuple[str, str]]:
+    from towjax.analysis.config import check_simulation
+
     errors = []
     for section, table in config.items():
         if section == "system":
+            continue
+        if section == "simulation":  # the section every system shares
+            errors += check_simulation(table)
             continue
         if section not in DEFAULT_CONFIG or not isinstance(table, dict):
             errors.append((section, f"unknown section; expected one of {sorted(DEFAULT_CONFIG)}"))

@@ -75,6 +75,9 @@ Dofs = Annotated[str, PlainValidator(_dofs, json_schema_input_type=str)]
 # the radiation model, the hydrostatics and the towline's geometry are linear in the angles: the
 # starting trim and yaw are small disturbances (below 30 deg, where sin x = x is 5 % off)
 SmallAngle = Annotated[float, Field(gt=-30, lt=30)]
+# a radius of gyration over the length (pitch, yaw) or the breadth (roll): a hull with all its
+# mass at its ends (or sides) has 0.5
+RadiusOfGyration = Annotated[float, Field(gt=0, le=0.5)]
 # a tow point on the hull, from midship to the bow, in barge lengths (l'_b)
 ForeBody = Annotated[float, Field(ge=0, le=0.5)]
 # the bridle's apex ahead of the bow: at +-90 deg it would lie on the line through the bow points
@@ -90,9 +93,9 @@ class BargeSection(ConfigModel):
     preset: choice_of(lambda: sorted(hulls()), "barge") = None  # type: ignore[valid-type]
     scale: Positive = None  # Froude scale ratio lambda [-]
     dofs: Dofs = None
-    kyy_over_L: Positive = None  # [-]
-    kzz_over_L: Positive = None  # [-]
-    kxx_over_B: Positive = None  # [-]
+    kyy_over_L: RadiusOfGyration = None  # [-]
+    kzz_over_L: RadiusOfGyration = None  # [-]
+    kxx_over_B: RadiusOfGyration = None  # [-]
     derivatives: choice_of(derivative_names, "MMG derivatives") = None  # type: ignore[valid-type]
     initial_trim_deg: SmallAngle = None
     initial_yaw_deg: SmallAngle = None
@@ -189,6 +192,18 @@ def _legs_reach_an_apex(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     return [("bridle.leg_length_port_m", why)] if why else []
 
 
+def _heights_within_the_line(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """The tug's and the tow point's heights differ by less than the towline's length (the line
+    cannot span more height than it is long; issue 30's fuzzing found 1e300 m overflowing)."""
+    t = cfg["tow"]
+    length = t["towline_length_over_L"] * dimensions(cfg["barge"])[0]
+    rise = abs(t["tug_point_height_m"] - t["tow_point_height_m"])
+    if not rise < length:
+        return [("tow.tug_point_height_m", f"differs from tow.tow_point_height_m by {rise:.6g} m, not less than the "
+                 f"towline's length {length:.6g} m, got {t['tug_point_height_m']!r}")]  # fmt: skip
+    return []
+
+
 def _window_within_run(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     start, t_end = cfg["metrics"]["window_start_s"], cfg["simulation"]["t_end_s"]
     return [] if start < t_end else [("metrics.window_start_s", f"must lie in [0, t_end_s), got {start!r}")]
@@ -214,6 +229,8 @@ RULES: tuple[Rule, ...] = (
     Rule(("bridle.leg_length_port_m", "bridle.leg_length_starboard_m"), _both_legs_or_neither),
     Rule(("barge.preset", "barge.scale", "bridle.legs", "bridle.bow_spread_over_B", "bridle.leg_length_port_m",
           "bridle.leg_length_starboard_m"), _legs_reach_an_apex),
+    Rule(("barge.preset", "barge.scale", "tow.towline_length_over_L", "tow.tug_point_height_m",
+          "tow.tow_point_height_m"), _heights_within_the_line),
     Rule(("metrics.window_start_s", "simulation.t_end_s"), _window_within_run),
     Rule(("barge.preset", "barge.scale", "waves.wavelength_over_L", "waves.heading_deg", "tow.speed_mps"),
          _encounter_in_database),

@@ -95,12 +95,18 @@ class TowfishSection(ConfigModel):
     working_pitch_deg: Positive = None
 
 
+# the stern planes' size and station [m]: within 10 m, five lengths of the seed's 2.03 m towfish
+# (a fin beyond it is not this body's, and its added mass overflows; issue 30's fuzzing)
+FinSize = Annotated[float, Field(gt=0, le=10)]
+FinStation = Annotated[float, Field(ge=-10, le=10)]
+
+
 class FinsSection(ConfigModel):
     """[fins]: the stern planes' chord, span, position and stall angle."""
 
-    chord_m: Positive = None
-    span_m: Positive = None
-    x_m: Finite = None
+    chord_m: FinSize = None
+    span_m: FinSize = None
+    x_m: FinStation = None
     stall_angle_deg: Positive = None
 
 

@@ -37,10 +37,10 @@ from __future__ import annotations
 
 import math
 from functools import cache
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import model_validator
+from pydantic import Field, model_validator
 
 import towjax.systems.tug_towline_barge.presets as tug_presets
 from towjax import presets as presets_module
@@ -102,6 +102,12 @@ class ManoeuvreSection(ConfigModel):
     G2_s: NonNegative | None = None
 
 
+# the structural damping of the line's axial modes as a ratio of critical (the seed: 0.5): at most
+# critical, where the modes no longer oscillate; above it the explicit step (``time_step``) falls
+# as 1 / (2 zeta omega) without bound (issue 30's fuzzing found 1e300 dividing by zero)
+LineDampingRatio = Annotated[float, Field(ge=0, le=1)]
+
+
 class TowlineSection(ConfigModel):
     length_m: Positive | None = None
     diameter_m: Positive | None = None
@@ -110,7 +116,7 @@ class TowlineSection(ConfigModel):
     axial_stiffness_N: Positive | None = None
     breaking_load_t: Positive | None = None
     elements: Count | None = None
-    damping_ratio: NonNegative | None = None
+    damping_ratio: LineDampingRatio | None = None
 
 
 class TugSection(ConfigModel):
@@ -368,6 +374,10 @@ def build_system(config: dict[str, Any], seed: int = 0) -> Any:
     resistance = -sum(float(hull_forces(h, rho, V, 0.0, 0.0)[0]) for h in (tug_hull, barge_hull))
     # X_P + rudder drag at zero rudder (X_R = 0 at delta = 0) balances both hulls' resistance
     pitch = float(pitch_for_thrust(propeller(1.0), jnp.asarray(rho), jnp.asarray(V), jnp.asarray(resistance)))
+    if not (math.isfinite(pitch) and pitch > 0):  # no pitch gives the thrust (issue 30's fuzzing: NaN, silently)
+        text = (f"no propeller pitch gives the thrust that balances both hulls' resistance {resistance:.4g} N at "
+                f"{V:g} m/s (pitch {pitch!r}); check the hulls' resistance_coefficient and the propeller")
+        raise ConfigError([("propeller.design_speed_mps", text)])
     prop = propeller(pitch)
 
     line = _make_line(towline_elastic, config["towline"], g)
@@ -421,12 +431,19 @@ def _make_line(towline_elastic: Any, lc: dict[str, Any], g: float) -> Any:
     return jax.tree.map(np.asarray, line)
 
 
+MIN_STEP_S = 1e-7  # s: below it a run of the line needs over 10^7 steps per simulated second
+
+
 def time_step(system: Any, save_dt: float, fraction: float) -> float:
     """The fixed RK4 step [s]: SAMPLE_PERIOD / n, the largest not above ``fraction`` times the line's
     stable step (``towline_elastic.stable_time_step``)."""
     from towjax.physics import towline_elastic
 
     stable = float(towline_elastic.stable_time_step(system.line, relative_speed=RELATIVE_SPEED))
+    if not (math.isfinite(stable) and fraction * stable >= MIN_STEP_S):  # e.g. a 1e300 m diameter's drag
+        raise ConfigError([("towline", f"the line's stable RK4 step is {stable:.3g} s (below {MIN_STEP_S:g} s: "
+                            f"more than {SAMPLE_PERIOD / MIN_STEP_S:.0e} steps per sample); its diameter, mass, "
+                            "stiffness and damping give modes no fixed step can follow")])  # fmt: skip
     n = max(1, math.ceil(SAMPLE_PERIOD / (fraction * stable) - 1e-12))
     return SAMPLE_PERIOD / n
 
