@@ -1,8 +1,9 @@
 """Property-based fuzzing of every registered system's configuration (issue 30; Hypothesis).
 
 For each system in the registry (a new system is fuzzed by registering it: nothing here names
-one), configurations are generated from its own defaults (``SystemEntry.configuration.
-defaults``) by mutating one to three of its leaves: a value no schema may accept (NaN, +-inf, a
+one), configurations are generated from its own declaration (the keys of its defaults,
+``SystemEntry.configuration.defaults``, and of its pydantic document, ``Configuration.schema``)
+by mutating one to three of its keys: a value no schema may accept (NaN, +-inf, a
 table, a list where a scalar is, a word that is no choice, a number where a bool or a word is),
 or one that may or may not be valid (0, -1, +-1e300), plus unknown keys and sections. Through the
 public entry point (``towjax.api.resolve``, the check every command runs first) each must be:
@@ -48,15 +49,42 @@ def _value(kind: str, old: Any) -> Any:
             "minus_huge": -1e300}[kind]  # fmt: skip
 
 
-def _leaves(defaults: dict[str, Any]) -> list[tuple[str, str, Any]]:
-    """(section, key, default) of every key of the system's default configuration."""
-    return [(s, k, v) for s, t in sorted(defaults.items()) if isinstance(t, dict) for k, v in sorted(t.items())]
+def _section_models(schema: Any) -> dict[str, Any]:
+    """Section name -> its pydantic model, from a system's document model (``Configuration.schema``)."""
+    import typing
+
+    from pydantic import BaseModel
+
+    out = {}
+    for name, info in (schema.model_fields.items() if schema is not None else ()):
+        for tp in (info.annotation, *typing.get_args(info.annotation)):
+            if isinstance(tp, type) and issubclass(tp, BaseModel):
+                out[name] = tp
+    return out
 
 
-def _never_valid(kind: str, old: Any) -> bool:
+@functools.cache
+def _leaves(system: str) -> tuple[tuple[str, str, Any], ...]:
+    """(section, key, default) of every key of the system: its default configuration's and every
+    key its schema declares (default None where the defaults leave it out, e.g. [waves] gamma)."""
+    configuration = registry.get(system).configuration
+    out = {(s, k): v for s, t in configuration.defaults.items() if isinstance(t, dict) for k, v in t.items()}
+    for section, model in _section_models(configuration.schema).items():
+        for key in model.model_fields:
+            out.setdefault((section, key), None)
+    return tuple((s, k, v) for (s, k), v in sorted(out.items()))
+
+
+def _is_list_key(system: str, section: str, key: str) -> bool:
+    model = _section_models(registry.get(system).configuration.schema).get(section)
+    info = model.model_fields.get(key) if model is not None else None
+    return info is not None and "list" in str(info.annotation)
+
+
+def _never_valid(kind: str, old: Any, list_key: bool = False) -> bool:
     if kind not in NEVER_VALID:
         return False
-    if kind == "list" and isinstance(old, list):
+    if kind == "list" and (isinstance(old, list) or list_key):
         return False  # a list where a list is (e.g. a vector): may be valid
     if kind == "word" and isinstance(old, str):
         return True  # an unknown choice; free text keys would be exempt, none is a leaf of a section
@@ -66,8 +94,7 @@ def _never_valid(kind: str, old: Any) -> bool:
 @st.composite
 def mutated_configs(draw: Any, system: str) -> tuple[dict[str, Any], set[str]]:
     """(configuration, paths that must be named) of one mutation of ``system``'s defaults."""
-    entry = registry.get(system)
-    leaves = _leaves(dict(entry.configuration.defaults))
+    leaves = _leaves(system)
     picks = draw(st.lists(st.sampled_from(range(len(leaves))), min_size=1, max_size=3, unique=True))
     config: dict[str, dict[str, Any]] = {}
     must: set[str] = set()
@@ -75,7 +102,7 @@ def mutated_configs(draw: Any, system: str) -> tuple[dict[str, Any], set[str]]:
         section, key, old = leaves[i]
         kind = draw(st.sampled_from(NEVER_VALID + MAYBE_VALID))
         config.setdefault(section, {})[key] = _value(kind, old)
-        if _never_valid(kind, old):
+        if _never_valid(kind, old, _is_list_key(system, section, key)):
             must.add(f"{section}.{key}")
     if draw(st.booleans()):
         section = leaves[picks[0]][0]

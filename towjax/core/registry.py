@@ -249,7 +249,10 @@ class Configuration:
       parameter checks of a stacked pytree (element-wise; raises a ``ValueError``);
     - ``presets()``: named presets per section, for ``towjax presets``, with
       ``preset_details(section, name) -> str`` a one-line description of one (optional);
-    - ``summary(config) -> str``: a one-line description of a case (optional).
+    - ``summary(config) -> str``: a one-line description of a case (optional);
+    - ``schema``: the pydantic model of the whole document (``towjax.core.config.ConfigModel``, one
+      field per section) that ``check`` validates with, for tools that read a system's keys from
+      its declaration (the fuzzing harness; optional).
     """
 
     defaults: Mapping[str, Any]
@@ -265,6 +268,7 @@ class Configuration:
     presets: Callable[[], dict[str, list[str]]] = dict
     preset_details: Callable[[str, str], str] | None = None
     summary: Callable[[dict[str, Any]], str] | None = None
+    schema: type | None = None
 
     def build_many(self, configs: Sequence[dict[str, Any]], seeds: Sequence[int]) -> list[Any]:
         """Per configuration its ``Case`` or the ``ValueError`` that building it raised

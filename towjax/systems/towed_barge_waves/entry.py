@@ -205,6 +205,7 @@ def make_entry() -> SystemEntry:
             integer_paths=frozenset({"bridle.legs", "simulation.max_steps"}),
             presets=presets_listing,
             summary=summary,
+            schema=schema.TowedBargeConfig,
         ),
         outputs=Outputs(
             conventions={

@@ -6,6 +6,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import towjax.systems.towfish_two_stage.build as build
+import towjax.systems.towfish_two_stage.schema as schema
 import towjax.systems.towfish_two_stage.tuning as tuning
 from towjax.core.registry import Configuration, Outputs, SystemEntry, TuneSpec
 from towjax.environment_config import WAVES_INTEGER_PATHS, WAVES_STATIC_PATHS
@@ -70,6 +71,7 @@ def make_entry() -> SystemEntry:
             integer_paths=frozenset({"simulation.max_steps", "pigtail.elements", *WAVES_INTEGER_PATHS}),
             presets=lambda: {"towfish": ["hokiestone_2005"]},
             summary=summary,
+            schema=schema.TowfishConfig,
         ),
         tune=TuneSpec(
             objective_terms=tuning.objective_terms,

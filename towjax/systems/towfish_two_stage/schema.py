@@ -34,9 +34,11 @@ GRAVITY = 9.80665  # m/s^2, the weight in air of the pigtail's rule
 
 # a pigtail of the lumped-mass model has one interior node at least
 Elements = Annotated[int, Field(ge=2)]
-# the towfish's buoyancy over its weight minus one: above -0.5 it is not a stone (the paper's fish
-# is nearly neutral)
-BuoyancyFraction = Annotated[float, Field(gt=-0.5)]
+# the towfish's buoyancy over its weight minus one (the paper's: 0.05, "trimmed 5 % buoyant"): a
+# towed body is near neutral; from -0.5 (half its weight unsupported) to 1 (buoyancy twice its
+# weight), beyond which the body's displaced volume no longer fits its hull (1e300 was a math
+# domain error; issue 30's fuzzing)
+BuoyancyFraction = Annotated[float, Field(gt=-0.5, le=1)]
 
 
 def _vector3(value: Any) -> Any:

@@ -369,6 +369,7 @@ def tune_prepare_for(paths: tuple[str, ...]) -> Any:
 def make_entry() -> SystemEntry:
     import towjax.systems.tug_towline_barge.presets as presets_module
     import towjax.systems.tug_towline_barge.scenario as scenario
+    import towjax.systems.tug_towline_barge.schema as schema_module
     import towjax.systems.tug_towline_barge.tune as tune
 
     return SystemEntry(
@@ -396,6 +397,7 @@ def make_entry() -> SystemEntry:
             presets=presets,
             preset_details=preset_details,
             summary=summary,
+            schema=schema_module.Scenario,
         ),  # fmt: skip
         tune=TuneSpec(
             objective_terms=tune.objective_terms,

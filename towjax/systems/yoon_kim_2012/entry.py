@@ -498,6 +498,7 @@ def make_entry() -> SystemEntry:
                                      "bridle.legs"}),
             presets=presets,
             summary=summary,
+            schema=Scenario,
         ),
         outputs=Outputs(
             plots=_plots(),
