@@ -299,3 +299,12 @@ def test_seeds_outside_the_case_tables_range_are_refused_naming_them(seeds, path
     with pytest.raises(SweepError) as info:
         parse(text, source="seeds.toml")
     assert path in [p for p, _ in info.value.errors], info.value.errors
+
+
+def test_an_axis_with_a_non_finite_value_still_reports_its_other_values_errors():
+    """``values = [2.0, nan, -1.0]``: the nan (never a value) and the -1.0 (below the key's bound)
+    in one report; the -1.0 was hidden while the axis was dropped for its nan (issue 30)."""
+    text = 'system = "towfish_two_stage"\n[[axes]]\npath = "tow.speed_mps"\nvalues = [2.0, nan, -1.0]\n'
+    with pytest.raises(SweepError) as info:
+        parse(text, source="nan.toml")
+    assert [p for p, _ in info.value.errors] == ["axes[0].values[1]", "axes[0].values[2]"], info.value.errors

@@ -573,7 +573,7 @@ class _Parser:
         if not values:
             self.err(where, "is empty; an axis needs at least one value")
             return None
-        out, ok = [], True
+        out, ok, good = [], True, []
         for j, v in enumerate(values):
             if isinstance(v, float) and not math.isfinite(v):
                 self.err(f"{where}[{j}]", f"must be finite, got {_fmt(v)}")
@@ -586,6 +586,17 @@ class _Parser:
                 ok = False
             else:
                 out.append(canonical_value(path or "", v, integer_paths(self.entry.name)))
+                good.append((j, out[-1]))
+        if not ok and path is not None:
+            # the axis is dropped; its other values' own errors still, beside these (every problem at once)
+            for j, v in good:
+                try:
+                    cfg = tables.set_path(self.invalid_base, path, v)
+                except ConfigError:
+                    continue
+                for p, m in self.entry.configuration.check(cfg):
+                    if p == path:
+                        self.err(f"{where}[{j}]", f"{path} = {v!r}: {m}")
         return out if ok else None
 
     def _range(self, spec: Any, where: str, path: str | None, *, log: bool) -> list[Any] | None:
