@@ -117,26 +117,38 @@ def test_time_domain_settles_to_the_frequency_domain_rao_with_towline_and_speed(
 
 
 def test_seed002_towline_length(seed002):
-    """Seed 002 sec. 4.1: l' = 1 -> 3 L raises heave +17.7 % and lowers pitch -7.4 %; the max tension
-    changes "insignificantly" (+8.5 % from 1 to 2 L). The model DISAGREES on heave and pitch: they
-    change by less than 0.5 % (observed ~0.0 %), because the line is horizontal and its 7.347 N/m
-    is ~3e-3 of the heave and pitch hydrostatic stiffness, and its surge mode (0.7 rad/s) lies far
-    below the encounter frequency (9.7 rad/s): the towline length cannot reach the vertical motions
-    of a linear model (docs, "model vs CFD"). The tension agrees: within 2 % (observed 0.0 %)."""
-    m1, m2, m3 = (seed002[k]["metrics"] for k in ("l1", "l2", "l3"))
-    assert abs(pct(m1["heave_amplitude"], m3["heave_amplitude"])) < 0.5  # seed: +17.7 % (disagrees)
-    assert abs(pct(m1["pitch_amplitude"], m3["pitch_amplitude"])) < 0.5  # seed: -7.4 % (disagrees)
+    """Seed 002 sec. 4.1: the max tension changes "insignificantly" from 1 to 2 L (+8.5 %): the
+    model agrees, within 2 % (observed 0.0 %). The heave and pitch trends with the line's length
+    the model misses (strict xfails below): the line is horizontal and its 7.347 N/m is ~3e-3 of
+    the heave and pitch hydrostatic stiffness, and its surge mode (0.7 rad/s) lies far below the
+    encounter frequency (9.7 rad/s), so the towline length cannot reach the vertical motions of a
+    linear model (docs, "model vs CFD")."""
+    m1, m2 = (seed002[k]["metrics"] for k in ("l1", "l2"))
     assert abs(pct(m1["tension_max"], m2["tension_max"])) < 2.0  # seed: +8.5 %, "insignificant" (agrees)
+
+
+# a change within 1 % counts as flat (issue 25's reading of the trends): a direction needs more
+@pytest.mark.xfail(strict=True, reason=(
+    f"seed 002 sec. 4.1: heave {SEED002_HEAVE_L1_TO_L3:+.1f} % from l' = 1 to 3; model: -0.1 % (flat: the "
+    "horizontal spring line cannot reach heave; docs 'model vs CFD')"))  # fmt: skip
+def test_seed002_heave_rises_with_the_towline_length(seed002):
+    m1, m3 = (seed002[k]["metrics"] for k in ("l1", "l3"))
+    assert pct(m1["heave_amplitude"], m3["heave_amplitude"]) > 1.0
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    f"seed 002 sec. 4.1: pitch {SEED002_PITCH_L1_TO_L3:+.1f} % from l' = 1 to 3; model: -0.1 % (flat, as heave)"))
+def test_seed002_pitch_falls_with_the_towline_length(seed002):
+    m1, m3 = (seed002[k]["metrics"] for k in ("l1", "l3"))
+    assert pct(m1["pitch_amplitude"], m3["pitch_amplitude"]) < -1.0
 
 
 def test_seed002_towing_speed(seed002):
     """Seed 002 sec. 4.2 / 5, 0.509 -> 0.728 m/s: heave +40.46 %, pitch -35.94 %, tension +24 %.
     The model: pitch falls (observed -78 %, the same direction, twice the size: the encounter
     frequency moves from 9.7 to 10.9 rad/s, past the pitch resonance), tension rises at every step
-    (observed +103 % in the max: calm-water resistance ~ U^2, the seeds' +24 % is smaller), heave
-    FALLS (observed -29 %; the CFD's rise is not reproduced: at lambda = L the heave excitation of a
-    box nearly cancels along the hull and it falls further as w_e grows; sinkage and the trim transient, in
-    the CFD's heave, are not in a linear model; docs)."""
+    (observed +103 % in the max: calm-water resistance ~ U^2, the seeds' +24 % is smaller). Heave
+    the model misses (the strict xfail below)."""
     ms = [seed002[k]["metrics"] for k in ("l1", "u0582", "u0655", "u0728")]
     pitch = [m["pitch_amplitude"] for m in ms]
     tension = [m["tension_max"] for m in ms]
@@ -144,7 +156,15 @@ def test_seed002_towing_speed(seed002):
     assert -90.0 < pct(pitch[0], pitch[-1]) < -20.0  # seed -35.94 %: same sign, size within a factor 2.5
     assert all(b > a for a, b in zip(tension, tension[1:], strict=False)), tension  # seed: +24 %
     assert 10.0 < pct(tension[0], tension[-1]) < 150.0  # seed +24 %; U^2 alone would give +105 %
-    assert pct(ms[0]["heave_amplitude"], ms[-1]["heave_amplitude"]) < 0.0  # seed +40.46 %: disagrees (docs)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    f"seed 002 sec. 4.2: heave {SEED002_HEAVE_SPEED:+.2f} % from 0.509 to 0.728 m/s; model: -29.5 % (at lambda = L "
+    "the box's heave excitation nearly cancels along the hull and falls further as w_e grows; sinkage and the "
+    "trim transient of the CFD's heave are not in a linear model; docs)"))  # fmt: skip
+def test_seed002_heave_rises_with_speed(seed002):
+    m0, m1 = (seed002[k]["metrics"] for k in ("l1", "u0728"))
+    assert pct(m0["heave_amplitude"], m1["heave_amplitude"]) > 1.0
 
 
 def test_zero_spring_lets_the_barge_drift_freely(seed002):
@@ -328,22 +348,45 @@ def test_seed003_speed_trends_on_the_25_deg_bridle():
     assert pct(ms[2]["pitch_amplitude"], ms[3]["pitch_amplitude"]) < 0.0  # seed -10.2 %
 
 
-@pytest.mark.slow
-def test_seed003_bridle_against_single_line_and_tow_angle():
-    """Seed 003 sec. 3.4 / 4.1: sway falls as the tow angle rises from 5 to 35 deg (0.31 m at 5 deg)
-    and the 25 deg bridle sways far less than the single line (Fig. 4). The model: barge 2B
-    (course-unstable alone, seed 000 C = -0.251) slews in a large limit cycle on the single line
-    and on every bridle with the apex one breadth ahead; the bridle cuts the YAW amplitude (observed
-    49 -> 38 deg, asserted: at least 10 % less) but NOT the sway (observed 0.35 -> 0.59 m), and the
-    sway is not monotonic in the tow angle (observed 0.59, 0.30, 0.59, 0.42 m at 5 ... 35 deg):
-    DISAGREES with the CFD (docs, "model vs CFD": the CFD's short 3-DOF runs see the transient).
-    Asserted besides: every sway amplitude is of the CFD's order (0.1 to 1 m at model scale)."""
+@pytest.fixture(scope="module")
+def seed003_bridles():
+    """Seed 003's barge 2B on the single line and on the bridle at 5, 15, 25 and 35 deg: metrics."""
     single = run_batch([with_base(SEED003_BASE, {"bridle": {"legs": 0}})])[0]["metrics"]
     angles = run_batch([with_base(SEED003_BASE, {"bridle": {"tow_angle_deg": a}}) for a in (5.0, 15.0, 25.0, 35.0)])
-    bridle25 = angles[2]["metrics"]
-    assert bridle25["yaw_amplitude"] < 0.9 * single["yaw_amplitude"], (bridle25, single)
-    sways = [r["metrics"]["sway_amplitude"] for r in angles] + [single["sway_amplitude"]]
+    return single, [r["metrics"] for r in angles]
+
+
+@pytest.mark.slow
+def test_seed003_bridle_against_single_line_and_tow_angle(seed003_bridles):
+    """Seed 003 sec. 3.4 / 4.1 (Fig. 4): the 25 deg bridle holds the barge better than the single
+    line. The model: barge 2B (course-unstable alone, seed 000 C = -0.251) slews in a large limit
+    cycle on the single line and on every bridle with the apex one breadth ahead; the bridle cuts
+    the YAW amplitude (observed 49 -> 38 deg, asserted: at least 10 % less). Asserted besides:
+    every sway amplitude is of the CFD's order (0.1 to 1 m at model scale). The sway trends the
+    model misses (strict xfails below; docs, "model vs CFD": the CFD's short 3-DOF runs see the
+    transient)."""
+    single, angles = seed003_bridles
+    assert angles[2]["yaw_amplitude"] < 0.9 * single["yaw_amplitude"], (angles[2], single)
+    sways = [m["sway_amplitude"] for m in angles] + [single["sway_amplitude"]]
     assert all(0.1 < s < 1.0 for s in sways), sways  # seed: 0.31 m at 5 deg
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "seed 003 sec. 4.1: sway falls as the tow angle rises from 5 to 35 deg (0.31 m at 5 deg); model (2 deg start "
+    "yaw, 80 s from 40 s): 0.29, 0.26, 0.67, 0.83 m at 5, 15, 25, 35 deg (it rises)"))  # fmt: skip
+def test_seed003_sway_falls_as_the_tow_angle_rises(seed003_bridles):
+    sways = [m["sway_amplitude"] for m in seed003_bridles[1]]
+    assert all(b < a for a, b in zip(sways, sways[1:], strict=False)), sways
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "seed 003 sec. 3.4, Fig. 4: the 25 deg bridle sways far less than the single line; model: 0.67 m on the bridle "
+    "against 0.35 m on the single line (more, not less)"))  # fmt: skip
+def test_seed003_bridle_sways_less_than_the_single_line(seed003_bridles):
+    single, angles = seed003_bridles
+    assert angles[2]["sway_amplitude"] < single["sway_amplitude"]
 
 
 def test_every_problem_is_reported_at_once_with_the_cross_field_rules():
