@@ -148,12 +148,16 @@ def _non_finite_by_default(system: str) -> frozenset[str]:
     return frozenset(_non_finite(entry.configuration.build_parameters(merged)))
 
 
-def _fuzz(system: str, examples: int) -> None:
+def _fuzz(system: str, examples: int, check: Any = None) -> None:
+    """``examples`` mutations of ``system``, each through ``check(system, config, must)``
+    (default ``_check_one``; ``_cli_one`` for the command line)."""
+    one = check or _check_one
+
     @settings(max_examples=examples, deadline=None, derandomize=True, database=None,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])  # fmt: skip
     @given(mutated_configs(system))
     def run(case: tuple[dict[str, Any], set[str]]) -> None:
-        _check_one(system, *case)
+        one(system, *case)
 
     run()
 
@@ -224,23 +228,13 @@ def _cli_one(system: str, config: dict[str, Any], must: set[str]) -> None:
         assert sorted(p.name for p in keep.parent.iterdir()) == ["keep.txt"] and keep.read_text() == "before"
 
 
-def _fuzz_cli(system: str, examples: int) -> None:
-    @settings(max_examples=examples, deadline=None, derandomize=True, database=None,
-              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])  # fmt: skip
-    @given(mutated_configs(system))
-    def run(case: tuple[dict[str, Any], set[str]]) -> None:
-        _cli_one(system, *case)
-
-    run()
-
-
 @pytest.mark.parametrize("system", SYSTEMS)
 def test_the_cli_refuses_mutated_scenarios_with_exit_2_and_writes_nothing(system):
     """Through ``towjax simulate`` (a small budget; the work limit refuses the valid ones too)."""
-    _fuzz_cli(system, 10)
+    _fuzz(system, 10, _cli_one)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("system", SYSTEMS)
 def test_the_cli_refuses_mutated_scenarios_large_budget(system):
-    _fuzz_cli(system, 150)
+    _fuzz(system, 150, _cli_one)

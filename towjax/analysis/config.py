@@ -14,7 +14,9 @@ system's accepted solvers cannot drift from what ``simulate`` runs. Keys (units 
 
 A system with more keys subclasses it (the tug's elastic line adds ``step_fraction``) and adds
 its own cross-field rules as model validators. ``check_simulation(table)`` validates one section
-on its own, for the systems whose other sections are checked by hand.
+on its own. ``MetricsSection`` is the ``[metrics]`` section (``window_start_s`` [s], >= 0) and
+``WINDOW_WITHIN_RUN`` the rule that the window starts before the run ends (a
+``towjax.core.config.Rule`` for ``check_all``).
 """
 
 from __future__ import annotations
@@ -24,10 +26,10 @@ from typing import Any
 from pydantic import model_validator
 
 from towjax.analysis.common import FIXED_STEP_SOLVERS, SOLVERS
-from towjax.core.config import ConfigModel, Count, Positive, field_errors, literal_of
+from towjax.core.config import ConfigModel, Count, NonNegative, Positive, Rule, field_errors, literal_of
 from towjax.core.config import check as config_check
 
-__all__ = ["SOLVER_NAMES", "SimulationSection", "check_simulation", "divides"]
+__all__ = ["SOLVER_NAMES", "WINDOW_WITHIN_RUN", "MetricsSection", "SimulationSection", "check_simulation", "divides"]
 
 SOLVER_NAMES: tuple[str, ...] = (*sorted(SOLVERS), *FIXED_STEP_SOLVERS)
 
@@ -71,3 +73,18 @@ class _SimulationOnly(ConfigModel):
 def check_simulation(table: Any) -> list[tuple[str, str]]:
     """Every problem of a ``[simulation]`` table, as (``simulation.<key>``, message)."""
     return config_check(_SimulationOnly, {"simulation": table})
+
+
+class MetricsSection(ConfigModel):
+    """[metrics]: the start of the window the metrics are taken over [s]."""
+
+    window_start_s: NonNegative = None
+
+
+def _window_within_run(cfg: Any) -> list[tuple[str, str]]:
+    start, t_end = cfg["metrics"]["window_start_s"], cfg["simulation"]["t_end_s"]
+    return [] if start < t_end else [("metrics.window_start_s", f"must lie in [0, t_end_s), got {start!r}")]
+
+
+# the metrics window starts before the run ends (else it holds no sample)
+WINDOW_WITHIN_RUN = Rule(("metrics.window_start_s", "simulation.t_end_s"), _window_within_run)

@@ -18,7 +18,7 @@ from pydantic import Field, ValidationInfo, create_model, field_validator, model
 
 import towjax.systems.tug_towline_barge.presets as presets
 from towjax.analysis.config import SOLVER_NAMES as SOLVER_NAMES
-from towjax.analysis.config import SimulationSection
+from towjax.analysis.config import MetricsSection, SimulationSection
 from towjax.core.config import (
     Bounds,
     ConfigModel,
@@ -256,10 +256,8 @@ class Simulation(SimulationSection):
     step_fraction: Annotated[float, Field(gt=0, le=1)] = None
 
 
-class Metrics(ConfigModel):
-    """[metrics]: the metrics window starts at ``window_start_s`` (< simulation.t_end_s)."""
-
-    window_start_s: NonNegative = None
+# [metrics]: the metrics window starts at ``window_start_s`` (< simulation.t_end_s, ``Scenario``'s rule)
+Metrics = MetricsSection
 
 
 class Scenario(ConfigModel):

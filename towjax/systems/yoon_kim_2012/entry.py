@@ -44,6 +44,7 @@ from pydantic import Field, model_validator
 
 import towjax.systems.tug_towline_barge.presets as tug_presets
 from towjax import presets as presets_module
+from towjax.analysis.config import MetricsSection
 from towjax.core.config import ConfigModel, Count, Finite, NonNegative, Positive, field_errors
 from towjax.core.config import check as config_check
 from towjax.core.registry import Case, ConfigError, Configuration, Outputs, SimulationOptions, SystemEntry
@@ -192,10 +193,6 @@ class SimulationSection(ConfigModel):
         if errors:
             raise field_errors(*errors)
         return self
-
-
-class MetricsSection(ConfigModel):
-    window_start_s: NonNegative | None = None
 
 
 class Scenario(ConfigModel):
