@@ -105,6 +105,10 @@ SeaStateCode = Annotated[int, PlainValidator(_sea_state_code, json_schema_input_
 # the JONSWAP form for 1 <= gamma <= 7 (its own formula, "dnv", stays within [1, 5]); above about
 # 32.6 the normalising factor 1 - 0.287 ln gamma turns negative (a negative spectrum)
 PeakEnhancement = Annotated[float, Field(ge=1, le=7)]
+# the band of the realised components in multiples of the peak frequency: beyond 20 w_p a JONSWAP
+# or Pierson-Moskowitz tail holds below 1e-5 of the energy, and 1e300 w_p overflowed the deep-water
+# wavenumber w^2 / g (issue 30's fuzzing)
+BandEdge = Annotated[float, Field(gt=0, le=20)]
 
 
 class WavesSection(ConfigModel):
@@ -121,8 +125,8 @@ class WavesSection(ConfigModel):
     components: Count | None = None
     spreading_s: Positive | None = None
     selection: literal_of(SELECTIONS) | None = None  # type: ignore[valid-type]
-    omega_min_over_peak: Positive | None = None
-    omega_max_over_peak: Positive | None = None
+    omega_min_over_peak: BandEdge | None = None
+    omega_max_over_peak: BandEdge | None = None
     depth_m: or_words(Positive, "deep") | None = None  # type: ignore[valid-type]
     seed: Annotated[int, Field(ge=0, le=MAX_SEED)] | None = None
 

@@ -11,6 +11,7 @@ once.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from typing import Annotated, Any, Literal
@@ -18,7 +19,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, PlainValidator
 from pydantic_core import PydanticCustomError
 
-from towjax.analysis.config import SimulationSection
+from towjax.analysis.config import WINDOW_WITHIN_RUN, MetricsSection, SimulationSection
 from towjax.core.config import (
     ConfigModel,
     Finite,
@@ -78,6 +79,9 @@ SmallAngle = Annotated[float, Field(gt=-30, lt=30)]
 # a radius of gyration over the length (pitch, yaw) or the breadth (roll): a hull with all its
 # mass at its ends (or sides) has 0.5
 RadiusOfGyration = Annotated[float, Field(gt=0, le=0.5)]
+# the main line's length in barge lengths: ocean tows run at 1 to about 10 L (the seeds: 1 to 3);
+# 100 L leaves a wide margin (1e300 overflowed the tug's start position; issue 30's fuzzing)
+TowlineLength = Annotated[float, Field(gt=0, le=100)]
 # a tow point on the hull, from midship to the bow, in barge lengths (l'_b)
 ForeBody = Annotated[float, Field(ge=0, le=0.5)]
 # the bridle's apex ahead of the bow: at +-90 deg it would lie on the line through the bow points
@@ -105,7 +109,7 @@ class TowSection(ConfigModel):
     """[tow]: the tug's constant speed and the main line (a linear spring with damping)."""
 
     speed_mps: NonNegative = None
-    towline_length_over_L: Positive = None
+    towline_length_over_L: TowlineLength = None
     towline_stiffness_N_per_m: NonNegative = None
     towline_damping_Ns_per_m: NonNegative = None
     tow_point_x_over_L: ForeBody = None
@@ -135,12 +139,6 @@ class RegularWaveSection(ConfigModel):
     ramp_s: NonNegative = None
 
 
-class MetricsSection(ConfigModel):
-    """[metrics]: the start of the window the metrics are taken over [s]."""
-
-    window_start_s: NonNegative = None
-
-
 class TowedBargeConfig(ConfigModel):
     """The whole configuration (every section; ``system`` names the system)."""
 
@@ -153,13 +151,23 @@ class TowedBargeConfig(ConfigModel):
     metrics: MetricsSection = None
 
 
-def dimensions(barge: Mapping[str, Any]) -> tuple[float, float, float]:
-    """(L, B, d) [m] of the case's hull at its scale."""
+@functools.cache
+def _hull(preset: str) -> tuple[tuple[float, float, float], tuple[float, float]]:
+    """((L, B, d) [m], (omega_min, omega_max) [rad/s]) of barge preset ``preset`` at the database's
+    scale: read once (a check runs for every axis value of a sweep)."""
     from towjax.hydro import database
 
-    dims = dict(database.load(hulls()[barge["preset"]]["hull"]).dimensions)
+    db = database.load(hulls()[preset]["hull"])
+    dims = dict(db.dimensions)
+    lo, hi = db.frequency_range
+    return (dims["length_m"], dims["breadth_m"], dims["draft_m"]), (float(lo), float(hi))
+
+
+def dimensions(barge: Mapping[str, Any]) -> tuple[float, float, float]:
+    """(L, B, d) [m] of the case's hull at its scale."""
     lam = float(barge["scale"])
-    return dims["length_m"] / lam, dims["breadth_m"] / lam, dims["draft_m"] / lam
+    length, breadth, draft = _hull(barge["preset"])[0]
+    return length / lam, breadth / lam, draft / lam
 
 
 def wave(cfg: Mapping[str, Any]) -> tuple[float, float, float]:
@@ -204,19 +212,26 @@ def _heights_within_the_line(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     return []
 
 
-def _window_within_run(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
-    start, t_end = cfg["metrics"]["window_start_s"], cfg["simulation"]["t_end_s"]
-    return [] if start < t_end else [("metrics.window_start_s", f"must lie in [0, t_end_s), got {start!r}")]
+def _apex_between_bow_and_tug(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """A bridle's apex lies between the bow and the tug: its distance ahead of the bow points is
+    less than the main line's length (issue 30's fuzzing: 1e300 breadths built an infinite tow)."""
+    if cfg["bridle"]["legs"] != 2:
+        return []
+    _, breadth, _ = dimensions(cfg["barge"])
+    apex = cfg["bridle"]["apex_distance_over_B"] * breadth
+    line = cfg["tow"]["towline_length_over_L"] * dimensions(cfg["barge"])[0]
+    if not apex < line:
+        return [("bridle.apex_distance_over_B", f"puts the apex {apex:.6g} m ahead of the bow, not less than the "
+                 f"towline's length {line:.6g} m (the apex lies between the bow and the tug), got "
+                 f"{cfg['bridle']['apex_distance_over_B']!r}")]  # fmt: skip
+    return []
 
 
 def _encounter_in_database(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     """The encounter frequency must lie in the hydrodynamic database's range at the case's scale
     (Froude: frequencies x sqrt(lambda)), where its coefficients were computed."""
-    from towjax.hydro import database
-
-    db = database.load(hulls()[cfg["barge"]["preset"]]["hull"])
     lam = float(cfg["barge"]["scale"])
-    lo, hi = (v * math.sqrt(lam) for v in db.frequency_range)
+    lo, hi = (v * math.sqrt(lam) for v in _hull(cfg["barge"]["preset"])[1])
     omega, _, omega_e = wave(cfg)
     if not lo <= omega_e <= hi:
         return [("waves.wavelength_over_L", f"the encounter frequency {omega_e:.4g} rad/s (wave {omega:.4g} rad/s at "
@@ -231,7 +246,9 @@ RULES: tuple[Rule, ...] = (
           "bridle.leg_length_starboard_m"), _legs_reach_an_apex),
     Rule(("barge.preset", "barge.scale", "tow.towline_length_over_L", "tow.tug_point_height_m",
           "tow.tow_point_height_m"), _heights_within_the_line),
-    Rule(("metrics.window_start_s", "simulation.t_end_s"), _window_within_run),
+    Rule(("barge.preset", "barge.scale", "bridle.legs", "bridle.apex_distance_over_B", "tow.towline_length_over_L"),
+         _apex_between_bow_and_tug),
+    WINDOW_WITHIN_RUN,
     Rule(("barge.preset", "barge.scale", "waves.wavelength_over_L", "waves.heading_deg", "tow.speed_mps"),
          _encounter_in_database),
 )  # fmt: skip

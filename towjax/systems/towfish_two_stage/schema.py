@@ -18,7 +18,7 @@ from typing import Annotated, Any
 from pydantic import Field, PlainValidator
 from pydantic_core import PydanticCustomError
 
-from towjax.analysis.config import SimulationSection
+from towjax.analysis.config import MetricsSection, SimulationSection
 from towjax.core.config import (
     ConfigModel,
     Finite,
@@ -29,8 +29,7 @@ from towjax.core.config import (
     literal_of,
 )
 from towjax.environment_config import WavesSection
-
-GRAVITY = 9.80665  # m/s^2, the weight in air of the pigtail's rule
+from towjax.physics.wave_kinematics import GRAVITY
 
 # a pigtail of the lumped-mass model has one interior node at least
 Elements = Annotated[int, Field(ge=2)]
@@ -148,12 +147,6 @@ class InitialSection(ConfigModel):
     start: literal_of(("equilibrium", "level")) = None  # type: ignore[valid-type]
 
 
-class MetricsSection(ConfigModel):
-    """[metrics]: the start of the window the metrics are taken over [s]."""
-
-    window_start_s: NonNegative = None
-
-
 class TowfishConfig(ConfigModel):
     """The whole configuration (every section; ``system`` names the system)."""
 
@@ -179,6 +172,22 @@ def _pigtail_displaces_water(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     return []
 
 
+# the pigtail's sag parameter q l / H (sag over span = q l / 8 H): the spring-damper's Irvine
+# stiffness and rest length (physics.pigtail_spring_damper) describe a line that hangs as a
+# parabola between its ends; at 10 (sag 1.25 spans) it no longer does. The seed's: 4 x 50 / 115 = 1.7
+MAX_SAG_PARAMETER = 10.0
+
+
+def _pigtail_hangs_as_a_parabola(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    pg = cfg["pigtail"]
+    sag = pg["normal_load_N_per_m"] * pg["length_m"] / pg["reference_tension_N"]
+    if not sag <= MAX_SAG_PARAMETER:
+        return [("pigtail.normal_load_N_per_m", f"gives a sag parameter q l / H = {sag:.4g} above "
+                 f"{MAX_SAG_PARAMETER:g} (the line would hang far deeper than its span: no spring-damper), got "
+                 f"{pg['normal_load_N_per_m']!r}")]  # fmt: skip
+    return []
+
+
 def _sampling_fits_the_steps(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     """A digital controller samples at instants the run saves and steps on: its period and the
     save interval are multiples of one another, and RK4's step divides the period."""
@@ -198,6 +207,8 @@ def _sampling_fits_the_steps(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
 
 RULES: tuple[Rule, ...] = (
     Rule(("pigtail.mass_per_length_kg_per_m", "pigtail.submerged_weight_N_per_m"), _pigtail_displaces_water),
+    Rule(("pigtail.normal_load_N_per_m", "pigtail.length_m", "pigtail.reference_tension_N"),
+         _pigtail_hangs_as_a_parabola),
     Rule(("controller.mode", "controller.sample_period_s", "simulation.save_dt_s", "simulation.dt0_s",
           "simulation.solver"), _sampling_fits_the_steps),
 )  # fmt: skip
