@@ -308,3 +308,28 @@ def test_an_axis_with_a_non_finite_value_still_reports_its_other_values_errors()
     with pytest.raises(SweepError) as info:
         parse(text, source="nan.toml")
     assert [p for p, _ in info.value.errors] == ["axes[0].values[1]", "axes[0].values[2]"], info.value.errors
+
+
+ZIPPED_LEGS = """system = "towed_barge_waves"
+[[axes]]
+zip = [
+  { path = "bridle.leg_length_port_m", values = [PORT] },
+  { path = "bridle.leg_length_starboard_m", values = [STARBOARD] },
+]
+"""
+
+
+def test_a_zip_is_checked_point_by_point_with_its_members_together():
+    """Both bridle legs zipped (a rule ties them: both or neither): each point is checked with both
+    legs set, so a valid pair is accepted (it was refused, each leg checked alone on a base with
+    no legs: "give both leg lengths or neither", issue 25), and a point that breaks the rule or
+    cannot reach an apex is named with all its members' values."""
+    spec = parse(ZIPPED_LEGS.replace("PORT", "1.0, 1.5").replace("STARBOARD", "1.0, 1.5"), source="legs.toml")
+    assert spec.n_cases == 2
+    with pytest.raises(SweepError) as info:
+        parse(ZIPPED_LEGS.replace("PORT", "1.0, 0.0, 0.01").replace("STARBOARD", "1.0, 1.5, 0.01"), source="legs.toml")
+    where = [p for p, _ in info.value.errors]
+    assert where[0] == ("axes[0] (point 1: bridle.leg_length_port_m = 0.0, bridle.leg_length_starboard_m = 1.5)")
+    assert "give both leg lengths or neither" in info.value.errors[0][1]
+    assert all(w.startswith("axes[0] (point 2:") for w in where[1:]) and len(where) == 3, info.value.errors
+    assert "cannot reach an apex" in info.value.errors[1][1]

@@ -882,8 +882,14 @@ class _Parser:
     def _check_axis_values(self, base: dict[str, Any], factors: list[Factor], own_errors_only: bool = False) -> None:
         """Each axis value on the (valid) base: scenario checks for every value, the parameter
         checks (build_system) for the extremes of numeric axes and every non-numeric value.
-        ``own_errors_only`` (an invalid base): only the values' own errors (``_own_errors``), nothing built."""
+        ``own_errors_only`` (an invalid base): only the values' own errors (``_own_errors``), nothing built.
+        A zipped group's values are checked together, point by point (``_check_zip_points``): its
+        members set keys that a rule ties together (e.g. the towed barge's two bridle legs, given
+        both or neither), so a member alone on the base may break a rule that the point keeps."""
         for f in factors:
+            if len(f.axes) > 1 and all(a.bounds is None for a in f.axes):
+                self._check_zip_points(base, f, own_errors_only)
+                continue
             for a in f.axes:
                 if a.bounds is not None:
                     # a random design: its range's ends (every point lies between them)
@@ -914,16 +920,55 @@ class _Parser:
                             for p, m in getattr(exc, "errors", [("", str(exc))]):
                                 self.err(where, f"{a.path} = {v!r} gives {p}: {m}")
 
+    def _check_zip_points(self, base: dict[str, Any], f: Factor, own_errors_only: bool) -> None:
+        """A zipped group's points on the base, every member set at once: the scenario checks for
+        every point (at most ``_MAX_CHECKED_VALUES``, then the points that hold a member's extreme),
+        the parameter checks for the points that hold a numeric member's extreme (or every point
+        where a member is not numeric). Errors name the point and all its members' values."""
+        n = f.n
+        numeric = [a for a in f.axes if all(_is_number(v) for v in a.values)]
+        extremes: set[int] = set()
+        for a in numeric:
+            extremes |= {a.values.index(min(a.values)), a.values.index(max(a.values))}
+        to_build = set(range(n)) if len(numeric) < len(f.axes) else extremes
+        points = range(n) if n <= _MAX_CHECKED_VALUES else sorted(extremes | to_build)
+        for j in points:
+            values = {a.path: a.values[j] for a in f.axes}
+            what = ", ".join(f"{p} = {v!r}" for p, v in values.items())
+            where = f"{f.where} (point {j}: {what})"
+            try:
+                cfg = base
+                for p, v in values.items():
+                    cfg = tables.set_path(cfg, p, v)
+            except ConfigError:  # an invalid base whose section is not a table
+                continue
+            errs = self._own_errors_of(base, values) if own_errors_only else self.entry.configuration.check(cfg)
+            for p, m in errs:
+                self.err(where, f"{p}: {m}")
+            if not errs and not own_errors_only and j in to_build:
+                try:
+                    self.entry.configuration.build_parameters(cfg)
+                except ValueError as exc:
+                    for p, m in getattr(exc, "errors", [("", str(exc))]):
+                        self.err(where, f"gives {p}: {m}")
+
     def _own_errors(self, base: dict[str, Any], path: str, value: Any) -> list[tuple[str, str]]:
-        """The scenario check's errors of ``path = value`` on ``base`` that are the value's own: those
-        at ``path``, and those at a path where the base alone has no error (a rule across keys that
-        the value breaks, e.g. yoon_kim_2012's towline.length_m against initial.tow_point_distance_m),
-        so that an invalid base hides none of them (issue 30). Empty where the base's section of
-        ``path`` is not a table, or the file names no registered system."""
+        """``_own_errors_of`` for one value."""
+        return self._own_errors_of(base, {path: value})
+
+    def _own_errors_of(self, base: dict[str, Any], values: dict[str, Any]) -> list[tuple[str, str]]:
+        """The scenario check's errors of ``values`` ({path: value}, set together) on ``base`` that
+        are the values' own: those at one of the paths, and those at a path where the base alone
+        has no error (a rule across keys that a value breaks, e.g. yoon_kim_2012's towline.length_m
+        against initial.tow_point_distance_m), so that an invalid base hides none of them (issue
+        30). Empty where the base's section of a path is not a table, or the file names no
+        registered system."""
         if not self.system_known:
             return []
         try:
-            cfg = tables.set_path(base, path, value)
+            cfg = base
+            for path, value in values.items():
+                cfg = tables.set_path(cfg, path, value)
         except ConfigError:
             return []
         bad = self.invalid_base_paths
@@ -931,7 +976,7 @@ class _Parser:
         def the_base_s(p: str) -> bool:
             return any(b == p or p.startswith(b + ".") or b.startswith(p + ".") for b in bad)
 
-        return [(p, m) for p, m in self.entry.configuration.check(cfg) if p == path or not the_base_s(p)]
+        return [(p, m) for p, m in self.entry.configuration.check(cfg) if p in values or not the_base_s(p)]
 
     @staticmethod
     def _value_where(a: Axis, j: int) -> str:
