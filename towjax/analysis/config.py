@@ -45,13 +45,21 @@ class SimulationSection(ConfigModel):
     step ``dt0_s`` must divide ``save_dt_s``, which must divide ``t_end_s``."""
 
     t_end_s: Positive = None
+    """Length of the run, from t = 0."""
     save_dt_s: Positive = None
+    """Interval of the saved samples; must divide `t_end_s`."""
     solver: literal_of(SOLVER_NAMES) = None  # type: ignore[valid-type]
+    """Integrator: a diffrax solver, or "rk4", the fixed-step classical Runge-Kutta path."""
     adaptive: bool = None
+    """Adaptive steps with PID step-size control to `rtol` / `atol` (diffrax solvers); false: constant `dt0_s`."""
     dt0_s: Positive = None
+    """First step of an adaptive run; the constant step of a fixed-step one ("rk4": must divide `save_dt_s`)."""
     rtol: Positive = None
+    """Relative tolerance of the adaptive step [-]."""
     atol: Positive = None
+    """Absolute tolerance of the adaptive step, in the state's SI units [-]."""
     max_steps: Count = None
+    """Bound on the solver's steps in one adaptive run (the work limit counts it) [-]."""
 
     @model_validator(mode="after")
     def _steps_divide(self) -> SimulationSection:
@@ -79,6 +87,7 @@ class MetricsSection(ConfigModel):
     """[metrics]: the start of the window the metrics are taken over [s]."""
 
     window_start_s: NonNegative = None
+    """Start of the window the metrics (peaks, amplitudes, means) are taken over; before `simulation.t_end_s`."""
 
 
 def _window_within_run(cfg: Any) -> list[tuple[str, str]]:

@@ -36,10 +36,13 @@ from pydantic_core import PydanticCustomError
 
 __all__ = [
     "ConfigModel", "Count", "Finite", "Fraction", "NonNegative", "Positive", "check", "field_errors",
-    "choice_of", "field_bounds", "literal_of", "message", "or_words", "raw_value", "Rule", "check_all",
+    "choice_of", "field_bounds", "literal_of", "message", "or_words", "raw_value", "Rule", "check_all", "Accepts",
 ]  # fmt: skip
 
-STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=False)
+# a string literal below a key is its description (``use_attribute_docstrings``), for the generated
+# reference, docs/config_reference.md (``towjax.core.config_reference``); a trailing "[unit]" is its unit
+STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=False,
+                    use_attribute_docstrings=True)
 
 
 class ConfigModel(BaseModel):
@@ -54,6 +57,17 @@ Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
 Fraction = Annotated[float, Field(ge=0, lt=1)]  # in [0, 1)
 Count = Annotated[int, Field(ge=1)]  # an integer >= 1 (8.0 and 8.9 are not integers)
+
+
+@dataclass(frozen=True)
+class Accepts:
+    """What a key of a custom-validated type accepts, in words, for the configuration reference
+    (``towjax.core.config_reference``; validation ignores it): ``kind`` (e.g. "number or 'deep'"),
+    ``choices()`` its valid values where they are a list, ``bounds`` its numeric range."""
+
+    kind: str
+    choices: Callable[[], Iterable[Any]] | None = None
+    bounds: Bounds | None = None
 
 
 def literal_of(names: Iterable[str]) -> Any:
@@ -75,7 +89,7 @@ def choice_of(names: Callable[[], Iterable[str]], what: str) -> Any:
                 else f"must be one of {choices}, got {value!r}")  # fmt: skip
         raise PydanticCustomError(_VALUE_ERROR, "{message}", {"message": text})
 
-    return Annotated[str, PlainValidator(validate, json_schema_input_type=str)]
+    return Annotated[str, PlainValidator(validate, json_schema_input_type=str), Accepts("text", choices=names)]
 
 
 # ---- cross-field errors ------------------------------------------------------------------------
@@ -130,7 +144,9 @@ def or_words(number_type: Any, *words: str) -> Any:
             text = f"{rule} or {alternatives}, got {value!r}"
             raise PydanticCustomError(_VALUE_ERROR, "{message}", {"message": text}) from None
 
-    return Annotated[float | str, PlainValidator(validate, json_schema_input_type=float | str)]
+    kind = f"number or {alternatives}"
+    return Annotated[float | str, PlainValidator(validate, json_schema_input_type=float | str),
+                     Accepts(kind, bounds=field_bounds(info))]
 
 
 # ---- validation and messages ------------------------------------------------------------------

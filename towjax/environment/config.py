@@ -44,7 +44,7 @@ from pydantic import Field, PlainValidator, ValidationInfo, field_validator, mod
 from pydantic_core import PydanticCustomError
 
 from towjax import presets
-from towjax.core.config import ConfigModel, Finite, Positive, field_errors, literal_of, or_words
+from towjax.core.config import Accepts, ConfigModel, Finite, Positive, field_errors, literal_of, or_words
 from towjax.core.config import check as config_check
 from towjax.core.registry import MAX_SEED, ConfigError, case_key
 from towjax.physics.current import Current
@@ -100,7 +100,8 @@ def _value_error(text: str) -> PydanticCustomError:
     return PydanticCustomError("config_value_error", "{message}", {"message": text})
 
 
-SeaStateCode = Annotated[int, PlainValidator(_sea_state_code, json_schema_input_type=int)]
+SeaStateCode = Annotated[int, PlainValidator(_sea_state_code, json_schema_input_type=int),
+                         Accepts("integer", choices=lambda: sorted(sea_state_codes()))]
 # JONSWAP's peak enhancement: 1 is the Pierson-Moskowitz spectrum; DNV-RP-C205 (2010, 3.5.5) gives
 # the JONSWAP form for 1 <= gamma <= 7 (its own formula, "dnv", stays within [1, 5]); above about
 # 32.6 the normalising factor 1 - 0.287 ln gamma turns negative (a negative spectrum)
@@ -122,20 +123,34 @@ class WavesSection(ConfigModel):
     so its error comes with every other error of the table."""
 
     spectrum: literal_of(SPECTRA) | None = None  # type: ignore[valid-type]
+    """Wave spectrum: JONSWAP, Pierson-Moskowitz or the ITTC two-parameter spectrum; left out: "jonswap"."""
     sea_state: SeaStateCode | None = None
+    """Sea-state code of towjax/presets/sea_state_codes.toml: gives Hs_m and Tp_s where they are left out, and bounds
+    them where given."""
     # validated when left out too (validate_default): "missing: give Hs_m or sea_state" then comes
     # with the table's other errors, not only after they are fixed (issue 30)
     Hs_m: Positive | None = Field(None, validate_default=True)
+    """Significant wave height; give it or `sea_state` (with both, within the code's band)."""
     Tp_s: Positive | None = Field(None, validate_default=True)
+    """Peak period; give it or `sea_state` (with both, within the code's range)."""
     gamma: or_words(PeakEnhancement, "dnv") | None = None  # type: ignore[valid-type]
+    """JONSWAP peak enhancement, or "dnv" for DNV-RP-C205's formula of Hs and Tp; jonswap only; left out: 3.3 [-]."""
     heading_deg: Finite | None = None
+    """Direction the waves travel TO, clockwise from north; left out: 0."""
     components: Components | None = None
+    """Number of regular components of the realisation; left out: 10 [-]."""
     spreading_s: Positive | None = None
+    """Exponent s of the cos-2s directional spreading (short-crested seas); left out: long-crested [-]."""
     selection: literal_of(SELECTIONS) | None = None  # type: ignore[valid-type]
+    """How the component frequencies are chosen: bands of equal energy or of equal width; left out: "equal_energy"."""
     omega_min_over_peak: BandEdge | None = None
+    """Lower edge of the realised frequency band; left out: 0.5."""
     omega_max_over_peak: BandEdge | None = Field(None, validate_default=True)
+    """Upper edge of the realised frequency band, above the lower; left out: 4.0."""
     depth_m: or_words(Positive, "deep") | None = None  # type: ignore[valid-type]
+    """Water depth of the wave kinematics (finite-depth dispersion), or "deep"; left out: "deep"."""
     seed: Annotated[int, Field(ge=0, le=MAX_SEED)] | None = None
+    """Seed of the sea's random phases, the same for every case; left out: each case's own seed [-]."""
 
     @field_validator("Hs_m", "Tp_s")
     @classmethod
@@ -243,9 +258,14 @@ class CurrentSection(ConfigModel):
     """The ``[current]`` table (module docstring)."""
 
     speed_kn: Annotated[float, Field(ge=0)] | None = None
+    """Surface speed of the current; required."""
     direction_deg: Finite | None = None
+    """Direction the water flows TO, clockwise from north; required."""
     profile: literal_of(CURRENT_PROFILES) | None = None  # type: ignore[valid-type]
+    """Speed over depth (DNV-RP-C205 4.1.4): uniform, "tidal" (1/7 power law) or "wind" (linear); left out:
+    "uniform"."""
     profile_depth_m: Positive | None = None
+    """Depth over which a tidal or wind profile decays to zero (tidal: the water depth); required with those."""
 
     @model_validator(mode="after")
     def _cross_rules(self) -> CurrentSection:

@@ -101,38 +101,63 @@ class BargeSection(ConfigModel):
     derivatives of the manoeuvring forces and the starting disturbance."""
 
     preset: choice_of(lambda: sorted(hulls()), "barge") = None  # type: ignore[valid-type]
+    """The hull: "1B" (seed 002, hull barge_1B) or "2B" (seed 003, hull barge_2B)."""
     scale: FroudeScale = None  # Froude scale ratio lambda [-]
+    """Froude scale ratio lambda of the case: 50 model scale, 1 full scale [-]."""
     dofs: Dofs = None
+    """The free DOFs: comma-separated names of surge, sway, heave, roll, pitch, yaw, or "all"; the others are held."""
     kyy_over_L: RadiusOfGyration = None  # [-]
+    """Pitch radius of gyration over L (seed 002 Table 1)."""
     kzz_over_L: RadiusOfGyration = None  # [-]
+    """Yaw radius of gyration over L (assumed equal to kyy)."""
     kxx_over_B: RadiusOfGyration = None  # [-]
+    """Roll radius of gyration over B (assumed)."""
     derivatives: choice_of(derivative_names, "MMG derivatives") = None  # type: ignore[valid-type]
+    """MMG derivative set of seed 000's Table 2 for the manoeuvring forces
+    (towjax/presets/fitriadhy_yasukawa_2011.toml)."""
     initial_trim_deg: SmallAngle = None
+    """Trim at t = 0, bow up (seed 002)."""
     initial_yaw_deg: SmallAngle = None
+    """Yaw at t = 0, bow to starboard: the disturbance that starts slewing."""
 
 
 class TowSection(ConfigModel):
     """[tow]: the tug's constant speed and the main line (a linear spring with damping)."""
 
     speed_mps: NonNegative = None
+    """The tug's constant speed."""
     towline_length_over_L: TowlineLength = None
+    """Unstretched main line, tug to apex (or to the tow point), over L."""
     towline_stiffness_N_per_m: NonNegative = None
+    """Stiffness of the main line, a linear spring."""
     towline_damping_Ns_per_m: NonNegative = None
+    """Damping of the main line (a single line only; refused with a bridle)."""
     tow_point_x_over_L: ForeBody = None
+    """l'_b: the bow points (or the tow point) ahead of midship, over L."""
     tow_point_height_m: Finite = None
+    """Height of the barge's tow point above the waterline."""
     tug_point_height_m: Finite = None
+    """Height of the tug's tow point above the waterline."""
 
 
 class BridleSection(ConfigModel):
     """[bridle]: 2 legs from the bow points to an apex, or 0 (a single line to the tow point)."""
 
     legs: Literal[0, 2] = None
+    """2: a bridle; 0: a single line to the tow point on the centreline."""
     tow_angle_deg: TowAngle = None
+    """Apex direction from the centreline, positive to starboard; 0 symmetrical."""
     apex_distance_over_B: Positive = None
+    """Distance of the apex from the middle of the bow points, over B."""
     bow_spread_over_B: BowSpread = None
+    """Distance between the bow points, over B."""
     leg_length_port_m: NonNegative = None  # 0: from the tow angle and apex distance
+    """Unstretched port leg; give both legs or neither (0): given, they replace tow angle and apex distance and must
+    reach an apex."""
     leg_length_starboard_m: NonNegative = None
+    """Unstretched starboard leg (with `leg_length_port_m`)."""
     leg_stiffness_over_towline: Positive = None
+    """Each leg's stiffness over the main line's (large: rigid legs) [-]."""
 
 
 class RegularWaveSection(ConfigModel):
@@ -140,9 +165,13 @@ class RegularWaveSection(ConfigModel):
     travels to relative to the tow's course (180 head seas)."""
 
     wavelength_over_L: Annotated[float, Field(gt=0)] = None  # a wave length of zero has no wave
+    """Wave length over L."""
     height_m: NonNegative = None
+    """Wave height, crest to trough."""
     heading_deg: Finite = None
+    """Direction the wave travels to, relative to the tow's course: 180 head seas."""
     ramp_s: NonNegative = None
+    """Time over which the wave is ramped in from calm."""
 
 
 class TowedBargeConfig(ConfigModel):

@@ -58,30 +58,51 @@ class TowSection(ConfigModel):
     """[tow]: the ship's speed, the first stage (a catenary) and the depressor."""
 
     speed_mps: Positive = None
+    """The ship's towing speed."""
     catenary_length_m: Positive = None
+    """Length of the main catenary, the pendulum link from the ship to the depressor."""
     catenary_drag_area_m2: NonNegative = None
+    """Drag area of the catenary (half its normal drag C_dn d l / 2)."""
     depressor_mass_kg: Positive = None
+    """Mass of the depressor."""
     depressor_volume_m3: NonNegative = None
+    """Displaced volume of the depressor."""
     depressor_drag_area_m2: NonNegative = None
+    """Drag area C_D A of the depressor."""
 
 
 class PigtailSection(ConfigModel):
     """[pigtail]: the second stage, a spring-damper (the paper's) or an elastic lumped-mass line."""
 
     length_m: Positive = None
+    """Length of the pigtail, the second stage from the depressor to the towfish."""
     reference_tension_N: Positive = None
+    """Tension of the static profile the spring-damper's Irvine stiffness and rest length are taken at."""
     normal_load_N_per_m: NonNegative = None
+    """Normal load of the float-buoyed pigtail in the static profile (its sag)."""
     axial_stiffness_N: Positive = None
+    """Axial stiffness EA of the umbilical."""
     damping_ratio: NonNegative = None
+    """Damping of the towfish's surge on the pigtail spring, of critical (spring model) [-]."""
     model: literal_of(("spring", "elastic")) = None  # type: ignore[valid-type]
+    """Pigtail model: "spring" the paper's spring-damper, "elastic" the lumped-mass elastic line
+    (`physics.towline_elastic`)."""
     elements: Elements = None
+    """Elements of the elastic pigtail [-]."""
     diameter_m: Positive = None
+    """Diameter of the elastic pigtail, for its drag."""
     mass_per_length_kg_per_m: Positive = None
+    """Mass per metre of the elastic pigtail, in air."""
     submerged_weight_N_per_m: Finite = None  # below the weight in air (RULES)
+    """Submerged weight per metre of the elastic pigtail (0: neutrally buoyant); below the weight in air."""
     normal_drag: NonNegative = None
+    """Normal drag coefficient of the elastic pigtail [-]."""
     tangential_drag: NonNegative = None
+    """Tangential drag coefficient of the elastic pigtail, on the area pi d l [-]."""
     normal_added_mass: NonNegative = None
+    """Normal added-mass coefficient of the elastic pigtail [-]."""
     line_damping_ratio: NonNegative = None
+    """Axial material damping of the elastic pigtail, of critical [-]."""
 
 
 class TowfishSection(ConfigModel):
@@ -89,11 +110,17 @@ class TowfishSection(ConfigModel):
     instrument's working range (beyond it a run's status is out_of_range)."""
 
     mass_kg: Positive = None
+    """Mass of the towfish."""
     buoyancy_fraction: BuoyancyFraction = None
+    """Buoyancy over weight minus one (0.05: trimmed 5 % buoyant) [-]."""
     r_cg_cm: Vector3 = None
+    """Centre of gravity relative to the centre of buoyancy [x, y, z] (x forward, y starboard, z down) [cm]."""
     r_cg_scale: NonNegative = None
+    """Factor on `r_cg_cm` (a sweep axis) [-]."""
     working_roll_deg: Positive = None
+    """The instrument's working range in roll: beyond it a run's status is out_of_range."""
     working_pitch_deg: Positive = None
+    """The instrument's working range in pitch: beyond it a run's status is out_of_range."""
 
 
 # the stern planes' size and station [m]: within 10 m, five lengths of the seed's 2.03 m towfish
@@ -106,19 +133,28 @@ class FinsSection(ConfigModel):
     """[fins]: the stern planes' chord, span, position and stall angle."""
 
     chord_m: FinSize = None
+    """Chord of each stern plane (NACA 0012)."""
     span_m: FinSize = None
+    """Exposed span of each fin."""
     x_m: FinStation = None
+    """Quarter-chord station (centre of pressure) of the fins, from the centre of buoyancy (negative aft)."""
     stall_angle_deg: Positive = None
+    """Stall angle of the fins."""
 
 
 class ActuatorSection(ConfigModel):
     """[actuator]: the planes' limit, motor rate, gearing, lag and encoder resolution."""
 
     limit_deg: Positive = None
+    """Plane angle limit (the limit switches)."""
     motor_rate_deg_per_s: Positive = None
+    """Motor rate, before the gearing."""
     gear_speedup: Positive = None
+    """Speed-up of the chain and sprocket between motor and plane [-]."""
     time_constant_s: Positive = None
+    """Time constant of the servo's position loop."""
     encoder_resolution_deg: NonNegative = None
+    """Step of the shaft encoder's quantisation, at the plane (0: none)."""
 
 
 class ControllerSection(ConfigModel):
@@ -126,25 +162,42 @@ class ControllerSection(ConfigModel):
     Ziegler-Nichols gains at the nearest speed), digital (sampled) or continuous."""
 
     feedback: bool = None
+    """The PID loops steer the planes; false: the planes hold their static angles."""
     mode: literal_of(("digital", "continuous")) = None  # type: ignore[valid-type]
+    """PID: "digital" (zero-order hold at `sample_period_s`) or "continuous"."""
     nonlinearity: literal_of(("exact", "smooth", "ste")) = None  # type: ignore[valid-type]
+    """The controller's nonlinearities (quantisers, dead zone, limits): "exact", "smooth" surrogates, or "ste" exact
+    forward with the surrogate's gradient (straight-through, for tuning)."""
     sample_period_s: Positive = None
+    """Sample period of the digital controller."""
     sensor_resolution_deg: NonNegative = None
+    """Step of the tilt sensor's rounding quantiser (0: exact reading)."""
     dead_zone_deg: NonNegative = None
+    """Dead zone around zero tilt."""
     static_elevator_deg: Finite = None
+    """The operator's trim of the elevator (both planes together)."""
     static_aileron_deg: Finite = None
+    """The operator's trim of the aileron (the planes against each other)."""
     pitch_Kc: NonNegative | None = None
+    """Proportional gain of the pitch loop; left out: the presets' Ziegler-Nichols gain at the nearest speed [-]."""
     pitch_Ti_s: Positive | None = None
+    """Integral time of the pitch loop; left out: Ziegler-Nichols."""
     pitch_Td_s: NonNegative | None = None
+    """Derivative time of the pitch loop; left out: Ziegler-Nichols."""
     roll_Kc: NonNegative | None = None
+    """Proportional gain of the roll loop; left out: Ziegler-Nichols [-]."""
     roll_Ti_s: Positive | None = None
+    """Integral time of the roll loop; left out: Ziegler-Nichols."""
     roll_Td_s: NonNegative | None = None
+    """Derivative time of the roll loop; left out: Ziegler-Nichols."""
 
 
 class InitialSection(ConfigModel):
     """[initial]: start at the static trim ("equilibrium") or level at its positions ("level")."""
 
     start: literal_of(("equilibrium", "level")) = None  # type: ignore[valid-type]
+    """"equilibrium": the static trim (with feedback: level attitude, planes trimmed, integrators holding the trim;
+    without: the passive equilibrium); "level": level at the passive equilibrium's positions."""
 
 
 class TowfishConfig(ConfigModel):

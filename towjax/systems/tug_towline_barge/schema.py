@@ -77,12 +77,27 @@ WaterDensity = Annotated[float, Field(ge=950, le=1100)]
 # a rudder deflects at most a quarter turn
 RudderAngle = Annotated[float, Field(gt=0, le=90)]
 
+# the descriptions of the hull's keys (create_model's fields have no docstrings)
+_DIMENSION_TEXT = {"length": "Length between perpendiculars L [m]", "breadth": "Breadth B [m]",
+                   "draft": "Draft d [m]", "volume": "Displaced volume [m^3]"}  # fmt: skip
+
+
+def _derivative_text(name: str) -> str:
+    if name in ("mx", "my"):
+        return f"Added mass m'_{name[1]} in {'surge' if name == 'mx' else 'sway'}, over rho L^2 d / 2 (Table 2) [-]"
+    if name == "Jz":
+        return "Added moment of inertia J'_z in yaw, over rho L^4 d / 2 (Table 2) [-]"
+    force = {"X": "surge force", "Y": "sway force", "N": "yaw moment"}[name[0]]
+    return (f"Hydrodynamic derivative {name[0]}'_{name[1:]} of the hull's {force} (MMG, eq. (15)-(17); Table 2, "
+            "primed as Table 4) [-]")
+
+
 _Hull = create_model(
     "_Hull",
     __base__=ConfigModel,
-    **{k: (Positive, None) for k in HULL_DIMENSIONS[:-1]},  # m, m, m, m^3
-    kzz_over_L=(RadiusOfGyration, None),  # -
-    **{k: (Finite, None) for k in DERIVATIVE_NAMES},  # primed (Table 4)
+    **{k: (Positive, Field(None, description=_DIMENSION_TEXT[k])) for k in HULL_DIMENSIONS[:-1]},
+    kzz_over_L=(RadiusOfGyration, Field(None, description="Yaw radius of gyration over the length [-]")),
+    **{k: (Finite, Field(None, description=_derivative_text(k))) for k in DERIVATIVE_NAMES},
 )
 
 
@@ -96,7 +111,11 @@ CrossflowCoefficient = Annotated[float, Field(gt=0, le=6)]
 
 class _HullModel(_Hull):  # type: ignore[misc, valid-type]
     hull_model: literal_of(HULL_MODELS) = None  # type: ignore[valid-type]
+    """Hull force model: "mmg" the polynomial of Table 2 (eq. (15)-(17)), "crossflow" its linear derivatives with
+    cross-flow drag for large drift (`physics.hull_crossflow`)."""
     crossflow_cd: CrossflowCoefficient = None  # C_D; left out: UFC 4-159-03's from the dimensions
+    """Lateral drag coefficient C_D in pure sway of the cross-flow model; left out: UFC 4-159-03's from the
+    dimensions and depth [-]."""
 
     @model_validator(mode="after")
     def _cd_with_crossflow(self) -> _HullModel:
@@ -111,6 +130,8 @@ class Tug(_HullModel):  # type: ignore[misc, valid-type]
     "mmg" (default) or "crossflow" (``physics.hull_crossflow``, with ``crossflow_cd``)."""
 
     preset: literal_of(presets.tug_names()) = None  # type: ignore[valid-type]
+    """The tug of Table 1 (its length ratio SL = L1 / L2 in the name); its hull values are the defaults of this
+    section's other keys."""
 
 
 class Barge(_HullModel):  # type: ignore[misc, valid-type]
@@ -118,6 +139,8 @@ class Barge(_HullModel):  # type: ignore[misc, valid-type]
     ``hull_model`` "mmg" (default) or "crossflow" (``physics.hull_crossflow``, ``crossflow_cd``)."""
 
     preset: literal_of(presets.barge_names()) = None  # type: ignore[valid-type]
+    """The barge of Table 1, bare ("2B") or with skegs ("2Bs"); its hull values are the defaults of this section's other
+    keys."""
 
 
 # readings of section 4.1 (docs/tug_towline_barge.md, "Propulsion and rudder"): what the CPP's pitch is set for
@@ -136,20 +159,37 @@ class PropellerSection(ConfigModel):
     ``max_power_kW``."""
 
     diameter: Positive = None  # m
+    """Propeller diameter D (blade tip speed pi D rpm / 60 at most 80 m/s) [m]."""
     rpm: ShaftSpeed = None
+    """Shaft speed, constant [1/min]."""
     kt0: Finite = None
+    """Open-water thrust coefficient K_T = kt0 + kt1 J + kt2 J^2, constant term ("mmg_standard") [-]."""
     kt1: Finite = None
+    """K_T's coefficient of the advance ratio J [-]."""
     kt2: Finite = None
+    """K_T's coefficient of J^2 [-]."""
     wake_fraction: Fraction = None  # w_p in [0, 1)
+    """Effective wake fraction w_p at the propeller [-]."""
     thrust_deduction: Fraction = None  # t1 in [0, 1)
+    """Thrust deduction factor t_1 [-]."""
     design_speed_knots: Positive = None
+    """Speed the pitch is calibrated for ("tug_alone_7kn", "tow_7kn") [kn]."""
     pitch_factor: Positive = None
+    """Fixed pitch ratio P/D (Wageningen B) or the factor on J (mmg_standard); left out: set by `calibration` [-]."""
     calibration: literal_of(CALIBRATIONS) = None  # type: ignore[valid-type]
+    """What the pitch is set for (section 4.1): the tug alone or the whole tow holding `design_speed_knots`, or the
+    propellers absorbing `max_power_kW` in straight towing."""
     open_water: literal_of(OPEN_WATER_MODELS) = None  # type: ignore[valid-type]
+    """Open-water model: "mmg_standard" (K_T of kt0..kt2) or "wageningen_b" (B-series of `blade_count`,
+    `blade_area_ratio`)."""
     blade_count: Count = None
+    """Blades per propeller (Wageningen B) [-]."""
     blade_area_ratio: Positive = None  # A_E / A_0
+    """Expanded blade area ratio A_E / A_0 (Wageningen B) [-]."""
     max_power_kW: Positive = None  # total of all engines
+    """Engine power, the total of all engines (`calibration` "engine_power", `power_limit`)."""
     power_limit: bool = None
+    """Take the pitch back whenever the propellers would absorb more than `max_power_kW`."""
 
     @model_validator(mode="after")
     def _tip_speed(self) -> PropellerSection:
@@ -171,20 +211,36 @@ class RudderSection(ConfigModel):
     (u_R = epsilon u (1 - w_p), the rudders outside the propellers' race)."""
 
     area: Positive = None  # m^2
+    """Rudder area A_R, each rudder [m^2]."""
     f_alpha: Positive = None
+    """Rudder lift gradient f_alpha of the normal force F_N = rho A_R f_alpha U_R^2 sin(alpha_R) / 2 [-]."""
     tR: Finite = None
+    """Steering resistance deduction t_R (Table 3) [-]."""
     aH: Finite = None
+    """Rudder-hull interaction factor a_H (Table 3) [-]."""
     xH_prime: Finite = None
+    """Position x'_H of the additional lateral force, over L1 (Table 3) [-]."""
     xR_prime: Finite = None
+    """Rudder position x'_R, over L1 (Table 3) [-]."""
     epsilon: Positive = None
+    """Ratio epsilon of the wake fraction at the rudder to that at the propeller (Table 3) [-]."""
     gammaR: Finite = None
+    """Flow straightening coefficient gamma_R (Table 3) [-]."""
     lR_prime: Finite = None
+    """Effective rudder position l'_R for the flow straightening, over L1 (Table 3) [-]."""
     eta: Positive = None
+    """Propeller diameter over rudder height eta (Table 3) [-]."""
     kappa: Finite = None
+    """Propeller race factor kappa of the inflow speed u_R (eq. (24)) [-]."""
     max_angle_deg: RudderAngle = None
+    """Rudder angle limit of the steering machine."""
     max_rate_deg_per_s: Positive = None
+    """Rudder rate limit of the steering machine."""
     time_constant_s: Positive = None
+    """Time constant of the steering machine's first-order lag."""
     inflow: literal_of(RUDDER_INFLOWS) = None  # type: ignore[valid-type]
+    """Rudder inflow: "propeller_race" (u_R of eq. (24)) or "hull_wake" (epsilon u (1 - w_p): the rudders outside the
+    race)."""
 
 
 # the towline models of the system (``towjax.systems.tug_towline_barge.line_model``)
@@ -201,15 +257,25 @@ class TowlineSection(ConfigModel):
     and drag, ``axial_stiffness_N`` EA and ``damping_ratio``, which only the elastic line takes)."""
 
     length_over_L2: Positive = None
+    """Towline length l'."""
     nodes: Count = None
+    """Lumped masses N of the line, joined by N + 1 rigid segments (the paper compares 20, 30, 40) [-]."""
     CD: NonNegative = None
+    """Normal drag coefficient C_D of the line (section 4.4) [-]."""
     CF: NonNegative = None
+    """Axial (friction) drag coefficient C_F of the line [-]."""
     kF: NonNegative = None
+    """Added-mass coefficient k_F of the line, normal to it (section 4.4) [-]."""
     diameter: Positive = None  # m
+    """Line diameter, for the drag [m]."""
     mass_per_length: Positive = None  # kg/m
+    """Mass per metre of line [kg/m]."""
     model: literal_of(LINE_MODELS) = None  # type: ignore[valid-type]
+    """Line model: "rigid" the chain of rigid segments, or "elastic" (`physics.towline_elastic`, same mass and drag)."""
     axial_stiffness_N: AxialStiffness = None
+    """Axial stiffness EA of the elastic line (only with `model = "elastic"`)."""
     damping_ratio: Annotated[float, Field(ge=0, le=10)] = None  # axial material damping, of critical
+    """Axial material damping of the elastic line, as a ratio of critical (only with `model = "elastic"`) [-]."""
 
     @model_validator(mode="after")
     def _elastic_keys(self) -> TowlineSection:
@@ -226,7 +292,10 @@ class TowPoints(ConfigModel):
     """[tow_points]: l'_T (negative aft of the tug's CG) and l'_B."""
 
     tug_over_L1: OnHull = None  # within the tug's length (the CG amidships)
+    """Tow point (hook) l'_T on the tug, from its CG, negative aft."""
     barge_over_L2: OnHullOrBridle = None  # on the barge, or a bridle's apex ahead of its bow
+    """Tow point l'_B on the barge, from its CG, positive forward: on the hull, or an effective tow point ahead of
+    the bow (section 6); with a bridle, the bow points' x."""
 
 
 # a bridle's apex direction from the barge's centreline: at 90 deg the apex would lie abeam of the bow
@@ -242,33 +311,46 @@ class BridleSection(ConfigModel):
     the centreline, positive to starboard; ``physics.bridle.ChainBridle``)."""
 
     legs: Literal[0, 2] = None
+    """Bridle legs: 0 (the line ends at the tow point) or 2."""
     apex_distance_over_B: Positive = None
+    """Distance of the apex from the middle of the bow points."""
     bow_spread_over_B: BowSpread = None
+    """Distance between the two bow points."""
     tow_angle_deg: TowAngle = None
+    """Direction of the apex from the barge's centreline, positive to starboard."""
 
 
 class AutopilotSection(ConfigModel):
     """[autopilot] (section 4.3)."""
 
     engaged: bool = None
+    """The tug steers with the PD autopilot of eq. (16); false: rudder amidships."""
     G1: ProportionalGain = None
+    """Proportional gain G1 of delta = -G1 (psi - psi_t) - G2 r [-]."""
     G2_s: DerivativeGain = None
+    """Derivative gain G2."""
     psi_target_deg: Finite = None
+    """Target heading psi_t of the tug."""
 
 
 class Water(ConfigModel):
     """[water]."""
 
     rho: WaterDensity = None  # kg/m^3
+    """Water density [kg/m^3]."""
 
 
 class Initial(ConfigModel):
     """[initial]: the line angle and headings; the speed a number or "equilibrium"."""
 
     line_angle_deg: Finite = None
+    """Initial angle of every towline segment to X, the tug at the origin (10 deg: section 4.4's start)."""
     speed_mps: or_words(Positive, "equilibrium") = None  # type: ignore[valid-type]
+    """Initial speed of the tow, or "equilibrium": its straight-towing speed."""
     psi1_deg: Finite = None
+    """Initial heading of the tug."""
     psi2_deg: Finite = None
+    """Initial heading of the barge."""
 
 
 class Simulation(SimulationSection):
@@ -276,6 +358,7 @@ class Simulation(SimulationSection):
     elastic line's automatic fixed step, ``step_fraction`` of the line's stable RK4 step."""
 
     step_fraction: Annotated[float, Field(gt=0, le=1)] = None
+    """The elastic line's fixed RK4 step as a fraction of its stable step [-]."""
 
 
 # [metrics]: the metrics window starts at ``window_start_s`` (< simulation.t_end_s, ``Scenario``'s rule)

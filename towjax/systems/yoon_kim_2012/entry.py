@@ -95,12 +95,19 @@ def default_config() -> dict[str, Any]:
 
 class ManoeuvreSection(ConfigModel):
     type: Literal["straight", "course_change", "zigzag", "turning"] | None = None
+    """The manoeuvre: straight running, a course change by the PD autopilot, a zig-zag or a turning circle."""
     direction: Literal["port", "starboard"] | None = None
+    """Side of the course change, the zig-zag's first rudder or the turn."""
     start_s: NonNegative | None = None
+    """Straight running before the manoeuvre starts (Table 3)."""
     heading_change_deg: Positive | None = None
+    """Course change: the change of course; zig-zag: the heading at which the rudder is reversed."""
     rudder_deg: Positive | None = None
+    """Rudder angle of the zig-zag and the turning circle."""
     G1: NonNegative | None = None
+    """Proportional gain of the PD autopilot, delta = -G1 (psi - psi_target) - G2 r [-]."""
     G2_s: NonNegative | None = None
+    """Derivative gain G2 of the PD autopilot."""
 
 
 # the structural damping of the line's axial modes as a ratio of critical (the seed: 0.5): at most
@@ -116,26 +123,41 @@ Elements = Annotated[int, Field(ge=1, le=1000)]
 
 class TowlineSection(ConfigModel):
     length_m: Positive | None = None
+    """Unstretched towline length."""
     diameter_m: Positive | None = None
+    """Line diameter, for its drag."""
     mass_per_length_kg_per_m: Positive | None = None
+    """Mass per metre of line, in air."""
     volume_diameter_m: Positive | None = None
+    """Diameter of the line's displaced volume, for its buoyancy."""
     axial_stiffness_N: Positive | None = None
+    """Axial stiffness EA (the seed gives none: the breaking load at 10 % strain, a fibre rope)."""
     breaking_load_t: Positive | None = None
+    """Breaking load, in tonnes-force: a tension above it flags the run's first break."""
     elements: Elements | None = None
+    """Elements of the elastic multi-element line (the stable step shrinks with their length) [-]."""
     damping_ratio: LineDampingRatio | None = None
+    """Structural damping of the line's axial modes, of critical [-]."""
 
 
 class TugSection(ConfigModel):
     resistance_coefficient: Finite | None = None
+    """The tug's resistance coefficient X'_uu = R / ((1/2) rho L d U^2), negative (Kijima hull) [-]."""
     tow_point_x_m: Finite | None = None
+    """Tow point from the body origin (midship, waterline, centre line), forward positive."""
     tow_point_z_m: Finite | None = None
+    """Height of the tow point above the waterline (up positive)."""
     roll_damping_ratio: NonNegative | None = None
+    """Viscous roll damping of the tug (bilge, skeg), of critical, added to the radiation damping [-]."""
 
 
 class BargeSection(ConfigModel):
     resistance_coefficient: Finite | None = None
+    """The barge's resistance coefficient X'_uu = R / ((1/2) rho L d U^2), negative [-]."""
     tow_point_x_m: Finite | None = None
+    """Tow point from the body origin (midship, waterline, centre line), forward positive."""
     tow_point_z_m: Finite | None = None
+    """Height of the tow point above the waterline (up positive)."""
 
 
 class BridleSection(ConfigModel):
@@ -147,10 +169,15 @@ class BridleSection(ConfigModel):
     (``physics.bridle.Bridle``)."""
 
     legs: Literal[0, 2] | None = None
+    """0: the line ends at the barge's tow point; 2: a bridle of two elastic legs."""
     apex_distance_over_B: Positive | None = None
+    """Distance of the apex from the middle of the bow points."""
     bow_spread_over_B: Positive | None = None
+    """Distance between the bow points, at most B (on the deck)."""
     tow_angle_deg: Finite | None = None
+    """Direction of the apex from the centreline, positive to starboard, in (-90, 90)."""
     leg_axial_stiffness_N: Positive | None = None
+    """Axial stiffness of each leg (the default: the towline's EA, the same rope); a leg pulls only when taut."""
 
     @model_validator(mode="after")
     def _rules(self) -> BridleSection:
@@ -168,16 +195,21 @@ class BridleSection(ConfigModel):
 
 class PropellerSection(ConfigModel):
     design_speed_mps: Positive | None = None
+    """The pitch is set so that the tow runs straight at this speed."""
 
 
 class InitialSection(ConfigModel):
     tow_point_distance_m: Positive | None = None
+    """Horizontal distance of the tow points at rest; the line must reach it."""
 
 
 class SimulationSection(ConfigModel):
     t_end_s: Positive | None = None
+    """Length of the run; a whole multiple of `save_dt_s`."""
     save_dt_s: Positive | None = None
+    """Interval of the saved samples; a whole multiple of the 0.5 s sample period."""
     step_fraction: Positive | None = None
+    """The fixed RK4 step as a fraction of the line's stable step, in (0, 1] [-]."""
 
     @model_validator(mode="after")
     def _rules(self) -> SimulationSection:
@@ -211,7 +243,11 @@ class Scenario(ConfigModel):
     propeller: PropellerSection | None = None
     initial: InitialSection | None = None
     waves: dict | None = None
+    """The shared `[waves]` table, checked by `towjax.environment.config.check_waves` (the keys of
+    towfish_two_stage's [waves]); an empty table is calm water."""
     current: dict | None = None
+    """The shared `[current]` table, `towjax.environment.config.CurrentSection`: `speed_kn`, `direction_deg` (flowing
+    TO, from north), `profile`, `profile_depth_m`."""
     simulation: SimulationSection | None = None
     metrics: MetricsSection | None = None
 
