@@ -29,6 +29,14 @@ def test_config_reference_is_current():
     )
 
 
+def test_cli_option_tables_are_current():
+    from towjax.cli_reference import COMMAND as CLI_COMMAND
+    from towjax.cli_reference import replace_block
+
+    page = (ROOT / "docs" / "cli.md").read_text(encoding="utf-8")
+    assert page == replace_block(page), f"docs/cli.md's option tables differ from towjax --help: run {CLI_COMMAND}"
+
+
 def slug(heading: str) -> str:
     """GitHub's anchor of a heading: lower case, markup and punctuation dropped (but - and _),
     spaces as hyphens."""
@@ -86,3 +94,89 @@ def test_link_checker_catches_a_broken_link(tmp_path):
         "`[in code](nowhere.md)` [gone](missing.md) [bad anchor](other.md#nope)\n"
     )
     assert [b.split(" ")[0] for b in broken_links(page, tmp_path)] == ["missing.md", "other.md#nope"]
+
+
+# ---- the command line the docs show exists ---------------------------------------------------------
+
+CLI_PAGES = [ROOT / "README.md", ROOT / "docs" / "cli.md"]
+_FENCED = re.compile(r"^```(\w*)\n(.*?)^```", re.M | re.S)
+_FLAG = re.compile(r"(?<![\w-])(--[a-z][a-z0-9-]*|-[a-z])\b")
+_COMMAND = re.compile(r"(?:^|(?<=[\s(`&|;]))towjax ([a-z][a-z-]*|--[a-z-]+)")
+
+
+def cli_options() -> dict[str, set[str]]:
+    """Command name -> its options (every spelling, ``--help`` too); "" the group's. The
+    stability diagram's own flags are each registered system's diagram options and variant."""
+    import typer
+
+    from towjax.cli import app
+    from towjax.core import registry
+
+    group = typer.main.get_command(app)
+    out = {"": {o for p in group.params for o in (*p.opts, *p.secondary_opts)} | {"--help", "-h"}}
+    for name, command in group.commands.items():  # type: ignore[attr-defined]
+        out[name] = {o for p in command.params for o in (*p.opts, *p.secondary_opts)} | {"--help", "-h"}
+    for name in registry.names():
+        diagram = registry.get(name).diagram
+        if diagram is not None:
+            out["stability"] |= {f"--{o.name}" for o in diagram.options} | {f"--{diagram.variant_name}"}
+    return out
+
+
+def command_lines(page: Path) -> list[str]:
+    """The shell text of a page: its shell blocks (a line not starting with ``towjax`` continues
+    the one above) and its inline code spans; Python blocks are left out."""
+    text = page.read_text(encoding="utf-8")
+    lines: list[str] = []
+    for lang, body in _FENCED.findall(text):
+        if lang in ("", "bash", "sh", "console", "shell"):
+            for line in body.splitlines():
+                if lines and not line.lstrip().startswith(("towjax", "pip", "$", "#")) and line.strip():
+                    lines[-1] += " " + line.strip()
+                else:
+                    lines.append(line)
+    lines += [span.strip("`") for span in _CODE.findall(_FENCE.sub("", text))]
+    return lines
+
+
+def unknown_cli_names(page: Path, options: dict[str, set[str]]) -> list[str]:
+    """Subcommands and options a page shows that the command line does not have: a flag after
+    ``towjax CMD`` must be CMD's; a code span that starts with a flag (``--seed N``) some
+    command's; other programs' lines (``python -m pytest -q``) are not read."""
+    everything = set().union(*options.values())
+    bad = []
+    for line in command_lines(page):
+        commands = list(_COMMAND.finditer(line))
+        for k, m in enumerate(commands):
+            name = m.group(1)
+            if name.startswith("-"):
+                if name not in options[""]:
+                    bad.append(f"towjax {name}")
+                continue
+            if name not in options:
+                bad.append(f"towjax {name} (no such command)")
+                continue
+            end = commands[k + 1].start() if k + 1 < len(commands) else len(line)
+            bad += [f"towjax {name} {f}" for f in _FLAG.findall(line[m.end() : end]) if f not in options[name]]
+        if not commands and line.startswith("--"):  # a flag on its own: `--seed N`
+            bad += [f"{f} (no command has it)" for f in _FLAG.findall(line) if f not in everything]
+    return bad
+
+
+@pytest.mark.parametrize("page", CLI_PAGES, ids=[str(p.relative_to(ROOT)) for p in CLI_PAGES])
+def test_the_commands_and_options_the_docs_show_exist(page):
+    assert unknown_cli_names(page, cli_options()) == [], f"{page.relative_to(ROOT)} names options towjax lacks"
+
+
+def test_cli_check_catches_an_unknown_option(tmp_path):
+    page = tmp_path / "cli.md"
+    page.write_text(
+        "```\ntowjax simulate -o run.parquet --plot x.png --bogus\n  --json\n```\n"
+        "Use `towjax frobnicate`, `--seed N`, `--nope` and `towjax sweep --plot p.png`.\n"
+    )
+    assert unknown_cli_names(page, cli_options()) == [
+        "towjax simulate --bogus",
+        "towjax frobnicate (no such command)",
+        "--nope (no command has it)",
+        "towjax sweep --plot",
+    ]

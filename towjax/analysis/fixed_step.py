@@ -95,8 +95,9 @@ def simulate_fixed(
     ``Trajectory`` whose channels are (n_save, ...) (the case axis last, as given), ``status``
     (...) int32 (ok / nan / diverged, ``simulate.classify``) and ``num_steps`` the fixed step
     count; no step is ever rejected. ``vector_field(t, y, system)`` and ``output_fn(system, y)``
-    override the system's own. Differentiable: reverse mode stores the state once per save
-    interval and recomputes the steps in between.
+    override the system's own. A system whose ``fixed_step_method`` is not None takes its own
+    steps (``core.system``) instead of RK4 (unless ``vector_field`` is given). Differentiable:
+    reverse mode stores the state once per save interval and recomputes the steps in between.
     """
     system = precomputed(system)  # leaf-only tables once per run, not in every right-hand side
     field = vector_field if vector_field is not None else _system_field
@@ -106,9 +107,11 @@ def simulate_fixed(
     period = system.sample_period
     per_sample = None if period is None else steps_per_sample(dt, float(period))
 
+    own_step = getattr(system, "fixed_step_method", None) if vector_field is None else None
+
     def step(y: Any, i: Array) -> tuple[Any, None]:
         t = i * dt
-        y = rk4_step(field, system, t, y, dt)
+        y = rk4_step(field, system, t, y, dt) if own_step is None else own_step(t, y, dt)
         if per_sample is not None:
             y = select_tree((i + 1) % per_sample == 0, system.discrete_update(t + dt, y), y)
         return y, None

@@ -43,6 +43,11 @@ memory; no index arithmetic outside the system). Methods, all pure and traceable
   It must return a state built for the system's own leaves unchanged (bit for bit); the default
   returns ``y0`` (an initial state that depends on no leaf).
 
+- ``fixed_step_method``: None (the default: the fixed-step path takes classical RK4 steps of
+  ``vector_field``), or a callable ``(t, y, dt) -> y`` that the fixed-step path
+  (``towjax.analysis.fixed_step``) calls for each step instead, for a system with its own
+  integrator (issue 31: the seed 001 tow's implicit elastic line, ``simulation.integrator``).
+
 ``broadcasts = True`` declares that ``vector_field`` and ``outputs`` also run on a batch laid out
 with the case axis *last* (state leaves (..., B), parameter leaves (..., B)): the fixed-step batch
 path then runs the whole batch as one array program without ``vmap`` (the fastest layout on a
@@ -134,6 +139,12 @@ class System(eqx.Module):
         its metrics. Default: never."""
         first = next(iter(channels.values()))
         return jnp.zeros(first.shape[1:], dtype=bool)
+
+    @property
+    def fixed_step_method(self) -> Any:
+        """None (the fixed-step path takes RK4 steps of ``vector_field``) or the system's own step
+        ``(t, y, dt) -> y`` (module docstring)."""
+        return None
 
     @property
     def sample_period(self) -> float | None:

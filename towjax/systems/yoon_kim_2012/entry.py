@@ -26,6 +26,8 @@ the documented assumptions of ``towjax/systems/yoon_kim_2012/yoon_kim_2012.toml`
     [current]                   # speed_kn, direction_deg (flowing TO, from north)
     [simulation]
     t_end_s = 600.0, save_dt_s = 1.0, step_fraction = 1.0 (of the line's stable step)
+    integrator = "rk4"          # "rk4" (the reference) | "implicit" (issue 31, model.implicit_step)
+    implicit_dt_s = 0.05        # the implicit integrator's step; must divide the 0.5 s sample period
 
 The fixed RK4 step is the largest divisor of the sample period (0.5 s) not above step_fraction
 times ``towline_elastic.stable_time_step`` of the line (its fastest mode): an explicit step
@@ -54,6 +56,9 @@ NAME = "yoon_kim_2012"
 PRESET_FILE = "yoon_kim_2012.toml"
 SAMPLE_PERIOD = 0.5  # s, the zig-zag switch's check interval
 RELATIVE_SPEED = 5.0  # m/s, the largest line speed through the water the drag's step limit allows for
+# s: the implicit integrator's default step (issue 31): 1 % RMS of the line's tension history
+# against RK4 at 13 times its step (tests/test_towline_implicit.py); a divisor of SAMPLE_PERIOD
+IMPLICIT_DT = 0.05
 
 
 @cache
@@ -210,10 +215,20 @@ class SimulationSection(ConfigModel):
     """Interval of the saved samples; a whole multiple of the 0.5 s sample period."""
     step_fraction: Positive | None = None
     """The fixed RK4 step as a fraction of the line's stable step, in (0, 1] [-]."""
+    integrator: Literal["rk4", "implicit"] | None = None
+    """"rk4" (when left out): explicit RK4 at the line's stable step (the reference); "implicit":
+    the line by generalised-alpha at `implicit_dt_s`, the bodies by RK4 at that step (issue 31)."""
+    implicit_dt_s: Positive | None = None
+    """The step of the implicit integrator (0.05 s when left out); it must divide the 0.5 s sample period."""
 
     @model_validator(mode="after")
     def _rules(self) -> SimulationSection:
         errors = []
+        if self.implicit_dt_s is not None:
+            k = SAMPLE_PERIOD / self.implicit_dt_s
+            if abs(k - round(k)) > 1e-9 * max(k, 1.0) or round(k) < 1:
+                errors.append(("implicit_dt_s", f"must divide the {SAMPLE_PERIOD} s sample period (0.5 / n s), got "
+                                                f"{self.implicit_dt_s!r}"))  # fmt: skip
         if self.step_fraction is not None and self.step_fraction > 1.0:
             errors.append(
                 ("step_fraction", f"must be in (0, 1] (a fraction of the stable step), got {self.step_fraction!r}")
@@ -507,12 +522,25 @@ def build_case(config: dict[str, Any], seed: int = 0) -> Case:
 
     system = build_system(config, seed)
     s = config["simulation"]
-    dt = time_step(system, float(s["save_dt_s"]), float(s["step_fraction"]))
+    integrator = s.get("integrator") or "rk4"
+    if integrator == "rk4":
+        dt = time_step(system, float(s["save_dt_s"]), float(s["step_fraction"]))
+    else:  # the implicit line's step (issue 31): SAMPLE_PERIOD / n, checked by the schema
+        dt = SAMPLE_PERIOD / round(SAMPLE_PERIOD / float(s.get("implicit_dt_s") or IMPLICIT_DT))
     system = eqx.tree_at(lambda m: m.time_step, system, np.asarray(dt))
     y0 = initial_state(system, float(config["initial"]["tow_point_distance_m"]))
-    y0 = type(y0)(**{k: np.asarray(getattr(y0, k)) for k in y0.__dataclass_fields__})
+    fields = [k for k in y0.__dataclass_fields__ if k != "node_acceleration"]  # None with RK4: no leaf
+    y0 = type(y0)(**{k: np.asarray(getattr(y0, k)) for k in fields})
     sign = float(system.manoeuvre_params.sign)
-    y0 = type(y0)(**{**{k: getattr(y0, k) for k in y0.__dataclass_fields__}, "zigzag_sign": np.asarray(sign)})
+    y0 = type(y0)(**{**{k: getattr(y0, k) for k in fields}, "zigzag_sign": np.asarray(sign)})
+    if integrator == "implicit":
+        from dataclasses import replace
+
+        from towjax.systems.yoon_kim_2012.model import line_rates
+
+        system = replace(system, integrator="implicit")
+        # generalised-alpha starts from the true acceleration of the line's initial state
+        y0 = replace(y0, node_acceleration=np.asarray(line_rates(system, y0).node_velocity_dot))
     options = SimulationOptions(t_end=float(s["t_end_s"]), save_dt=float(s["save_dt_s"]), solver="rk4",
                                 adaptive=False, dt0=dt, max_steps=10_000_000)  # fmt: skip
     return Case(system, y0, options, float(config["metrics"]["window_start_s"]), config)
@@ -542,7 +570,8 @@ def make_entry() -> SystemEntry:
             # cases of one group share one compiled program, hence one step
             static_paths=("manoeuvre.type", "towline.elements", "waves.components", "waves.spectrum", "bridle.legs",
                           "towline.length_m", "towline.axial_stiffness_N", "towline.mass_per_length_kg_per_m",
-                          "towline.diameter_m", "towline.damping_ratio"),
+                          "towline.diameter_m", "towline.damping_ratio", "simulation.integrator",
+                          "simulation.implicit_dt_s"),
             integer_paths=frozenset({"towline.elements", "waves.sea_state", "waves.components", "waves.seed",
                                      "bridle.legs"}),
             presets=presets,

@@ -77,7 +77,9 @@ class YKState(eqx.Module):
     ``tug_memory`` (n,): radiation memory states of heave, roll, pitch;
     ``barge`` (6,): X2, Y2 [m], psi2 [rad], u2, v2 [m/s], r2 [rad/s];
     ``node_position``, ``node_velocity`` (n_elements - 1, 3): interior line nodes, earth frame [m, m/s];
-    ``rudder_angle`` () [rad]; ``zigzag_sign`` () +-1, the side the zig-zag rudder is on.
+    ``rudder_angle`` () [rad]; ``zigzag_sign`` () +-1, the side the zig-zag rudder is on;
+    ``node_acceleration`` (n_elements - 1, 3) [m/s^2] the line's algorithmic acceleration, only
+    with ``integrator = "implicit"`` (None, no leaf, with RK4; ``implicit_step``).
     """
 
     tug_position: Array
@@ -88,6 +90,7 @@ class YKState(eqx.Module):
     node_velocity: Array
     rudder_angle: Array
     zigzag_sign: Array
+    node_acceleration: Array | None = None  # (n_elements - 1, 3): generalised-alpha's, integrator "implicit"
 
 
 class Manoeuvre(eqx.Module):
@@ -152,6 +155,7 @@ class YoonKimTow(System):
     bridle: Bridle | None = None
     manoeuvre: str = eqx.field(static=True, default="straight")
     period: float = eqx.field(static=True, default=0.5)
+    integrator: str = eqx.field(static=True, default="rk4")  # "rk4" | "implicit" (``implicit_step``)
 
     channels = tables.CHANNELS
     metric_columns = tables.METRIC_COLUMNS
@@ -184,6 +188,14 @@ class YoonKimTow(System):
     @property
     def sample_period(self) -> float:
         return self.period
+
+    @property
+    def fixed_step_method(self) -> Any:
+        """None with ``integrator = "rk4"`` (the engine's RK4 of ``vector_field``, the reference);
+        ``implicit_step`` with ``"implicit"``."""
+        if self.integrator == "rk4":
+            return None
+        return lambda t, y, dt: implicit_step(self, t, y, dt)
 
     def discrete_update(self, t: Array, y: YKState) -> YKState:
         """The zig-zag switch: after ``start_time`` the rudder side flips when the heading passes
@@ -475,3 +487,67 @@ def initial_state(system: YoonKimTow, tow_point_distance: Array | float) -> YKSt
         tug_position=z6, tug_velocity=z6, tug_memory=jnp.zeros(system.radiation.order), barge=barge,
         node_position=nodes, node_velocity=node_vel, rudder_angle=jnp.zeros(()), zigzag_sign=jnp.ones(()),
     )  # fmt: skip
+
+
+# ---- the implicit line (``integrator = "implicit"``, issue 31) -----------------------------------------
+
+IMPLICIT_RHO_INF = 0.5  # generalised-alpha's spectral radius at infinity (towline_implicit)
+IMPLICIT_NEWTON_ITERATIONS = 2
+
+
+def _rk4(field: Any, t: Array, y: YKState, h: Array | float) -> YKState:
+    """One classical RK4 step of ``field(t, y)`` (the bodies' states; the nodes' rates as given)."""
+    import jax
+
+    def add(u: YKState, k: YKState, c: Array | float) -> YKState:
+        return jax.tree.map(lambda a, b: a + c * b, u, k)
+
+    k1 = field(t, y)
+    k2 = field(t + h / 2, add(y, k1, h / 2))
+    k3 = field(t + h / 2, add(y, k2, h / 2))
+    k4 = field(t + h, add(y, k3, h))
+    return jax.tree.map(lambda a, b1, b2, b3, b4: a + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4), y, k1, k2, k3, k4)
+
+
+def implicit_step(system: YoonKimTow, t: Array, y: YKState, h: Array | float) -> YKState:
+    """One step of size ``h`` [s] with the line implicit (``towline_implicit``, generalised-alpha
+    with a block-tridiagonal Newton solve) and the bodies explicit (RK4), staggered:
+
+    1. predictor: the bodies by RK4 over the step with the interior nodes held at x_n, v_n (the
+       end segments still stretch with the tow points' motion, so the line's pull follows them);
+    2. the line by one generalised-alpha step, its ends prescribed: the tow points of y_n and of
+       the predicted bodies (interpolated to t_{n+1-alpha_f} as the method does);
+    3. corrector: the bodies again by RK4 from y_n, the nodes now moving linearly from (x_n, v_n)
+       to the line step's (x_{n+1}, v_{n+1}), so the tow points feel the line's new state.
+
+    Per step: 8 right-hand sides of the coupled field and one implicit line step. The bodies'
+    modes are slow (the line's pull on the tug and barge masses: below 1 rad/s), so RK4 at the
+    implicit step (0.05-0.1 s) follows them; the line's fast axial modes are the implicit part.
+    """
+    from dataclasses import replace
+
+    from towjax.physics.towline_implicit import EndStates, implicit_line_step
+
+    base = replace(y, node_acceleration=None)
+    zero = jnp.zeros_like(y.node_position)
+
+    def held(s: Array, u: YKState) -> YKState:
+        return replace(vector_field(system, s, u), node_position=zero, node_velocity=zero)
+
+    def ends(u: YKState) -> EndStates:
+        pa, va, _ = tug_tow_point(system, u)
+        pb, vb = barge_tow_point(system, u)
+        return EndStates(pa, va, pb, vb)
+
+    predicted = _rk4(held, t, base, h)
+    x1, v1, a1 = implicit_line_step(
+        system.line, y.node_position, y.node_velocity, y.node_acceleration, ends(y), ends(predicted), h,
+        current_velocity=water_velocity(system), rho_inf=IMPLICIT_RHO_INF, newton_iterations=IMPLICIT_NEWTON_ITERATIONS,
+    )  # fmt: skip
+    dx, dv = (x1 - y.node_position) / h, (v1 - y.node_velocity) / h
+
+    def moving(s: Array, u: YKState) -> YKState:
+        return replace(vector_field(system, s, u), node_position=dx, node_velocity=dv)
+
+    corrected = _rk4(moving, t, base, h)
+    return replace(corrected, node_position=x1, node_velocity=v1, node_acceleration=a1)
