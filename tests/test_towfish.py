@@ -343,10 +343,11 @@ def test_ziegler_nichols_at_1_mps_reads_the_first_sustained_oscillation(channel)
     """Issue 24: at 1 m/s the presets held pitch Kcr 48.02, Pcr 5.363 s (roll 14.38, 3.059 s),
     read where the old growth ratio (last third over middle third) passed 1 after the planes had
     saturated: a bounded limit cycle of 40 deg, whatever the gain, with its own period. The loop
-    itself first sustains its oscillation at pitch Kcr 10.10, Pcr 1.188 s (roll 8.98, 0.876 s),
-    which the presets now hold (``_check_ziegler_nichols``)."""
+    itself first sustains its oscillation at pitch Kcr 14.22, Pcr 1.026 s (roll 8.90, 0.872 s;
+    10.10, 1.188 s before the pigtail's lumped drag damped the nose, issue 24), which the presets
+    now hold (``_check_ziegler_nichols``)."""
     r = _check_ziegler_nichols(1.0, channel)
-    assert r["Kcr"] < 12.0 and r["Pcr"] < 1.3  # not the saturated limit cycle (period ~5 s)
+    assert r["Kcr"] < 20.0 and r["Pcr"] < 1.3  # not the saturated limit cycle (Kcr 48, period ~5 s)
 
 
 @pytest.mark.slow

@@ -57,9 +57,12 @@ def test_elastic_pigtail_static_trim_is_the_spring_damper_trim(free):
     converges (largest residual acceleration < 1e-8) and gives the spring-damper model's trim: the
     same attitude (passive: roll -22.6 deg, pitch -1.82 deg; trimmed: the same plane angles) to
     1e-6 deg and the same pull on the nose to 1e-6 relative (the towfish's six equations fix both,
-    the pigtail only moves the towfish: it streams behind the depressor, not along the steep
-    chord of the spring). Fails if the line's end forces reach the towfish or the depressor with
-    a wrong sign, frame or end, or if the nodes are not at rest in the steady tow."""
+    the pigtail only moves the towfish). Both lines stream behind the depressor: the elastic
+    line by its drag, the spring's chord by the cable's normal drag lumped at its ends (issue 24;
+    without it the chord stood at the pull's own 67 deg): at 2 m/s the towfish sits 4.4 m (elastic)
+    and 5.3 m (spring) above the depressor, 36-50 m behind it. Fails if the line's end forces
+    reach the towfish or the depressor with a wrong sign, frame or end, or if the nodes are not
+    at rest in the steady tow."""
     cfg = {"controller": {"feedback": free == "planes"}}
     spring = build.parameters(_config(**cfg))
     elastic = build.parameters(_config(pigtail={"model": "elastic", "elements": 4}, **cfg))
@@ -73,10 +76,10 @@ def test_elastic_pigtail_static_trim_is_the_spring_damper_trim(free):
     pull_s, pull_e = _nose_pull(spring, y_s), _nose_pull(elastic, y_e)
     np.testing.assert_allclose(pull_e, pull_s, rtol=1e-6, atol=1e-6 * np.linalg.norm(pull_s))
     assert 20.0 < np.linalg.norm(pull_s) < 200.0
-    # the towfish does sit elsewhere: the elastic pigtail streams behind the depressor
+    # both stream behind the depressor: the chord within 17 deg of level (tan 17 deg = 0.3)
     d_s = np.asarray(y_s["depressor"]["position"]) - np.asarray(y_s["fish"]["position"])
     d_e = np.asarray(y_e["depressor"]["position"]) - np.asarray(y_e["fish"]["position"])
-    assert d_e[2] < 0.5 * d_s[2]
+    assert 0.0 < d_e[2] < 0.3 * d_e[0] and 0.0 < d_s[2] < 0.3 * d_s[0]
 
 
 def test_elastic_pigtail_time_step_is_the_lines_stable_step():
@@ -257,14 +260,15 @@ def test_pigtail_model_sweep_file_is_valid():
 
 
 @pytest.mark.slow
-def test_the_trimmed_tow_is_open_loop_unstable_at_1_mps():
-    """The 1 m/s departures (docs/towfish_two_stage.md): inside the +-0.5 deg dead zone no PID term
-    acts, so the planes stay at the trim; linearised about the trimmed tow (calm, spring pigtail,
-    planes held: feedback off at the "planes" static solve), the least stable mode at 1 m/s is
-    oscillatory and growing (measured +0.028 +- 0.072i 1/s: period 87 s), at 2 m/s damped
-    (-0.020 +- 0.081i) and at 3 m/s every mode decays: the open-loop window that the 1 m/s
-    dead-zone limit cycle lives in. Eigenvalues of the Jacobian of the vector field by forward
-    autodiff on the flattened state (the controller's held states have zero rows)."""
+def test_the_trimmed_tow_is_open_loop_stable_at_every_speed():
+    """The 1 m/s departures (docs/towfish_two_stage.md, docs/towfish_low_speed.md): inside the
+    +-0.5 deg dead zone no PID term acts, so the planes stay at the trim; linearised about the
+    trimmed tow (calm, spring pigtail, planes held: feedback off at the "planes" static solve),
+    every mode decays at 1, 2 and 3 m/s (measured: least stable -0.0202, -0.0212, -0.0305 1/s,
+    real: the depressor's pendulum surge). Before issue 24's pigtail drag the 1 m/s tow had a
+    growing swing, +0.028 +- 0.072i 1/s (tests/test_towfish_low_speed.py keeps it, with the drag
+    off). Eigenvalues of the Jacobian of the vector field by forward autodiff on the flattened
+    state (the controller's held states and the along-track positions have zero eigenvalues)."""
     import equinox as eqx
     import jax.numpy as jnp
     from jax.flatten_util import ravel_pytree
@@ -280,9 +284,8 @@ def test_the_trimmed_tow_is_open_loop_unstable_at_1_mps():
         ev = ev[np.abs(ev) > 1e-9]  # the held controller's and the position's neutral directions
         return ev[np.argmax(ev.real)]
 
-    slow1, slow2, slow3 = (least_stable(U) for U in (1.0, 2.0, 3.0))
-    assert slow1.real > 0.01 and 50.0 < 2 * np.pi / abs(slow1.imag) < 150.0
-    assert slow2.real < -0.005 and slow3.real < -0.005
+    for speed in (1.0, 2.0, 3.0):
+        assert least_stable(speed).real < -0.01, speed
 
 
 def test_cross_field_rules_are_reported_with_the_single_field_errors():

@@ -16,6 +16,21 @@ the linear spring l_0 = chord - H / k, so that the spring carries the tension H 
 F = H + k (|d| - chord). l_0 may be negative (a soft, long pigtail): the law is that linearisation.
 Damping c = 2 zeta sqrt(k m) with a damping ratio zeta against a mass m (the towfish's
 mass with its surge added mass); the paper gives no number (an assumption, documented).
+
+Normal drag (issue 24): the cable moves through the water, and its normal drag per metre,
+q = rho/2 C_dn d |v_n| v_n (the cross-flow principle, Hoerner 1965, Fluid-Dynamic Drag, ch. 3;
+C_dn = 1.2 for a subcritical circular cylinder), is the very normal load that sags it. A cable
+under a uniform normal load q carries it to its ends: to first order in the sag its end
+tangents leave the chord at the angle q l / (2 H), so each end takes the normal force q l / 2
+besides the chord tension (Irvine 1981, Cable Structures, section 2.2, the shallow cable's end
+slopes). The model lumps it so, on each end's own velocity through the water normal to the
+chord: -rho/2 (C_dn d l / 2) |v_n| v_n at each end (``towjax.physics.pendulum_tow.link_drag``,
+the rule of the main catenary's normal drag lumped at the depressor). It sets the steady
+chord's direction (the chord streams behind the depressor, as the elastic lumped-mass line
+does) and damps the towfish's slow swing on the pigtail. Without it the chord took the
+direction of the towfish's own pull (67 to 75 deg steep at 1 m/s, where this drag would be
+ten times the pull) and that swing grew at 1 m/s: docs/towfish_low_speed.md, which also gives
+its limits (the lumping's rigid-chord velocity profile).
 """
 
 from __future__ import annotations

@@ -7,8 +7,9 @@ Sections and keys (units in the names; left out: the presets' values)::
                  depressor_volume_m3, depressor_drag_area_m2
     [pigtail]    length_m = 50, reference_tension_N, normal_load_N_per_m, axial_stiffness_N, damping_ratio,
                  model = "spring" | "elastic" (the paper's spring-damper / the elastic lumped-mass line),
-                 and for the elastic line: elements, diameter_m, mass_per_length_kg_per_m,
-                 submerged_weight_N_per_m, normal_drag, tangential_drag, normal_added_mass, line_damping_ratio
+                 diameter_m, normal_drag (both models: the spring's normal drag area C_dn d l / 2 lumped at
+                 each end), and for the elastic line: elements, mass_per_length_kg_per_m,
+                 submerged_weight_N_per_m, tangential_drag, normal_added_mass, line_damping_ratio
     [towfish]    mass_kg, buoyancy_fraction, r_cg_cm = [x, y, z], r_cg_scale = 1 (a factor on r_cg, a sweep axis),
                  working_roll_deg = 15, working_pitch_deg = 20 (the instrument's working range: status out_of_range)
     [fins]       chord_m, span_m, x_m, stall_angle_deg
@@ -199,6 +200,7 @@ def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:
               damping=f(2 * pg["damping_ratio"] * math.sqrt(k * m_surge)),
               rest_length=f(float(rest_length(pg["length_m"], pg["reference_tension_N"], pg["normal_load_N_per_m"],
                                               k))),
+              pigtail_drag_area=f(0.5 * pg["normal_drag"] * pg["diameter_m"] * pg["length_m"]),
               baumgarte=f(np.asarray(p["tow"]["baumgarte_per_s"], dtype=float)))  # fmt: skip
     waves = build_waves(config, seed)
     period = float(ct["sample_period_s"]) if ct["mode"] == "digital" else None
@@ -323,8 +325,9 @@ def static_equilibrium(system: TowfishSystem, free: str = "attitude") -> tuple[A
     if system.pigtail_model == "elastic":
         line = system.pigtail_line
         L = float(line.unstretched_length)
-        spring = (np.asarray(float(line.axial_stiffness) / L), np.asarray(0.0), np.asarray(L))
-        straight = eqx.tree_at(lambda s: (s.tow.stiffness, s.tow.damping, s.tow.rest_length), system, spring)
+        spring = (np.asarray(float(line.axial_stiffness) / L), np.asarray(0.0), np.asarray(L), np.asarray(0.0))
+        straight = eqx.tree_at(lambda s: (s.tow.stiffness, s.tow.damping, s.tow.rest_length, s.tow.pigtail_drag_area),
+                               system, spring)  # fmt: skip
         straight = dataclasses.replace(straight, pigtail_model="spring", pigtail_line=None)
         z, _ = _newton(straight, jnp.asarray(_guess(straight)), free)
         y = _state(straight, z, free)

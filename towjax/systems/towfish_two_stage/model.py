@@ -21,7 +21,8 @@ State (a dict pytree, SI and radians):
   towfish's nose).
 
 Pigtail (static ``pigtail_model``): ``"spring"`` the paper's linear spring-damper along the chord
-from the nose to the depressor (``towjax.physics.pigtail_spring_damper``); ``"elastic"`` the
+from the nose to the depressor with the cable's normal drag lumped half at each end
+(``towjax.physics.pigtail_spring_damper``; issue 24); ``"elastic"`` the
 3-D lumped-mass elastic line (``towjax.physics.towline_elastic``, MoorDyn's equations): end a is
 the depressor, end b the nose, both end kinematics in, both end forces out (each end force
 includes the weight, buoyancy and drag of the half element lumped on the end node); its drag is
@@ -141,7 +142,8 @@ class Tow(eqx.Module):
     """``speed`` U [m/s]; main catenary ``link_length`` [m], lumped normal ``link_drag_area`` [m^2];
     depressor ``depressor_mass`` [kg] (added mass included), ``depressor_wet_weight`` [N],
     ``depressor_drag_area`` [m^2]; pigtail ``stiffness`` [N/m], ``damping`` [N s/m], ``rest_length``
-    [m]; Baumgarte constants ``baumgarte`` (2,) [1/s]."""
+    [m], ``pigtail_drag_area`` [m^2] (C_dn d l / 2: the spring pigtail's normal drag lumped at
+    each end, ``towjax.physics.pigtail_spring_damper``); Baumgarte constants ``baumgarte`` (2,) [1/s]."""
 
     speed: Array
     link_length: Array
@@ -152,6 +154,7 @@ class Tow(eqx.Module):
     stiffness: Array
     damping: Array
     rest_length: Array
+    pigtail_drag_area: Array
     baumgarte: Array
 
 
@@ -229,8 +232,9 @@ class TowfishSystem(System):
     # -- dynamics -----------------------------------------------------------------------------
     def pigtail_forces(self, y: Any, nose: Array, nose_vel: Array) -> tuple[Array, Array, Array, LineRates | None]:
         """(force on the towfish (3,) NED [N], force on the depressor (3,) NED [N], the pull on the
-        nose [N] (the spring's tension; the elastic line's |force on the towfish|, which includes
-        the loads of the half element lumped on the end node), the elastic line's rates or None) of
+        nose [N] (|force on the towfish|: the spring's tension with the half of the cable's normal
+        drag lumped on the nose; the elastic line's, which includes the loads of the half element
+        lumped on the end node), the elastic line's rates or None) of
         the pigtail between the depressor and the towfish's nose (``nose``, ``nose_vel`` (3,) NED
         [m, m/s])."""
         dep = y["depressor"]
@@ -239,10 +243,13 @@ class TowfishSystem(System):
                                      dep["position"], dep["velocity"], nose, nose_vel, 0.0)  # fmt: skip
             pull = rates.force_on_end_b
             return pull, rates.force_on_end_a, jnp.sqrt(pull @ pull), rates
-        pull = spring_damper_force(nose, nose_vel, dep["position"], dep["velocity"], self.tow.stiffness,
-                                   self.tow.damping, self.tow.rest_length)  # fmt: skip
+        axial = spring_damper_force(nose, nose_vel, dep["position"], dep["velocity"], self.tow.stiffness,
+                                    self.tow.damping, self.tow.rest_length)  # fmt: skip
         d = dep["position"] - nose
-        return pull, -pull, pull @ (d / jnp.sqrt(d @ d)), None
+        # the cable's normal drag, half of it at each end (pigtail_spring_damper's module docstring)
+        pull = axial + link_drag(d, nose_vel, self.density, self.tow.pigtail_drag_area)
+        on_depressor = -axial + link_drag(d, dep["velocity"], self.density, self.tow.pigtail_drag_area)
+        return pull, on_depressor, jnp.sqrt(pull @ pull), None
 
     def fish_wrench(self, t: Array, y: Any) -> tuple[Array, Array, Array, Array, LineRates | None]:
         """(force, moment about the CB) in the body frame on the towfish, the pigtail force on
