@@ -95,6 +95,7 @@ def test_linear_derivatives_at_straight_running_are_table_2s(barge):
                                np.array(mmg_forces(hull, RHO, U, 0.0, 0.0)), rtol=1e-14)  # fmt: skip
 
 
+@pytest.mark.slow  # two autodiff linear analyses, ~25 s: the default run is near its 10-minute limit
 def test_the_linear_analysis_is_the_same_for_both_hull_models():
     """The straight-towing speed and the autodiff Jacobian's eigenvalues about straight towing
     (``linear.autodiff_modes``, N = 2 nodes) are those of Table 2's polynomial to round-off, with

@@ -248,6 +248,7 @@ def test_batched_case_building_equals_one_by_one():
             np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=4 * np.finfo(float).eps, atol=0)
 
 
+@pytest.mark.slow  # two compilations and a gradient, ~30 s: the default run is near its 10-minute limit
 def test_precomputed_tables_change_nothing_but_the_program_size(points):
     """``System.precomputed`` (issue 32: the B-series tables collapsed once per run, not in every
     right-hand side) gives the same right-hand side and channels bit for bit (the same

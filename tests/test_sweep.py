@@ -274,7 +274,7 @@ def test_sigkill_then_resume_equals_uninterrupted_run(quick_runs: dict[int, Path
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     looks = 0
     try:
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 900  # generous: a loaded machine compiles slowly (it waited 120 s, too short)
         while time.monotonic() < deadline:
             if out.exists():
                 _all_parquet_readable(out)
@@ -294,7 +294,8 @@ def test_sigkill_then_resume_equals_uninterrupted_run(quick_runs: dict[int, Path
     assert proc.returncode == -signal.SIGKILL
     assert looks > 0
     done = len(list((out / "_chunks").glob("part-*.json")))
-    assert 3 <= done < N_QUICK, "the kill came too late to test resuming"
+    assert done >= 3, f"no 3 chunks within the deadline ({done} done): the sweep is too slow on this machine"
+    assert done < N_QUICK, "the kill came too late to test resuming"
     assert _all_parquet_readable(out) >= done
     assert not (out / "summary.json").exists()
 

@@ -69,6 +69,7 @@ def test_objective_gradient_matches_central_differences(G1, G2, lp):
         assert float(g[k]) == pytest.approx(fd, rel=1e-4), k
 
 
+@pytest.mark.slow  # a tuning loop, ~45 s (the generic tuner: test oscillator); the default run nears 10 min
 def test_tuning_lowers_objective_confirmed_by_forward_run():
     c = fast_rk4_case()
     s, y = stack([c])
