@@ -1,0 +1,209 @@
+"""Explicit RK4 against the implicit line (issue 31), in one run: the line alone at batch 1 and
+1,000, MoorDyn-C, and the seed 001 default case.
+
+- The line alone: ``benchmarks/towline_elastic.py``'s case (the seed 001 towline with 20
+  elements, one 0.040 m diameter, end b moved harmonically 0.25-0.75 m along (-1, 0.3, 0.5) with a
+  6 s period). RK4 (``towline_elastic.simulate_prescribed_ends``) at its stable step divided to the
+  0.01 s coupling step; the implicit step (``towline_implicit.simulate_prescribed_ends_implicit``,
+  generalised-alpha rho_inf = 0.5, 2 Newton iterations) at ``--implicit-dt``; both broadcasting
+  over a trailing case axis in chunks (``lax.map``); compile timed apart, the run the best of
+  ``--repeats``. MoorDyn-C (RK4 at the same stable step, one case after another) when ``moordyn``
+  imports. Agreement: the RMS difference of the fairlead tension of the 0.5 m case (every 0.1 s)
+  between the implicit and the RK4 run.
+- The seed 001 default case: the 45 deg port course change after 300 s straight running, 600 s,
+  11 elements, through ``simulate_and_measure`` with ``simulation.integrator = "rk4"`` (0.5 s / 69
+  = 7.25 ms) and ``"implicit"`` (``--implicit-dt``); each metric's relative difference.
+
+Ratios are of times measured in this process. Writes benchmarks/results/implicit_line.json and .md.
+
+    python benchmarks/implicit_line.py [--t-end 10] [--batch 1 1000] [--implicit-dt 0.05] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from towjax.physics import towline_elastic as te
+from towjax.physics import towline_implicit as ti
+
+jax.config.update("jax_enable_x64", True)
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import towline_elastic as bench  # noqa: E402
+
+SAMPLE = 0.1  # s, the tension samples compared
+
+
+def run_line(simulate, line, dt: float, n_steps: int, every: int, batch: int, repeats: int, chunk: int) -> dict:
+    """``bench.run_towjax`` with the integrator ``simulate`` (a ``simulate_prescribed_ends`` call shape)."""
+    x0 = jnp.asarray(te.static_nodes(line, bench.END_A, bench.END_B))
+    chunk = min(chunk, batch) if batch % min(chunk, batch) == 0 else 1
+
+    def cases(amplitude):
+        c = amplitude.shape[0]
+        lines = jax.tree.map(lambda leaf: jnp.broadcast_to(leaf, (c,)), line)
+        x = jnp.broadcast_to(x0[..., None], x0.shape + (c,))
+
+        def end_motion(t):
+            s = amplitude * (1 - jnp.cos(bench.OMEGA * t))
+            sd = amplitude * bench.OMEGA * jnp.sin(bench.OMEGA * t)
+            e = jnp.asarray(bench.DIRECTION)[:, None]
+            return jnp.asarray(bench.END_A), jnp.zeros(3), jnp.asarray(bench.END_B)[:, None] + s * e, sd * e
+
+        return simulate(lines, x, jnp.zeros_like(x), end_motion, dt, n_steps, every=every)[1][:, -1].T
+
+    def single(amplitude):
+        tension = simulate(line, x0, jnp.zeros_like(x0), bench.motion(amplitude[0], jnp), dt, n_steps, every=every)[1]
+        return tension[None, :, -1]
+
+    def batched(a):
+        return jax.lax.map(cases, a.reshape(-1, chunk)).reshape(batch, -1)
+
+    fn = jax.jit(single) if batch == 1 else jax.jit(batched)
+    amp = jnp.asarray(bench.amplitudes(batch))
+    t0 = time.perf_counter()
+    compiled = fn.lower(amp).compile()
+    compile_s = time.perf_counter() - t0
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = jax.block_until_ready(compiled(amp))
+        best = min(best, time.perf_counter() - t0)
+    return {"compile_s": compile_s, "run_s": best, "fairlead_tension": np.asarray(out)}
+
+
+def seed001(implicit_dt: float, t_end: float, start: float) -> dict:
+    import towjax.systems.tug_towline_barge.scenario as scenario
+    from towjax.analysis.run import simulate_and_measure
+    from towjax.core import registry
+
+    conf = registry.get("yoon_kim_2012").configuration
+    out = {}
+    for integrator in ("rk4", "implicit"):
+        cfg = scenario.merge(dict(conf.defaults), {})
+        cfg["manoeuvre"] = {**cfg["manoeuvre"], "type": "course_change", "start_s": start}
+        cfg["simulation"] = {**cfg["simulation"], "t_end_s": t_end, "integrator": integrator,
+                             "implicit_dt_s": implicit_dt}  # fmt: skip
+        case = conf.build_case(cfg, 0)
+        fn = jax.jit(lambda s, y, o=case.options: simulate_and_measure(s, y, 0.0, o))
+        t0 = time.perf_counter()
+        compiled = fn.lower(case.system, case.initial_state).compile()
+        compile_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        traj, metrics = jax.block_until_ready(compiled(case.system, case.initial_state))
+        run_s = time.perf_counter() - t0
+        values = {k: float(v) for k, v in metrics.items()}
+        out[integrator] = {"dt_s": case.options.dt0, "compile_s": compile_s, "run_s": run_s,
+                           "status": int(traj.status), "metrics": values}  # fmt: skip
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--elements", type=int, default=20)
+    parser.add_argument("--t-end", type=float, default=10.0, help="simulated seconds per line case")
+    parser.add_argument("--batch", type=int, nargs="+", default=[1, 1000])
+    parser.add_argument("--implicit-dt", type=float, default=0.05)
+    parser.add_argument("--moordyn-cases", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--chunk", type=int, default=50)
+    parser.add_argument("--seed001-t-end", type=float, default=600.0)
+    parser.add_argument("--quick", action="store_true", help="t-end 2 s, batches 1 and 50, seed 001 for 100 s")
+    parser.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "implicit_line"))
+    args = parser.parse_args()
+    if args.quick:
+        args.t_end, args.batch, args.moordyn_cases, args.repeats, args.seed001_t_end = 2.0, [1, 50], 1, 1, 100.0
+
+    line = bench.the_line(args.elements)
+    dt_stable = float(te.stable_time_step(line))
+    per_sample = int(np.ceil(SAMPLE / dt_stable))
+    dt_rk4 = SAMPLE / per_sample
+    n_rk4 = per_sample * int(round(args.t_end / SAMPLE))
+    h = args.implicit_dt
+    per_sample_implicit = int(round(SAMPLE / h))
+    n_implicit = per_sample_implicit * int(round(args.t_end / SAMPLE))
+
+    try:
+        md = bench.run_moordyn(line, dt_rk4, args.t_end, 0.01, args.moordyn_cases)
+        md_line_s = args.t_end / md["run_s_per_case"]
+    except ImportError:  # moordyn not installed
+        md_line_s = None
+    rows = []
+    for batch in args.batch:
+        r = run_line(te.simulate_prescribed_ends, line, dt_rk4, n_rk4, per_sample, batch, args.repeats, args.chunk)
+        i = run_line(ti.simulate_prescribed_ends_implicit, line, h, n_implicit, per_sample_implicit, batch,
+                     args.repeats, args.chunk)  # fmt: skip
+        ref, imp = r["fairlead_tension"], i["fairlead_tension"]
+        rms = np.sqrt(np.mean((imp - ref) ** 2, axis=1)) / np.sqrt(np.mean(ref**2, axis=1))
+        rows.append({
+            "batch": batch, "rk4_compile_s": r["compile_s"], "rk4_run_s": r["run_s"],
+            "implicit_compile_s": i["compile_s"], "implicit_run_s": i["run_s"],
+            "speedup": r["run_s"] / i["run_s"], "rms_max": float(np.max(rms)),
+            "rk4_line_s_per_s": batch * args.t_end / r["run_s"],
+            "implicit_line_s_per_s": batch * args.t_end / i["run_s"],
+        })  # fmt: skip
+    system = seed001(h, args.seed001_t_end, min(300.0, args.seed001_t_end / 2))
+
+    result = {
+        "benchmark": "implicit_line",
+        "command": "python benchmarks/implicit_line.py " + " ".join(sys.argv[1:]),
+        "jax": jax.__version__,
+        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "load_average": os.getloadavg()},
+        "elements": args.elements, "t_end_s": args.t_end, "rk4_dt_s": dt_rk4, "stable_dt_s": dt_stable,
+        "implicit_dt_s": h, "step_ratio": h / dt_rk4, "moordyn_line_s_per_s": md_line_s, "rows": rows,
+        "seed001": system,
+    }  # fmt: skip
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.with_suffix(".json").write_text(json.dumps(result, indent=2))
+    text = [
+        "# Explicit RK4 against the implicit line (issue 31)",
+        "",
+        f"`{result['command']}` on {result['machine']['platform']}, {result['machine']['cpus']} CPUs, load average "
+        f"{result['machine']['load_average'][0]:.1f} at the end. The line alone: {args.elements} elements, "
+        f"{args.t_end:g} s per case; RK4 at {dt_rk4 * 1e3:.2f} ms (stable step {dt_stable * 1e3:.2f} ms), "
+        f"implicit (generalised-alpha, rho_inf = 0.5, 2 Newton iterations) at {h * 1e3:.0f} ms "
+        f"({h / dt_rk4:.0f} times the step).",
+        "",
+        "| batch | RK4 run [s] | implicit run [s] | speed-up | RK4 line-s/s | implicit line-s/s | implicit / MoorDyn "
+        "| tension RMS difference (worst case) |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        md_ratio = f"{r['implicit_line_s_per_s'] / md_line_s:.1f}" if md_line_s else "n/a"
+        text.append(f"| {r['batch']} | {r['rk4_run_s']:.3f} | {r['implicit_run_s']:.3f} | {r['speedup']:.2f} | "
+                    f"{r['rk4_line_s_per_s']:.1f} | {r['implicit_line_s_per_s']:.1f} | {md_ratio} | "
+                    f"{100 * r['rms_max']:.2f} % |")  # fmt: skip
+    text += ["", f"MoorDyn-C (RK4 at {dt_rk4 * 1e3:.2f} ms, cases one after another): "
+             + (f"{md_line_s:.1f} line-s/s." if md_line_s else "not installed here.")]  # fmt: skip
+    rk, im = system["rk4"], system["implicit"]
+    text += [
+        "",
+        f"Seed 001 default case (45 deg port course change at {min(300.0, args.seed001_t_end / 2):g} s, "
+        f"{args.seed001_t_end:g} s, 11 elements): RK4 at {rk['dt_s'] * 1e3:.2f} ms {rk['run_s']:.2f} s run "
+        f"({rk['compile_s']:.0f} s compile), implicit at {im['dt_s'] * 1e3:.0f} ms {im['run_s']:.2f} s run "
+        f"({im['compile_s']:.0f} s compile): speed-up {rk['run_s'] / im['run_s']:.2f}.",
+        "",
+        "| metric | RK4 | implicit | difference |",
+        "|---|---:|---:|---:|",
+    ]
+    for k, a in rk["metrics"].items():
+        b = im["metrics"][k]
+        if np.isfinite(a) and a != 0.0:
+            text.append(f"| {k} | {a:.5g} | {b:.5g} | {100 * (b - a) / abs(a):+.2f} % |")
+    out.with_suffix(".md").write_text("\n".join(text) + "\n")
+    print("\n".join(text))
+
+
+if __name__ == "__main__":
+    main()
