@@ -2,7 +2,8 @@
 pigtail behind a depressor on the main catenary, 2005): ``model`` (``TowfishSystem``, the state
 and the equations of motion), ``build`` (configuration, check, parameters, static equilibrium,
 case), ``coefficients`` (the semi-empirical hull and fin coefficients), ``tuning``
-(Ziegler-Nichols and the tuning objective), ``entry`` (the registry entry).
+(Ziegler-Nichols and the tuning objective), ``ensemble`` (the paper's findings judged over
+fresh seas), ``entry`` (the registry entry).
 """
 
 from towjax.core.registry import register_lazy as _register_lazy
