@@ -9,6 +9,7 @@ states the model's own result and docs/towed_barge_waves.md says why (no constan
 from __future__ import annotations
 
 import copy
+import itertools
 import math
 
 import jax
@@ -37,6 +38,7 @@ SEED002_TENSION_SPEED = 24.0  # % tension, 0.509 -> 0.728 m/s
 SEED003_HEAVE_0655_0728 = -2.26  # %
 SEED003_PITCH_0655_0728 = -10.2  # %
 SEED003_TENSION_0509_0582 = 19.54  # %, "tension grows with speed"
+SEED003_PITCH_25_35 = 12.1  # % pitch, tow angle 25 -> 35 deg (section 4.1)
 
 LOADS = jax.jit(bridle_loads)  # one compilation for the bridle checks below
 T_END, WINDOW = 40.0, 20.0  # model-scale seconds: 40 s ~ 60 encounter periods; the window skips the 5 deg trim
@@ -371,62 +373,147 @@ SEED003_BASE = {"barge": {"preset": "2B", "dofs": "surge,sway,heave,pitch,yaw", 
                 "simulation": {"t_end_s": 80.0}, "metrics": {"window_start_s": 40.0}}  # fmt: skip
 
 
-@pytest.mark.slow
-def test_seed003_speed_trends_on_the_25_deg_bridle():
-    """Seed 003 sec. 4.2, 25 deg asymmetrical bridle: tension grows with speed (+19.54 % from 0.509 to
-    0.582 m/s), heave -2.26 % and pitch -10.2 % from 0.655 to 0.728 m/s. The model: mean tension
-    rises at every step (observed +22 % for the first, the seed's +19.54 % within a factor 2),
-    heave and pitch fall from 0.655 to 0.728 (observed -22 % and -10 %: the seed's directions)."""
-    runs = run_batch([with_base(SEED003_BASE, {"bridle": {"tow_angle_deg": 25.0}, "tow": {"speed_mps": u}})
-                      for u in (0.509, 0.582, 0.655, 0.728)])  # fmt: skip
-    ms = [r["metrics"] for r in runs]
-    tension = [m["tension_mean"] for m in ms]
-    assert all(b > a for a, b in zip(tension, tension[1:], strict=False)), tension
-    assert 0.5 * SEED003_TENSION_0509_0582 < pct(tension[0], tension[1]) < 2.0 * SEED003_TENSION_0509_0582
-    assert pct(ms[2]["heave_amplitude"], ms[3]["heave_amplitude"]) < 0.0  # seed -2.26 %
-    assert pct(ms[2]["pitch_amplitude"], ms[3]["pitch_amplitude"]) < 0.0  # seed -10.2 %
+# the ensemble of starts (issue 25): starting yaw x the wave's phase at t = 0
+SEED003_ENSEMBLE_STARTS = tuple(itertools.product((1.0, 2.0, 3.0), (0.0, 90.0, 180.0, 270.0)))
+
+
+def seed003_ensemble() -> dict[str, list[dict]]:
+    """Seed 003's conditions, each from every start of ``SEED003_ENSEMBLE_STARTS`` (starting yaw
+    [deg], wave phase [deg]): the single line, the bridle at 5-35 deg (0.509 m/s), the 25 deg
+    bridle at 0.582-0.728 m/s; {condition: [metrics of each start]} (benchmarks/seed003_ensemble.py)."""
+    def starts(override: dict) -> list[dict]:
+        return [with_base(with_base(SEED003_BASE, override),
+                          {"barge": {"initial_yaw_deg": yaw}, "waves": {"phase_deg": phase}})
+                for yaw, phase in SEED003_ENSEMBLE_STARTS]  # fmt: skip
+
+    conditions = {"single line": {"bridle": {"legs": 0}}}
+    bridled = {f"bridle {a:g} deg": {"bridle": {"tow_angle_deg": a}} for a in (5.0, 15.0, 25.0, 35.0)}
+    bridled |= {f"25 deg, {u:g} m/s": {"bridle": {"tow_angle_deg": 25.0}, "tow": {"speed_mps": u}}
+                for u in (0.582, 0.655, 0.728)}  # fmt: skip
+    n = len(SEED003_ENSEMBLE_STARTS)
+    out = {}
+    for group in (conditions, bridled):  # one compiled batch per structure (single line, bridle)
+        runs = run_batch([cfg for override in group.values() for cfg in starts(override)])
+        for i, name in enumerate(group):
+            out[name] = [r["metrics"] for r in runs[i * n:(i + 1) * n]]
+    return out
 
 
 @pytest.fixture(scope="module")
-def seed003_bridles():
-    """Seed 003's barge 2B on the single line and on the bridle at 5, 15, 25 and 35 deg: metrics."""
-    single = run_batch([with_base(SEED003_BASE, {"bridle": {"legs": 0}})])[0]["metrics"]
-    angles = run_batch([with_base(SEED003_BASE, {"bridle": {"tow_angle_deg": a}}) for a in (5.0, 15.0, 25.0, 35.0)])
-    return single, [r["metrics"] for r in angles]
+def seed003_ens() -> dict[str, np.ndarray]:
+    """{condition: {metric: (12,) over the starts}} of ``seed003_ensemble``."""
+    return {c: {m: np.array([r[m] for r in runs]) for m in runs[0]} for c, runs in seed003_ensemble().items()}
+
+
+def _trend(ens: dict, a: str, b: str, metric: str) -> tuple[float, np.ndarray]:
+    """(% change of the ensemble means from condition a to b, the per-start % changes)."""
+    va, vb = ens[a][metric], ens[b][metric]
+    return 100.0 * (vb.mean() / va.mean() - 1.0), 100.0 * (vb / va - 1.0)
+
+
+# Seed 003's trends are judged on the ensemble of 12 starts (issue 25): the direction of the change
+# of the ensemble means, held by at least 9 of the 12 starts (three quarters: one start's slewing
+# phase can flip a small change); the size within a factor of 2 of the CFD's where the model
+# claims it. Measured numbers: benchmarks/results/seed003_ensemble.md (mean [min, max] over the starts).
+MOST_STARTS = 9
 
 
 @pytest.mark.slow
-def test_seed003_bridle_against_single_line_and_tow_angle(seed003_bridles):
+def test_seed003_bridle_against_single_line_and_tow_angle(seed003_ens):
     """Seed 003 sec. 3.4 / 4.1 (Fig. 4): the 25 deg bridle holds the barge better than the single
     line. The model: barge 2B (course-unstable alone, seed 000 C = -0.251) slews in a large limit
     cycle on the single line and on every bridle with the apex one breadth ahead; the bridle cuts
-    the YAW amplitude (observed 49 -> 37 deg, asserted: at least 10 % less). Asserted besides:
-    every sway amplitude is of the CFD's order (0.1 to 1 m at model scale). The sway trends the
-    model misses (strict xfails below; docs, "model vs CFD": the CFD's short 3-DOF runs see the
-    transient)."""
-    single, angles = seed003_bridles
-    assert angles[2]["yaw_amplitude"] < 0.9 * single["yaw_amplitude"], (angles[2], single)
-    sways = [m["sway_amplitude"] for m in angles] + [single["sway_amplitude"]]
-    assert all(0.1 < s < 1.0 for s in sways), sways  # seed: 0.31 m at 5 deg
+    the YAW amplitude in every start (ensemble 0.862 -> 0.649 rad, asserted: the 25 deg bridle's
+    largest below 0.9 times the single line's smallest). Asserted besides: every start's sway
+    amplitude is of the CFD's order (0.1 to 1 m at model scale; ensemble 0.27-0.82 m). The sway
+    trends the model misses: strict xfails below."""
+    e = seed003_ens
+    assert e["bridle 25 deg"]["yaw_amplitude"].max() < 0.9 * e["single line"]["yaw_amplitude"].min()
+    sways = np.concatenate([e[c]["sway_amplitude"] for c in ("single line", "bridle 5 deg", "bridle 15 deg",
+                                                             "bridle 25 deg", "bridle 35 deg")])  # fmt: skip
+    assert np.all((0.1 < sways) & (sways < 1.0)), sways  # seed: 0.31 m at 5 deg
 
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "seed 003 sec. 4.1: sway falls as the tow angle rises from 5 to 35 deg (0.31 m at 5 deg); model (2 deg start "
-    "yaw, 80 s from 40 s): 0.30, 0.35, 0.49, 0.47 m at 5, 15, 25, 35 deg (it rises; before the radiation fit's "
-    "static leak was removed: 0.29, 0.26, 0.67, 0.83 m)"))  # fmt: skip
-def test_seed003_sway_falls_as_the_tow_angle_rises(seed003_bridles):
-    sways = [m["sway_amplitude"] for m in seed003_bridles[1]]
+    "seed 003 sec. 4.1: sway falls as the tow angle rises from 5 to 35 deg (0.31 m at 5 deg); model, ensemble of 12 "
+    "starts (yaw 1-3 deg x wave phase), 80 s from 40 s: 0.300 [0.297, 0.304], 0.345 [0.268, 0.404], 0.526 "
+    "[0.360, 0.816], 0.557 [0.468, 0.741] m at 5, 15, 25, 35 deg (+86 % from 5 to 35 deg; it rises in 12 of 12 "
+    "starts)"))  # fmt: skip
+def test_seed003_sway_falls_as_the_tow_angle_rises(seed003_ens):
+    sways = [seed003_ens[f"bridle {a:g} deg"]["sway_amplitude"].mean() for a in (5.0, 15.0, 25.0, 35.0)]
     assert all(b < a for a, b in zip(sways, sways[1:], strict=False)), sways
+    _, per_start = _trend(seed003_ens, "bridle 5 deg", "bridle 35 deg", "sway_amplitude")
+    assert np.sum(per_start < 0) >= MOST_STARTS, per_start
 
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "seed 003 sec. 3.4, Fig. 4: the 25 deg bridle sways far less than the single line; model: 0.49 m on the bridle "
-    "against 0.39 m on the single line (more, not less)"))  # fmt: skip
-def test_seed003_bridle_sways_less_than_the_single_line(seed003_bridles):
-    single, angles = seed003_bridles
-    assert angles[2]["sway_amplitude"] < single["sway_amplitude"]
+    "seed 003 sec. 3.4, Fig. 4: the 25 deg bridle sways far less than the single line; model, ensemble of 12 "
+    "starts: 0.526 [0.360, 0.816] m on the bridle against 0.394 [0.387, 0.401] m on the single line (+33 %, more, "
+    "not less; less in 2 of 12 starts)"))  # fmt: skip
+def test_seed003_bridle_sways_less_than_the_single_line(seed003_ens):
+    change, per_start = _trend(seed003_ens, "single line", "bridle 25 deg", "sway_amplitude")
+    assert change < 0.0 and np.sum(per_start < 0) >= MOST_STARTS, (change, per_start)
+
+
+@pytest.mark.slow
+def test_seed003_pitch_rises_from_25_to_35_deg(seed003_ens):
+    """Seed 003 sec. 4.1: pitch +12.1 % from the 25 to the 35 deg bridle. The model's direction:
+    ensemble +61 %, in 12 of 12 starts (its size: strict xfail below)."""
+    change, per_start = _trend(seed003_ens, "bridle 25 deg", "bridle 35 deg", "pitch_amplitude")
+    assert change > 0.0 and np.sum(per_start > 0) >= MOST_STARTS, (change, per_start)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "seed 003 sec. 4.1: pitch +12.1 % from 25 to 35 deg; model, ensemble of 12 starts: +61 % (pitch amplitude "
+    "0.0069 [0.0066, 0.0072] -> 0.0111 [0.0074, 0.0135] rad), beyond a factor of 2: the 35 deg bridle's larger "
+    "slewing couples into pitch"))  # fmt: skip
+def test_seed003_pitch_rise_from_25_to_35_deg_is_the_cfds_size(seed003_ens):
+    change, _ = _trend(seed003_ens, "bridle 25 deg", "bridle 35 deg", "pitch_amplitude")
+    assert 0.5 * SEED003_PITCH_25_35 < change < 2.0 * SEED003_PITCH_25_35, change
+
+
+SPEEDS_25 = ("bridle 25 deg", "25 deg, 0.582 m/s", "25 deg, 0.655 m/s", "25 deg, 0.728 m/s")
+
+
+@pytest.mark.slow
+def test_seed003_speed_trends_on_the_25_deg_bridle(seed003_ens):
+    """Seed 003 sec. 4.2, 25 deg asymmetrical bridle: tension grows with speed (+19.54 % from 0.509
+    to 0.582 m/s), heave -2.26 % and pitch -10.2 % from 0.655 to 0.728 m/s. The model, on the
+    ensemble: mean tension rises at every step (0.762, 1.071, 1.278, 1.711 N; the first step in
+    12 of 12 starts), heave and pitch fall from 0.655 to 0.728 (-19.8 % in 12 of 12 starts, -9.4 %
+    in 10 of 12: the seed's directions; pitch's size within a factor of 2 of the CFD's)."""
+    e = seed003_ens
+    tension = [e[c]["tension_mean"].mean() for c in SPEEDS_25]
+    assert all(b > a for a, b in zip(tension, tension[1:], strict=False)), tension
+    _, per_start = _trend(e, SPEEDS_25[0], SPEEDS_25[1], "tension_mean")
+    assert np.sum(per_start > 0) >= MOST_STARTS, per_start
+    for metric in ("heave_amplitude", "pitch_amplitude"):
+        change, per_start = _trend(e, SPEEDS_25[2], SPEEDS_25[3], metric)
+        assert change < -1.0 and np.sum(per_start < 0) >= MOST_STARTS, (metric, change, per_start)
+    change, _ = _trend(e, SPEEDS_25[2], SPEEDS_25[3], "pitch_amplitude")
+    assert 2.0 * SEED003_PITCH_0655_0728 < change < 0.5 * SEED003_PITCH_0655_0728, change
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "seed 003 sec. 4.2: mean tension +19.54 % from 0.509 to 0.582 m/s; model, ensemble of 12 starts: +40.5 % "
+    "(0.762 [0.618, 0.848] -> 1.071 [0.909, 1.205] N), just beyond a factor of 2 (39.1 %): a constant X'uu, no "
+    "resistance curve of the bluff barge (issue 25)"))  # fmt: skip
+def test_seed003_tension_rise_with_speed_is_the_cfds_size(seed003_ens):
+    change, _ = _trend(seed003_ens, SPEEDS_25[0], SPEEDS_25[1], "tension_mean")
+    assert 0.5 * SEED003_TENSION_0509_0582 < change < 2.0 * SEED003_TENSION_0509_0582, change
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "seed 003 sec. 4.2: heave -2.26 % from 0.655 to 0.728 m/s; model, ensemble of 12 starts: -19.8 % (the right "
+    "direction, 8.8 times the size): zero-speed radiation at the encounter frequency (issue 25)"))  # fmt: skip
+def test_seed003_heave_fall_with_speed_is_the_cfds_size(seed003_ens):
+    change, _ = _trend(seed003_ens, SPEEDS_25[2], SPEEDS_25[3], "heave_amplitude")
+    assert 2.0 * SEED003_HEAVE_0655_0728 < change < 0.5 * SEED003_HEAVE_0655_0728, change
 
 
 def test_every_problem_is_reported_at_once_with_the_cross_field_rules():

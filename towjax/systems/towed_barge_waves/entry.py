@@ -33,6 +33,7 @@ Scenario keys (units in the names; defaults: seed 002 at model scale, symmetrica
     height_m = 0.03
     heading_deg = 180.0            # travel-to direction relative to the tow's course: 180 head seas
     ramp_s = 5.0
+    phase_deg = 0.0                # the wave's phase at t = 0 at the earth frame's origin
     [simulation]                   t_end_s, save_dt_s, solver, adaptive, dt0_s, rtol, atol, max_steps
     [metrics]                      window_start_s
 """
@@ -63,7 +64,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
             "tug_point_height_m": 0.0},
     "bridle": {"legs": 2, "tow_angle_deg": 0.0, "apex_distance_over_B": 1.0, "bow_spread_over_B": 1.0,
                "leg_length_port_m": 0.0, "leg_length_starboard_m": 0.0, "leg_stiffness_over_towline": 1000.0},
-    "waves": {"wavelength_over_L": 1.0, "height_m": 0.03, "heading_deg": 180.0, "ramp_s": 5.0},
+    "waves": {"wavelength_over_L": 1.0, "height_m": 0.03, "heading_deg": 180.0, "ramp_s": 5.0, "phase_deg": 0.0},
     "simulation": {"t_end_s": 40.0, "save_dt_s": 0.02, "solver": "rk4", "adaptive": False, "dt0_s": 0.01,
                    "rtol": 1e-6, "atol": 1e-8, "max_steps": 100_000},
     "metrics": {"window_start_s": 20.0},
@@ -114,8 +115,9 @@ def build_system(cfg: dict[str, Any]) -> TowedBargeWaves:
                 kzz_over_L=f(float(b["kzz_over_L"])), **{k: f(float(v)) for k, v in derivs.items()})  # fmt: skip
     omega, k, _ = schema.wave(cfg)
     mu = math.radians(w["heading_deg"])
+    phase = math.radians(w["phase_deg"])
     waves = WaveComponents(amplitude=f([0.5 * w["height_m"]]), frequency=f([omega]), wavenumber=f([k]),
-                           phase=f([0.0]), direction=f([mu]), depth=f(np.inf), gravity=f(GRAVITY))  # fmt: skip
+                           phase=f([phase]), direction=f([mu]), depth=f(np.inf), gravity=f(GRAVITY))  # fmt: skip
     x_tp = t["tow_point_x_over_L"] * length
     z_tp = -t["tow_point_height_m"]
     main = SpringLine(stiffness=f(float(t["towline_stiffness_N_per_m"])),

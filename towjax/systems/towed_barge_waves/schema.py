@@ -172,6 +172,11 @@ class RegularWaveSection(ConfigModel):
     """Direction the wave travels to, relative to the tow's course: 180 head seas."""
     ramp_s: NonNegative = None
     """Time over which the wave is ramped in from calm."""
+    phase_deg: Finite = None
+    """The wave's phase phi at t = 0 at the origin of the earth frame (elevation a cos(w t - k x cos mu
+    - k y sin mu + phi), towjax.physics.wave_kinematics): where in its cycle the wave meets the
+    barge's starting disturbance. A sweep axis over it (with the starting yaw) makes an ensemble of
+    starts (seed 003's slewing)."""
 
 
 class TowedBargeConfig(ConfigModel):
