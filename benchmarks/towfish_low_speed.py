@@ -4,7 +4,7 @@ pigtail's lumped normal drag (``pigtail.normal_drag = 0``: the model before issu
 the least stable modes, their shapes, each force's share of the eigenvalue and its power into
 the mode, and the growth rate's sensitivity to the coefficients (trim solved again).
 
-    python benchmarks/towfish_low_speed.py            # every table (about 3 min on a 2-core CPU)
+    python benchmarks/towfish_low_speed.py            # every table (about 4 min on a shared 2-core CPU)
     python benchmarks/towfish_low_speed.py --quick    # 1 and 2 m/s, no coefficient table
 
 Measurements from ``towjax.systems.towfish_two_stage.diagnosis`` (which prints nothing).
@@ -51,6 +51,10 @@ def fmt(z: complex) -> str:
     return f"{z.real:+.4f} {'+-' if abs(z.imag) > 1e-12 else '  '} {abs(z.imag):.4f}i"
 
 
+def fmt_share(z: complex) -> str:
+    return f"{z.real:+.4f} {z.imag:+.4f}i"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true")
@@ -69,9 +73,7 @@ def main() -> None:
                 ev = [z for z in lin.eigenvalues if z.imag >= -1e-12][:3]
                 y = lin.state
                 d = np.asarray(y["depressor"]["position"]) - np.asarray(y["fish"]["position"])
-                nose = np.asarray(y["fish"]["position"])
                 pull = float(system.outputs(0.0, y)["pigtail_tension"])
-                del nose
                 tow = "trimmed" if free == "planes" else "passive"
                 print(f"| {U:g} m/s | {tow} | " + " | ".join(fmt(complex(z)) for z in ev)
                       + f" | ({d[0]:.1f}, {d[2]:.1f}) | {pull:.1f} |")  # fmt: skip
@@ -90,7 +92,7 @@ def main() -> None:
                 print("\n| force | share of lambda, d lambda / d s_k | power into the mode [1/s] |")
                 print("|---|---|---|")
                 for k in (*dg.COMPONENTS, "kinematics and link", "inertia (residual)"):
-                    sh = fmt(shares[k]) if k in shares else ""
+                    sh = fmt_share(shares[k]) if k in shares else ""
                     pw = f"{power[k]:+.4f}" if k in power else ""
                     print(f"| {k} | {sh} | {pw} |")
                 print(f"| sum | {fmt(sum(shares.values()))} | {power['growth rate']:+.4f} |")
