@@ -1,5 +1,5 @@
 """The seed 001 tow (yoon_kim_2012) with ``simulation.integrator = "implicit"`` (issue 31): the
-line by generalised-alpha with a block-tridiagonal Newton solve at 0.05 s, the bodies by RK4 at
+line by generalised-alpha with a block-tridiagonal Newton solve at 0.025 s, the bodies by RK4 at
 that step (``model.implicit_step``), against the explicit RK4 reference at the line's stable step
 (7.25 ms); and the schema's errors for bad values."""
 
@@ -57,11 +57,11 @@ def test_the_default_stays_rk4_at_the_stable_step():
 @pytest.fixture(scope="module")
 def default_case_metrics():
     """The seed 001 default case (45 deg port course change after 300 s straight running, 600 s,
-    11 elements) by both integrators."""
+    11 elements) by RK4, by the implicit step at its default 0.025 s and at 0.05 s."""
     out = {}
-    for integrator in ("rk4", "implicit"):
-        c = entry().build_case(config(manoeuvre={"type": "course_change"},
-                                      simulation={"t_end_s": 600.0, "integrator": integrator}), 0)  # fmt: skip
+    for integrator, h in (("rk4", None), ("implicit", None), ("implicit_0.05", 0.05)):
+        sim = {"t_end_s": 600.0, "integrator": integrator.split("_")[0]} | ({"implicit_dt_s": h} if h else {})
+        c = entry().build_case(config(manoeuvre={"type": "course_change"}, simulation=sim), 0)
         traj, m = jax.jit(lambda s, y, o=c.options: simulate_and_measure(s, y, 0.0, o))(c.system, c.initial_state)
         assert int(traj.status) == 0
         out[integrator] = {k: float(v) for k, v in m.items()}
@@ -76,19 +76,22 @@ METRICS_1PCT = ("tension_tug_peak", "tension_barge_peak", "tension_max_peak", "t
 @pytest.mark.slow  # ~3 min: both 600 s runs compile and run
 def test_default_case_metrics_within_one_percent_of_rk4(default_case_metrics):
     """Peak and steady (mean) tension at both ends, the overshoots, roll, speed and distance within
-    1 % (the issue's tolerance) of RK4's; observed <= 0.43 % (peaks 0.3-0.4 %, overshoot 0.38 %,
-    roll <= 0.22 %); the breaking flag the same (not reached)."""
-    rk4, imp = default_case_metrics["rk4"], default_case_metrics["implicit"]
-    for k in METRICS_1PCT:
-        assert imp[k] == pytest.approx(rk4[k], rel=0.01), k
-    assert imp["breaking_exceeded"] == rk4["breaking_exceeded"]
+    1 % (the issue's tolerance) of RK4's at 0.025 s (observed <= 0.44 %) and at 0.05 s (observed
+    <= 0.43 %: peaks 0.3-0.4 %, overshoot 0.38 %, roll <= 0.22 %); the breaking flag the same (not
+    reached); at 0.025 s the tension onset (the slack line taken up) at RK4's 40 s."""
+    rk4 = default_case_metrics["rk4"]
+    for imp in (default_case_metrics["implicit"], default_case_metrics["implicit_0.05"]):
+        for k in METRICS_1PCT:
+            assert imp[k] == pytest.approx(rk4[k], rel=0.01), k
+        assert imp["breaking_exceeded"] == rk4["breaking_exceeded"]
+    assert default_case_metrics["implicit"]["tension_onset_time"] == rk4["tension_onset_time"]
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="slack phase: RK4's line takes up tension at 40 s, the implicit "
-                   "line at 34 s (2 Newton iterations; 4 give 41 s but spurious end-segment spikes up to "
-                   "33 kN while the line hangs slack): a fixed Newton count does not converge across the "
-                   "end segment's slack/taut switch at 0.05 s")  # fmt: skip
-def test_tension_onset_time_within_a_sample_of_rk4(default_case_metrics):
-    rk4, imp = default_case_metrics["rk4"], default_case_metrics["implicit"]
+@pytest.mark.xfail(strict=True, reason="slack phase at 0.05 s: RK4's line takes up tension at 40 s, the "
+                   "implicit line at 34 s (2 Newton iterations; 4 give 41 s but spurious end-segment spikes "
+                   "up to 33 kN while the line hangs slack): a fixed Newton count does not converge across "
+                   "the end segment's slack/taut switch at 0.05 s (at the default 0.025 s it does)")  # fmt: skip
+def test_tension_onset_time_at_0_05_s_within_a_sample_of_rk4(default_case_metrics):
+    rk4, imp = default_case_metrics["rk4"], default_case_metrics["implicit_0.05"]
     assert math.isclose(imp["tension_onset_time"], rk4["tension_onset_time"], abs_tol=1.0)

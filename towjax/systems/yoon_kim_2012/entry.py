@@ -27,7 +27,7 @@ the documented assumptions of ``towjax/systems/yoon_kim_2012/yoon_kim_2012.toml`
     [simulation]
     t_end_s = 600.0, save_dt_s = 1.0, step_fraction = 1.0 (of the line's stable step)
     integrator = "rk4"          # "rk4" (the reference) | "implicit" (issue 31, model.implicit_step)
-    implicit_dt_s = 0.05        # the implicit integrator's step; must divide the 0.5 s sample period
+    implicit_dt_s = 0.025       # the implicit integrator's step; must divide the 0.5 s sample period
 
 The fixed RK4 step is the largest divisor of the sample period (0.5 s) not above step_fraction
 times ``towline_elastic.stable_time_step`` of the line (its fastest mode): an explicit step
@@ -56,9 +56,11 @@ NAME = "yoon_kim_2012"
 PRESET_FILE = "yoon_kim_2012.toml"
 SAMPLE_PERIOD = 0.5  # s, the zig-zag switch's check interval
 RELATIVE_SPEED = 5.0  # m/s, the largest line speed through the water the drag's step limit allows for
-# s: the implicit integrator's default step (issue 31): 1 % RMS of the line's tension history
-# against RK4 at 13 times its step (tests/test_towline_implicit.py); a divisor of SAMPLE_PERIOD
-IMPLICIT_DT = 0.05
+# s: the implicit integrator's default step (issue 31), a divisor of SAMPLE_PERIOD: the default
+# case's metrics within 0.45 % of RK4's at 0.025 and 0.05 s, but only at 0.025 s does the slack
+# line's end segment at the tug follow RK4 before the tow is taken up (onset 40 s; at 0.05 s the
+# two Newton iterations do not converge across its slack/taut switch, onset 34 s)
+IMPLICIT_DT = 0.025
 
 
 @cache
@@ -219,7 +221,7 @@ class SimulationSection(ConfigModel):
     """"rk4" (when left out): explicit RK4 at the line's stable step (the reference); "implicit":
     the line by generalised-alpha at `implicit_dt_s`, the bodies by RK4 at that step (issue 31)."""
     implicit_dt_s: Positive | None = None
-    """The step of the implicit integrator (0.05 s when left out); it must divide the 0.5 s sample period."""
+    """The step of the implicit integrator (0.025 s when left out); it must divide the 0.5 s sample period."""
 
     @model_validator(mode="after")
     def _rules(self) -> SimulationSection:

@@ -522,7 +522,7 @@ def implicit_step(system: YoonKimTow, t: Array, y: YKState, h: Array | float) ->
 
     Per step: 8 right-hand sides of the coupled field and one implicit line step. The bodies'
     modes are slow (the line's pull on the tug and barge masses: below 1 rad/s), so RK4 at the
-    implicit step (0.05-0.1 s) follows them; the line's fast axial modes are the implicit part.
+    implicit step (0.025-0.05 s) follows them; the line's fast axial modes are the implicit part.
     """
     from dataclasses import replace
 
