@@ -1,6 +1,8 @@
-"""The two-stage towfish of seed 004 (issue 13): the paper's findings, static trim against a
-separate static solve, the digital PID's continuous limit, the surrogate gradient against finite
-differences, Ziegler-Nichols, the presets' coefficients, bad input. Reference statements are the
+"""The two-stage towfish of seed 004 (issue 13): the paper's findings over an ensemble of fresh
+seas (issue 24: 10 seeds, 200 s windows, per speed; slow; ``towfish_two_stage.ensemble``), the
+working-range status, static trim against a separate static solve, the digital PID's continuous
+limit, the surrogate gradient against finite differences, Ziegler-Nichols, the presets'
+coefficients, bad input. Reference statements are the
 paper's section VI (copied here; the tests never read ../shared):
 
 - "The passive system fails to meet the tilt performance specification, because of a roll bias
@@ -49,23 +51,16 @@ def _stack(trees):
     return jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *trees)
 
 
-# the 1 m/s Ziegler-Nichols gains the presets held before issue 24 (Kcr 48.02, Pcr 5.363 s; roll 14.38, 3.059 s)
-FORMER_1_MPS_GAINS = {"pitch_Kc": 0.25 * 48.02, "pitch_Ti_s": 0.5 * 5.363, "pitch_Td_s": 0.12 * 5.363,
-                      "roll_Kc": 0.25 * 14.38, "roll_Ti_s": 0.5 * 3.059, "roll_Td_s": 0.12 * 3.059}  # fmt: skip
-
-
 @pytest.fixture(scope="module")
 def findings():
-    """One vmapped run of every case of the findings (one compilation): sea state 2 passive and
-    PID, sea states 3 and 5 PID, at 1, 2, 3 m/s, and the calm static-trim case (level start)."""
-    labels, cases = [], []
-    for name, ss, fb in (("passive2", 2, False), ("pid2", 2, True), ("pid3", 3, True), ("pid5", 5, True)):
-        for U in SPEEDS:
-            labels.append((name, U))
-            cases.append(_case(tow={"speed_mps": U}, controller={"feedback": fb}, waves={"sea_state": ss}))
-    # the former 1 m/s gains (read from the saturated planes' limit cycle, issue 24) at sea state 5: it tumbles
-    labels.append(("tumble", 1.0))
-    cases.append(_case(tow={"speed_mps": 1.0}, controller=FORMER_1_MPS_GAINS, waves={"sea_state": 5}))
+    """One vmapped run (one compilation) of the status checks' cases: the passive tow at sea
+    state 2 and 2 m/s and the calm static-trim case (level start). The paper's findings are judged
+    over fresh seas by the slow ensemble tests below (``towfish_two_stage.ensemble``), not from one
+    seed. (The tumble this fixture held, the former 1 m/s gains at sea state 5, no longer tumbles
+    on the model with the pigtail's lumped drag, 3cb70c0: roll 0.53, pitch 0.72 deg, seed 1,
+    150 s, measured.)"""
+    labels = [("passive2", 2.0)]
+    cases = [_case(tow={"speed_mps": 2.0}, controller={"feedback": False}, waves={"sea_state": 2})]
     trim = _case(tow={"speed_mps": 2.0}, controller={"feedback": False}, initial={"start": "level"})
     trim_system = build.calm(trim.system)
     labels.append(("trim", 2.0))
@@ -84,27 +79,17 @@ def findings():
     }
 
 
-def test_every_findings_run_ends_ok_or_beyond_the_instruments_working_range(findings):
-    """The PID runs end ok; the passive ones (and the static-trim run, passive too) are flagged
-    out_of_range (their -22.6 deg roll bias is beyond the instrument's 15 deg working range), with
-    their metrics; so is the tumble (``test_a_tumbling_towfish_is_flagged_out_of_range``)."""
+def test_a_towfish_beyond_the_instruments_working_range_is_flagged_out_of_range(findings):
+    """Issue 24: a towfish that tumbles ended ok, because the divergence test trips only at
+    1.5 rad of roll or 1.2 rad of pitch; beyond the instrument's working range (15 deg of roll,
+    20 deg of pitch, ``towfish.working_*_deg``) it is flagged ``out_of_range`` in its own row, its
+    metrics kept: the passive run (its -22.6 deg roll bias) and the static-trim run (passive too)
+    are. The limits are the system's: 14.9 deg passes, 15.1 does not. That the PID runs end ok is
+    checked over the ensemble (``test_every_pid_run_of_the_ensemble_ends_ok``, slow)."""
     status = dict(zip(findings["labels"], findings["status"], strict=True))
-    for label, code in status.items():
-        expected = STATUS_OUT_OF_RANGE if label[0] in ("passive2", "tumble", "trim") else STATUS_OK
-        assert code == expected, label
-
-
-def test_a_tumbling_towfish_is_flagged_out_of_range(findings):
-    """Issue 24: a towfish that tumbles (1 m/s, sea state 5, the former 1 m/s gains: the planes
-    saturate, roll 24 deg, pitch 41 deg, measured) ended ok, because the divergence test trips only
-    at 1.5 rad of roll or 1.2 rad of pitch; beyond the instrument's working range (15 deg of roll,
-    20 deg of pitch, ``towfish.working_*_deg``) it is now flagged ``out_of_range`` in its own
-    row, its metrics kept. The limits are the system's: 14.9 deg passes, 15.1 does not."""
-    i = findings["labels"].index(("tumble", 1.0))
-    assert findings["status"][i] == STATUS_OUT_OF_RANGE
-    assert np.max(np.abs(findings["channels"]["roll"][i])) * DEG > 15.0
-    r = findings["rows"][("tumble", 1.0)]
-    assert np.isfinite(r["pitch_max_abs"]) and r["pitch_max_abs"] * DEG > 20.0
+    assert all(code == STATUS_OUT_OF_RANGE for code in status.values()), status
+    r = findings["rows"][("passive2", 2.0)]
+    assert np.isfinite(r["roll_mean"]) and abs(r["roll_mean"]) * DEG > 15.0
     system = findings["trim_system"]
     zero = np.zeros((3, 4))
 
@@ -116,86 +101,208 @@ def test_a_tumbling_towfish_is_flagged_out_of_range(findings):
         False, False, True, True]  # fmt: skip
 
 
-@pytest.mark.parametrize("speed", SPEEDS)
-def test_passive_sea_state_2_fails_the_spec_through_static_biases_with_tiny_fluctuations(findings, speed):
-    """Fig. 9 / 10: the roll bias of the port CG offset (y_cg = -0.5 cm against a 1.2 cm
-    righting arm: about -23 deg) and a pitch bias (the pigtail's pull at the nose) put the tilt
-    outside +-1 deg, while the fluctuations are small beside the biases: roll std < 0.01 deg
-    (hundreds of times below the bias), pitch std below 0.2 deg and below a fifth of its bias."""
-    r = findings["rows"][("passive2", speed)]
-    assert not r["spec_met"]
-    assert abs(r["roll_mean"]) * DEG > 5.0
-    assert abs(r["pitch_mean"]) * DEG > 0.5
-    assert r["roll_std"] * DEG < 0.01
-    assert r["pitch_std"] * DEG < 0.2 and r["pitch_std"] < 0.2 * abs(r["pitch_mean"])
+# -- the paper's findings over fresh seas (issue 24; slow) -----------------------------------------
+#
+# Each finding is judged over ensemble.FRESH_SEEDS (10 wave seeds, 1000-1009, used by no other test
+# and no sweep file), 250 s runs from 50 s, at 1, 2 and 3 m/s, by the rules of ensemble.FINDINGS
+# (one module-level run: the tuner on seed 2000, then 300 cases in one vmapped batch). A finding the
+# model misses is a strict xfail carrying the paper's statement and the ensemble's numbers (mean and
+# min-max over the seeds), from benchmarks/results/towfish_ensemble.md.
+
+MISSES = {
+    ("passive_pitch_bias", 3.0): (
+        "paper (Fig. 10): the passive system fails the spec because of static pitch biases; model (10 fresh seeds): "
+        "at 3 m/s the pitch bias is -0.81 deg, inside the +-1 deg spec (the roll bias alone fails it)"
+    ),
+    ("ss5_pitch_lost", 1.0): (
+        "paper (Fig. 13): at sea state 5 the pitch specification is not met; model (10 fresh seeds, 200 s): at "
+        "1 m/s max |pitch| 0.99 (0.89 to 1.11) deg, beyond 1 deg in 4 of 10 seeds only"
+    ),
+    ("ss5_pitch_lost", 2.0): (
+        "paper (Fig. 13): at sea state 5 the pitch specification is not met; model (10 fresh seeds): at 2 m/s "
+        "max |pitch| 0.91 (0.85 to 0.95) deg, inside +-1 deg in every seed"
+    ),
+    ("ss5_pitch_lost", 3.0): (
+        "paper (Fig. 13): at sea state 5 the pitch specification is not met; model (10 fresh seeds): at 3 m/s "
+        "max |pitch| 0.78 (0.72 to 0.83) deg, inside +-1 deg in every seed"
+    ),
+    ("ss3_remedy", 1.0): (
+        "paper: the tilt regulation requirements can be met at sea state 3 by a longer pigtail and/or tuned gains; "
+        "model (10 fresh seeds, 200 s): at 1 m/s the ZN gains on the 50 m pigtail keep the tilt within 0.5 deg in "
+        "8 of 10 seeds (max 0.43, 0.36 to 0.60 deg); the tuner leaves the gains where they are (inside the dead "
+        "zone J has no slope), the 75 m pigtail gives 0.66 (0.52 to 0.78) deg and the 100 m pigtail tumbles "
+        "(diverged, 61 deg; both on the 250 m catenary leave the working range within 4 s of the start, so their "
+        "start is not the new model's trim: open)"
+    ),
+    ("ss3_remedy", 2.0): (
+        "paper: the tilt regulation requirements can be met at sea state 3 by a longer pigtail and/or tuned gains; "
+        "model (10 fresh seeds, 200 s): at 2 m/s the ZN gains on the 50 m pigtail keep the tilt within 0.5 deg in "
+        "8 of 10 seeds (max 0.42, 0.35 to 0.54 deg); the tuner leaves the gains where they are, the 75 m pigtail "
+        "leaves the working range within 4 s of the start (roll 25 deg: its start is not the new model's trim, "
+        "open) and the 100 m one tumbles (diverged)"
+    ),
+}
 
 
-@pytest.mark.parametrize("speed", SPEEDS)
-def test_pid_meets_the_spec_at_sea_state_2(findings, speed):
-    """Figs. 11 / 12: with the Ziegler-Nichols PID the tilt stays within +-1 deg at every speed."""
-    r = findings["rows"][("pid2", speed)]
-    assert r["spec_met"]
-    assert r["pitch_max_abs"] * DEG < 1.0
+def _speeds(finding):
+    """The speeds, each a strict xfail where ``MISSES`` names the finding there."""
+    return [pytest.param(U, marks=pytest.mark.xfail(strict=True, reason=MISSES[(finding, U)]))
+            if (finding, U) in MISSES else U for U in SPEEDS]  # fmt: skip
 
 
-@pytest.mark.parametrize(
-    "speed",
-    [pytest.param(1.0, marks=pytest.mark.xfail(strict=True, reason=(
-        "paper (Figs. 11, 12): no roll excursion beyond +-0.5 deg at 1-3 m/s, sea state 2; model, seed 1, 150 s, "
-        "1 m/s with the ZN gains of the first sustained oscillation (issue 24): max |roll| 0.52 deg (the 1 m/s "
-        "dead-zone limit cycle, docs 'The 1 m/s departures'; 0.17 deg with the former saturated-cycle gains)"))),
-     2.0, 3.0],
-)  # fmt: skip
-def test_pid_holds_roll_within_half_a_degree_at_sea_state_2(findings, speed):
-    """Figs. 11 / 12: with the Ziegler-Nichols PID roll stays within +-0.5 deg (the regulation band
-    the gyro's 0.5 deg precision asks for). Missed at 1 m/s (strict xfail, the numbers in it)."""
-    assert findings["rows"][("pid2", speed)]["roll_max_abs"] * DEG < 0.5
+@pytest.fixture(scope="module")
+def ensemble():
+    """The gains tuned at sea states 3 and 5 (``ensemble.tune_gains``, seed 2000) and every
+    condition of the findings over the fresh seeds (``ensemble.run``), with the verdicts."""
+    from towjax.systems.towfish_two_stage import ensemble as E
+
+    tuned = E.tune_gains()
+    ens = E.run(E.standard_conditions(tuned=tuned))
+    verdicts = {(v.finding, v.speed): v for v in E.judge(ens)}
+    for v in verdicts.values():
+        print(v.finding, v.speed, "holds" if v.holds else "misses", v.note, v.measured)
+    return {"ens": ens, "tuned": tuned, "verdicts": verdicts}
 
 
-def test_sea_state_5_roll_is_held_and_pitch_is_not(findings):
-    """Fig. 13: at sea state 5 the roll stays within the spec at every speed (< 1 deg; measured
-    0.54, 0.22, 0.06 deg) while pitch leaves the +-0.5 deg regulation band at 1 and 2 m/s, and at
-    1 m/s it leaves +-1 deg (at 3 m/s the model's pitch stays inside, 0.48 deg: the strict xfail
-    below)."""
-    rows = findings["rows"]
-    for U in SPEEDS:
-        assert rows[("pid5", U)]["roll_max_abs"] * DEG < 1.0
-    for U in (1.0, 2.0):
-        assert rows[("pid5", U)]["pitch_max_abs"] * DEG > 0.5
-        assert rows[("pid5", U)]["pitch_excursions_per_100s"] > 0
-    assert rows[("pid5", 1.0)]["pitch_max_abs"] * DEG > 1.0
+def _judge(ensemble, finding, speed):
+    v = ensemble["verdicts"][(finding, speed)]
+    assert v.holds, f"{finding} at {speed} m/s: {v.note} {v.measured}"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "paper (Fig. 13): at sea state 5 the roll is held but the pitch is not; model (seed 1, 150 s, from 50 s): at "
-    "3 m/s the pitch stays inside the +-0.5 deg regulation band, max 0.48 deg "
-    "(docs/towfish_two_stage.md)"))  # fmt: skip
-def test_sea_state_5_pitch_leaves_the_regulation_band_at_3_mps(findings):
-    """Fig. 13 at 3 m/s: pitch beyond +-0.5 deg at sea state 5 (missed: strict xfail)."""
-    assert findings["rows"][("pid5", 3.0)]["pitch_max_abs"] * DEG > 0.5
+def test_the_ensembles_seeds_are_fresh():
+    """The ensemble's seeds (1000-1009, and the tuner's 2000) are in no towfish sweep file, so the
+    findings are judged on seas no shipped study used (the tests' other checks use seeds 0-12 and
+    100-102)."""
+    import tomllib
+    from pathlib import Path
+
+    from towjax.systems.towfish_two_stage import ensemble as E
+
+    ours = set(E.FRESH_SEEDS) | {E.TUNING_SEED}
+    assert len(E.FRESH_SEEDS) >= 10
+    files = sorted((Path(__file__).parents[1] / "sweeps").glob("*.toml"))
+    seen = 0
+    for path in files:
+        doc = tomllib.loads(path.read_text())
+        if doc.get("system") != "towfish_two_stage":
+            continue
+        seen += 1
+        seeds = doc.get("seeds", [0])
+        if isinstance(seeds, dict):
+            seeds = range(seeds.get("start", 0), seeds.get("start", 0) + seeds["count"])
+        assert not ours & set(seeds), path.name
+    assert seen >= 5
 
 
-def test_pitch_excursions_are_rare_at_sea_state_3(findings):
-    """Fig. 14: at sea state 3 the count of |pitch| > 0.5 deg excursions per 100 s is at most 2 at
-    2 and 3 m/s, fewer than at sea state 5 there. At 1 m/s this model misses it (the strict xfail
-    below carries the numbers): the
-    tilt limit-cycles at about 0.5-0.7 deg through the dead zone (tens of excursions per 100 s,
-    whatever the sea): inside the dead zone the planes are held, and the trimmed tow with its
-    planes held is open-loop unstable at 1 m/s (tests/test_towfish_pigtail.py,
-    test_the_trimmed_tow_is_open_loop_unstable_at_1_mps; docs/towfish_two_stage.md)."""
-    rows = findings["rows"]
-    ss3 = [rows[("pid3", U)]["pitch_excursions_per_100s"] for U in (2.0, 3.0)]
-    ss5 = [rows[("pid5", U)]["pitch_excursions_per_100s"] for U in (2.0, 3.0)]
-    assert max(ss3) <= 2.0 and sum(ss5) > sum(ss3)
+@pytest.mark.slow
+def test_every_pid_run_of_the_ensemble_ends_ok(ensemble):
+    """Every PID run of the ensemble on the paper's 50 m pigtail (sea states 2-5, ZN and tuned
+    gains) ends ok, inside the instrument's working range; the passive runs end out_of_range (their
+    roll bias). The longer pigtails on the 250 m catenary (the remedy) are not held to it: on this
+    model the 100 m pigtail tumbles at every speed and the 75 m one at 2 and 3 m/s (measured,
+    benchmarks/results/towfish_ensemble.md; the remedy's strict xfails)."""
+    ens = ensemble["ens"]
+    for i, c in enumerate(ens.conditions):
+        if "pigtail" in c.name:
+            continue
+        expected = STATUS_OUT_OF_RANGE if c.name == "passive2" else STATUS_OK
+        assert (ens.status[i] == expected).all(), (c.name, c.speed, ens.status[i])
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "paper (Fig. 14): at sea state 3 pitch excursions beyond 0.5 deg are rare at every speed; model (seed 1, "
-    "150 s, from 50 s): 32 per 100 s at 1 m/s, max pitch 1.19 deg, the dead-zone limit cycle of the open-loop "
-    "unstable trimmed tow (docs/towfish_two_stage.md, 'The 1 m/s departures')"))  # fmt: skip
-def test_pitch_excursions_are_rare_at_sea_state_3_and_1_mps(findings):
-    """Fig. 14 at 1 m/s: at most 2 excursions per 100 s, as at 2 and 3 m/s (missed: strict xfail)."""
-    assert findings["rows"][("pid3", 1.0)]["pitch_excursions_per_100s"] <= 2.0
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", _speeds("passive_roll_bias"))
+def test_passive_sea_state_2_fails_the_spec_by_its_roll_bias(ensemble, speed):
+    """Fig. 9: planes at zero, sea state 2: in every seed the roll bias of the port CG offset
+    (about -23 deg) breaks the +-1 deg spec while the roll fluctuates by less than 0.05 deg about
+    it (a twentieth of the spec: 'too small to be resolved' at the figure's scale)."""
+    _judge(ensemble, "passive_roll_bias", speed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", _speeds("passive_pitch_bias"))
+def test_passive_sea_state_2_fails_the_spec_by_a_pitch_bias_with_small_fluctuations(ensemble, speed):
+    """Fig. 10: in every seed the static pitch bias alone breaks the spec (|mean| > 1 deg) and the
+    pitch stays within 0.5 deg of it (trimming the bias out would leave it inside the regulation
+    band: the paper's 'only small fluctuations')."""
+    _judge(ensemble, "passive_pitch_bias", speed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", _speeds("pid_spec_ss2"))
+def test_pid_meets_the_spec_at_sea_state_2(ensemble, speed):
+    """Figs. 11, 12: with the ZN PID, |pitch| and |roll| stay within 1 deg in every seed."""
+    _judge(ensemble, "pid_spec_ss2", speed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", _speeds("pid_roll_half_deg_ss2"))
+def test_pid_holds_roll_within_half_a_degree_at_sea_state_2(ensemble, speed):
+    """Fig. 11: 'no roll excursions beyond +-0.5 deg': max |roll| < 0.5 deg in every seed."""
+    _judge(ensemble, "pid_roll_half_deg_ss2", speed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", _speeds("ss5_roll_held"))
+def test_sea_state_5_roll_is_held(ensemble, speed):
+    """Fig. 13: at sea state 5 the roll spec is still met: max |roll| < 1 deg in every seed."""
+    _judge(ensemble, "ss5_roll_held", speed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", _speeds("ss5_pitch_lost"))
+def test_sea_state_5_pitch_is_lost(ensemble, speed):
+    """Fig. 13: at sea state 5 the pitch spec is not met: max |pitch| > 1 deg in more than half of
+    the seeds."""
+    _judge(ensemble, "ss5_pitch_lost", speed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", _speeds("ss3_excursions_rare"))
+def test_pitch_excursions_are_rare_at_sea_state_3(ensemble, speed):
+    """Fig. 14: at sea state 3 at most 2 pitch excursions beyond 0.5 deg per 100 s (the mean over
+    the seeds; one in 50 s: 'rarely')."""
+    _judge(ensemble, "ss3_excursions_rare", speed)
+
+
+def _regular_cases():
+    out = []
+    for ss in (4, 5):
+        for U in SPEEDS:
+            reason = MISSES.get((f"ss{ss}_excursions_regular", U))
+            marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
+            out.append(pytest.param(U, ss, marks=marks, id=f"{U:g}mps-ss{ss}"))
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("speed", "sea_state"), _regular_cases())
+def test_pitch_excursions_are_regular_above_sea_state_3(ensemble, speed, sea_state):
+    """Fig. 14: above sea state 3, at least 5 excursions per 100 s on average (one in 20 s:
+    'regularly') and one at least in every seed."""
+    _judge(ensemble, f"ss{sea_state}_excursions_regular", speed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", _speeds("ss3_remedy"))
+def test_a_longer_pigtail_or_tuned_gains_meet_the_regulation_band_at_sea_state_3(ensemble, speed):
+    """'The tilt regulation requirements can be met, in sea state 3 conditions, by using a longer
+    pigtail length and/or by tuning the control parameters': one of the 75 m or 100 m pigtail (on
+    a 250 m catenary), the gains tuned at sea state 3, or both keeps |pitch| and |roll| within
+    +-0.5 deg throughout the window in every seed."""
+    _judge(ensemble, "ss3_remedy", speed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", _speeds("tuned_beats_zn"))
+def test_gradient_tuned_gains_beat_ziegler_nichols_on_fresh_seas(ensemble, speed):
+    """The pitch gains tuned at sea state 5 on seed 2000 (``ensemble.tune_gains``: Adam through the
+    simulation, straight-through gradients, the exact hardware forward) against the ZN gains on the
+    10 fresh seeds at sea state 5, where the ZN gains leave the +-0.5 deg band at every speed: a
+    lower mean J and a mean time outside +-0.5 deg no higher. The tuner moved the gains
+    (otherwise the comparison is empty)."""
+    zn, tuned = build.zn_gains(speed), ensemble["tuned"][(5, speed)]
+    assert tuned["pitch_Kc"] != pytest.approx(zn["pitch_Kc"], rel=1e-3)
+    _judge(ensemble, "tuned_beats_zn", speed)
 
 
 def test_static_trim_is_the_static_solve(findings):
@@ -356,48 +463,6 @@ def test_ziegler_nichols_at_1_mps_reads_the_first_sustained_oscillation(channel)
 def test_ziegler_nichols_by_simulation_reproduces_the_presets_gains(speed, channel):
     """``_check_ziegler_nichols`` at 2 and 3 m/s (at 1 m/s in the default run)."""
     _check_ziegler_nichols(speed, channel)
-
-
-@pytest.mark.slow
-def test_gradient_tuned_gains_beat_ziegler_nichols_on_fresh_seas():
-    """Where the waves beat the ZN gains (2 m/s, sea state 5: pitch beyond +-0.5 deg, Fig. 13),
-    tune Kc, Ti, Td of the pitch channel by gradient descent through the simulation over three sea
-    realisations (straight-through gradients, exact hardware forward), then judge both gain sets
-    by the exact forward model on three fresh realisations (seeds not used in tuning): the tuned
-    gains have a lower mean objective and a lower mean fraction of time outside +-0.5 deg."""
-    from towjax.analysis import tune
-
-    def batch(seeds):
-        cs = [_case(seed, tow={"speed_mps": 2.0}, waves={"sea_state": 5}, simulation={"t_end_s": 80.0},
-                    metrics={"window_start_s": 20.0}) for seed in seeds]  # fmt: skip
-        return _stack([c.system for c in cs]), _stack([c.initial_state for c in cs]), cs[0]
-
-    S, Y, c0 = batch([10, 11, 12])
-    paths = tuning.GAIN_PATHS[:3]
-    res = tuning.tune_gains(S, Y, 20.0, c0.options, paths,
-                            tune.TuneOptions(learning_rate=0.08, max_iterations=15, patience=15))  # fmt: skip
-    assert float(res.objective_best) < float(res.objective_initial)
-    Sf, Yf, _ = batch([100, 101, 102])
-    tuned = tune.with_leaves(Sf, paths, [jnp.full(3, v) for v in np.asarray(res.parameters)])
-    zn_scores = tuning.exact_scores(Sf, Yf, 20.0, c0.options)
-    tuned_scores = tuning.exact_scores(tuned, Yf, 20.0, c0.options)
-    print(
-        "ZN:",
-        {k: zn_scores[k].mean() for k in ("pitch_outside_half_deg", "rms_tilt")},
-        "tuned:",
-        np.asarray(res.parameters),
-        {k: tuned_scores[k].mean() for k in ("pitch_outside_half_deg", "rms_tilt")},
-    )
-
-    def J(systems):
-        def one(s, y):
-            return tune.leaf_objective(jnp.zeros(0), s, y, 20.0, c0.options, (), tuning.objective_terms,
-                                       tune.no_prepare, tuning.Weights())[0]  # fmt: skip
-
-        return float(np.mean(np.asarray(jax.jit(jax.vmap(one))(systems, Yf))))
-
-    assert J(tuned) < J(Sf)
-    assert tuned_scores["pitch_outside_half_deg"].mean() < zn_scores["pitch_outside_half_deg"].mean()
 
 
 TOWFISH_TUNE = """
