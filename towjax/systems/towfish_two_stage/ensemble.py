@@ -18,8 +18,9 @@ seeds; ``judge`` gives each finding's verdict per speed with the rule it applied
 (``FINDINGS``), which the tests and ``benchmarks/towfish_ensemble.py`` share.
 
 The tuned gains of the remedy (sea state 3) and of "tuned beats ZN" (sea state 5, where the ZN
-gains leave the +-0.5 deg band at every speed; at sea state 3 and 2-3 m/s the tilt stays inside
-the dead zone, where the objective has no slope in the gains and the tuner does not move) are
+gains leave the +-0.5 deg band at every speed; at sea state 3 the tilt stays mostly inside the
+dead zone, where the objective has no slope in the gains and the tuner does not move: measured on
+3cb70c0's model at every speed, before it at 2-3 m/s) are
 found by ``tune_gains`` (the gradient tuner on one sea, ``TUNING_SEED``, per sea state and
 speed), then judged on the fresh seeds: they never see the seas they are judged on.
 
