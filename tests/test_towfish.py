@@ -131,15 +131,15 @@ MISSES = {
         "model (10 fresh seeds, 200 s): at 1 m/s the ZN gains on the 50 m pigtail keep the tilt within 0.5 deg in "
         "8 of 10 seeds (max 0.43, 0.36 to 0.60 deg); the tuner leaves the gains where they are (inside the dead "
         "zone J has no slope), the 75 m pigtail gives 0.66 (0.52 to 0.78) deg and the 100 m pigtail tumbles "
-        "(diverged, 61 deg; both on the 250 m catenary leave the working range within 4 s of the start, so their "
-        "start is not the new model's trim: open)"
+        "(diverged, 61 deg; on the 250 m catenary the 75 m run leaves its trim, a converged static solve, within "
+        "4 s, and the 100 m static solve does not converge: open)"
     ),
     ("ss3_remedy", 2.0): (
         "paper: the tilt regulation requirements can be met at sea state 3 by a longer pigtail and/or tuned gains; "
         "model (10 fresh seeds, 200 s): at 2 m/s the ZN gains on the 50 m pigtail keep the tilt within 0.5 deg in "
         "8 of 10 seeds (max 0.42, 0.35 to 0.54 deg); the tuner leaves the gains where they are, the 75 m pigtail "
-        "leaves the working range within 4 s of the start (roll 25 deg: its start is not the new model's trim, "
-        "open) and the 100 m one tumbles (diverged)"
+        "leaves the working range within 4 s of its start, a converged static trim (roll 25 deg, open), and the "
+        "100 m one, whose static solve does not converge, tumbles (diverged)"
     ),
 }
 
