@@ -158,7 +158,7 @@ def test_elastic_pigtail_settles_to_the_spring_damper_static_trim(settling):
 @pytest.mark.slow  # the settling fixture: two 100 s elastic-pigtail runs (the default run's budget)
 def test_elastic_pigtail_transmits_more_of_the_depressor_motion_than_the_spring(settling):
     """Passive, sea state 2, 2 m/s: the spring-damper pigtail (k = 9.1 N/m) isolates the towfish
-    (pitch std 0.009 deg, tests/test_towfish.py's findings run, seed 1, 150 s), while the elastic,
+    (pitch std 0.042 deg, seed 1, 150 s, with its lumped drag of issue 24; 0.009 without), while the elastic,
     neutrally buoyant pigtail, streaming almost straight behind the depressor, transmits the
     depressor's surge (pull fluctuating from ~15 to ~110 N about its 46 N mean): pitch std above
     0.1 deg (measured 0.37 deg with 5 elements over 150 s; this run: 4 elements, 100 s) -- what the
@@ -193,11 +193,11 @@ def spring_and_elastic():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "paper (section 5, Fig. 13 and the sea state 3 runs): with the PID the pitch stays within the +-1 deg spec at "
-    "sea state 3; model (spring pigtail, seed 1, 150 s, from 50 s): 1.19 deg at 1 m/s, the 1 m/s dead-zone limit "
-    "cycle with issue 24's Ziegler-Nichols gains (docs/towfish_two_stage.md, 'The 1 m/s departures')"))  # fmt: skip
 def test_spring_pigtail_meets_the_pitch_spec_at_sea_state_3_and_1_mps(spring_and_elastic):
+    """The paper (section VI, the sea state 3 runs): with the PID the pitch stays within the +-1 deg
+    spec at sea state 3. Seed 1, 150 s, from 50 s, 1 m/s: max pitch 0.25 deg, no excursion beyond
+    0.5 deg (was a strict xfail at 1.19 deg: the 1 m/s dead-zone limit cycle of the open-loop
+    unstable swing, which the pigtail's lumped drag removed, issue 24, docs/towfish_low_speed.md)."""
     spring, _ = spring_and_elastic
     assert spring[(3, True, 1.0)]["spec_met"]
 
@@ -210,9 +210,9 @@ def test_what_the_spring_damper_simplification_costs_at_sea_states_2_and_3(sprin
     in the mean), but the elastic line, streaming almost straight behind the depressor, is stiff
     along its length (EA / l = 20 kN/m against the spring's 9.1 N/m) and makes the towfish follow
     the depressor's surge: passive pitch std at 2 and 3 m/s, sea state 2, 0.37 and 0.33 deg
-    against 0.009 and 0.014 (more than 10 times); with the PID, the spring model meets the spec at
-    1-3 m/s in sea state 2 and at 2-3 m/s in sea state 3 (at 1 m/s its pitch reaches 1.19 deg) while
-    with the elastic pigtail the pitch
+    against 0.042 and 0.029 (more than 5 times; 0.009 and 0.014 before the spring's lumped drag,
+    issue 24); with the PID, the spring model meets the spec at 1-3 m/s in sea states 2 and 3 (max
+    pitch 0.09-0.12 and 0.25-0.34 deg) while with the elastic pigtail the pitch
     leaves +-1 deg at 2 and 3 m/s in sea state 2 (1.13, 1.17 deg) and 3 (2.8, 3.9 deg). At 1 m/s
     both hold +-1 deg in sea state 2. Roll stays within 1 deg with both at sea states 2 and 3."""
     spring, elastic = spring_and_elastic
@@ -220,12 +220,11 @@ def test_what_the_spring_damper_simplification_costs_at_sea_states_2_and_3(sprin
         s, e = spring[(2, False, U)], elastic[(2, False, U)]
         assert abs(s["roll_mean"] - e["roll_mean"]) * DEG < 0.05 and abs(s["pitch_mean"] - e["pitch_mean"]) * DEG < 0.05
         for ss in (2, 3):
-            if (ss, U) != (3, 1.0):  # sea state 3 at 1 m/s: its own strict xfail above
-                assert spring[(ss, True, U)]["spec_met"]
+            assert spring[(ss, True, U)]["spec_met"]
             assert spring[(ss, True, U)]["roll_max_abs"] * DEG < 1.0
             assert elastic[(ss, True, U)]["roll_max_abs"] * DEG < 1.0
     for U in (2.0, 3.0):
-        assert elastic[(2, False, U)]["pitch_std"] > 10.0 * spring[(2, False, U)]["pitch_std"]
+        assert elastic[(2, False, U)]["pitch_std"] > 5.0 * spring[(2, False, U)]["pitch_std"]
         for ss in (2, 3):
             assert elastic[(ss, True, U)]["pitch_max_abs"] * DEG > 1.0 and not elastic[(ss, True, U)]["spec_met"]
             assert elastic[(ss, True, U)]["pitch_std"] > 5.0 * spring[(ss, True, U)]["pitch_std"]
