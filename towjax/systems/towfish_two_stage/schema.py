@@ -90,13 +90,15 @@ class PigtailSection(ConfigModel):
     elements: Elements = None
     """Elements of the elastic pigtail [-]."""
     diameter_m: Positive = None
-    """Diameter of the elastic pigtail, for its drag."""
+    """Diameter of the pigtail cable, for its drag (both models: the elastic line's, and the spring
+    model's normal drag area C_dn d l / 2 lumped at each end)."""
     mass_per_length_kg_per_m: Positive = None
     """Mass per metre of the elastic pigtail, in air."""
     submerged_weight_N_per_m: Finite = None  # below the weight in air (RULES)
     """Submerged weight per metre of the elastic pigtail (0: neutrally buoyant); below the weight in air."""
     normal_drag: NonNegative = None
-    """Normal drag coefficient of the elastic pigtail [-]."""
+    """Normal drag coefficient of the pigtail cable, read by both models (the spring model lumps
+    C_dn d l / 2 at each end; 0: the spring model before issue 24) [-]."""
     tangential_drag: NonNegative = None
     """Tangential drag coefficient of the elastic pigtail, on the area pi d l [-]."""
     normal_added_mass: NonNegative = None
