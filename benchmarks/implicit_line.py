@@ -12,7 +12,8 @@
   between the implicit and the RK4 run.
 - The seed 001 default case: the 45 deg port course change after 300 s straight running, 600 s,
   11 elements, through ``simulate_and_measure`` with ``simulation.integrator = "rk4"`` (0.5 s / 69
-  = 7.25 ms) and ``"implicit"`` (``--implicit-dt``); each metric's relative difference.
+  = 7.25 ms) and ``"implicit"`` (``--seed001-dt``, default the system's 0.025 s); each metric's
+  relative difference; the seed 001 runs also at twice that step.
 
 Ratios are of times measured in this process. Writes benchmarks/results/implicit_line.json and .md.
 
@@ -82,30 +83,35 @@ def run_line(simulate, line, dt: float, n_steps: int, every: int, batch: int, re
     return {"compile_s": compile_s, "run_s": best, "fairlead_tension": np.asarray(out)}
 
 
-def seed001(implicit_dt: float, t_end: float, start: float) -> dict:
+def seed001(implicit_dts: list[float], t_end: float, start: float, repeats: int) -> dict:
+    """RK4 and the implicit step at each of ``implicit_dts``: each compiled once, then run
+    ``repeats`` rounds one after the other (the best of each kept), so that a change of the shared
+    machine's load falls on all of them alike."""
     import towjax.systems.tug_towline_barge.scenario as scenario
     from towjax.analysis.run import simulate_and_measure
     from towjax.core import registry
 
     conf = registry.get("yoon_kim_2012").configuration
-    out = {}
-    for integrator in ("rk4", "implicit"):
+    runs = {}
+    for name, integrator, h in [("rk4", "rk4", None)] + [(f"implicit_{h:g}", "implicit", h) for h in implicit_dts]:
         cfg = scenario.merge(dict(conf.defaults), {})
         cfg["manoeuvre"] = {**cfg["manoeuvre"], "type": "course_change", "start_s": start}
-        cfg["simulation"] = {**cfg["simulation"], "t_end_s": t_end, "integrator": integrator,
-                             "implicit_dt_s": implicit_dt}  # fmt: skip
+        sim = {"t_end_s": t_end, "integrator": integrator} | ({"implicit_dt_s": h} if h else {})
+        cfg["simulation"] = {**cfg["simulation"], **sim}
         case = conf.build_case(cfg, 0)
         fn = jax.jit(lambda s, y, o=case.options: simulate_and_measure(s, y, 0.0, o))
         t0 = time.perf_counter()
         compiled = fn.lower(case.system, case.initial_state).compile()
-        compile_s = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        traj, metrics = jax.block_until_ready(compiled(case.system, case.initial_state))
-        run_s = time.perf_counter() - t0
-        values = {k: float(v) for k, v in metrics.items()}
-        out[integrator] = {"dt_s": case.options.dt0, "compile_s": compile_s, "run_s": run_s,
-                           "status": int(traj.status), "metrics": values}  # fmt: skip
-    return out
+        runs[name] = {"dt_s": case.options.dt0, "compile_s": time.perf_counter() - t0, "run_s": np.inf,
+                      "fn": compiled, "args": (case.system, case.initial_state)}  # fmt: skip
+    for _ in range(repeats):
+        for r in runs.values():
+            t0 = time.perf_counter()
+            traj, metrics = jax.block_until_ready(r["fn"](*r["args"]))
+            r["run_s"] = min(r["run_s"], time.perf_counter() - t0)
+            r["status"] = int(traj.status)
+            r["metrics"] = {k: float(v) for k, v in metrics.items()}
+    return {k: {kk: vv for kk, vv in r.items() if kk not in ("fn", "args")} for k, r in runs.items()}
 
 
 def main() -> None:
@@ -118,6 +124,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--chunk", type=int, default=50)
     parser.add_argument("--seed001-t-end", type=float, default=600.0)
+    parser.add_argument("--seed001-dt", type=float, default=None, help="default: the system's implicit_dt_s")
     parser.add_argument("--quick", action="store_true", help="t-end 2 s, batches 1 and 50, seed 001 for 100 s")
     parser.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "implicit_line"))
     args = parser.parse_args()
@@ -152,7 +159,10 @@ def main() -> None:
             "rk4_line_s_per_s": batch * args.t_end / r["run_s"],
             "implicit_line_s_per_s": batch * args.t_end / i["run_s"],
         })  # fmt: skip
-    system = seed001(h, args.seed001_t_end, min(300.0, args.seed001_t_end / 2))
+    from towjax.systems.yoon_kim_2012.entry import IMPLICIT_DT
+
+    dts = sorted({args.seed001_dt or IMPLICIT_DT, 2 * (args.seed001_dt or IMPLICIT_DT)})
+    system = seed001(dts, args.seed001_t_end, min(300.0, args.seed001_t_end / 2), max(args.repeats, 3))
 
     result = {
         "benchmark": "implicit_line",
@@ -186,17 +196,29 @@ def main() -> None:
                     f"{100 * r['rms_max']:.2f} % |")  # fmt: skip
     text += ["", f"MoorDyn-C (RK4 at {dt_rk4 * 1e3:.2f} ms, cases one after another): "
              + (f"{md_line_s:.1f} line-s/s." if md_line_s else "not installed here.")]  # fmt: skip
-    rk, im = system["rk4"], system["implicit"]
+    rk = system["rk4"]
     text += [
         "",
         f"Seed 001 default case (45 deg port course change at {min(300.0, args.seed001_t_end / 2):g} s, "
-        f"{args.seed001_t_end:g} s, 11 elements): RK4 at {rk['dt_s'] * 1e3:.2f} ms {rk['run_s']:.2f} s run "
-        f"({rk['compile_s']:.0f} s compile), implicit at {im['dt_s'] * 1e3:.0f} ms {im['run_s']:.2f} s run "
-        f"({im['compile_s']:.0f} s compile): speed-up {rk['run_s'] / im['run_s']:.2f}.",
+        f"{args.seed001_t_end:g} s, 11 elements), best of {max(args.repeats, 3)} rounds run one after the other: "
+        f"RK4 at {rk['dt_s'] * 1e3:.2f} ms {rk['run_s']:.2f} s ({rk['compile_s']:.0f} s compile).",
         "",
-        "| metric | RK4 | implicit | difference |",
-        "|---|---:|---:|---:|",
+        "| implicit step | run [s] | compile [s] | speed-up | largest metric difference (onset excepted) | onset [s] |",
+        "|---:|---:|---:|---:|---:|---:|",
     ]
+    for name, im in system.items():
+        if name == "rk4":
+            continue
+        diffs = {k: (im["metrics"][k] - a) / abs(a) for k, a in rk["metrics"].items()
+                 if np.isfinite(a) and a != 0.0 and k != "tension_onset_time"}  # fmt: skip
+        worst = max(diffs, key=lambda k: abs(diffs[k]))
+        onset, onset_rk4 = im["metrics"]["tension_onset_time"], rk["metrics"]["tension_onset_time"]
+        text.append(f"| {im['dt_s'] * 1e3:.0f} ms | {im['run_s']:.2f} | {im['compile_s']:.0f} | "
+                    f"{rk['run_s'] / im['run_s']:.2f} | {100 * diffs[worst]:+.2f} % ({worst}) | "
+                    f"{onset:g} (RK4 {onset_rk4:g}) |")  # fmt: skip
+    im = system[f"implicit_{dts[0]:g}"]
+    text += ["", f"Every metric at {im['dt_s'] * 1e3:.0f} ms:", "", "| metric | RK4 | implicit | difference |",
+             "|---|---:|---:|---:|"]  # fmt: skip
     for k, a in rk["metrics"].items():
         b = im["metrics"][k]
         if np.isfinite(a) and a != 0.0:

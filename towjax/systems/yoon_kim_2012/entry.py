@@ -570,10 +570,11 @@ def make_entry() -> SystemEntry:
             build_case=build_case,
             # static: the structure, and the line's keys that set each case's fixed RK4 step (``time_step``):
             # cases of one group share one compiled program, hence one step
+            # (the [simulation] section, integrator and implicit_dt_s included, is part of every
+            # group's structure already: ``sweep.cases.structure``)
             static_paths=("manoeuvre.type", "towline.elements", "waves.components", "waves.spectrum", "bridle.legs",
                           "towline.length_m", "towline.axial_stiffness_N", "towline.mass_per_length_kg_per_m",
-                          "towline.diameter_m", "towline.damping_ratio", "simulation.integrator",
-                          "simulation.implicit_dt_s"),
+                          "towline.diameter_m", "towline.damping_ratio"),
             integer_paths=frozenset({"towline.elements", "waves.sea_state", "waves.components", "waves.seed",
                                      "bridle.legs"}),
             presets=presets,
