@@ -470,7 +470,7 @@ system = "towfish_two_stage"
 seeds = [3]
 [base]
 tow.speed_mps = 1.0
-waves.sea_state = 3
+waves.sea_state = 5
 simulation.t_end_s = 12.0
 metrics.window_start_s = 2.0
 [analysis]

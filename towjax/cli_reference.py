@@ -41,7 +41,9 @@ def _diagram_rows() -> list[str]:
     from towjax.core import registry
 
     rows = []
-    for name in registry.names():
+    for name in registry.names():  # the package's own systems (not a test system registered in the process)
+        if not registry.get(name).registering_module.startswith("towjax."):
+            continue
         diagram = registry.get(name).diagram
         if diagram is None:
             continue

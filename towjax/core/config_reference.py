@@ -189,8 +189,10 @@ def _system(entry: registry.SystemEntry) -> list[str]:
 
 
 def render() -> str:
-    """The text of ``docs/config_reference.md`` for the registered systems (sorted by name)."""
-    names = registry.names()
+    """The text of ``docs/config_reference.md`` for the package's own systems (sorted by name):
+    those whose registering module is in ``towjax``, so that a plugin or a test system registered
+    in the same process (e.g. the tests' oscillator, by an earlier test) does not change the page."""
+    names = [n for n in registry.names() if registry.get(n).registering_module.startswith("towjax.")]
     lines = [
         "# Configuration reference",
         "",
