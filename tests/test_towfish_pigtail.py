@@ -212,9 +212,9 @@ def test_what_the_spring_damper_simplification_costs_at_sea_states_2_and_3(sprin
     the depressor's surge: passive pitch std at 2 and 3 m/s, sea state 2, 0.37 and 0.33 deg
     against 0.042 and 0.029 (more than 5 times; 0.009 and 0.014 before the spring's lumped drag,
     issue 24); with the PID, the spring model meets the spec at 1-3 m/s in sea states 2 and 3 (max
-    pitch 0.09-0.12 and 0.25-0.34 deg) while with the elastic pigtail the pitch
-    leaves +-1 deg at 2 and 3 m/s in sea state 2 (1.13, 1.17 deg) and 3 (2.8, 3.9 deg). At 1 m/s
-    both hold +-1 deg in sea state 2. Roll stays within 1 deg with both at sea states 2 and 3."""
+    pitch 0.09-0.12 and 0.25-0.34 deg) while with the elastic pigtail the pitch std is more than
+    5 times the spring's at 2 and 3 m/s (the spec miss that follows: the strict xfail below). At
+    1 m/s both hold +-1 deg in sea state 2. Roll stays within 1 deg with both at sea states 2 and 3."""
     spring, elastic = spring_and_elastic
     for U in (1.0, 2.0, 3.0):
         s, e = spring[(2, False, U)], elastic[(2, False, U)]
@@ -226,9 +226,20 @@ def test_what_the_spring_damper_simplification_costs_at_sea_states_2_and_3(sprin
     for U in (2.0, 3.0):
         assert elastic[(2, False, U)]["pitch_std"] > 5.0 * spring[(2, False, U)]["pitch_std"]
         for ss in (2, 3):
-            assert elastic[(ss, True, U)]["pitch_max_abs"] * DEG > 1.0 and not elastic[(ss, True, U)]["spec_met"]
             assert elastic[(ss, True, U)]["pitch_std"] > 5.0 * spring[(ss, True, U)]["pitch_std"]
     assert elastic[(2, True, 1.0)]["spec_met"]
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "paper (section VI, Figs. 11-12 and the sea state 3 runs): with the PID the tilt stays within +-1 deg at sea "
+    "states 2 and 3 at 1-3 m/s; model with the elastic pigtail (seed 1, 150 s, from 50 s): max pitch 1.12 / 1.11 "
+    "deg at 2 / 3 m/s in sea state 2, 2.52 / 3.63 deg in sea state 3 (the stiff line passes the depressor's surge to the towfish; "
+    "the spring-damper meets the spec)"))  # fmt: skip
+def test_elastic_pigtail_pid_meets_the_pitch_spec_at_2_and_3_mps(spring_and_elastic):
+    _, elastic = spring_and_elastic
+    got = {(ss, U): float(elastic[(ss, True, U)]["pitch_max_abs"] * DEG) for ss in (2, 3) for U in (2.0, 3.0)}
+    assert all(elastic[(ss, True, U)]["spec_met"] for ss in (2, 3) for U in (2.0, 3.0)), got
 
 
 @pytest.mark.slow
