@@ -234,8 +234,8 @@ def test_what_the_spring_damper_simplification_costs_at_sea_states_2_and_3(sprin
 @pytest.mark.xfail(strict=True, reason=(
     "paper (section VI, Figs. 11-12 and the sea state 3 runs): with the PID the tilt stays within +-1 deg at sea "
     "states 2 and 3 at 1-3 m/s; model with the elastic pigtail (seed 1, 150 s, from 50 s): max pitch 1.12 / 1.11 "
-    "deg at 2 / 3 m/s in sea state 2, 2.52 / 3.63 deg in sea state 3 (the stiff line passes the depressor's surge to the towfish; "
-    "the spring-damper meets the spec)"))  # fmt: skip
+    "deg at 2 / 3 m/s in sea state 2, 2.52 / 3.63 deg in sea state 3 (the stiff line passes the depressor's "
+    "surge to the towfish; the spring-damper meets the spec)"))  # fmt: skip
 def test_elastic_pigtail_pid_meets_the_pitch_spec_at_2_and_3_mps(spring_and_elastic):
     _, elastic = spring_and_elastic
     got = {(ss, U): float(elastic[(ss, True, U)]["pitch_max_abs"] * DEG) for ss in (2, 3) for U in (2.0, 3.0)}
