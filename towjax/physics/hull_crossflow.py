@@ -1,10 +1,12 @@
 """Hull forces that hold at large drift: lift from the linear MMG derivatives plus cross-flow drag.
 
-A selectable alternative to ``hull_mmg.hull_forces`` (the same call shape plus a ``CrossflowDrag``)
-for a hull whose drift leaves the range where a captive-test polynomial was fitted (seed 000's
-barge slews at 50-60 deg of drift; Table 2's cubic derivatives come from oblique towing at small
-angles). The structure is Oltmann & Sharma's (1984, "Simulation of combined engine and rudder
-manoeuvres using an improved model of hull-propeller-rudder interactions", 15th ONR Symposium):
+A selectable alternative to ``hull_mmg.hull_forces`` (the same call shape plus a ``CrossflowDrag``),
+and to ``hull_kijima.hull_forces`` (``kijima_hull_forces``: Kijima's linear derivatives, seed 001's
+barge, whose L / B = 3.2 lies outside the range of Kijima's nonlinear terms), for a hull whose
+drift leaves the range where a captive-test polynomial was fitted (seed 000's barge slews at
+50-60 deg of drift; Table 2's cubic derivatives come from oblique towing at small angles).
+The structure is Oltmann & Sharma's (1984, "Simulation of combined engine and rudder manoeuvres
+using an improved model of hull-propeller-rudder interactions", 15th ONR Symposium):
 an ideal-fluid and lift part linear in the lateral velocities and proportional to the ahead speed,
 plus the cross-flow drag of the hull's sections, integrated along the length (Hooft 1994, "The
 cross-flow drag on a manoeuvring ship", Ocean Eng. 21(3)):
@@ -46,6 +48,8 @@ import equinox as eqx
 import jax.numpy as jnp
 from jax import Array
 
+from towjax.physics.hull_kijima import KijimaHull
+from towjax.physics.hull_kijima import surge_force as kijima_surge_force
 from towjax.physics.hull_mmg import Hull, surge_force
 
 N_STRIPS = 32  # Simpson strips along the hull (module docstring)
@@ -93,23 +97,50 @@ def crossflow_integrals(length: Array, v: Array, r: Array, n_strips: int = N_STR
     return jnp.sum(f, axis=-1) * length, jnp.sum(f * x, axis=-1) * length
 
 
+def lateral_forces(
+    length: Array, draft: Array, Yv: Array, Yr: Array, Nv: Array, Nr: Array, drag: CrossflowDrag,
+    rho: Array, u: Array, v: Array, r: Array,
+) -> tuple[Array, Array]:  # fmt: skip
+    """Sway force Y [N] and yaw moment N [N m] of the lift + cross-flow model (module docstring)
+    from the hull's ``length`` L, ``draft`` d [m] and linear derivatives in the v-form (Y'v, Y'r,
+    N'v, N'r, primed by (1/2) rho L d U^2 and (1/2) rho L^2 d U^2, v' = v / U, r' = r L / U) of any
+    derivative set: Table 2's (``hull_forces``) or Kijima's (``kijima_hull_forces``)."""
+    q = 0.5 * rho * length * draft
+    au = jnp.abs(u)
+    rl = r * length
+    i0, i1 = crossflow_integrals(length, v, r)
+    qc = 0.5 * rho * drag.cd * draft
+    Y = q * au * (Yv * v + Yr * rl) - qc * i0
+    N = q * length * au * (Nv * v + Nr * rl) - qc * i1
+    return Y, N
+
+
 def hull_forces(
     hull: Hull, drag: CrossflowDrag, rho: Array, u: Array, v: Array, r: Array
 ) -> tuple[Array, Array, Array]:
     """Hull surge force, sway force [N] and yaw moment [N m] in the ship frame (x fwd, y stbd) of
     the lift + cross-flow model (module docstring). ``u, v`` [m/s] the CG's ship-frame velocity,
     ``r`` [rad/s] yaw rate; Table 2's X terms, linear Y/N derivatives; ``drag.cd`` the drag."""
-    L, d = hull.length, hull.draft
     X = surge_force(hull, rho, u, v, r)
-    q = 0.5 * rho * L * d
-    au = jnp.abs(u)
-    rl = r * L
-    i0, i1 = crossflow_integrals(L, v, r)
-    qc = 0.5 * rho * drag.cd * d
-    Y = q * au * (hull.Yv * v + hull.Yr * rl) - qc * i0
-    N = q * L * au * (hull.Nv * v + hull.Nr * rl) - qc * i1
+    Y, N = lateral_forces(hull.length, hull.draft, hull.Yv, hull.Yr, hull.Nv, hull.Nr, drag, rho, u, v, r)
     return X, Y, N
 
 
-__all__ = ["N_STRIPS", "CrossflowDrag", "crossflow_integrals", "hull_forces", "midship_coefficient",
-           "ufc_lateral_drag_coefficient"]  # fmt: skip
+def kijima_hull_forces(
+    hull: KijimaHull, drag: CrossflowDrag, rho: Array, u: Array, v: Array, r: Array
+) -> tuple[Array, Array, Array]:
+    """(X, Y, N) [N, N, N m] of a Kijima hull (``physics.hull_kijima``) at large drift: Kijima's
+    surge terms (``hull_kijima.surge_force``) and linear derivatives kept, his nonlinear sway and
+    yaw terms (Y'_bb ... N'_brr, fitted on conventional ships at moderate drift) replaced by the
+    sections' cross-flow drag (``lateral_forces``). Kijima's beta form becomes the v-form by
+    beta ~ -v / U: Y'v = -Y'_beta, N'v = -N'_beta (Y'_r, N'_r as they are, Y'_r with Kijima's
+    m' + m'_x of the MMG sway equation). The linear part here is ``|u| (...)`` (lift falling
+    as cos(beta), Oltmann & Sharma) where ``hull_kijima`` has ``U (...)``: the same to first order
+    at small drift, so the straight-running derivatives are Kijima's exactly."""
+    X = kijima_surge_force(hull, rho, u, v, r)
+    Y, N = lateral_forces(hull.length, hull.draft, -hull.Yb, hull.Yr, -hull.Nb, hull.Nr, drag, rho, u, v, r)
+    return X, Y, N
+
+
+__all__ = ["N_STRIPS", "CrossflowDrag", "crossflow_integrals", "hull_forces", "kijima_hull_forces", "lateral_forces",
+           "midship_coefficient", "ufc_lateral_drag_coefficient"]  # fmt: skip

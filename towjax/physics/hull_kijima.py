@@ -46,7 +46,7 @@ import jax.numpy as jnp
 from jax import Array
 from jax.typing import ArrayLike
 
-__all__ = ["KijimaHull", "block_coefficient", "hull_forces", "kijima_hull"]
+__all__ = ["KijimaHull", "block_coefficient", "hull_forces", "kijima_hull", "surge_force"]
 
 _SPEED_FLOOR = 1e-3  # m/s, regularises U in the nonlinear terms only
 
@@ -122,9 +122,21 @@ def hull_forces(
     U = jnp.sqrt(u * u + v * v + _SPEED_FLOOR**2)
     b, s = -v, r * L
     q = 0.5 * jnp.asarray(rho) * L * d
-    X = q * (hull.Xuu * u * jnp.abs(u) + hull.Xvv * v * v + hull.Xvr * v * s + hull.Xrr * s * s)
+    X = _surge(hull, q, u, v, s)
     Y = q * (hull.Yb * b * U + hull.Yr * s * U + hull.Ybb * b * jnp.abs(b) + hull.Yrr * s * jnp.abs(s)
              + (hull.Ybbr * b * b * s + hull.Ybrr * b * s * s) / U)  # fmt: skip
     N = q * L * (hull.Nb * b * U + hull.Nr * s * U + hull.Nbb * b * jnp.abs(b) + hull.Nrr * s * jnp.abs(s)
                  + (hull.Nbbr * b * b * s + hull.Nbrr * b * s * s) / U)  # fmt: skip
     return X, Y, N
+
+
+def surge_force(hull: KijimaHull, rho: ArrayLike, u: ArrayLike, v: ArrayLike, r: ArrayLike) -> Array:
+    """X_H [N] of ``hull_forces``, (1/2) rho L d (X'_uu u|u| + X'_vv v^2 + X'_vr v r L + X'_rr (r L)^2):
+    also the surge force of the large-drift model (``hull_crossflow.kijima_hull_forces``)."""
+    u, v, r = (jnp.asarray(x, dtype=float) for x in (u, v, r))
+    return _surge(hull, 0.5 * jnp.asarray(rho) * hull.length * hull.draft, u, v, r * hull.length)
+
+
+def _surge(hull: KijimaHull, q: Array, u: Array, v: Array, s: Array) -> Array:
+    """X_H [N] from q = (1/2) rho L d and s = r L [m/s] (shared by both entry points)."""
+    return q * (hull.Xuu * u * jnp.abs(u) + hull.Xvv * v * v + hull.Xvr * v * s + hull.Xrr * s * s)
