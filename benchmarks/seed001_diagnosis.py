@@ -1,9 +1,10 @@
 """The tables of docs/yoon_kim_2012.md's diagnosis of seed 001's tight turn, slewing barge and
 small roll (issue 26), printed from ``towjax.systems.yoon_kim_2012.diagnosis``'s measurements:
 
-    python benchmarks/seed001_diagnosis.py        # about 2 min on a 2-core CPU
+    python benchmarks/seed001_diagnosis.py        # about 3 min on a 2-core CPU
 
-Angles in degrees, rates in deg/s. Nothing here changes a default.
+Angles in degrees, rates in deg/s. Nothing here changes a default (the barge's cross-flow hull
+model is the option ``barge.hull_model = "crossflow"``).
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from towjax.systems.yoon_kim_2012.diagnosis import (
     _scale,
     _set,
     _zero_nonlinear_barge_yaw,
+    barge_hull_models,
+    barge_yaw_moment,
     coupled,
     free_tug_turn,
     rudder_budget,
@@ -113,6 +116,18 @@ def main() -> None:  # pragma: no cover - a report, run by hand
         f"barge regime after the start: |beta| <= {np.degrees(np.abs(np.arctan2(-v2, u2)[after])).max():.1f} deg, "
         f"|r'| <= {np.abs(r2 * float(b.length) / U2)[after].max():.2f}"
     )
+    print("== barge hull model (barge.hull_model), 45 deg port course change 300-800 s, straight run 600 s ==")
+    for name, r in barge_hull_models().items():
+        print(
+            f"{name:22s} C_D {r['cd']:.3f} barge overshoot {r['barge_overshoot_deg']:.1f} deg, heading at 800 s "
+            f"{r['barge_heading_end_deg']:.1f}, swing 600-800 s {r['barge_swing_deg']:.1f}, tug at 800 s "
+            f"{r['tug_heading_end_deg']:.1f}, |r'| <= {r['barge_r_prime_max']:.2f}, |beta| <= "
+            f"{r['barge_drift_max_deg']:.1f} deg; straight: onset {r['tension_onset_s']:.0f} s, distance "
+            f"{r['distance_steady_m']:.2f} m"
+        )
+    for name in ("kijima", "crossflow"):
+        sys_ = _case(barge={"hull_model": name}).system
+        print(f"barge N'(r') at zero drift, {name}:", {k: round(v, 4) for k, v in barge_yaw_moment(sys_).items()})
     print("== roll (same course change) ==")
     tug = cc.system.tug
     c44 = float(np.asarray(tug.vertical_stiffness)[1, 1])

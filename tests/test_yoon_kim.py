@@ -123,6 +123,9 @@ def test_kijima_against_published_captive_derivatives_of_kvlcc2():
         ({"manoeuvre": {"direction": "up"}}, "manoeuvre.direction"),
         ({"simulation": {"save_dt_s": 0.3}}, "simulation.save_dt_s"),
         ({"waves": {"sea_state": 2, "Hs_m": -1.0}}, "waves.Hs_m"),
+        ({"barge": {"hull_model": "skeg"}}, "barge.hull_model"),
+        ({"barge": {"crossflow_cd": 1.0}}, "barge.crossflow_cd"),
+        ({"barge": {"hull_model": "crossflow", "crossflow_cd": -1.0}}, "barge.crossflow_cd"),
     ],
 )
 def test_bad_input_is_an_error_naming_the_field(sections, path):
@@ -134,10 +137,106 @@ def test_bad_input_is_an_error_naming_the_field(sections, path):
     assert any(p == path for p, _ in info.value.errors)
 
 
+@pytest.mark.parametrize(("barge", "value"), [({"hull_model": "skeg"}, "skeg"),
+                                              ({"hull_model": "crossflow", "crossflow_cd": 9.5}, "9.5"),
+                                              ({"hull_model": "kijima", "crossflow_cd": 0.7}, "0.7")])  # fmt: skip
+def test_a_bad_barge_hull_model_is_refused_naming_the_field_and_the_value(barge, value):
+    [(path, message)] = entry().check(config(barge=barge))
+    assert path.startswith("barge.") and value in message, (path, message)
+
+
 def test_a_line_shorter_than_the_start_distance_names_the_distance():
     errors = entry().check(config(initial={"tow_point_distance_m": 130.0}))
     [(path, message)] = errors
     assert path == "towline.length_m" and "130" in message
+
+
+# ---- the barge's cross-flow hull model (issue 26, barge.hull_model = "crossflow") -----------------------
+
+
+@pytest.fixture(scope="module")
+def barge_models():
+    """{"kijima": system, "crossflow": system} (3-element line, 10 s: only the systems are used)."""
+    short = {"towline": {"elements": 3}, "simulation": {"t_end_s": 10.0}}
+    return {m: entry().build_case(config(barge={"hull_model": m}, **short), 0).system for m in ("kijima", "crossflow")}
+
+
+def test_the_crossflow_option_builds_the_ufc_drag_and_keeps_kijimas_linear_derivatives(barge_models):
+    """``barge.hull_model = "crossflow"`` gives the barge a ``CrossflowDrag`` of UFC 4-159-03's
+    deep-water C_D = 0.22 sqrt(L C_m / (B C_b)) of Table 1's barge (L 48 m, B 15 m, d 1 m, 626.4 t:
+    C_b 0.849, C_m 0.996 by Kerlen's relation, C_D 0.426), "kijima" none; at straight running the
+    cross-flow model's derivatives dY/dv, dY/dr, dN/dv, dN/dr are Kijima's (the drag is of second
+    order) and its surge force is Kijima's."""
+    from towjax.systems.yoon_kim_2012.model import barge_hull_forces
+
+    k, c = barge_models["kijima"].barge, barge_models["crossflow"].barge
+    assert k.crossflow is None
+    cb = 626.4e3 / RHO / (48.0 * 15.0 * 1.0)
+    cm = 1.006 - 0.0056 * cb**-3.56
+    assert float(c.crossflow.cd) == pytest.approx(0.22 * math.sqrt(48.0 * cm / (15.0 * cb)), rel=1e-12)
+    assert float(c.crossflow.cd) == pytest.approx(0.426, abs=5e-4)
+    jac = {name: np.asarray(jax.jacfwd(lambda vr, b=b: jnp.stack(barge_hull_forces(b, RHO, 2.0, vr[0], vr[1])))(
+        jnp.zeros(2))) for name, b in (("kijima", k), ("crossflow", c))}  # fmt: skip
+    # to 1e-6: Kijima's U carries a 1e-3 m/s floor (hull_kijima._SPEED_FLOOR: 1.25e-7 at 2 m/s), |u| none
+    np.testing.assert_allclose(jac["crossflow"], jac["kijima"], rtol=1e-6, atol=1e-6 * np.abs(jac["kijima"]).max())
+    fk, fc = (np.asarray(barge_hull_forces(b, RHO, 1.8, -0.6, 0.05)) for b in (k, c))
+    assert fc[0] == pytest.approx(fk[0], rel=1e-12)
+    assert abs(fc[2] - fk[2]) > 0.1 * abs(fk[2])  # the nonlinear yaw moment differs at large drift
+
+
+@pytest.mark.parametrize("beta_deg", [0.0, 10.0, 18.0, -18.0])
+def test_the_crossflow_barges_yaw_moment_damps_the_yaw_rate_at_large_drift(barge_models, beta_deg):
+    """The course change drives the barge to |r'| = 0.69 at drifts up to 18 deg (docs: diagnosis).
+    With the cross-flow model the yaw moment's part due to the rate, N'(r') - N'(0), opposes r' for
+    r' = +-0.2 ... +-1.0 at each drift; Kijima's formulae (N'_rr = +0.043 outside their range) give
+    at zero drift a moment WITH the rate beyond r' = 0.49 (anti-damping; asserted as the reason)."""
+    from towjax.systems.yoon_kim_2012.diagnosis import barge_yaw_moment
+
+    rps = (-1.0, -0.69, -0.5, -0.2, 0.2, 0.5, 0.69, 1.0)
+    n = barge_yaw_moment(barge_models["crossflow"], (0.0, *rps), beta_deg)
+    for rp in rps:
+        assert (n[rp] - n[0.0]) * rp < 0.0, (rp, n)
+    if beta_deg == 0.0:
+        nk = barge_yaw_moment(barge_models["kijima"], (0.69, -0.69))
+        assert nk[0.69] > 0.0 and nk[-0.69] < 0.0
+
+
+def test_the_barge_hull_model_reaches_the_coupled_vector_field(barge_models):
+    """The coupled field reads the option: a yawing barge (2 m/s, r' = 0.69) accelerates in yaw
+    the other way with the cross-flow model than with Kijima's; the tug's rates are identical."""
+    from dataclasses import replace
+
+    from towjax.systems.yoon_kim_2012.model import initial_state, vector_field
+
+    out = {}
+    for name, system in barge_models.items():
+        y = initial_state(system, 30.0)
+        y = replace(y, barge=jnp.asarray(y.barge).at[3].set(2.0).at[5].set(0.69 * 2.0 / 48.0))
+        out[name] = vector_field(system, jnp.asarray(0.0), y)
+    rk, rc = float(out["kijima"].barge[5]), float(out["crossflow"].barge[5])
+    assert rk > 0.0 > rc  # Kijima's moment drives the rate further, the cross-flow drag brakes it
+    np.testing.assert_array_equal(np.asarray(out["kijima"].tug_velocity), np.asarray(out["crossflow"].tug_velocity))
+
+
+@pytest.mark.slow
+def test_the_crossflow_barge_overshoots_less_and_leaves_the_straight_run_unchanged():
+    """docs/yoon_kim_2012.md's table (``diagnosis.barge_hull_models``; 11 elements, the 45 deg port
+    course change from 300 s to 800 s, about 1 min here): with the cross-flow model the barge
+    overshoots less (measured 23.6 deg against Kijima's 30.8) and swings less over 600-800 s (42.2
+    against 62.0 deg), the tug ends on its course either way (within 2 deg), and the straight run's
+    onset (40 s) and steady distance (115.17 m) are Kijima's exactly (no yaw, no drift: the models
+    agree there). Neither meets Fig. 7(b)'s 15 deg (the PAPER xfails keep the default's numbers)."""
+    from towjax.systems.yoon_kim_2012.diagnosis import BARGE_HULL_VARIANTS, barge_hull_models
+
+    res = barge_hull_models(variants=BARGE_HULL_VARIANTS[:2])
+    k, c = res["kijima"], res["crossflow (UFC C_D)"]
+    assert k["barge_overshoot_deg"] == pytest.approx(30.8, abs=0.2)
+    assert c["barge_overshoot_deg"] == pytest.approx(23.6, abs=0.2)
+    assert c["barge_swing_deg"] < 0.75 * k["barge_swing_deg"]
+    for r in (k, c):
+        assert r["tug_heading_end_deg"] == pytest.approx(45.0, abs=2.0)
+    assert c["tension_onset_s"] == k["tension_onset_s"] == 40.0
+    assert c["distance_steady_m"] == pytest.approx(k["distance_steady_m"], rel=1e-9)
 
 
 # ---- step size ---------------------------------------------------------------------------------------

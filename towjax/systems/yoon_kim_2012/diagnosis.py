@@ -11,6 +11,11 @@ tight and the barge slews"): measurements of the model as built, nothing here ch
   parts, against the cross-flow estimate N'_rr = -C_D / 32 of a box of constant draught.
 - ``coupled``: one run of the coupled model with parameters replaced (``eqx.tree_at``) and its
   metrics, for the sensitivity tables.
+- ``barge_yaw_moment``: the barge's yaw moment N'(r') of the model the system carries
+  (``barge.hull_model``), at a drift angle, from ``model.barge_hull_forces``.
+- ``barge_hull_models``: the 45 deg port course change (800 s) and the default straight run with
+  ``barge.hull_model = "kijima"`` and ``"crossflow"`` (UFC 4-159-03's C_D, and C_D = 1 beside it):
+  barge overshoot, heading at the end, swing over the last 200 s, onset and steady distance.
 
 ``python benchmarks/seed001_diagnosis.py`` (about 2 min on a 2-core CPU) prints every table of
 the docs' section from these functions (the printing lives there: nothing below ``sweep/`` and the
@@ -33,7 +38,7 @@ from towjax.physics.hull_kijima import KijimaHull, hull_forces
 from towjax.physics.propeller import propeller_surge_force
 from towjax.physics.rudder import rudder_forces, rudder_inflow
 
-__all__ = ["coupled", "free_tug_turn", "rudder_budget", "yaw_moment_curve"]
+__all__ = ["barge_hull_models", "barge_yaw_moment", "coupled", "free_tug_turn", "rudder_budget", "yaw_moment_curve"]
 
 
 def _case(**sections: dict[str, Any]) -> Any:
@@ -177,6 +182,68 @@ def coupled(case: Any, change: Callable[[Any], Any] | None = None) -> tuple[Any,
     system = case.system if change is None else change(case.system)
     traj, m = simulate_and_measure(system, case.initial_state, 0.0, case.options)
     return traj, {k: float(v) for k, v in m.items()}
+
+
+def barge_yaw_moment(system: Any, r_primes: tuple[float, ...] = (0.2, 0.5, 0.69, 1.0), beta_deg: float = 0.0,
+                     speed: float = 2.0) -> dict[float, float]:  # fmt: skip
+    """N' = N / ((1/2) rho L^2 d U^2) of ``system``'s barge hull (``model.barge_hull_forces``: Kijima's
+    or the cross-flow model, as ``barge.hull_model`` built it) at r' = r L / U in ``r_primes``, the
+    drift angle ``beta_deg`` [deg] (v = -U sin beta) and the speed ``speed`` U [m/s]. A damping
+    moment has the sign opposite to r'."""
+    from towjax.systems.yoon_kim_2012.model import barge_hull_forces
+
+    b, rho = system.barge, float(system.rho)
+    L, d = float(b.hull.length), float(b.hull.draft)
+    beta = math.radians(beta_deg)
+    u, v = speed * math.cos(beta), -speed * math.sin(beta)
+    q = 0.5 * rho * L * L * d * speed * speed
+    return {rp: float(barge_hull_forces(b, rho, u, v, rp * speed / L)[2]) / q for rp in r_primes}
+
+
+BARGE_HULL_VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("kijima", {"hull_model": "kijima"}),
+    ("crossflow (UFC C_D)", {"hull_model": "crossflow"}),
+    ("crossflow, C_D = 1", {"hull_model": "crossflow", "crossflow_cd": 1.0}),
+)
+
+
+def barge_hull_models(t_end: float = 800.0, start: float = 300.0, elements: int | None = None,
+                      variants: tuple[tuple[str, dict[str, Any]], ...] = BARGE_HULL_VARIANTS
+                      ) -> dict[str, dict[str, float]]:  # fmt: skip
+    """For each ``(name, [barge] table)`` of ``variants``: the 45 deg port course change from
+    ``start`` [s] to ``t_end`` [s] (Table 3's, the defaults' 11-element line unless ``elements``)
+    and the default straight run (600 s). Returns per variant the barge's overshoot of the new
+    course ``barge_overshoot_deg``, its heading at ``t_end`` ``barge_heading_end_deg`` (to port
+    positive), its swing over the last 200 s ``barge_swing_deg`` (peak to peak), the tug's heading at
+    ``t_end`` ``tug_heading_end_deg``, the barge's largest |r'| and drift after the start, the
+    straight run's ``tension_onset_s`` and ``distance_steady_m``, and the C_D used (nan: Kijima)."""
+    line = {} if elements is None else {"towline": {"elements": elements}}
+    out = {}
+    for name, barge in variants:
+        cc = _case(manoeuvre={"type": "course_change", "start_s": start, "direction": "port"},
+                   simulation={"t_end_s": t_end}, barge=barge, **line)  # fmt: skip
+        traj, m = coupled(cc)
+        ts = np.asarray(traj.ts)
+        ch = {k: np.asarray(traj.channels[k]) for k in ("psi1", "psi2", "u2", "v2", "r2")}
+        psi2 = -np.degrees(ch["psi2"])
+        late = ts >= t_end - 200.0
+        after = ts >= start
+        U2 = np.maximum(np.hypot(ch["u2"], ch["v2"]), 1e-6)
+        L2 = float(cc.system.barge.hull.length)
+        _, ms = coupled(_case(barge=barge, **line))
+        cf = cc.system.barge.crossflow
+        out[name] = {
+            "barge_overshoot_deg": math.degrees(m["barge_overshoot1"]),
+            "barge_heading_end_deg": float(psi2[-1]),
+            "barge_swing_deg": float(np.ptp(psi2[late])),
+            "tug_heading_end_deg": float(-np.degrees(ch["psi1"][-1])),
+            "barge_r_prime_max": float(np.abs(ch["r2"] * L2 / U2)[after].max()),
+            "barge_drift_max_deg": float(np.degrees(np.abs(np.arctan2(-ch["v2"], ch["u2"]))[after]).max()),
+            "tension_onset_s": ms["tension_onset_time"],
+            "distance_steady_m": ms["distance_steady"],
+            "cd": math.nan if cf is None else float(cf.cd),
+        }
+    return out
 
 
 def _zero_nonlinear_barge_yaw(system: Any) -> Any:

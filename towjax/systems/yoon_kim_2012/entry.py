@@ -18,6 +18,7 @@ the documented assumptions of ``towjax/systems/yoon_kim_2012/yoon_kim_2012.toml`
     elements = 11, damping_ratio = 0.5 (towjax.physics.towline_elastic documents each reading)
     [tug] / [barge]
     resistance_coefficient, tow_point_x_m, tow_point_z_m (and the tug's roll_damping_ratio)
+    barge: hull_model = "kijima" | "crossflow" (Kijima's linear derivatives + cross-flow drag), crossflow_cd
     [propeller]
     design_speed_mps = 2.0      # the pitch is set so that the tow runs at this speed
     [initial]
@@ -51,6 +52,7 @@ from towjax.core.config import ConfigModel, Finite, NonNegative, Positive, field
 from towjax.core.config import check as config_check
 from towjax.core.registry import Case, ConfigError, Configuration, Outputs, SimulationOptions, SystemEntry
 from towjax.environment.config import build_current, build_waves, check_current, check_waves
+from towjax.systems.tug_towline_barge.schema import CrossflowCoefficient
 
 NAME = "yoon_kim_2012"
 PRESET_FILE = "yoon_kim_2012.toml"
@@ -85,7 +87,8 @@ def default_config() -> dict[str, Any]:
                 "tow_point_x_m": p["tug"]["tow_point_x_m"], "tow_point_z_m": p["tug"]["tow_point_z_m"],
                 "roll_damping_ratio": a["roll_damping_ratio"]},
         "barge": {"resistance_coefficient": a["barge_resistance_coefficient"],
-                  "tow_point_x_m": p["barge"]["tow_point_x_m"], "tow_point_z_m": p["barge"]["tow_point_z_m"]},
+                  "tow_point_x_m": p["barge"]["tow_point_x_m"], "tow_point_z_m": p["barge"]["tow_point_z_m"],
+                  "hull_model": "kijima"},
         "bridle": {"legs": 0, "apex_distance_over_B": 1.0, "bow_spread_over_B": 1.0, "tow_angle_deg": 0.0,
                    "leg_axial_stiffness_N": a["axial_stiffness_N"]},
         "propeller": {"design_speed_mps": a["design_speed_mps"]},
@@ -158,6 +161,12 @@ class TugSection(ConfigModel):
     """Viscous roll damping of the tug (bilge, skeg), of critical, added to the radiation damping [-]."""
 
 
+# the barge's hull force models (issue 26): "kijima" Kijima et al.'s (1990) formulae (the paper's);
+# "crossflow" Kijima's linear derivatives with the sections' cross-flow drag for the nonlinear part
+# (``physics.hull_crossflow.kijima_hull_forces``: the barge's L / B = 3.2 is outside Kijima's 4-8);
+# C_D's bounds are seed 000's (``tug_towline_barge.schema.CrossflowCoefficient``: 0 < C_D <= 6)
+
+
 class BargeSection(ConfigModel):
     resistance_coefficient: Finite | None = None
     """The barge's resistance coefficient X'_uu = R / ((1/2) rho L d U^2), negative [-]."""
@@ -165,6 +174,19 @@ class BargeSection(ConfigModel):
     """Tow point from the body origin (midship, waterline, centre line), forward positive."""
     tow_point_z_m: Finite | None = None
     """Height of the tow point above the waterline (up positive)."""
+    hull_model: Literal["kijima", "crossflow"] | None = None
+    """Hull force model: "kijima" (default) Kijima et al.'s (1990) formulae; "crossflow" Kijima's linear
+    derivatives with the sections' cross-flow drag for large drift and yaw rate (`physics.hull_crossflow`)."""
+    crossflow_cd: CrossflowCoefficient | None = None
+    """Lateral drag coefficient C_D in pure sway of the cross-flow model; left out: UFC 4-159-03's deep-water value
+    from the barge's dimensions (0.426) [-]."""
+
+    @model_validator(mode="after")
+    def _cd_with_crossflow(self) -> BargeSection:
+        if self.crossflow_cd is not None and self.hull_model != "crossflow":
+            raise field_errors(("crossflow_cd", 'only the cross-flow hull model takes it (hull_model = "crossflow"), '
+                                f"got {self.crossflow_cd!r}"))  # fmt: skip
+        return self
 
 
 class BridleSection(ConfigModel):
@@ -414,6 +436,7 @@ def build_system(config: dict[str, Any], seed: int = 0) -> Any:
         hull=barge_hull, mass=f(m2), inertia_z=f(m2 * (a["kzz_over_L"] * L2) ** 2),
         added_mass_surge=f(bd["a0"][0, 0]), added_mass_sway=f(bd["a0"][1, 1]), added_inertia_yaw=f(bd["a0"][5, 5]),
         tow_point_x=f(float(cb["tow_point_x_m"])), tow_point_z=f(float(cb["tow_point_z_m"])),
+        crossflow=_barge_crossflow(cb, bd, rho),
     )  # fmt: skip
     rf = tug_presets.rudder_fields()  # seed 000's rudder (documented assumption of seed 001)
     rudder = Rudder(
@@ -464,6 +487,21 @@ def build_system(config: dict[str, Any], seed: int = 0) -> Any:
                         manoeuvre_params=manoeuvre, current=current, waves=waves, tug_db=db1, radiation=radiation,
                         time_step=f(np.nan), manoeuvre=kind, period=SAMPLE_PERIOD, bridle=bridle)  # fmt: skip
     return system
+
+
+def _barge_crossflow(section: dict[str, Any], dims: dict[str, float], rho: float) -> Any:
+    """The barge's ``CrossflowDrag`` where ``hull_model = "crossflow"`` (None for Kijima's formulae):
+    ``crossflow_cd``, or UFC 4-159-03's deep-water C_D = 0.22 sqrt(L C_m / (B C_b)) of the barge's
+    Table 1 dimensions (``physics.hull_crossflow.ufc_lateral_drag_coefficient``: C_b 0.849, C_m
+    0.996 by Kerlen's relation, C_D 0.426), as seed 000's cross-flow hulls."""
+    if (section.get("hull_model") or "kijima") != "crossflow":
+        return None
+    from towjax.physics.hull_crossflow import CrossflowDrag, ufc_lateral_drag_coefficient
+
+    cd = section.get("crossflow_cd")
+    if cd is None:
+        cd = ufc_lateral_drag_coefficient(dims["L"], dims["B"], dims["d"], dims["mass"] / rho)
+    return CrossflowDrag(cd=np.asarray(float(cd)))
 
 
 def _make_bridle(bc: dict[str, Any], barge: dict[str, Any], breadth: float) -> Any:
@@ -574,7 +612,7 @@ def make_entry() -> SystemEntry:
             # group's structure already: ``sweep.cases.structure``)
             static_paths=("manoeuvre.type", "towline.elements", "waves.components", "waves.spectrum", "bridle.legs",
                           "towline.length_m", "towline.axial_stiffness_N", "towline.mass_per_length_kg_per_m",
-                          "towline.diameter_m", "towline.damping_ratio"),
+                          "towline.diameter_m", "towline.damping_ratio", "barge.hull_model"),
             integer_paths=frozenset({"towline.elements", "waves.sea_state", "waves.components", "waves.seed",
                                      "bridle.legs"}),
             presets=presets,

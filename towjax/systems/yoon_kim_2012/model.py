@@ -24,7 +24,9 @@ the rudder heels the tug inward when a turn starts, the hull force outward in th
 K_visc a linear viscous roll damping (a ratio of critical, assumption). The line acts at the tow
 point (x_T, 0, -z_T) as force and moment r_T x F in all six DOFs.
 
-Barge (subscript 2), eq. (3): the same MMG equations in 3 DOF with Kijima's hull forces, current,
+Barge (subscript 2), eq. (3): the same MMG equations in 3 DOF with Kijima's hull forces (or, with
+``barge.hull_model = "crossflow"``, Kijima's linear derivatives and the cross-flow drag of
+``physics.hull_crossflow``: the barge lies outside the range of Kijima's nonlinear terms), current,
 the line force at its tow point (x_B, 0, -z_B) (roll, pitch and heave left out; no waves, as in
 the seed).
 
@@ -54,6 +56,7 @@ from towjax.hydro.database import HydroDatabase
 from towjax.physics import towline_elastic
 from towjax.physics.bridle import Bridle, bridle_loads, rigid_apex, solve_apex
 from towjax.physics.current import Current, current_velocity, relative_velocity_ship
+from towjax.physics.hull_crossflow import CrossflowDrag, kijima_hull_forces
 from towjax.physics.hull_kijima import KijimaHull, hull_forces
 from towjax.physics.hydrostatics import restoring_force
 from towjax.physics.propeller import Propeller, precompute_open_water, propeller_surge_force
@@ -125,7 +128,10 @@ class Tug(eqx.Module):
 
 
 class Barge(eqx.Module):
-    """The barge's parameters (as ``Tug``, 3 DOF)."""
+    """The barge's parameters (as ``Tug``, 3 DOF); ``crossflow`` None (Kijima's hull forces,
+    ``barge.hull_model = "kijima"``) or the ``CrossflowDrag`` of ``barge.hull_model = "crossflow"``
+    (Kijima's linear derivatives, the sections' cross-flow drag for the nonlinear part:
+    ``physics.hull_crossflow.kijima_hull_forces``)."""
 
     hull: KijimaHull
     mass: Array
@@ -135,6 +141,7 @@ class Barge(eqx.Module):
     added_inertia_yaw: Array
     tow_point_x: Array
     tow_point_z: Array
+    crossflow: CrossflowDrag | None = None
 
 
 class YoonKimTow(System):
@@ -401,7 +408,7 @@ def vector_field(system: YoonKimTow, t: Array, y: YKState) -> YKState:
     # barge, 3 DOF
     X2, Y2, psi2, u2, v2, r2 = (y.barge[i] for i in range(6))
     ur2, vr2 = relative_velocity_ship(u2, v2, psi2, system.current)
-    XH2, YH2, NH2 = hull_forces(barge.hull, system.rho, ur2, vr2, r2)
+    XH2, YH2, NH2 = barge_hull_forces(barge, system.rho, ur2, vr2, r2)
     fb = rates.force_on_end_b
     c2, s2 = jnp.cos(psi2), jnp.sin(psi2)
     fx2, fy2 = c2 * fb[0] + s2 * fb[1], -s2 * fb[0] + c2 * fb[1]
@@ -419,6 +426,14 @@ def vector_field(system: YoonKimTow, t: Array, y: YKState) -> YKState:
         node_position=rates.node_position_dot, node_velocity=rates.node_velocity_dot,
         rudder_angle=delta_dot, zigzag_sign=jnp.zeros_like(y.zigzag_sign),
     )  # fmt: skip
+
+
+def barge_hull_forces(barge: Barge, rho: Array, u: Array, v: Array, r: Array) -> tuple[Array, Array, Array]:
+    """(X, Y, N) [N, N, N m] of the barge's hull at the velocity (``u``, ``v``) [m/s] through the
+    water and yaw rate ``r`` [rad/s]: Kijima's (``barge.crossflow`` None) or the cross-flow model's."""
+    if barge.crossflow is None:
+        return hull_forces(barge.hull, rho, u, v, r)
+    return kijima_hull_forces(barge.hull, barge.crossflow, rho, u, v, r)
 
 
 def _barge_moment_arm(system: YoonKimTow, y: YKState, fx: Array, fy: Array) -> Array:
