@@ -86,7 +86,7 @@ def _defaults() -> dict[str, Any]:
                 "depressor_drag_area_m2": tow["depressor_drag_area_m2"]},
         "pigtail": {**{k: p["pigtail"][k] for k in ("length_m", "reference_tension_N", "normal_load_N_per_m",
                                                      "axial_stiffness_N", "damping_ratio")},
-                    "model": "spring", **{k: p["pigtail"]["elastic"][k] for k in ELASTIC_KEYS}},
+                    "model": "spring", "law": "linear", **{k: p["pigtail"]["elastic"][k] for k in ELASTIC_KEYS}},
         "towfish": {**{k: p["towfish"][k] for k in ("mass_kg", "buoyancy_fraction", "r_cg_cm", "working_roll_deg",
                                                      "working_pitch_deg")}, "r_cg_scale": 1.0},
         "fins": {k: p["fins"][k] for k in ("chord_m", "span_m", "x_m", "stall_angle_deg")},
@@ -201,7 +201,9 @@ def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:
               rest_length=f(float(rest_length(pg["length_m"], pg["reference_tension_N"], pg["normal_load_N_per_m"],
                                               k))),
               pigtail_drag_area=f(0.5 * pg["normal_drag"] * pg["diameter_m"] * pg["length_m"]),
-              baumgarte=f(np.asarray(p["tow"]["baumgarte_per_s"], dtype=float)))  # fmt: skip
+              baumgarte=f(np.asarray(p["tow"]["baumgarte_per_s"], dtype=float)),
+              pigtail_length=f(float(pg["length_m"])), pigtail_axial_stiffness=f(float(pg["axial_stiffness_N"])),
+              damping_ratio=f(float(pg["damping_ratio"])), surge_mass=f(float(m_surge)))  # fmt: skip
     waves = build_waves(config, seed)
     period = float(ct["sample_period_s"]) if ct["mode"] == "digital" else None
     line = elastic_pigtail(pg, rho) if pg["model"] == "elastic" else None
@@ -210,7 +212,7 @@ def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:
                          waves=jax.tree.map(np.asarray, waves), density=f(rho), gravity=f(GRAVITY),
                          working_range=working, pigtail_line=line,
                          period=period, mode=ct["mode"], nonlinearity=ct["nonlinearity"],
-                         pigtail_model=pg["model"])  # fmt: skip
+                         pigtail_model=pg["model"], pigtail_law=pg["law"])  # fmt: skip
 
 
 def elastic_pigtail(pg: dict[str, Any], density: float) -> towline_elastic.ElasticLine:
@@ -304,12 +306,27 @@ def _newton(system: TowfishSystem, z0: jax.Array, free: str) -> tuple[jax.Array,
     return z, jnp.max(jnp.abs(_residual(z, system, free)))
 
 
+GUESS_CHORD_ELEVATION_DEG = 20.0  # the pigtail's chord above the horizontal in the static solve's start
+COARSE_ELEMENTS = 5  # the elastic pigtail's static solve starts from its trim on fewer elements, down to this
+
+
 def _guess(system: TowfishSystem) -> np.ndarray:
+    """The static solve's start: the catenary 35 deg back from the vertical, the towfish behind
+    and above the depressor on a chord ``GUESS_CHORD_ELEVATION_DEG`` up (the cable streaming
+    behind the depressor under its normal drag, as the elastic pigtail's trim has it, 4-15 deg
+    at 1-3 m/s) of the reference tension's length (the linear law; 0.8 l with the cable law).
+    A steep start (60 deg, the drag-free spring's direction, used before issue 24's cable law)
+    led the linear law of a 75 m pigtail to a trim with the spring in compression, the towfish
+    0.33 m from the depressor; ``initial_state`` refuses such a trim."""
     l = float(system.tow.link_length)
     dep = l * np.array([-np.sin(np.radians(35.0)), 0.0, np.cos(np.radians(35.0))])
     tw = system.tow
-    chord = float(tw.rest_length) + 115.0 / float(tw.stiffness)  # the reference tension's chord
-    fish = dep + chord * np.array([-np.cos(np.radians(60.0)), 0.0, -np.sin(np.radians(60.0))])
+    if system.pigtail_law == "cable":
+        chord = 0.8 * float(tw.pigtail_length)
+    else:
+        chord = float(tw.rest_length) + 115.0 / float(tw.stiffness)  # the reference tension's chord
+    up = np.radians(GUESS_CHORD_ELEVATION_DEG)
+    fish = dep + chord * np.array([-np.cos(up), 0.0, -np.sin(up)])
     return np.concatenate([np.zeros(3), fish, dep])
 
 
@@ -322,12 +339,32 @@ def static_equilibrium(system: TowfishSystem, free: str = "attitude") -> tuple[A
     more) with the Jacobian by forward-mode autodiff. The elastic pigtail starts from the tow with
     a straight elastic spring (k = EA / l, rest length l) in its place, its nodes along that chord,
     and runs up to five rounds of 60 step-limited Newton steps."""
-    if system.pigtail_model == "elastic":
+    if system.pigtail_model == "elastic" and system.pigtail_line.n_elements > COARSE_ELEMENTS:
+        # coarse to fine: the trim with half the elements (down to COARSE_ELEMENTS), its profile
+        # interpolated along the arc to the line's nodes (from the straight start Newton failed
+        # at 1 m/s from 10 elements on, silently before the residual check of issue 24)
+        n_coarse = max(COARSE_ELEMENTS, system.pigtail_line.n_elements // 2)  # halving: 40 -> 20 -> 10 -> 5
+        coarse = dataclasses.replace(system, pigtail_line=dataclasses.replace(system.pigtail_line,
+                                                                              n_elements=n_coarse))
+        yc, _ = static_equilibrium(coarse, free)
+        nose = yc["fish"]["position"] + body_to_inertial(yc["fish"]["euler"]) @ system.hull.tow_point
+        poly = np.concatenate([np.asarray(yc["depressor"]["position"])[None], np.asarray(yc["pigtail"]["position"]),
+                               np.asarray(nose)[None]])  # fmt: skip
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))])
+        n = system.pigtail_line.n_elements
+        at = arc[-1] * np.arange(1, n) / n
+        nodes = np.stack([np.interp(at, arc, poly[:, i]) for i in range(3)], axis=1)
+        z0 = np.concatenate([np.asarray(_unknowns(yc, free)), nodes.reshape(-1)])
+        z, res = _newton(system, jnp.asarray(z0), free)
+        for _ in range(4):
+            if float(res) < 1e-8:
+                break
+            z, res = _newton(system, z, free)
+    elif system.pigtail_model == "elastic":
         line = system.pigtail_line
         L = float(line.unstretched_length)
-        spring = (np.asarray(float(line.axial_stiffness) / L), np.asarray(0.0), np.asarray(L), np.asarray(0.0))
-        straight = eqx.tree_at(lambda s: (s.tow.stiffness, s.tow.damping, s.tow.rest_length, s.tow.pigtail_drag_area),
-                               system, spring)  # fmt: skip
+        spring = (np.asarray(float(line.axial_stiffness) / L), np.asarray(0.0), np.asarray(L))
+        straight = eqx.tree_at(lambda s: (s.tow.stiffness, s.tow.damping, s.tow.rest_length), system, spring)
         straight = dataclasses.replace(straight, pigtail_model="spring", pigtail_line=None)
         z, _ = _newton(straight, jnp.asarray(_guess(straight)), free)
         y = _state(straight, z, free)
@@ -345,13 +382,37 @@ def static_equilibrium(system: TowfishSystem, free: str = "attitude") -> tuple[A
     return _state(system, z, free), float(res)
 
 
+def _unknowns(y: Any, free: str) -> jax.Array:
+    """The 9 unknowns of ``_state`` from a steady state ``y`` (its inverse on them)."""
+    e = y["fish"]["euler"]
+    head = e if free == "attitude" else jnp.stack([y["planes"][0] + y["planes"][1], y["planes"][0] - y["planes"][1],
+                                                   e[2]]) / jnp.array([2.0, 2.0, 1.0])  # fmt: skip
+    return jnp.concatenate([head, y["fish"]["position"], y["depressor"]["position"]])
+
+
+STATIC_TOLERANCE = 1e-6  # m/s^2, rad/s^2: the static solve's largest residual (converged: 1e-13 to 1e-9)
+
+
+def _no_trim_message(system: TowfishSystem, res: float) -> str:
+    """Why a case has no static trim, for the error naming the pigtail's length."""
+    text = (f"the tow has no static trim at this length: the static solve's largest residual acceleration is "
+            f"{res:.3g}, above {STATIC_TOLERANCE:g}")  # fmt: skip
+    if system.pigtail_model == "spring" and system.pigtail_law == "linear":
+        text += (f" (the linear spring law, linearised at reference_tension_N, has rest length "
+                 f"{float(system.tow.rest_length):.4g} m and stiffness {float(system.tow.stiffness):.4g} N/m here: "
+                 f"beyond its range; pigtail.law = \"cable\" follows the cable's chord-tension relation)")  # fmt: skip
+    return text + f", got {float(system.tow.pigtail_length)!r}"
+
+
 def initial_state(system: TowfishSystem, start: str = "equilibrium") -> Any:
     """The case's start: with feedback, the trimmed tow with the PID integrators holding the trim
     commands; without, the passive equilibrium; ``start = "level"``: the passive equilibrium's
     positions with level roll and pitch (a transient, for the static-trim check)."""
     c = system.controller
     feedback = float(c.feedback) > 0
-    y, _ = static_equilibrium(system, "planes" if feedback and start == "equilibrium" else "attitude")
+    y, res = static_equilibrium(system, "planes" if feedback and start == "equilibrium" else "attitude")
+    if not res <= STATIC_TOLERANCE:
+        raise ConfigError([("pigtail.length_m", _no_trim_message(system, res))])
     y = jax.tree.map(np.asarray, y)
     if start == "level":
         e = np.asarray(y["fish"]["euler"]).copy()

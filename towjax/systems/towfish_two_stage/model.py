@@ -54,7 +54,7 @@ from towjax.core.system import DEG, angle, si
 from towjax.physics.foils import fin_force, hull_viscous_wrench
 from towjax.physics.pendulum_tow import constrained_acceleration, link_drag, surface_pivot_motion
 from towjax.physics.pid_digital import pid_update, quantise, rate_limited_servo, saturate
-from towjax.physics.pigtail_spring_damper import spring_damper_force
+from towjax.physics.pigtail_spring_damper import cable_spring_force, spring_damper_force
 from towjax.physics.rigid_body_6dof import (
     body_to_inertial,
     euler_rates_matrix,
@@ -143,7 +143,10 @@ class Tow(eqx.Module):
     depressor ``depressor_mass`` [kg] (added mass included), ``depressor_wet_weight`` [N],
     ``depressor_drag_area`` [m^2]; pigtail ``stiffness`` [N/m], ``damping`` [N s/m], ``rest_length``
     [m], ``pigtail_drag_area`` [m^2] (C_dn d l / 2: the spring pigtail's normal drag lumped at
-    each end, ``towjax.physics.pigtail_spring_damper``); Baumgarte constants ``baumgarte`` (2,) [1/s]."""
+    each end, ``towjax.physics.pigtail_spring_damper``); Baumgarte constants ``baumgarte`` (2,) [1/s];
+    the cable law's (``TowfishSystem.pigtail_law = "cable"``) ``pigtail_length`` l [m],
+    ``pigtail_axial_stiffness`` EA [N], ``damping_ratio`` zeta [-] and ``surge_mass`` m [kg] (the
+    towfish's, with its surge added mass)."""
 
     speed: Array
     link_length: Array
@@ -156,6 +159,10 @@ class Tow(eqx.Module):
     rest_length: Array
     pigtail_drag_area: Array
     baumgarte: Array
+    pigtail_length: Array
+    pigtail_axial_stiffness: Array
+    damping_ratio: Array
+    surge_mass: Array
 
 
 class WorkingRange(eqx.Module):
@@ -177,7 +184,10 @@ class TowfishSystem(System):
     """Parameters of the two-stage towfish (module docstring). Static: ``period`` (the sample
     period [s], None in continuous mode), ``mode`` ("digital" | "continuous"), ``nonlinearity``
     ("exact" | "smooth" | "ste", ``towjax.physics.pid_digital``), ``pigtail_model`` ("spring" |
-    "elastic"); ``pigtail_line`` the elastic pigtail's ``ElasticLine`` (None with the spring)."""
+    "elastic"), ``pigtail_law`` (the spring pigtail's: "linear" the paper's spring-damper, "cable"
+    the elastic parabolic cable's chord-tension relation under its own normal drag,
+    ``towjax.physics.pigtail_spring_damper``); ``pigtail_line`` the elastic pigtail's
+    ``ElasticLine`` (None with the spring)."""
 
     hull: Hull
     fins: Fins
@@ -193,6 +203,7 @@ class TowfishSystem(System):
     mode: str = eqx.field(static=True, default="digital")
     nonlinearity: str = eqx.field(static=True, default="exact")
     pigtail_model: str = eqx.field(static=True, default="spring")
+    pigtail_law: str = eqx.field(static=True, default="linear")
 
     channels = {
         "roll": angle("roll_deg", "towfish roll phi, starboard down positive"),
@@ -243,12 +254,20 @@ class TowfishSystem(System):
                                      dep["position"], dep["velocity"], nose, nose_vel, 0.0)  # fmt: skip
             pull = rates.force_on_end_b
             return pull, rates.force_on_end_a, jnp.sqrt(pull @ pull), rates
-        axial = spring_damper_force(nose, nose_vel, dep["position"], dep["velocity"], self.tow.stiffness,
-                                    self.tow.damping, self.tow.rest_length)  # fmt: skip
         d = dep["position"] - nose
         # the cable's normal drag, half of it at each end (pigtail_spring_damper's module docstring)
-        pull = axial + link_drag(d, nose_vel, self.density, self.tow.pigtail_drag_area)
-        on_depressor = -axial + link_drag(d, dep["velocity"], self.density, self.tow.pigtail_drag_area)
+        drag_nose = link_drag(d, nose_vel, self.density, self.tow.pigtail_drag_area)
+        drag_dep = link_drag(d, dep["velocity"], self.density, self.tow.pigtail_drag_area)
+        tw = self.tow
+        if self.pigtail_law == "cable":  # the normal load q = (|f_a| + |f_b|) / l: the same drag
+            q = (jnp.sqrt(drag_nose @ drag_nose) + jnp.sqrt(drag_dep @ drag_dep)) / tw.pigtail_length
+            axial, _ = cable_spring_force(nose, nose_vel, dep["position"], dep["velocity"], tw.pigtail_length, q,
+                                          tw.pigtail_axial_stiffness, tw.damping_ratio, tw.surge_mass)  # fmt: skip
+        else:
+            axial = spring_damper_force(nose, nose_vel, dep["position"], dep["velocity"], tw.stiffness,
+                                        tw.damping, tw.rest_length)  # fmt: skip
+        pull = axial + drag_nose
+        on_depressor = -axial + drag_dep
         return pull, on_depressor, jnp.sqrt(pull @ pull), None
 
     def fish_wrench(self, t: Array, y: Any) -> tuple[Array, Array, Array, Array, LineRates | None]:

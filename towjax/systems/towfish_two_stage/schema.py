@@ -87,6 +87,11 @@ class PigtailSection(ConfigModel):
     model: literal_of(("spring", "elastic")) = None  # type: ignore[valid-type]
     """Pigtail model: "spring" the paper's spring-damper, "elastic" the lumped-mass elastic line
     (`physics.towline_elastic`)."""
+    law: literal_of(("linear", "cable")) = None  # type: ignore[valid-type]
+    """The spring pigtail's chord-tension law: "linear" the paper's spring-damper (Irvine's
+    stiffness at reference_tension_N and normal_load_N_per_m), "cable" the elastic parabolic
+    cable's chord-tension relation under the cable's own normal drag (no reference tension; for
+    long pigtails, where the linearisation fails; `physics.pigtail_spring_damper`)."""
     elements: Elements = None
     """Elements of the elastic pigtail [-]."""
     diameter_m: Positive = None
@@ -235,6 +240,8 @@ MAX_SAG_PARAMETER = 10.0
 
 def _pigtail_hangs_as_a_parabola(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     pg = cfg["pigtail"]
+    if pg["model"] != "spring" or pg["law"] != "linear":  # only the linear law reads q and H
+        return []
     sag = pg["normal_load_N_per_m"] * pg["length_m"] / pg["reference_tension_N"]
     if not sag <= MAX_SAG_PARAMETER:
         return [("pigtail.normal_load_N_per_m", f"gives a sag parameter q l / H = {sag:.4g} above "
@@ -262,7 +269,8 @@ def _sampling_fits_the_steps(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
 
 RULES: tuple[Rule, ...] = (
     Rule(("pigtail.mass_per_length_kg_per_m", "pigtail.submerged_weight_N_per_m"), _pigtail_displaces_water),
-    Rule(("pigtail.normal_load_N_per_m", "pigtail.length_m", "pigtail.reference_tension_N"),
+    Rule(("pigtail.normal_load_N_per_m", "pigtail.length_m", "pigtail.reference_tension_N", "pigtail.model",
+          "pigtail.law"),
          _pigtail_hangs_as_a_parabola),
     Rule(("controller.mode", "controller.sample_period_s", "simulation.save_dt_s", "simulation.dt0_s",
           "simulation.solver"), _sampling_fits_the_steps),
