@@ -51,6 +51,10 @@ TUNED_PATHS = tuning.GAIN_PATHS[:3]  # the pitch channel's Kc, Ti, Td (Fig. 14's
 TUNE_ITERATIONS = 15
 TUNE_LEARNING_RATE = 0.08
 REMEDY_CATENARY_M = 250.0  # the longer pigtails hang from a 250 m catenary (sweeps/towfish_pigtail_length.toml)
+# the longer pigtails follow the cable's chord-tension relation (physics.pigtail_spring_damper): the
+# linear law, linearised at the 50 m pigtail's reference tension, has no static trim at 100 m and
+# at 75 m a chord (25 m at 1 m/s) shorter than the 50 m pigtail's (35 m)
+REMEDY_LAW = "cable"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,7 +72,9 @@ def standard_conditions(
 ) -> list[Condition]:
     """The conditions the six findings need, at each speed: passive at sea state 2 ("passive2"),
     the Ziegler-Nichols PID at sea states 2-5 ("pid2" ... "pid5"), and the remedies at sea
-    state 3: the 75 m and 100 m pigtail on a 250 m catenary ("pigtail75", "pigtail100"); with
+    state 3: the 75 m and 100 m pigtail on a 250 m catenary ("pigtail75", "pigtail100"), on the cable
+    law (``REMEDY_LAW``), with the 50 m pigtail on that law as the trend's base ("cable50", not a
+    remedy); with
     ``tuned`` ({(sea state, speed): {pitch_Kc: ..., ...}}, ``tune_gains``) also the gains tuned at
     sea state 3 ("tuned3"), with the 75 m pigtail ("tuned3_pigtail75"), and those tuned at sea
     state 5, there ("tuned5")."""
@@ -78,15 +84,17 @@ def standard_conditions(
         out.append(Condition("passive2", U, {"tow": tow, "controller": {"feedback": False}, "waves": {"sea_state": 2}}))
         for ss in (2, 3, 4, 5):
             out.append(Condition(f"pid{ss}", U, {"tow": tow, "waves": {"sea_state": ss}}))
-        for length in (75.0, 100.0):
-            out.append(Condition(f"pigtail{length:g}", U, {"tow": {**tow, "catenary_length_m": REMEDY_CATENARY_M},
-                                                          "pigtail": {"length_m": length},
-                                                          "waves": {"sea_state": 3}}))  # fmt: skip
+        for length in (50.0, 75.0, 100.0):  # the pigtails on the cable law (REMEDY_LAW), 50 m the trend's base
+            name = "cable50" if length == 50.0 else f"pigtail{length:g}"
+            out.append(Condition(name, U, {"tow": {**tow, "catenary_length_m": REMEDY_CATENARY_M},
+                                           "pigtail": {"length_m": length, "law": REMEDY_LAW},
+                                           "waves": {"sea_state": 3}}))  # fmt: skip
         if tuned is not None:
             g3 = {k: float(v) for k, v in tuned[(3, float(U))].items()}
             out.append(Condition("tuned3", U, {"tow": tow, "controller": g3, "waves": {"sea_state": 3}}))
             out.append(Condition("tuned3_pigtail75", U, {"tow": {**tow, "catenary_length_m": REMEDY_CATENARY_M},
-                                                         "pigtail": {"length_m": 75.0}, "controller": g3,
+                                                         "pigtail": {"length_m": 75.0, "law": REMEDY_LAW},
+                                                         "controller": g3,
                                                          "waves": {"sea_state": 3}}))  # fmt: skip
             if (5, float(U)) in tuned:
                 g5 = {k: float(v) for k, v in tuned[(5, float(U))].items()}
@@ -364,11 +372,11 @@ def judge(ens: Ensemble, speeds: Sequence[float] = SPEEDS) -> list[Verdict]:
             out.append(Verdict(f"ss{ss}_excursions_regular", U, ok, {"excursions / 100 s": r}, ""))
 
         m, best = {}, []
-        for name in ("pid3",) + tuple(n for n in REMEDIES if n in names):
+        for name in ("pid3",) + tuple(n for n in ("cable50", *REMEDIES) if n in names):
             tilt = np.maximum(v("pitch_max_abs", name), v("roll_max_abs", name))
             m[f"{name}: max tilt"] = {k: x * DEG for k, x in
                                       {"mean": tilt.mean(), "min": tilt.min(), "max": tilt.max()}.items()}  # fmt: skip
-            if name != "pid3":
+            if name in REMEDIES:
                 best.append((int((tilt < half).sum()), -float(tilt.mean()), name))
         n_best, _, which = max(best)  # the most seeds within the band, then the smallest mean tilt
         out.append(Verdict("ss3_remedy", U, n_best == len(ens.seeds), m,
