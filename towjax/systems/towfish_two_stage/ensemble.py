@@ -5,8 +5,9 @@ towing speed; here every condition runs over the same set of wave seeds (by defa
 1000-1009, that no test's other check and no sweep file uses), 250 s runs judged from t >= 50 s
 (a 200 s window: the paper's figures show histories of a few hundred seconds; the first 50 s
 let the start from the static trim settle, the slow sway-yaw transient of the tow included).
-All cases of a call share one static structure and run as one vmapped batch (one compilation,
-``towjax.analysis.run.simulate_and_measure_batch``); the static trim does not depend on the
+The cases of a call run as one vmapped batch per static structure (one compilation each,
+``towjax.analysis.run.simulate_and_measure_batch``: the pigtail's law is static, so the cable-law
+pigtails run in a second batch); the static trim does not depend on the
 sea (it is solved in calm water), so each condition's case is built once
 (``build.build_case``) and its seeds differ only in the waves (``build.parameters``).
 
@@ -152,7 +153,7 @@ def run(
     t_end: float = T_END,
     window_start: float = WINDOW_START,
 ) -> Ensemble:
-    """Every condition over every seed, in one vmapped batch (module docstring); each condition's
+    """Every condition over every seed, in one vmapped batch per static structure (module docstring); each condition's
     case is built once (its static trim), its seeds differ in the sea only."""
     import time
 
@@ -160,8 +161,9 @@ def run(
 
     t0 = time.perf_counter()
     conditions, seeds = list(conditions), tuple(int(s) for s in seeds)
+    groups: dict[Any, list[int]] = {}  # the conditions of one static structure (the pigtail's law, ...)
     systems, y0s, options = [], [], None
-    for condition in conditions:
+    for i, condition in enumerate(conditions):
         config = _config(condition, t_end, window_start)
         case = build.build_case(config, seeds[0])
         if options is None:
@@ -169,27 +171,34 @@ def run(
         elif case.options != options:
             raise ValueError(f"ensemble: condition {condition.name!r} at {condition.speed} m/s has other "
                              f"simulation options ({case.options}) than the first ({options})")  # fmt: skip
-        for seed in seeds:
-            systems.append(case.system if seed == seeds[0] else build.parameters(config, seed))
-            y0s.append(case.initial_state)
-    S, Y = _stack(systems), _stack(y0s)
-    traj, metrics = simulate_and_measure_batch(S, Y, window_start, options)
+        systems.append([case.system if seed == seeds[0] else build.parameters(config, seed) for seed in seeds])
+        y0s.append([case.initial_state] * len(seeds))
+        groups.setdefault(jax.tree.structure((case.system, case.initial_state)), []).append(i)
     weights = tuning.Weights()
-    J = jax.jit(jax.vmap(lambda s, tr: sum(tuning.objective_terms(s, tr, window_start, weights).values())))(S, traj)
-    out = {k: np.asarray(v) for k, v in metrics.items()}
-    out["objective"] = np.asarray(J)
-    ts = np.asarray(traj.ts)
-    ts = ts[0] if ts.ndim > 1 else ts
-    mask = ts >= window_start
-    tilt = {}
-    for ch in ("roll", "pitch"):
-        x = np.asarray(traj.channels[ch])[:, mask]
-        out[f"{ch}_deviation_max"] = np.max(np.abs(x - x.mean(axis=1, keepdims=True)), axis=1)
-        tilt[ch] = np.abs(x)
-    out["tilt_outside_half_deg"] = np.mean((tilt["roll"] > 0.5 / DEG) | (tilt["pitch"] > 0.5 / DEG), axis=1)
-    shape = (len(conditions), len(seeds))
-    return Ensemble(conditions, seeds, {k: v.reshape(shape) for k, v in out.items()},
-                    np.asarray(traj.status).reshape(shape), float(t_end), float(window_start),
+    J_of = jax.jit(jax.vmap(lambda s, tr: sum(tuning.objective_terms(s, tr, window_start, weights).values())))
+    rows: list[dict[str, np.ndarray]] = [{} for _ in conditions]
+    status: list[np.ndarray] = [np.zeros(0)] * len(conditions)
+    for members in groups.values():  # one vmapped batch per static structure
+        S = _stack([x for i in members for x in systems[i]])
+        Y = _stack([x for i in members for x in y0s[i]])
+        traj, metrics = simulate_and_measure_batch(S, Y, window_start, options)
+        out = {k: np.asarray(v) for k, v in metrics.items()}
+        out["objective"] = np.asarray(J_of(S, traj))
+        ts = np.asarray(traj.ts)
+        ts = ts[0] if ts.ndim > 1 else ts
+        mask = ts >= window_start
+        tilt = {}
+        for ch in ("roll", "pitch"):
+            x = np.asarray(traj.channels[ch])[:, mask]
+            out[f"{ch}_deviation_max"] = np.max(np.abs(x - x.mean(axis=1, keepdims=True)), axis=1)
+            tilt[ch] = np.abs(x)
+        out["tilt_outside_half_deg"] = np.mean((tilt["roll"] > 0.5 / DEG) | (tilt["pitch"] > 0.5 / DEG), axis=1)
+        codes = np.asarray(traj.status).reshape(len(members), len(seeds))
+        for j, i in enumerate(members):
+            rows[i] = {k: v.reshape(len(members), len(seeds))[j] for k, v in out.items()}
+            status[i] = codes[j]
+    out = {k: np.stack([r[k] for r in rows]) for k in rows[0]}
+    return Ensemble(conditions, seeds, out, np.stack(status), float(t_end), float(window_start),
                     time.perf_counter() - t0)  # fmt: skip
 
 
