@@ -23,14 +23,18 @@ apart, against the one-core baselines (the suite's earlier headline).
 from __future__ import annotations
 
 import os
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
+from pathlib import Path
 from typing import Any
 
-import baseline_numpy as bn
-import load_monitor as lm
-import numpy as np
+# the independent NumPy model lives with the tests that check it (spawned workers inherit sys.path)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "reference_models"))
+import baseline_numpy as bn  # noqa: E402
+import load_monitor as lm  # noqa: E402
+import numpy as np  # noqa: E402
 
 
 def _timed_map(pool: Any, fn: Any, args: list[Any]) -> tuple[list[Any], float, dict[str, Any]]:

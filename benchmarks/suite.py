@@ -6,7 +6,7 @@ cost and two host devices, measured in one run on this machine, reported as rati
 Writes DIR/suite.json and DIR/suite.md (default DIR = benchmarks/results), every result stamped
 with the machine, the versions and the command. Sections, in this order:
 
-1. agreement (before any timing): the NumPy baseline (``baseline_numpy.py``, written from the
+1. agreement (before any timing): the NumPy baseline (``tests/reference_models/baseline_numpy.py``, written from the
    paper independently of towjax) integrated by SciPy's solve_ivp against towjax's diffrax run of
    the default case; the NumPy RK4 batch against solve_ivp; the hand-written JAX RK4 scan against
    diffrax (l' = 1, 2, 3); float32 against float64 (towjax under ``jax.enable_x64(False)``);
@@ -61,7 +61,8 @@ from pathlib import Path
 from typing import Any
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+# the independent NumPy model lives with the tests that check it (tests/reference_models/)
+sys.path[:0] = [str(HERE), str(HERE.parent / "tests" / "reference_models")]
 
 WORKER_ENV = "TOWJAX_SUITE_WORKER"
 SHARD_MAP_CONFIG = "sharded over {n} devices (shard_map, as the sweep engine runs a chunk)"

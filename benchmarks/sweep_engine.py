@@ -1,7 +1,7 @@
 # ruff: noqa: E402, E501, F841  (a measurement script: imports after argument parsing set XLA flags)
 """Sweep-engine throughput and overhead against a bare jitted vmapped call on the same cases.
 
-    python bench_sweep.py --n 1000 --t-end 650 [--workers 2] [--chunk 64] [--bare] --out r.json
+    python benchmarks/sweep_engine.py --n 1000 --t-end 650 [--workers 2] [--chunk 64] [--bare] --out r.json
 
 Engine: run_sweep in-process (or on a local Dask cluster of --workers processes) from a cold
 start (its compile time is reported separately by the engine). Bare (--bare, in-process only):

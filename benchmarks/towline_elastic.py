@@ -43,7 +43,8 @@ from towjax.physics import towline_elastic as te
 
 jax.config.update("jax_enable_x64", True)
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+# the MoorDyn side lives with the tests that compare with it (tests/reference_models/moordyn_line.py)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "reference_models"))
 import moordyn_line  # noqa: E402
 
 END_A = np.array([0.0, 0.0, 5.0])

@@ -18,10 +18,11 @@ from towjax.systems.tug_towline_barge.propulsion import FIRST_READING
 from towjax.systems.tug_towline_barge.scenario import build_case
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+REFERENCE_MODELS = Path(__file__).resolve().parent / "reference_models"
 
 
 def _baseline():
-    spec = importlib.util.spec_from_file_location("baseline_numpy", BENCHMARKS / "baseline_numpy.py")
+    spec = importlib.util.spec_from_file_location("baseline_numpy", REFERENCE_MODELS / "baseline_numpy.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

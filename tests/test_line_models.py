@@ -5,7 +5,7 @@ is untouched by the option.
 
 Default run: Table 5's three towline lengths with N = 6 nodes over the first 80 s (one vmapped
 batch per model; the two stiffnesses share one compiled program at one step); the full Table 5
-(N = 30, 650 s, EA = 1e7, 1e8, 1e9 N) is the slow test, as ``benchmarks/rigid_limit.py`` runs it.
+(N = 30, 650 s, EA = 1e7, 1e8, 1e9 N) is the slow test, as ``benchmarks/studies/rigid_limit.py`` runs it.
 """
 
 from __future__ import annotations
@@ -246,14 +246,14 @@ def test_line_models_sweep_file_compares_both_models_on_the_same_cases():
 
 @pytest.mark.slow  # three lengths x (rigid + 3 stiffnesses) at N = 30 over 650 s: about 3-4 min on 2 cores
 def test_table_5_rigid_limit_full():
-    """Table 5 (N = 30, 650 s, l' = 1, 2, 3), as ``benchmarks/rigid_limit.py`` runs it: the elastic
+    """Table 5 (N = 30, 650 s, l' = 1, 2, 3), as ``benchmarks/studies/rigid_limit.py`` runs it: the elastic
     line at EA = 1e9 N against the rigid chain, each metric within its tolerance (reasons below);
     the elastic metrics converge as EA grows 1e7 -> 1e8 -> 1e9 N (each step changes them less than
     the one before), and the tension peak, the most stiffness-sensitive metric, approaches the
     chain's (1.2-2.2 % off at 1e7 N, 0.1 % at 1e9 N in the measured study)."""
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("rigid_limit", REPO / "benchmarks" / "rigid_limit.py")
+    spec = importlib.util.spec_from_file_location("rigid_limit", REPO / "benchmarks" / "studies" / "rigid_limit.py")
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
     rigid, _, _ = bench.run_table5(30, 650.0, None)

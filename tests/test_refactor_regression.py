@@ -1,6 +1,6 @@
 """The system-interface refactor (issue 10) changed no result of the tug-towline-barge system.
 
-``tests/data/pre_refactor_reference.json`` was written by ``benchmarks/refactor_reference.py``
+``tests/data/pre_refactor_reference.json`` was written by ``tests/reference_models/refactor_reference.py``
 at commit 503b553, before the refactor: the Table 5 metrics (adaptive Tsit5 and fixed-step RK4),
 eq. (50) margins on 12 x 12 grids of both planes, barges and autopilot settings, and the tuning
 objective at three gain pairs with 4 iterations of the tuner's history. Recomputed here through
@@ -31,7 +31,7 @@ RTOL_ADAPTIVE_AFTER_ISSUE_15 = 1e-6
 
 
 def _script():
-    path = HERE.parent / "benchmarks" / "refactor_reference.py"
+    path = HERE / "reference_models" / "refactor_reference.py"
     spec = importlib.util.spec_from_file_location("refactor_reference", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

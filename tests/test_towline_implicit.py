@@ -21,7 +21,7 @@ import pytest
 from towjax.physics import towline_elastic as te
 from towjax.physics import towline_implicit as ti
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+REFERENCE_MODELS = Path(__file__).resolve().parent / "reference_models"
 END_A = np.array([0.0, 0.0, 5.0])
 END_B = np.array([-100.0, 0.0, 5.0])
 DIRECTION = np.array([-1.0, 0.3, 0.5]) / np.linalg.norm([-1.0, 0.3, 0.5])
@@ -85,7 +85,7 @@ def test_harmonic_tension_within_one_percent_of_moordyn(line20, static20):
     tests/test_towline_elastic.py) against the implicit step at h = 0.05 s: within 1 % RMS (the
     issue's tolerance; RK4 towjax against MoorDyn is 0.4 %)."""
     pytest.importorskip("moordyn")
-    spec = importlib.util.spec_from_file_location("moordyn_line", BENCHMARKS / "moordyn_line.py")
+    spec = importlib.util.spec_from_file_location("moordyn_line", REFERENCE_MODELS / "moordyn_line.py")
     mdl = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mdl)
     dtc = 0.01

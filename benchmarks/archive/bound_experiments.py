@@ -1,7 +1,7 @@
 """Closer to the arithmetic bound (issue 17): restructurings of the seed 000 right-hand side that
 were tried against the engine, measured in one run, and where the time of one right-hand side goes.
 
-    python benchmarks/bound_experiments.py [--rounds 2] [--batch 1000] [--window 10]
+    python benchmarks/archive/bound_experiments.py [--rounds 2] [--batch 1000] [--window 10]
 
 Part 1, variants of the engine. Each runs in its own subprocess (a patched module global must be
 traced fresh): the suite's engine path (``jax_paths.rk4_batch``, fixed-step RK4, float64, case
@@ -41,7 +41,8 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+BENCH = HERE.parent  # benchmarks/: the suite, its tools, results/
+sys.path[:0] = [str(HERE), str(BENCH)]
 
 import report  # noqa: E402
 import variant_rounds  # noqa: E402
@@ -245,7 +246,7 @@ def parts(batch: int) -> list[dict]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    variant_rounds.add_arguments(ap, HERE / "results")
+    variant_rounds.add_arguments(ap, BENCH / "results")
     ap.add_argument("--worker", nargs=2, default=None, help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.worker:
@@ -261,7 +262,8 @@ def main() -> int:
     res = variant_rounds.run_rounds(list(VARIANTS), a.rounds, out_dir, "bound_experiments", command)
     rows = parts(a.batch)
     e = res["engine"].get("best_us_per_case_second")
-    L = [f"`python benchmarks/bound_experiments.py --rounds {a.rounds} --batch {a.batch} --window {a.window:g}` "
+    L = [f"`python benchmarks/archive/bound_experiments.py --rounds {a.rounds} --batch {a.batch} "
+         f"--window {a.window:g}` "
          f"(float64, batch {a.batch}, one device, dt 1/7 s, N = 30; best of {a.rounds} rounds):", "",
          "| variant | best us/case-s | engine / variant | metrics vs engine (max rel.) | fusions | while loops"
          " | compile [s] | contended |",

@@ -1,7 +1,7 @@
 """The arithmetic bound of the elastic line's right-hand side against issue 12's target of 100 times
 MoorDyn's throughput at batch 1,000.
 
-    python benchmarks/towline_bound.py [--elements 20]
+    python benchmarks/archive/towline_bound.py [--elements 20]
 
 Counts the operations of one ``physics.towline_elastic.line_derivatives`` call on the line of
 ``benchmarks/towline_elastic.py`` (``jax_paths.count_ops``: the jaxpr after CSE, by class) and
@@ -27,7 +27,8 @@ jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+BENCH = HERE.parent  # benchmarks/: the suite, its tools, results/
+sys.path[:0] = [str(HERE), str(BENCH)]
 
 import jax_paths as jp  # noqa: E402
 import report  # noqa: E402
@@ -39,7 +40,7 @@ from towjax.physics import towline_elastic as te  # noqa: E402
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--elements", type=int, default=20)
-    ap.add_argument("--out", default=str(HERE / "results"))
+    ap.add_argument("--out", default=str(BENCH / "results"))
     a = ap.parse_args()
     line = tb.the_line(a.elements)
     x0 = jnp.asarray(te.static_nodes(line, tb.END_A, tb.END_B))
@@ -48,10 +49,10 @@ def main() -> int:
         return te.line_derivatives(line, x, v, end_a, zero, end_b, zero)
 
     counts = jp.count_ops(rhs, x0, jnp.zeros_like(x0))
-    rates = json.loads((HERE / "results" / "suite.json").read_text())["arithmetic"]["dtypes"]["float64"]["rates_per_s"]
+    rates = json.loads((BENCH / "results" / "suite.json").read_text())["arithmetic"]["dtypes"]["float64"]["rates_per_s"]
     nodes = a.elements + 1
     bound = {k: 1e9 * v / nodes for k, v in jp.bound_seconds(counts, rates).items()}
-    md = json.loads((HERE / "results" / "towline_elastic.json").read_text())
+    md = json.loads((BENCH / "results" / "towline_elastic.json").read_text())
     per_node = None
     if md.get("line", {}).get("elements") == a.elements:  # MoorDyn's RK4: 4 right-hand sides per step
         per_node = 1e9 * md["moordyn_run_s_per_case"] / (md["steps"] * 4 * nodes)
@@ -60,7 +61,8 @@ def main() -> int:
            "counts_per_node": {k: v / nodes for k, v in counts.items() if isinstance(v, int | float)},
            "rates_per_s": rates, "bound_ns_per_node_rhs": bound, "moordyn_ns_per_node_rhs": per_node,
            "target_ns_per_node_rhs": None if per_node is None else per_node / 100.0}  # fmt: skip
-    L = [f"`python benchmarks/towline_bound.py --elements {a.elements}`: one `line_derivatives` call, {nodes} nodes, "
+    L = [f"`python benchmarks/archive/towline_bound.py --elements {a.elements}`: one `line_derivatives` call, "
+         f"{nodes} nodes, "
          "priced at the suite's float64 rates on both cores (`results/suite.json`):", "",
          "| class | operations | per node | ns per node at the bound |", "|---|---|---|---|"]  # fmt: skip
     for k in ("addmul", "compare", "div", "sqrt"):

@@ -1,7 +1,7 @@
 """XLA:CPU options against the engine's fixed-step RK4 (issue 17, "closer to the bound"): an
 investigation, not a change of the engine.
 
-    python benchmarks/xla_flags.py [--batch 1000] [--window 10] [--rounds 2]
+    python benchmarks/archive/xla_flags.py [--batch 1000] [--window 10] [--rounds 2]
 
 Each flag set runs in its own subprocess (XLA reads ``XLA_FLAGS`` once, at start-up): the suite's
 engine path (``jax_paths.rk4_batch``: towjax's ``simulate_fixed_and_measure_batch``, float64, the
@@ -24,7 +24,8 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+BENCH = HERE.parent  # benchmarks/: the suite, its tools, results/
+sys.path[:0] = [str(HERE), str(BENCH)]
 
 import report  # noqa: E402
 import variant_rounds  # noqa: E402
@@ -64,7 +65,7 @@ def worker(batch: int, window: float, out_npz: str) -> None:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    variant_rounds.add_arguments(ap, HERE / "results")
+    variant_rounds.add_arguments(ap, BENCH / "results")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.worker:
@@ -87,7 +88,7 @@ def main() -> int:
     for name, r in results.items():
         r["flags"] = FLAG_SETS[name]
     d = results["default"].get("best_us_per_case_second")
-    L = [f"`python benchmarks/xla_flags.py --batch {a.batch} --window {a.window:g} --rounds {a.rounds}` "
+    L = [f"`python benchmarks/archive/xla_flags.py --batch {a.batch} --window {a.window:g} --rounds {a.rounds}` "
          f"(engine fixed-step RK4, float64, one device, dt 1/7 s):", "",
          "| flags | XLA_FLAGS | best us/case-s | vs default | bitwise equal | max rel. difference | contended |",
          "|---|---|---|---|---|---|---|"]  # fmt: skip

@@ -1,6 +1,6 @@
 """Seed 000's slewing barge: what the large-drift hull model does, and what sets the barge's swing.
 
-``python benchmarks/barge_swing_study.py [OUT_DIR]`` (default ``benchmarks/results``) writes
+``python benchmarks/studies/barge_swing_study.py [OUT_DIR]`` (default ``benchmarks/results``) writes
 ``barge_swing_study.json`` and ``barge_swing_study.md``:
 
 1. Table 5 (l' = 1, 2, 3) and section 4.3's autopilot cases under each hull model of the barge
@@ -192,10 +192,10 @@ def _md(results: dict) -> str:
 
 
 def main() -> None:
-    out_dir = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).parent / "results"
+    out_dir = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / "results"
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    results: dict = {"command": "python benchmarks/barge_swing_study.py", "table5": TABLE_5, "tolerances": TOL,
+    results: dict = {"command": "python benchmarks/studies/barge_swing_study.py", "table5": TABLE_5, "tolerances": TOL,
                      "runs": {}, "verdicts": {}, "elasticities": {}}  # fmt: skip
     for model, extra in HULL_MODELS.items():
         results["runs"][model] = run_model(extra)

@@ -1,6 +1,6 @@
 """Seed 000 (Fitriadhy & Yasukawa 2011) under each reading of section 4.1, and which assumptions matter.
 
-``python benchmarks/propulsion_study.py [OUT_DIR]`` (default ``benchmarks/results``) writes
+``python benchmarks/studies/propulsion_study.py [OUT_DIR]`` (default ``benchmarks/results``) writes
 ``propulsion_study.json`` and ``propulsion_study.md``:
 
 1. per reading of "1.8 m diameter, 300 rpm and a total engine power of 1050 kW ... for
@@ -314,10 +314,10 @@ def _md(results) -> str:
 
 
 def main() -> None:
-    out_dir = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).parent / "results"
+    out_dir = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / "results"
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    results = {"command": "python benchmarks/propulsion_study.py", "readings": {}, "sensitivities": {},
+    results = {"command": "python benchmarks/studies/propulsion_study.py", "readings": {}, "sensitivities": {},
                "table2_rudder": TABLE_2_RUDDER, "default_reading": DEFAULT_READING}  # fmt: skip
     for name, overrides in READINGS.items():
         rows, chk = run_reading(overrides)

@@ -2,8 +2,8 @@
 elastic line (``towline.model = "elastic"``) at several axial stiffnesses, through the public
 configuration path (``build_case``), one vmapped batch of the three towline lengths per model.
 
-    PYTHONPATH=$PWD python benchmarks/rigid_limit.py                  # N = 30, 650 s, EA = 1e7, 1e8, 1e9
-    PYTHONPATH=$PWD python benchmarks/rigid_limit.py --nodes 10 --t-end 300 --stiffness 1e7 1e9
+    PYTHONPATH=$PWD python benchmarks/studies/rigid_limit.py                  # N = 30, 650 s, EA = 1e7, 1e8, 1e9
+    PYTHONPATH=$PWD python benchmarks/studies/rigid_limit.py --nodes 10 --t-end 300 --stiffness 1e7 1e9
 
 Writes ``benchmarks/results/rigid_limit.json``: per model and length the Table 5 metrics (display
 units), the relative difference of each to the rigid chain's, the fixed step and the run time.
@@ -71,7 +71,7 @@ def main() -> None:
     ap.add_argument("--nodes", type=int, default=30)
     ap.add_argument("--t-end", type=float, default=650.0)
     ap.add_argument("--stiffness", type=float, nargs="+", default=[1e7, 1e8, 1e9])
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "rigid_limit.json"))
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "results" / "rigid_limit.json"))
     args = ap.parse_args()
     result = {"nodes": args.nodes, "t_end_s": args.t_end, "lengths_over_L2": list(LENGTHS), "models": {}}
     rigid, dt, wall = run_table5(args.nodes, args.t_end, None)

@@ -2,7 +2,7 @@
 engine as a user runs it, then summarised.
 
     towjax sweep sweeps/yoon_kim_beam_sea_design.toml -o results/yk_design --json > summary.json
-    python benchmarks/seed001_design.py results/yk_design --summary summary.json [--wall-s SECONDS]
+    python benchmarks/studies/seed001_design.py results/yk_design --summary summary.json [--wall-s SECONDS]
 
 The sweep (5 towline lengths x sea states 2, 3 x 5 wave headings x 20 seeds, a 45 deg port course
 change at 300 s, 800 s per case; the fixed RK4 step of each length from its line's fastest mode,
@@ -23,8 +23,8 @@ from pathlib import Path
 
 import pandas as pd
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+BENCH = Path(__file__).resolve().parents[1]  # benchmarks/: report.py, results/
+sys.path.insert(0, str(BENCH))
 
 import report  # noqa: E402
 
@@ -54,14 +54,14 @@ def main() -> int:
     ap.add_argument("results_dir")
     ap.add_argument("--summary", default=None, help="the sweep's --json output (wall and compile time)")
     ap.add_argument("--wall-s", type=float, default=None, help="the sweep process's wall time [s], if measured")
-    ap.add_argument("--out", default=str(HERE / "results"))
+    ap.add_argument("--out", default=str(BENCH / "results"))
     a = ap.parse_args()
     table, simulated = summarise(a.results_dir)
     summary = json.loads(Path(a.summary).read_text()) if a.summary else {}
     n = int(table["cases"].sum())
     lines = [f"`towjax sweep sweeps/yoon_kim_beam_sea_design.toml` ({n} cases, {simulated / n:g} s each), "
              "summarised by "
-             "`python benchmarks/seed001_design.py`:", ""]  # fmt: skip
+             "`python benchmarks/studies/seed001_design.py`:", ""]  # fmt: skip
     if summary:
         compiles = [t for v in summary.get("compile_s", {}).values() for t in v]
         wall = float(summary["wall_s"])

@@ -1,7 +1,7 @@
 """The tables of docs/yoon_kim_2012.md's diagnosis of seed 001's tight turn, slewing barge and
 small roll (issue 26), printed from ``towjax.systems.yoon_kim_2012.diagnosis``'s measurements:
 
-    python benchmarks/seed001_diagnosis.py        # about 3 min on a 2-core CPU
+    python benchmarks/studies/seed001_diagnosis.py        # about 3 min on a 2-core CPU
 
 Angles in degrees, rates in deg/s. Nothing here changes a default (the barge's cross-flow hull
 model is the option ``barge.hull_model = "crossflow"``).

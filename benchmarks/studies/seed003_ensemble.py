@@ -6,7 +6,7 @@ Reports per condition the mean and the range over the starts of the sway, yaw, h
 amplitudes and the mean tension, and each CFD trend judged on the ensemble means (direction; a
 change within 1 % counts as flat) and by how many of the 12 starts show it.
 
-    python benchmarks/seed003_ensemble.py          # about 2 min on 2 cores
+    python benchmarks/studies/seed003_ensemble.py          # about 2 min on 2 cores
     -> benchmarks/results/seed003_ensemble.md
 
 The cases are the tests' (tests/test_towed_barge.py: SEED003_BASE, run_batch), so the report and
@@ -23,7 +23,7 @@ import jax
 import numpy as np
 
 jax.config.update("jax_enable_x64", True)
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from test_towed_barge import SEED003_ENSEMBLE_STARTS, seed003_ensemble  # noqa: E402
@@ -36,7 +36,8 @@ def main() -> None:
     ens = seed003_ensemble()
     wall = time.perf_counter() - t0
     lines = ["# Seed 003 over an ensemble of starts (issue 25)", "",
-             f"`python benchmarks/seed003_ensemble.py` ({wall:.0f} s wall, 2 shared cores): each condition from "
+             f"`python benchmarks/studies/seed003_ensemble.py` ({wall:.0f} s wall, 2 shared cores): "
+             "each condition from "
              f"{len(SEED003_ENSEMBLE_STARTS)} starts (starting yaw 1, 2, 3 deg x wave phase 0, 90, 180, 270 deg), "
              "80 s from 40 s. Mean [min, max] over the starts.", "",
              "| condition | " + " | ".join(METRICS) + " |", "|---|" + "---|" * len(METRICS)]  # fmt: skip

@@ -6,7 +6,7 @@
 4. The cost of one gradient of the objective against one forward run (same process).
 Writes benchmarks/results/tune_study.json and tune_study.md.
 
-    python benchmarks/tune_study.py [--grid 20] [--iterations 40] [--quick]
+    python benchmarks/studies/tune_study.py [--grid 20] [--iterations 40] [--quick]
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ def main() -> int:
     ap.add_argument("--grid", type=int, default=20, help="grid points per gain (default 20 x 20)")
     ap.add_argument("--iterations", type=int, default=40)
     ap.add_argument("--quick", action="store_true", help="smoke run: 10 nodes, 100 s, tiny grid; writes nothing")
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "results"))
     args = ap.parse_args()
     over = ["towline.nodes=10", "simulation.t_end_s=100"] if args.quick else []
     n_grid = 3 if args.quick else args.grid
@@ -52,7 +52,7 @@ def main() -> int:
     c = build_case(overrides=over)
     w = towing.ObjectiveWeights()
     res: dict = {
-        "command": "python benchmarks/" + Path(__file__).name + " " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/studies/" + Path(__file__).name + " " + " ".join(sys.argv[1:]),
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count()},
         "versions": {"towjax": towjax.__version__, "jax": jax.__version__},
         "weights": {k: float(getattr(w, k)) for k in w.__dataclass_fields__},

@@ -1,6 +1,6 @@
 """Speed of the engine rows against an earlier commit, measured in one run (issue 10).
 
-    python benchmarks/commit_compare.py [--old 503b553] [--rounds 3] [--window 30] [--out DIR]
+    python benchmarks/tools/commit_compare.py [--old 503b553] [--rounds 3] [--window 30] [--out DIR]
 
 The suite's engine rows are the sweep engine's fixed-step path (RK4 ``lax.scan``, case axis
 last) at B = 1,000 in float64 and float32, on one device and split over two host devices with
@@ -30,7 +30,8 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
+BENCH = HERE.parent
+ROOT = BENCH.parent
 BATCH = 1000
 DTYPES = ("float64", "float32")
 
@@ -102,7 +103,7 @@ def main() -> int:
     ap.add_argument("--old", default="503b553", help="the commit to compare against (default: before issue 10)")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--window", type=float, default=30.0, help="simulated seconds per case (exact per step)")
-    ap.add_argument("--out", type=Path, default=HERE / "results")
+    ap.add_argument("--out", type=Path, default=BENCH / "results")
     args = ap.parse_args()
     new_rev = git("rev-parse", "--short", "HEAD") + ("+dirty" if git("status", "--porcelain", "--", "towjax") else "")
     old_rev = git("rev-parse", "--short", args.old)

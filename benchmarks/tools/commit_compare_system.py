@@ -1,6 +1,6 @@
 """Speed of one registered system's default case against an earlier commit, in one run.
 
-    python benchmarks/commit_compare_system.py --system towfish_two_stage --old 0cdd952^ \
+    python benchmarks/tools/commit_compare_system.py --system towfish_two_stage --old 0cdd952^ \
         [--batch 64] [--t-end 60] [--rounds 3] [--out DIR]
 
 ``commit_compare.py`` times the seed 000 engine rows; this script times any system through the
@@ -27,11 +27,12 @@ import tempfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+BENCH = HERE.parent  # benchmarks/: report.py, load_monitor.py, results/
+sys.path.insert(0, str(BENCH))
 
 import report  # noqa: E402
 
-ROOT = HERE.parent
+ROOT = BENCH.parent
 
 WORKER = r"""
 import json, sys, time
@@ -73,7 +74,7 @@ print("RESULT" + json.dumps({"run_s": best, "compile_s": compile_s, "us_per_case
 
 
 def _run(tree: str, args: argparse.Namespace) -> dict:
-    cmd = [sys.executable, "-c", WORKER, tree, str(HERE), args.system, str(args.batch), str(args.t_end)]
+    cmd = [sys.executable, "-c", WORKER, tree, str(BENCH), args.system, str(args.batch), str(args.t_end)]
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
     if p.returncode != 0:
         raise RuntimeError(f"worker failed in {tree}:\n{p.stderr[-3000:]}")
@@ -87,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--t-end", type=float, default=60.0)
     ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--out", default=str(HERE / "results"))
+    ap.add_argument("--out", default=str(BENCH / "results"))
     a = ap.parse_args(argv)
     old_rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", a.old], capture_output=True,
                              text=True, check=True).stdout.strip()  # fmt: skip
@@ -122,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
            best["new"] / best["old"], "metrics_max_rel_difference": diff, "contended": contended,
            "runs": {k: [_without_metrics(r) for r in v] for k, v in runs.items()}}  # fmt: skip
     tag = f"{new_rev}{' + working tree' if dirty else ''}"
-    md = [f"`python benchmarks/commit_compare_system.py --system {a.system} --old {a.old} --batch {a.batch} "
+    md = [f"`python benchmarks/tools/commit_compare_system.py --system {a.system} --old {a.old} --batch {a.batch} "
           f"--t-end {a.t_end:g} --rounds {a.rounds}`:", "",
           "| tree | best us/case-s | compile [s] | ok |", "|---|---|---|---|",
           f"| {tag} | {best['new']:.1f} | {runs['new'][0]['compile_s']:.1f} | {runs['new'][0]['ok']}/{a.batch} |",

@@ -1,6 +1,6 @@
 """Every shipped sweep file's metrics, before and after a refactor, compared bit for bit (issue 27).
 
-    python benchmarks/sweep_files_compare.py OLD_REV [NEW_REV] [--cases 2] [--t-end 120] [--out DIR]
+    python benchmarks/tools/sweep_files_compare.py OLD_REV [NEW_REV] [--cases 2] [--t-end 120] [--out DIR]
 
 For each ``sweeps/*.toml`` this builds the sweep's case table (``towjax.sweep.cases.build_table``)
 in both source trees (``git worktree add --detach`` of each revision; NEW_REV default HEAD), takes
@@ -27,7 +27,8 @@ import tempfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
+BENCH = HERE.parent
+ROOT = BENCH.parent
 
 WORKER = r"""
 import json, os, sys, copy
@@ -108,7 +109,7 @@ def main() -> int:
     ap.add_argument("new", nargs="?", default="HEAD")
     ap.add_argument("--cases", type=int, default=2)
     ap.add_argument("--t-end", type=float, default=120.0)
-    ap.add_argument("--out", default=str(HERE / "results"))
+    ap.add_argument("--out", default=str(BENCH / "results"))
     ap.add_argument("--only", nargs="*", default=None, help="sweep file names (default: every sweeps/*.toml)")
     args = ap.parse_args()
     files = args.only or sorted(p.name for p in (ROOT / "sweeps").glob("*.toml"))

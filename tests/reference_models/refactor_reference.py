@@ -1,6 +1,6 @@
 """Reference numbers of the tug-towline-barge system for the system-interface refactor (issue 10).
 
-``python benchmarks/refactor_reference.py OUT.json`` computes, with whatever towjax is importable:
+``python tests/reference_models/refactor_reference.py OUT.json`` computes, with whatever towjax is importable:
 
 - the Table 5 metrics (l' = 1, 2, 3, the default scenario: adaptive Tsit5, 650 s) and the same on
   the fixed-step RK4 path (dt = 0.1 s);
