@@ -380,7 +380,7 @@ SEED003_ENSEMBLE_STARTS = tuple(itertools.product((1.0, 2.0, 3.0), (0.0, 90.0, 1
 def seed003_ensemble() -> dict[str, list[dict]]:
     """Seed 003's conditions, each from every start of ``SEED003_ENSEMBLE_STARTS`` (starting yaw
     [deg], wave phase [deg]): the single line, the bridle at 5-35 deg (0.509 m/s), the 25 deg
-    bridle at 0.582-0.728 m/s; {condition: [metrics of each start]} (benchmarks/seed003_ensemble.py)."""
+    bridle at 0.582-0.728 m/s; {condition: [metrics of each start]} (benchmarks/studies/seed003_ensemble.py)."""
     def starts(override: dict) -> list[dict]:
         return [with_base(with_base(SEED003_BASE, override),
                           {"barge": {"initial_yaw_deg": yaw}, "waves": {"phase_deg": phase}})

@@ -17,7 +17,7 @@ tight and the barge slews"): measurements of the model as built, nothing here ch
   ``barge.hull_model = "kijima"`` and ``"crossflow"`` (UFC 4-159-03's C_D, and C_D = 1 beside it):
   barge overshoot, heading at the end, swing over the last 200 s, onset and steady distance.
 
-``python benchmarks/seed001_diagnosis.py`` (about 2 min on a 2-core CPU) prints every table of
+``python benchmarks/studies/seed001_diagnosis.py`` (about 2 min on a 2-core CPU) prints every table of
 the docs' section from these functions (the printing lives there: nothing below ``sweep/`` and the
 CLI prints). Frames and units as ``model``: ship x forward, y starboard;
 angles in the printout in degrees, rates in deg/s.
