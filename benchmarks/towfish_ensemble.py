@@ -2,9 +2,10 @@
 
 ``towjax.systems.towfish_two_stage.ensemble``: the gradient tuner on one sea per (sea state 3, 5)
 x speed (seed 2000), then every condition of the findings (passive and ZN PID at sea states 2-5,
-the remedies at sea state 3: the 75 m and 100 m pigtail, the tuned gains, both; the gains tuned
-at sea state 5) at 1, 2, 3 m/s over 10 fresh seeds (1000-1009), 250 s runs judged from 50 s, in
-one vmapped batch; each finding's verdict per speed with its rule, the numbers as mean (min-max)
+the remedies at sea state 3: the 75 m and 100 m pigtail on the cable law with the 50 m one on it
+as their base, the tuned gains, both; the gains tuned at sea state 5) at 1, 2, 3 m/s over 10
+fresh seeds (1000-1009), 250 s runs judged from 50 s, in one vmapped batch per static structure
+(the pigtail's law); each finding's verdict per speed with its rule, the numbers as mean (min-max)
 over the seeds.
 
     python benchmarks/towfish_ensemble.py [--seeds 10] [--no-tune]
@@ -65,7 +66,8 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"{len(ens.conditions)} conditions x {len(seeds)} seeds ({seeds[0]}-{seeds[-1]}) = {cases} cases of "
         f"{ens.t_end:g} s, judged from {ens.window_start:g} s ({ens.t_end - ens.window_start:g} s windows), one "
-        f"vmapped batch: {ens.wall_s:.0f} s wall (building, compiling, running); the tuner "
+        f"vmapped batch per static structure (the pigtail's law): {ens.wall_s:.0f} s wall (building, compiling, "
+        f"running); the tuner "
         f"{'skipped' if tuned is None else f'{tune_s:.0f} s'} ({len(tuned or {})} tunings on seed {E.TUNING_SEED}, "
         f"{E.TUNE_T_END:g} s runs from {E.TUNE_WINDOW_START:g} s, {E.TUNE_ITERATIONS} Adam steps, pitch Kc, Ti, Td).",
         "",

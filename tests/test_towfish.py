@@ -130,16 +130,16 @@ MISSES = {
         "paper: the tilt regulation requirements can be met at sea state 3 by a longer pigtail and/or tuned gains; "
         "model (10 fresh seeds, 200 s): at 1 m/s the ZN gains on the 50 m pigtail keep the tilt within 0.5 deg in "
         "8 of 10 seeds (max 0.43, 0.36 to 0.60 deg); the tuner leaves the gains where they are (inside the dead "
-        "zone J has no slope), the 75 m pigtail gives 0.66 (0.52 to 0.78) deg and the 100 m pigtail tumbles "
-        "(diverged, 61 deg; on the 250 m catenary the 75 m run leaves its trim, a converged static solve, within "
-        "4 s, and the 100 m static solve does not converge: open)"
+        "zone J has no slope); on the cable law (the linear law has no trim at 100 m) the longer pigtail lowers the "
+        "tilt, 1.52 (50 m) -> 1.36 (75 m) -> 1.25 (1.15 to 1.37) deg (100 m), but the cable law's tow is far "
+        "more disturbed than the linear spring's and no length reaches 0.5 deg"
     ),
     ("ss3_remedy", 2.0): (
         "paper: the tilt regulation requirements can be met at sea state 3 by a longer pigtail and/or tuned gains; "
         "model (10 fresh seeds, 200 s): at 2 m/s the ZN gains on the 50 m pigtail keep the tilt within 0.5 deg in "
-        "8 of 10 seeds (max 0.42, 0.35 to 0.54 deg); the tuner leaves the gains where they are, the 75 m pigtail "
-        "leaves the working range within 4 s of its start, a converged static trim (roll 25 deg, open), and the "
-        "100 m one, whose static solve does not converge, tumbles (diverged)"
+        "8 of 10 seeds (max 0.42, 0.35 to 0.54 deg); the tuner leaves the gains where they are; on the cable law "
+        "the longer pigtail lowers the tilt, 0.87 (50 m) -> 0.73 (75 m) -> 0.70 (0.63 to 0.78) deg (100 m), none "
+        "within 0.5 deg"
     ),
 }
 
@@ -287,9 +287,28 @@ def test_pitch_excursions_are_regular_above_sea_state_3(ensemble, speed, sea_sta
 def test_a_longer_pigtail_or_tuned_gains_meet_the_regulation_band_at_sea_state_3(ensemble, speed):
     """'The tilt regulation requirements can be met, in sea state 3 conditions, by using a longer
     pigtail length and/or by tuning the control parameters': one of the 75 m or 100 m pigtail (on
-    a 250 m catenary), the gains tuned at sea state 3, or both keeps |pitch| and |roll| within
-    +-0.5 deg throughout the window in every seed."""
+    a 250 m catenary, on the cable law), the gains tuned at sea state 3, or both keeps |pitch| and
+    |roll| within +-0.5 deg throughout the window in every seed."""
     _judge(ensemble, "ss3_remedy", speed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", SPEEDS)
+def test_on_the_cable_law_a_longer_pigtail_lowers_the_tilt_at_sea_state_3(ensemble, speed):
+    """The remedy's mechanism (the paper's section VI: a longer, softer pigtail isolates the
+    towfish from the depressor's heave), on one law for every length (the cable law; the linear
+    law has no trim at 100 m): the mean over the seeds of the max tilt falls from 50 to 75 to
+    100 m at every speed (measured 1.52 / 1.36 / 1.25, 0.87 / 0.73 / 0.70, 0.73 / 0.64 / 0.62 deg
+    at 1 / 2 / 3 m/s), and the 100 m pigtail's is lower than the 50 m one's in at least 8 of the
+    10 seeds."""
+    ens = ensemble["ens"]
+
+    def tilt(name):
+        return np.maximum(ens.values("pitch_max_abs", name, speed), ens.values("roll_max_abs", name, speed))
+
+    t50, t75, t100 = tilt("cable50"), tilt("pigtail75"), tilt("pigtail100")
+    assert t50.mean() > t75.mean() > t100.mean(), (t50.mean() * DEG, t75.mean() * DEG, t100.mean() * DEG)
+    assert (t100 < t50).sum() >= 8, (t50 * DEG, t100 * DEG)
 
 
 @pytest.mark.slow

@@ -315,8 +315,9 @@ FINDINGS: dict[str, tuple[str, str]] = {
     "ss3_remedy": (
         "The tilt regulation requirements can be met, in sea state 3 conditions, by using a longer pigtail length "
         "and/or by tuning the control parameters",
-        "at least one remedy (pigtail 75 m or 100 m on a 250 m catenary, the tuned gains, both) keeps |pitch| and "
-        "|roll| within +-0.5 deg over the whole window in every seed",
+        "at least one remedy (pigtail 75 m or 100 m on a 250 m catenary, on the cable law; the tuned gains; both) "
+        "keeps |pitch| and |roll| within +-0.5 deg over the whole window in every seed (cable50: the 50 m pigtail "
+        "on the cable law, the longer pigtails' base, not a remedy)",
     ),
     "tuned_beats_zn": (
         "Section VI: 'in practice, one would next tune the control gains' (the issue: gradient-tuned gains better "
