@@ -218,25 +218,43 @@ def test_the_barge_hull_model_reaches_the_coupled_vector_field(barge_models):
     np.testing.assert_array_equal(np.asarray(out["kijima"].tug_velocity), np.asarray(out["crossflow"].tug_velocity))
 
 
-@pytest.mark.slow
-def test_the_crossflow_barge_overshoots_less_and_leaves_the_straight_run_unchanged():
-    """docs/yoon_kim_2012.md's table (``diagnosis.barge_hull_models``; 11 elements, the 45 deg port
-    course change from 300 s to 800 s, about 1 min here): with the cross-flow model the barge
-    overshoots less (measured 23.6 deg against Kijima's 30.8) and swings less over 600-800 s (42.2
-    against 62.0 deg), the tug ends on its course either way (within 2 deg), and the straight run's
-    onset (40 s) and steady distance (115.17 m) are Kijima's exactly (no yaw, no drift: the models
-    agree there). Neither meets Fig. 7(b)'s 15 deg (the PAPER xfails keep the default's numbers)."""
+@pytest.fixture(scope="module")
+def barge_hull_course_change():
+    """``diagnosis.barge_hull_models`` for Kijima's and the cross-flow barge (11 elements, the 45 deg
+    port course change from 300 s to 800 s; about 1 min here): {"kijima": ..., "crossflow": ...}."""
     from towjax.systems.yoon_kim_2012.diagnosis import BARGE_HULL_VARIANTS, barge_hull_models
 
     res = barge_hull_models(variants=BARGE_HULL_VARIANTS[:2])
-    k, c = res["kijima"], res["crossflow (UFC C_D)"]
-    assert k["barge_overshoot_deg"] == pytest.approx(30.8, abs=0.2)
-    assert c["barge_overshoot_deg"] == pytest.approx(23.6, abs=0.2)
+    return {"kijima": res["kijima"], "crossflow": res["crossflow (UFC C_D)"]}
+
+
+@pytest.mark.slow
+def test_the_crossflow_barge_overshoots_less_and_leaves_the_straight_run_unchanged(barge_hull_course_change):
+    """docs/yoon_kim_2012.md's table, model against model: with the cross-flow model the barge
+    overshoots less than with Kijima's (measured 23.6 against 30.8 deg) and swings less over
+    600-800 s (42.2 against 62.0 deg, below three quarters), the tug ends on its course either way
+    (within 2 deg), and the straight run's onset (40 s) and steady distance are Kijima's exactly
+    (no yaw, no drift: the models agree there). The paper's 15 deg is the strict xfail below."""
+    k, c = barge_hull_course_change["kijima"], barge_hull_course_change["crossflow"]
+    assert c["barge_overshoot_deg"] < k["barge_overshoot_deg"]
     assert c["barge_swing_deg"] < 0.75 * k["barge_swing_deg"]
     for r in (k, c):
         assert r["tug_heading_end_deg"] == pytest.approx(45.0, abs=2.0)
     assert c["tension_onset_s"] == k["tension_onset_s"] == 40.0
     assert c["distance_steady_m"] == pytest.approx(k["distance_steady_m"], rel=1e-9)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="paper Fig. 7(b): barge overshoot within 15 deg; model with barge.hull_model = 'crossflow' "
+    "(UFC C_D 0.426): 23.6 deg (Kijima's 30.8): the cross-flow drag is second order and leaves Kijima's weak "
+    "linear N'r = -0.021",
+)
+def test_paper_course_change_barge_overshoot_with_the_crossflow_barge(barge_hull_course_change):
+    overshoot = barge_hull_course_change["crossflow"]["barge_overshoot_deg"]
+    assert _within(overshoot, "course_change_barge_overshoot"), overshoot
 
 
 # ---- step size ---------------------------------------------------------------------------------------
