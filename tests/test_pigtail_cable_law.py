@@ -44,7 +44,7 @@ def test_the_tension_rises_with_the_chord_and_never_pushes():
     # the force on end a points to end b, whatever the chord: a cable pulls, never pushes
     a, b = jnp.zeros(3), jnp.array([-3.0, 0.0, -1.0])
     for closing in (0.0, 2.0, 50.0):  # ends approaching each other fast: the damping would push
-        f, _ = cable_spring_force(a, jnp.zeros(3), b, closing * (a - b), L, Q, EA, 0.1, 100.0)
+        f = cable_spring_force(a, jnp.zeros(3), b, closing * (a - b), L, Q, EA, 0.1, 100.0)
         assert float(f @ (b - a)) >= 0.0
 
 

@@ -148,9 +148,9 @@ def cable_spring_force(
     axial_stiffness: ArrayLike,
     damping_ratio: ArrayLike,
     mass: ArrayLike,
-) -> tuple[Array, Array]:
-    """(force [N] (3,) on end ``a`` from end ``b``, chord tension H [N]) of the cable law (module
-    docstring): max(H(|d|) + 2 zeta sqrt(k m) d_hat . d_dot, 0) d_hat, d = b - a, with
+) -> Array:
+    """Force [N] (3,) on end ``a`` from end ``b`` of the cable law (module docstring):
+    max(H(|d|) + 2 zeta sqrt(k m) d_hat . d_dot, 0) d_hat, d = b - a, with
     ``length`` l [m], ``normal_load`` q [N/m], ``axial_stiffness`` EA [N], ``damping_ratio`` zeta
     [-] against ``mass`` m [kg] on the local stiffness k = dH/dc."""
     d = jnp.asarray(b) - a
@@ -159,4 +159,4 @@ def cable_spring_force(
     H, k = cable_chord_tension(dist, length, normal_load, axial_stiffness)
     damping = 2.0 * damping_ratio * jnp.sqrt(k * mass)
     tension = jnp.maximum(H + damping * (n @ (jnp.asarray(b_dot) - a_dot)), 0.0)
-    return tension * n, H
+    return tension * n

@@ -310,6 +310,17 @@ GUESS_CHORD_ELEVATION_DEG = 20.0  # the pigtail's chord above the horizontal in 
 COARSE_ELEMENTS = 5  # the elastic pigtail's static solve starts from its trim on fewer elements, down to this
 
 
+def _newton_rounds(system: TowfishSystem, z0: jax.Array, free: str, rounds: int = 5) -> tuple[jax.Array, jax.Array]:
+    """Up to ``rounds`` rounds of ``_newton`` (60 step-limited steps each: the elastic pigtail's
+    start may need more than one), stopping once the residual is below 1e-8."""
+    z, res = _newton(system, z0, free)
+    for _ in range(rounds - 1):
+        if float(res) < 1e-8:
+            break
+        z, res = _newton(system, z, free)
+    return z, res
+
+
 def _guess(system: TowfishSystem) -> np.ndarray:
     """The static solve's start: the catenary 35 deg back from the vertical, the towfish behind
     and above the depressor on a chord ``GUESS_CHORD_ELEVATION_DEG`` up (the cable streaming
@@ -355,11 +366,7 @@ def static_equilibrium(system: TowfishSystem, free: str = "attitude") -> tuple[A
         at = arc[-1] * np.arange(1, n) / n
         nodes = np.stack([np.interp(at, arc, poly[:, i]) for i in range(3)], axis=1)
         z0 = np.concatenate([np.asarray(_unknowns(yc, free)), nodes.reshape(-1)])
-        z, res = _newton(system, jnp.asarray(z0), free)
-        for _ in range(4):
-            if float(res) < 1e-8:
-                break
-            z, res = _newton(system, z, free)
+        z, res = _newton_rounds(system, jnp.asarray(z0), free)
     elif system.pigtail_model == "elastic":
         line = system.pigtail_line
         L = float(line.unstretched_length)
@@ -372,11 +379,7 @@ def static_equilibrium(system: TowfishSystem, free: str = "attitude") -> tuple[A
         dep = y["depressor"]["position"]
         n = line.n_elements
         nodes = dep + (jnp.arange(1, n) / n)[:, None] * (nose - dep)
-        z, res = _newton(system, jnp.concatenate([z, nodes.reshape(-1)]), free)
-        for _ in range(4):  # the step-limited Newton may need more than one round of 60 from the straight start
-            if float(res) < 1e-8:
-                break
-            z, res = _newton(system, z, free)
+        z, res = _newton_rounds(system, jnp.concatenate([z, nodes.reshape(-1)]), free)
     else:
         z, res = _newton(system, jnp.asarray(_guess(system)), free)
     return _state(system, z, free), float(res)

@@ -261,8 +261,8 @@ class TowfishSystem(System):
         tw = self.tow
         if self.pigtail_law == "cable":  # the normal load q = (|f_a| + |f_b|) / l: the same drag
             q = (jnp.sqrt(drag_nose @ drag_nose) + jnp.sqrt(drag_dep @ drag_dep)) / tw.pigtail_length
-            axial, _ = cable_spring_force(nose, nose_vel, dep["position"], dep["velocity"], tw.pigtail_length, q,
-                                          tw.pigtail_axial_stiffness, tw.damping_ratio, tw.surge_mass)  # fmt: skip
+            axial = cable_spring_force(nose, nose_vel, dep["position"], dep["velocity"], tw.pigtail_length, q,
+                                       tw.pigtail_axial_stiffness, tw.damping_ratio, tw.surge_mass)  # fmt: skip
         else:
             axial = spring_damper_force(nose, nose_vel, dep["position"], dep["velocity"], tw.stiffness,
                                         tw.damping, tw.rest_length)  # fmt: skip
