@@ -1,6 +1,6 @@
 """Linear stability of the towfish's steady tow and the mechanism of its slow modes (issue 24,
 docs/towfish_low_speed.md): measurements of the model as built, nothing here changes a default
-and nothing prints (``benchmarks/towfish_low_speed.py`` prints the tables).
+and nothing prints (``benchmarks/studies/towfish_low_speed.py`` prints the tables).
 
 - ``linearise``: the steady tow in calm water (spring pigtail; ``free = "planes"`` the trimmed tow
   with its planes held at the trim, ``"attitude"`` the passive tow, planes at the static

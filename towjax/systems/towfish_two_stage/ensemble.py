@@ -16,7 +16,7 @@ the tuner's objective J (``tuning.objective_terms`` with the default weights, th
 run) and, from the saved histories, the largest deviation of roll and pitch from their window
 means (the fluctuation about the bias). ``Ensemble.stat`` gives mean, min and max over the
 seeds; ``judge`` gives each finding's verdict per speed with the rule it applied
-(``FINDINGS``), which the tests and ``benchmarks/towfish_ensemble.py`` share.
+(``FINDINGS``), which the tests and ``benchmarks/studies/towfish_ensemble.py`` share.
 
 The tuned gains of the remedy (sea state 3) and of "tuned beats ZN" (sea state 5, where the ZN
 gains leave the +-0.5 deg band at every speed; at sea state 3 the tilt stays mostly inside the

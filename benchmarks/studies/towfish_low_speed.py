@@ -4,8 +4,8 @@ pigtail's lumped normal drag (``pigtail.normal_drag = 0``: the model before issu
 the least stable modes, their shapes, each force's share of the eigenvalue and its power into
 the mode, and the growth rate's sensitivity to the coefficients (trim solved again).
 
-    python benchmarks/towfish_low_speed.py            # every table (about 4 min on a shared 2-core CPU)
-    python benchmarks/towfish_low_speed.py --quick    # 1 and 2 m/s, no coefficient table
+    python benchmarks/studies/towfish_low_speed.py            # every table (about 4 min on a shared 2-core CPU)
+    python benchmarks/studies/towfish_low_speed.py --quick    # 1 and 2 m/s, no coefficient table
 
 Measurements from ``towjax.systems.towfish_two_stage.diagnosis`` (which prints nothing).
 """

@@ -8,7 +8,7 @@ fresh seeds (1000-1009), 250 s runs judged from 50 s, in one vmapped batch per s
 (the pigtail's law); each finding's verdict per speed with its rule, the numbers as mean (min-max)
 over the seeds.
 
-    python benchmarks/towfish_ensemble.py [--seeds 10] [--no-tune]
+    python benchmarks/studies/towfish_ensemble.py [--seeds 10] [--no-tune]
 
 Writes benchmarks/results/towfish_ensemble.md and .json.
 """
@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=len(E.FRESH_SEEDS), help="fresh seeds from 1000")
     ap.add_argument("--no-tune", action="store_true", help="skip the tuner (and the tuned conditions)")
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "towfish_ensemble"))
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "results" / "towfish_ensemble"))
     args = ap.parse_args(argv)
     seeds = tuple(range(1000, 1000 + args.seeds))
 
@@ -58,7 +58,8 @@ def main(argv: list[str] | None = None) -> int:
         commit += "+dirty"  # the package differs from the commit
 
     cases = len(ens.conditions) * len(seeds)
-    command = " ".join(["python", f"benchmarks/{Path(__file__).name}", *(argv if argv is not None else sys.argv[1:])])
+    args_given = argv if argv is not None else sys.argv[1:]
+    command = " ".join(["python", f"benchmarks/studies/{Path(__file__).name}", *args_given])
     md = [
         "# towfish_two_stage: the paper's findings over an ensemble of fresh seas",
         "",
