@@ -264,7 +264,8 @@ def simulate(
     short_help="run a sweep file's cases in batches; write a parquet results directory (resumable)",
     epilog="Exit codes: 0 every case ok (or out_of_range: finite but beyond the system's working range, warned); "
     "1 a file could not be written or the Dask cluster could not be started or reached; 2 invalid sweep file or "
-    "arguments, or RESULTS_DIR belongs to another sweep (nothing written); "
+    "arguments, RESULTS_DIR belongs to another sweep, or run.precision = \"float32\" was refused by its agreement "
+    "check against float64 (nothing written); "
     "3 the run finished but some cases did not end ok (see the status column). On a Slurm or PBS cluster start "
     "Dask workers with dask-jobqueue (spawn, one thread each) and pass --scheduler tcp://HOST:PORT; see "
     "towjax.sweep.execute. Example: towjax sweep sweeps/table5.toml -o results/table5",
@@ -795,7 +796,7 @@ def cmd_sweep(args: SimpleNamespace) -> int:
         except ImportError:
             _error("--scheduler and --workers need Dask: pip install 'towjax[dask]'")
             return EXIT_USAGE
-    from towjax.sweep.execute import BackendError, run_sweep
+    from towjax.sweep.execute import BackendError, PrecisionError, run_sweep
 
     print(
         f"towjax sweep: {spec.name!r}, {spec.n_cases} cases ({spec.design_summary()}), chunk size "
@@ -811,7 +812,7 @@ def cmd_sweep(args: SimpleNamespace) -> int:
             workers=args.workers,
             progress=not args.quiet,
         )
-    except StoreError as exc:
+    except (StoreError, PrecisionError) as exc:
         _error(str(exc))
         return EXIT_USAGE
     except BackendError as exc:

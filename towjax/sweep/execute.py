@@ -43,6 +43,8 @@ each structural group once (about 10 s per group on a CPU core), so give workers
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import math
 import os
 import socket
@@ -91,6 +93,7 @@ class ChunkTask:
     seeds: tuple[int, ...] = ()  # per case: the PRNG key of a system with randomness (``registry.case_key``)
     system: str = ""  # the registered system of every case (always given: ``tasks_for``)
     system_module: str = ""  # the module that registers it (imported by a worker that lacks it)
+    precision: str = "float64"  # "float32": run in single precision (``[run] precision``, ``compute_chunk``)
 
 
 @dataclass
@@ -119,6 +122,7 @@ class ChunkResult:
     run_s: float
     compiled: bool
     worker: str
+    output_dtypes: dict[str, str] = field(default_factory=dict)  # the program's raw outputs: name -> dtype
 
 
 def prepare_chunk(task: ChunkTask) -> PreparedChunk:
@@ -233,6 +237,7 @@ def _compiled(prep: PreparedChunk, args: tuple[Any, ...]) -> tuple[Any, float, b
     leaves = jax.tree.leaves(args)
     key = (
         task.analysis,
+        task.precision,
         prep.options,
         canonical_json(task.settings),
         ts,
@@ -259,7 +264,7 @@ def _compiled(prep: PreparedChunk, args: tuple[Any, ...]) -> tuple[Any, float, b
 
         if program_cache.cache_folder() is not None:  # the command's cache: the exported program
             module = registry.get(task.system).registering_module
-            key_text = repr((task.system, key[:4], str(key[4]), key[5], key[6]))
+            key_text = repr((task.system, key[:5], str(key[5]), key[6], key[7]))
             exe = program_cache.exported_program(key_text, batched, args, (module,))
         else:
             exe = jax.jit(batched).lower(*args).compile()
@@ -286,21 +291,33 @@ def compute_chunk(prep: PreparedChunk) -> ChunkResult:
         derived = {c: np.full(n, np.nan) for c in system_type.derived_columns}
         return ChunkResult(task.chunk, AnalysisOutput(columns, None), derived, prep.valid, prep.build_s, 0.0, 0.0,
                            False, worker)  # fmt: skip
-    if analysis.split_over_devices:
-        args = _place(prep.systems, prep.y0s, prep.window_starts)
-    else:
-        args = (prep.systems, prep.y0s, prep.window_starts)
-    exe, compile_s, compiled = _compiled(prep, args)
-    t0 = time.perf_counter()
-    out = exe(*args)
-    raw = {k: np.asarray(v)[:n] for k, v in jax.device_get(out).items()}
-    if "ts" in raw:
-        raw["ts"] = raw["ts"][0]
-    systems = jax.tree.map(lambda x: x[:n], prep.systems)
+    single = task.precision == "float32"
+    inputs = (prep.systems, prep.y0s, prep.window_starts)
+    if single:
+        inputs = single_precision(inputs)
+    # float32: traced, compiled and run with 64-bit mode off in this thread, so that no float64
+    # constant (a Python or numpy float, diffrax's times) can promote the computation back
+    with jax.enable_x64(False) if single else contextlib.nullcontext():
+        args = _place(*inputs) if analysis.split_over_devices else inputs
+        exe, compile_s, compiled = _compiled(prep, args)
+        t0 = time.perf_counter()
+        out = exe(*args)
+        raw = {k: np.asarray(v)[:n] for k, v in jax.device_get(out).items()}
+        if "ts" in raw:
+            raw["ts"] = raw["ts"][0]
+        systems = jax.tree.map(lambda x: x[:n], inputs[0])
+        y0s = jax.tree.map(lambda x: x[:n], inputs[1])
+        if analysis.retry is not None:
+            raw = analysis.retry(raw, systems, y0s, inputs[2][:n], prep.options, _timeseries(task, prep.options))
+        run_s = time.perf_counter() - t0
+    if single:
+        wide = sorted(k for k, v in raw.items() if np.issubdtype(v.dtype, np.floating) and v.dtype != np.float32)
+        if wide:
+            raise PrecisionError(f"system {task.system!r} cannot run in float32: its outputs {wide} came out "
+                                 f"{raw[wide[0]].dtype}; run it with run.precision = \"float64\"")  # fmt: skip
+    dtypes = {k: str(v.dtype) for k, v in raw.items()}
+    systems = jax.tree.map(lambda x: x[:n], prep.systems)  # the inputs as given (float64) for the columns
     y0s = jax.tree.map(lambda x: x[:n], prep.y0s)
-    if analysis.retry is not None:
-        raw = analysis.retry(raw, systems, y0s, prep.window_starts[:n], prep.options, _timeseries(task, prep.options))
-    run_s = time.perf_counter() - t0
     output = analysis.finish(raw, systems)
     derived = derived_inputs(systems, y0s)
     if not prep.valid.all():
@@ -311,7 +328,36 @@ def compute_chunk(prep: PreparedChunk) -> ChunkResult:
                 output.columns[col] = _no_value(col, unit, output.columns[col], bad)
         for col in derived:
             derived[col] = np.where(bad, np.nan, derived[col])
-    return ChunkResult(task.chunk, output, derived, prep.valid, prep.build_s, compile_s, run_s, compiled, worker)
+    return ChunkResult(task.chunk, output, derived, prep.valid, prep.build_s, compile_s, run_s, compiled, worker,
+                       dtypes)  # fmt: skip
+
+
+class PrecisionError(ValueError):
+    """A float32 sweep refused: a sample of its cases disagrees with float64 beyond
+    ``run.float32_rtol`` (every disagreement named), or its system cannot run in float32. Raised
+    before anything is written (a resumed directory keeps what it had)."""
+
+
+def single_precision(tree: Any) -> Any:
+    """``tree`` with its floating leaves as float32 and its 64-bit integers as int32 (numpy),
+    the inputs of a float32 chunk; other leaves (booleans, PRNG key data) unchanged."""
+    import jax
+
+    def cast(x: Any) -> Any:
+        if x is None:
+            return None
+        a = np.asarray(x)
+        if np.issubdtype(a.dtype, np.floating):
+            return a.astype(np.float32)
+        if a.dtype == np.int64:
+            if a.size and (a.max() > np.iinfo(np.int32).max or a.min() < np.iinfo(np.int32).min):
+                raise PrecisionError(f"an integer input ({a.max()}) does not fit int32 for a float32 run")
+            return a.astype(np.int32)
+        if a.dtype == np.uint64:
+            return a.astype(np.uint32)
+        return a
+
+    return jax.tree.map(cast, tree)
 
 
 def _no_value(column: str, unit: str, values: np.ndarray, bad: np.ndarray) -> np.ndarray:
@@ -530,6 +576,8 @@ class RunSummary:
     backend: str = "in-process"
     recomputed_damaged: list[str] = field(default_factory=list)  # damaged parts found and run again
     backends: list[str] = field(default_factory=list)  # the backends that wrote the directory's chunks
+    precision: str = "float64"  # the precision the chunks of this run computed in ([run] precision)
+    float32_check: dict[str, Any] | None = None  # a float32 run's agreement check (``float32_check``)
 
     @property
     def cases_per_s(self) -> float:
@@ -592,9 +640,117 @@ def tasks_for(spec: SweepSpec, table: CaseTable, chunks: list[Chunk]) -> list[Ch
             seeds=tuple(int(seeds[i]) for i in c.case_indices),
             system=spec.system,
             system_module=module,
+            precision=spec.precision,
         )
         for c in chunks
     ]
+
+
+# ---------------------------------------------------------------------------------------------
+# float32 sweeps: the agreement check
+# ---------------------------------------------------------------------------------------------
+
+# a metric's difference is measured against max(|float64 value|, FLOAT32_FLOOR x the largest
+# |float64 value| of that metric over the check's cases): a value near zero among larger ones
+# (a mean sway of 1e-4 m beside 10 m) is held to the metric's scale, not to its own size
+FLOAT32_FLOOR = 1e-2
+_MAX_NAMED_DISAGREEMENTS = 8
+
+
+def check_sample(n_cases: int, k: int, groups: list[str]) -> list[int]:
+    """The case indices of the float32 agreement check: ``k`` cases spread evenly over the
+    design (first and last included), plus the first case of every structural group not yet
+    among them (each group runs its own program)."""
+    picked = sorted({int(round(x)) for x in np.linspace(0, n_cases - 1, min(k, n_cases))})
+    have = {groups[i] for i in picked}
+    for i, g in enumerate(groups):
+        if g not in have:
+            picked.append(i)
+            have.add(g)
+    return sorted(picked)
+
+
+def float32_check(spec: SweepSpec, table: CaseTable, chunks: list[Chunk]) -> dict[str, Any]:
+    """Run the ``check_sample`` of the sweep's own cases in float64 and in float32 (in this
+    process, nothing written) and compare every output column but the solver's statistics:
+    statuses, booleans and counts must be equal, numbers within ``spec.float32_rtol`` of the
+    float64 value relative to max(|float64|, ``FLOAT32_FLOOR`` x the metric's largest |float64|
+    over the sample); NaN matches only NaN. Raises ``PrecisionError`` naming each disagreement
+    (metric, case, both values); returns the check's record (cases, worst relative difference
+    per metric, times). The float32 run of each group has the group's chunk shape, so its
+    compiled program is the one the rest of the sweep then reuses."""
+    from towjax.sweep.analyses import RERUN_COLUMN, SOLVER_COLUMNS
+
+    t0 = time.perf_counter()
+    groups = table.frame["group"].tolist()
+    sample = check_sample(len(groups), spec.float32_check_cases, groups)
+    shape_of = {c.group: c.shape for c in chunks}
+    (template,) = tasks_for(spec, table, [chunks[0]])
+    seeds = table.frame["seed"].to_numpy().tolist()
+    ids = table.frame["case_id"].tolist()
+    by_group: dict[str, list[int]] = {}
+    for i in sample:
+        by_group.setdefault(groups[i], []).append(i)
+    results: dict[str, list[tuple[list[int], ChunkResult, ChunkResult]]] = {}
+    for g, idx in by_group.items():
+        common = {"group": g, "configs": tuple(table.configs[i] for i in idx),
+                  "seeds": tuple(int(seeds[i]) for i in idx)}  # fmt: skip
+        t64 = dataclasses.replace(template, chunk=-1, shape=len(idx), precision="float64", **common)
+        t32 = dataclasses.replace(template, chunk=-1, shape=max(len(idx), shape_of[g]), precision="float32", **common)
+        results.setdefault(g, []).append((idx, compute_chunk(prepare_chunk(t64)), compute_chunk(prepare_chunk(t32))))
+    skip = set(SOLVER_COLUMNS) | {RERUN_COLUMN[0]}
+    problems: list[tuple[float, str]] = []
+    worst: dict[str, float] = {}
+    rtol = spec.float32_rtol
+    for runs in results.values():
+        for idx, r64, r32 in runs:
+            c64, c32 = r64.output.columns, r32.output.columns
+            for col in c64:
+                if col in skip:
+                    continue
+                a, b = np.asarray(c64[col]), np.asarray(c32[col])
+                numeric = a.dtype.kind == "f"
+                if numeric:
+                    a, b = a.astype(float), b.astype(float)
+                    finite = np.isfinite(a)
+                    scale = FLOAT32_FLOOR * (np.max(np.abs(a[finite])) if finite.any() else 0.0)
+                    ref = np.maximum(np.abs(a), scale)
+                    with np.errstate(divide="ignore", invalid="ignore"):
+                        rel = np.where(a == b, 0.0, np.abs(b - a) / ref)
+                    same_nan = np.isnan(a) & np.isnan(b)
+                    rel = np.where(same_nan, 0.0, np.where(np.isnan(a) | np.isnan(b), np.inf, rel))
+                    worst[col] = max(worst.get(col, 0.0), float(np.max(rel)))
+                    bad = rel > rtol
+                else:
+                    rel = np.zeros(len(a))
+                    bad = np.array([x != y for x, y in zip(a.tolist(), b.tolist(), strict=True)])
+                for j in np.flatnonzero(bad):
+                    i = idx[j]
+                    inputs = ", ".join(f"{p} = {v!r}" for p, v in spec.case_overrides[i].items()) or "the base case"
+                    how = (f"relative difference {rel[j]:.3g} > run.float32_rtol = {rtol:g}" if numeric
+                           else "not equal")  # fmt: skip
+                    problems.append((float(rel[j]) if numeric else math.inf,
+                                     f"{col} of case {i} (case_id {ids[i]}; {inputs}): float64 {a[j]!r}, "
+                                     f"float32 {b[j]!r} ({how})"))  # fmt: skip
+    if problems:
+        problems.sort(key=lambda x: -x[0])
+        lines = [m for _, m in problems[:_MAX_NAMED_DISAGREEMENTS]]
+        if len(problems) > _MAX_NAMED_DISAGREEMENTS:
+            lines.append(f"... and {len(problems) - _MAX_NAMED_DISAGREEMENTS} more")
+        raise PrecisionError(
+            f"run.precision = \"float32\" refused: {len(problems)} output(s) of the {len(sample)} check cases "
+            f"differ from float64 beyond run.float32_rtol = {rtol:g} (nothing was written):\n  " + "\n  ".join(lines)
+            + "\nrun in float64, or raise run.float32_rtol if that difference is acceptable"
+        )
+    return {
+        "cases": sample,
+        "rtol": rtol,
+        "floor": FLOAT32_FLOOR,
+        "max_relative_difference": dict(sorted(worst.items())),
+        "check_s": time.perf_counter() - t0,  # its compiles included (the float32 ones serve the sweep)
+        "compile_s": {"float64": sum(r64.compile_s for runs in results.values() for _, r64, _ in runs),
+                      "float32": sum(r32.compile_s for runs in results.values() for _, _, r32 in runs)},  # fmt: skip
+    }
 
 
 def run_sweep(
@@ -638,6 +794,14 @@ def _run_opened(spec, store, resumed, table, chunks, t0, scheduler, workers, cli
     tasks = tasks_for(spec, table, todo)
     by_index = {c.index: c for c in chunks}
     n_done_cases = sum(len(by_index[i].case_indices) for i in done)
+    check = None
+    if spec.precision == "float32" and tasks:  # before any file or worker: a refusal leaves nothing new
+        try:
+            check = float32_check(spec, table, chunks)
+        except PrecisionError:
+            if not resumed:
+                store.discard_new()
+            raise
 
     own_client = None
     mesh = _cases_mesh()
@@ -663,7 +827,8 @@ def _run_opened(spec, store, resumed, table, chunks, t0, scheduler, workers, cli
     if progress and tasks:
         bar = Progress(len(table.frame), n_done_cases, stream=None if progress is True else progress)
     summary = RunSummary(str(results_dir), len(table.frame), len(chunks), 0, len(done), 0, resumed, {}, 0.0,
-                         backend=backend, recomputed_damaged=list(store.damaged))  # fmt: skip
+                         backend=backend, recomputed_damaged=list(store.damaged), precision=spec.precision,
+                         float32_check=check)  # fmt: skip
     try:
         for res in results:
             chunk = by_index[res.chunk]
@@ -678,6 +843,7 @@ def _run_opened(spec, store, resumed, table, chunks, t0, scheduler, workers, cli
                 "build_s": res.build_s,
                 "compile_s": res.compile_s,
                 "run_s": res.run_s,
+                "precision": spec.precision,
             }
             store.write_chunk(chunk, cases_tbl, ts_tbl, info)
             summary.write_s += time.perf_counter() - tw
@@ -714,9 +880,11 @@ def _run_opened(spec, store, resumed, table, chunks, t0, scheduler, workers, cli
 __all__ = [
     "ChunkResult",
     "ChunkTask",
+    "PrecisionError",
     "Progress",
     "RunSummary",
     "compute_chunk",
+    "float32_check",
     "local_cluster_client",
     "prepare_chunk",
     "run_chunk",

@@ -36,6 +36,10 @@ needs; units are in the key names as in scenario files)::
     chunk_size = 64                       # cases per jit(vmap) call
     memory_limit_gb = 8                   # per process; default half the machine's memory
     work_limit = 1e9                      # state elements x steps of one run (core.registry.DEFAULT_WORK_LIMIT)
+    precision = "float64"                 # or "float32" (analysis "simulate" only): the cases run in
+                                          # float32 once a sample of them agrees with float64
+    float32_check_cases = 4               # that sample's size (cases spread over the design)
+    float32_rtol = 1e-3                   # the agreement asked of every metric (``execute.float32_check``)
 
 Instead of ``[[axes]]`` a table ``[axes]`` maps paths to values or ranges, all crossed:
 ``[axes]`` then ``"towline.length_over_L2" = [1.0, 2.0]`` and
@@ -77,6 +81,9 @@ from towjax.core.registry import DEFAULT_WORK_LIMIT, ConfigError
 # paths whose values are integers in every system (the system's own: ``SystemEntry.configuration.integer_paths``)
 GENERIC_INTEGER_PATHS = frozenset({"simulation.max_steps"})
 DEFAULT_CHUNK_SIZE = 64
+PRECISIONS = ("float64", "float32")
+DEFAULT_FLOAT32_CHECK_CASES = 4  # cases of a float32 sweep run in both precisions before the rest
+DEFAULT_FLOAT32_RTOL = 1e-3  # the relative agreement asked of every metric (``execute.float32_check``)
 _MAX_LISTED_CASE_ERRORS = 8
 _MAX_CHECKED_VALUES = 200
 _MAX_CHECKED_CASES = 10_000  # combinations checked one by one; above, numeric axes by their extremes
@@ -147,6 +154,9 @@ class SweepSpec:
     chunk_size: int
     memory_limit_gb: float
     memory_limit_given: bool
+    precision: str = "float64"  # "float64" | "float32" (``[run] precision``)
+    float32_check_cases: int = DEFAULT_FLOAT32_CHECK_CASES
+    float32_rtol: float = DEFAULT_FLOAT32_RTOL
     case_configs: tuple[dict[str, dict[str, Any]], ...] = field(repr=False, default=())
     case_overrides: tuple[dict[str, Any], ...] = field(repr=False, default=())
     case_seeds: tuple[int, ...] = field(repr=False, default=())
@@ -260,6 +270,8 @@ class _Parser:
         self.errors: list[tuple[str, str]] = []
         self.memory_gb = default_memory_limit_gb()
         self.work_limit = DEFAULT_WORK_LIMIT
+        self.precision, self.float32_check_cases, self.float32_rtol = "float64", DEFAULT_FLOAT32_CHECK_CASES, \
+            DEFAULT_FLOAT32_RTOL
         self.chunk_where = "run.chunk_size"
 
     def err(self, path: str, msg: str) -> None:
@@ -288,6 +300,8 @@ class _Parser:
         self.axis_paths_given = bool(factors)
         analysis, settings = self._analysis(doc.get("analysis", {}), ANALYSES)
         timeseries = self._output(doc.get("output", {}))
+        if self.precision == "float32" and analysis != "simulate":
+            self.err("run.precision", f'"float32" runs the analysis "simulate" only, not {analysis!r}')
 
         # every point of a factor distinct (so every case is)
         for f in factors:
@@ -359,6 +373,9 @@ class _Parser:
             chunk_size=chunk_size,
             memory_limit_gb=memory_gb,
             memory_limit_given=memory_given,
+            precision=self.precision,
+            float32_check_cases=self.float32_check_cases,
+            float32_rtol=self.float32_rtol,
             case_configs=tuple(configs),
             case_overrides=tuple(overrides),
             case_seeds=tuple(case_seeds),
@@ -855,9 +872,11 @@ class _Parser:
         if not isinstance(table, dict):
             self.err("run", f"must be a table, got {_fmt(table)}")
             table = {}
+        keys = ("chunk_size", "memory_limit_gb", "work_limit", "precision", "float32_check_cases", "float32_rtol")
         for k in table:
-            if k not in ("chunk_size", "memory_limit_gb", "work_limit"):
-                self.err(f"run.{k}", "unknown key; expected chunk_size, memory_limit_gb, work_limit")
+            if k not in keys:
+                self.err(f"run.{k}", f"unknown key; expected {', '.join(keys)}")
+        self._precision(table)
         work = table.get("work_limit", DEFAULT_WORK_LIMIT)
         if not _is_number(work) or not math.isfinite(work) or work <= 0:
             self.err("run.work_limit", f"must be a number > 0 [state elements x steps per case], got {_fmt(work)}")
@@ -877,6 +896,33 @@ class _Parser:
             self.err("run.memory_limit_gb", f"must be a number > 0 [GB], got {_fmt(mem)}")
             mem = default_memory_limit_gb()
         return int(chunk), float(mem), given
+
+    def _precision(self, table: dict[str, Any]) -> None:
+        """``run.precision`` and its float32 agreement check's settings (``self.precision``,
+        ``float32_check_cases``, ``float32_rtol``), each bad value named with its field."""
+        self.precision, self.float32_check_cases, self.float32_rtol = "float64", DEFAULT_FLOAT32_CHECK_CASES, \
+            DEFAULT_FLOAT32_RTOL
+        precision = table.get("precision", "float64")
+        if precision not in PRECISIONS:
+            self.err("run.precision", f"must be one of {list(PRECISIONS)}, got {_fmt(precision)}")
+        else:
+            self.precision = precision
+        n = table.get("float32_check_cases", DEFAULT_FLOAT32_CHECK_CASES)
+        if not _is_int(n) or n < 1:
+            self.err("run.float32_check_cases", f"must be an integer >= 1 (cases run in both precisions), got "
+                     f"{_fmt(n)}")  # fmt: skip
+        else:
+            self.float32_check_cases = n
+        rtol = table.get("float32_rtol", DEFAULT_FLOAT32_RTOL)
+        if not _is_number(rtol) or not math.isfinite(rtol) or not 0 < rtol < 1:
+            self.err("run.float32_rtol", f"must be a number in (0, 1) (relative agreement of the metrics), got "
+                     f"{_fmt(rtol)}")  # fmt: skip
+        else:
+            self.float32_rtol = float(rtol)
+        if precision == "float64":  # settings of a check that would not run: a mistake, not ignored
+            for k in ("float32_check_cases", "float32_rtol"):
+                if k in table:
+                    self.err(f"run.{k}", 'applies only with run.precision = "float32"')
 
     # -- value checks ---------------------------------------------------------------------
     def _check_axis_values(self, base: dict[str, Any], factors: list[Factor], own_errors_only: bool = False) -> None:

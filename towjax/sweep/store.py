@@ -207,6 +207,7 @@ class Store:
         self.damaged: list[str] = []  # chunks found with a marker whose files do not match it
         self._lock_file: Any = None
         self._made_root = False
+        self._made_lock = False
 
     def close(self) -> None:
         """Release the directory's lock (the end of the run)."""
@@ -214,6 +215,18 @@ class Store:
             with contextlib.suppress(OSError):
                 self._lock_file.close()
             self._lock_file = None
+
+    def discard_new(self) -> None:
+        """Undo ``open`` of a run refused before ``create`` (a float32 sweep whose agreement check
+        failed): release the lock and remove the lock file and the directory this open made, so
+        the refused run leaves nothing behind."""
+        self.close()
+        if self._made_lock:
+            with contextlib.suppress(OSError):
+                (self.root / LOCK_NAME).unlink()
+        if self._made_root:
+            with contextlib.suppress(OSError):
+                self.root.rmdir()
 
     def __enter__(self) -> Store:
         return self
@@ -257,6 +270,7 @@ class Store:
                     root.rmdir()
             raise
         store._lock_file, store._made_root = lock, made
+        store._made_lock = not had_lock
         return store, resumed
 
     @classmethod
@@ -370,6 +384,7 @@ class Store:
             "derived_columns": {c: d for c, (_, d) in self.derived_columns.items()},
             "system": spec.system,
             "groups": self.table.groups,
+            "precision": spec.precision,  # [run] precision: what the metrics were computed in
         }
 
     def _schemas(self) -> tuple[pa.Schema, pa.Schema | None]:
