@@ -23,6 +23,7 @@ from towjax.systems.yoon_kim_2012.diagnosis import (
     barge_yaw_moment,
     coupled,
     free_tug_turn,
+    roll_sources,
     rudder_budget,
     yaw_moment_curve,
 )
@@ -139,20 +140,13 @@ def main() -> None:  # pragma: no cover - a report, run by hand
         f"z_H {float(tug.hull_force_depth):.2f} m; the line's pull at its steady tension, "
         f"athwartships, 1 m up: {deg(rudder_budget(cc.system)['line_pull'] * float(tug.tow_point_z) / c44):.2f} deg"
     )
-    for name, change in (
-        ("as built", None),
-        ("hull roll moment off (z_H = 0)", _set(lambda t: t.tug.hull_force_depth, 0.0)),
-        ("line at the waterline (z_T = 0)", _set(lambda t: t.tug.tow_point_z, 0.0)),
-    ):
-        traj, m = coupled(cc, change)
-        ts = np.asarray(traj.ts)
-        phi, dl = np.asarray(traj.channels["phi1"]), np.asarray(traj.channels["delta1"])
-        w = (ts >= 300.0) & (ts <= 600.0)
+    for name, r in roll_sources().items():
         print(
-            f"{name:34s} first roll peak {deg(m['roll_first_peak']):.3f} deg (inward +), largest |roll| "
-            f"{deg(m['roll_peak']):.2f} deg, corr(roll, rudder) 300-600 s {np.corrcoef(phi[w], dl[w])[0, 1]:.2f}"
+            f"{name:38s} first peak {r['first_peak_deg']:+.3f} deg (inward +), in 60 s inward "
+            f"{r['inward_60_deg']:.3f} at {r['t_inward_60_s']:.0f} s, outward {r['outward_60_deg']:.3f} at "
+            f"{r['t_outward_60_s']:.0f} s, outward max {r['outward_max_deg']:.3f}, steady {r['steady_deg']:+.3f}, "
+            f"corr(roll, rudder) 60 s {r['corr_60']:+.2f}, 300 s {r['corr_300']:+.2f}, rudder {r['rudder_max_deg']:.1f}"
         )
-
 
 if __name__ == "__main__":
     main()

@@ -13,6 +13,11 @@ tight and the barge slews"): measurements of the model as built, nothing here ch
   metrics, for the sensitivity tables.
 - ``barge_yaw_moment``: the barge's yaw moment N'(r') of the model the system carries
   (``barge.hull_model``), at a drift angle, from ``model.barge_hull_forces``.
+- ``roll_sources``: the tug's roll in the 45 deg port course change with one roll moment removed at
+  a time (the rudder's, the hull's, the line's lever, the sway-roll added mass A_42): the first
+  roll peak, the outward and inward extremes in the first 60 s and their times, the correlation of
+  roll and rudder over the first 60 s and 300 s (the roll is linear in its moments and hardly
+  feeds back on the plane motion, so the differences are each moment's share).
 - ``barge_hull_models``: the 45 deg port course change (800 s) and the default straight run with
   ``barge.hull_model = "kijima"`` and ``"crossflow"`` (UFC 4-159-03's C_D, and C_D = 1 beside it):
   barge overshoot, heading at the end, swing over the last 200 s, onset and steady distance.
@@ -38,7 +43,8 @@ from towjax.physics.hull_kijima import KijimaHull, hull_forces
 from towjax.physics.propeller import propeller_surge_force
 from towjax.physics.rudder import rudder_forces, rudder_inflow
 
-__all__ = ["barge_hull_models", "barge_yaw_moment", "coupled", "free_tug_turn", "rudder_budget", "yaw_moment_curve"]
+__all__ = ["barge_hull_models", "barge_yaw_moment", "coupled", "free_tug_turn", "roll_sources", "rudder_budget",
+           "yaw_moment_curve"]
 
 
 def _case(**sections: dict[str, Any]) -> Any:
@@ -198,6 +204,56 @@ def barge_yaw_moment(system: Any, r_primes: tuple[float, ...] = (0.2, 0.5, 0.69,
     u, v = speed * math.cos(beta), -speed * math.sin(beta)
     q = 0.5 * rho * L * L * d * speed * speed
     return {rp: float(barge_hull_forces(b, rho, u, v, rp * speed / L)[2]) / q for rp in r_primes}
+
+
+def _zeroed(path: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    """``system -> system`` with the leaf at ``path`` set to 0."""
+    return lambda s: eqx.tree_at(path, s, np.asarray(0.0))
+
+
+ROLL_VARIANTS: tuple[tuple[str, Callable[[Any], Any] | None], ...] = (
+    ("as built", None),
+    ("sway-roll added mass off (A_42 = 0)", _zeroed(lambda t: t.tug.sway_roll_added_mass)),
+    ("rudder's roll moment off (z_R = 0)", _zeroed(lambda t: t.tug.rudder_depth)),
+    ("hull's roll moment off (z_H = 0)", _zeroed(lambda t: t.tug.hull_force_depth)),
+    ("line at the waterline (z_T = 0)", _zeroed(lambda t: t.tug.tow_point_z)),
+)
+
+
+def roll_sources(t_end: float = 800.0, start: float = 300.0,
+                 variants: tuple[tuple[str, Callable[[Any], Any] | None], ...] = ROLL_VARIANTS
+                 ) -> dict[str, dict[str, float]]:  # fmt: skip
+    """For each ``(name, change)`` of ``variants``: the 45 deg port course change (the defaults, the
+    change at ``start`` [s], to ``t_end`` [s]) with ``change(system)`` applied. Returns per variant
+    the first roll peak ``first_peak_deg`` (the metric ``roll_first_peak``: > 0 inward), the steady
+    heel ``steady_deg`` (``roll_steady``), the largest inward (port) and outward (starboard) roll in
+    the first 60 s ``inward_60_deg``, ``outward_60_deg`` (> 0 each) and their times after the start
+    ``t_inward_60_s``, ``t_outward_60_s``, the largest outward roll after the start
+    ``outward_max_deg``, the correlation of roll and rudder over the first 60 s and 300 s
+    ``corr_60``, ``corr_300``, and the largest |rudder| ``rudder_max_deg``."""
+    cc = _case(manoeuvre={"type": "course_change", "start_s": start, "direction": "port"},
+               simulation={"t_end_s": t_end})  # fmt: skip
+    out = {}
+    for name, change in variants:
+        traj, m = coupled(cc, change)
+        ts = np.asarray(traj.ts)
+        phi = np.degrees(np.asarray(traj.channels["phi1"]))
+        dl = np.degrees(np.asarray(traj.channels["delta1"]))
+        after = ts >= start
+        w60 = after & (ts <= start + 60.0)
+        w300 = after & (ts <= start + 300.0)
+        i_in, i_out = np.argmin(np.where(w60, phi, np.inf)), np.argmax(np.where(w60, phi, -np.inf))
+        out[name] = {
+            "first_peak_deg": math.degrees(m["roll_first_peak"]),
+            "steady_deg": math.degrees(m["roll_steady"]),
+            "inward_60_deg": float(-phi[i_in]), "t_inward_60_s": float(ts[i_in] - start),
+            "outward_60_deg": float(phi[i_out]), "t_outward_60_s": float(ts[i_out] - start),
+            "outward_max_deg": float(phi[after].max()),
+            "corr_60": float(np.corrcoef(phi[w60], dl[w60])[0, 1]),
+            "corr_300": float(np.corrcoef(phi[w300], dl[w300])[0, 1]),
+            "rudder_max_deg": float(np.abs(dl[after]).max()),
+        }  # fmt: skip
+    return out
 
 
 BARGE_HULL_VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (

@@ -430,6 +430,7 @@ def build_system(config: dict[str, Any], seed: int = 0) -> Any:
         vertical_stiffness=_symmetric(np.asarray(db1.hydrostatic_stiffness)[2:5, 2:5]),
         tow_point_x=f(float(ct["tow_point_x_m"])), tow_point_z=f(float(ct["tow_point_z_m"])),
         hull_force_depth=f(a["hull_force_depth_over_draft"] * td["d"]), rudder_depth=f(a["rudder_depth_m"]),
+        sway_roll_added_mass=f(td["a0"][3, 1]),
     )  # fmt: skip
     m2, L2 = bd["mass"], bd["L"]
     barge = Barge(

@@ -9,9 +9,9 @@ Tug (subscript 1), eq. (2) of the seed, split into the manoeuvring plane and a l
 seakeeping part (assumption: "unified" model, the heave/roll/pitch motions small):
 
     (m + m_x) u_dot - (m + m_y) v r = X_H + X_P + X_R + X_line + X_wave
-    (m + m_y) v_dot + (m + m_x) u r = Y_H + Y_R + Y_line + Y_wave
+    (m + m_y) v_dot + A_42 p_dot + (m + m_x) u r = Y_H + Y_R + Y_line + Y_wave
     (I_z + J_z) r_dot               = N_H + N_R + N_line + N_wave
-    (M + A_inf) [w, p, q]_dot + mu + C [z, phi, theta] = f_wave + f_line + K_man + K_visc
+    (M + A_inf) [w, p, q]_dot + [0, A_42 v_dot, 0] + mu + C [z, phi, theta] = f_wave + f_line + K_man + K_visc
 
 X_H, Y_H, N_H of ``physics.hull_kijima`` (Kijima et al. 1990) at the velocity through the water
 (current, ``physics.current``); X_P, X_R, Y_R, N_R of ``physics.propeller`` and
@@ -21,8 +21,17 @@ its state-space fit (``physics.radiation``, Cummins' equation), C its hydrostati
 (``physics.hydrostatics``); K_man the roll moment of the manoeuvring forces, K = -z_H Y_H -
 z_R Y_R (hull force at half draught, rudder force at its centre of effort below the waterline:
 the rudder heels the tug inward when a turn starts, the hull force outward in the steady turn);
-K_visc a linear viscous roll damping (a ratio of critical, assumption). The line acts at the tow
-point (x_T, 0, -z_T) as force and moment r_T x F in all six DOFs.
+K_visc a linear viscous roll damping (a ratio of critical, assumption). A_42 couples sway and roll
+through the added mass (issue 26): the water's reaction to the sway acceleration, -m_y v_dot, has
+the roll moment -A_42 v_dot about the origin (Son & Nomoto 1981's -m_y l_y v_dot, with m_y l_y =
+-A_42), and its reciprocal -A_42 p_dot acts in sway; A_42 is the database's at its lowest frequency,
+as m_y (2.11e4 kg m for the tug: -A_42 / m_y = 0.82 m, the roll moment of a force 0.82 m above the
+waterline, which capytaine gives this broad, shallow Wigley hull: B/d 4.2; the sway-roll "lever" of
+a box of its size is 0.14 m above, of B/d 2 0.36 m below). The Munk part of the same added mass in
+roll (Son & Nomoto's m_x l_x u r) is left out: with m_x = 1.4 t it is below 0.1 kN m for any
+lever within the draught (the database's A_51 / A_11 = -25.6 m is the free surface's pitch moment
+of surge, not a centre of pressure). The line acts at the tow point (x_T, 0, -z_T) as force and
+moment r_T x F in all six DOFs.
 
 Barge (subscript 2), eq. (3): the same MMG equations in 3 DOF with Kijima's hull forces (or, with
 ``barge.hull_model = "crossflow"``, Kijima's linear derivatives and the cross-flow drag of
@@ -110,7 +119,9 @@ class Manoeuvre(eqx.Module):
 
 class Tug(eqx.Module):
     """The tug's parameters: Kijima hull, rigid-body and added masses [kg, kg m^2], tow point
-    (x_T forward, z_T up) [m], lever arms of the lateral forces below the waterline [m]."""
+    (x_T forward, z_T up) [m], lever arms of the lateral forces below the waterline [m], the
+    sway-roll added mass A_42 [kg m] (the roll moment -A_42 v_dot of the water's reaction to the
+    manoeuvring sway acceleration)."""
 
     hull: KijimaHull
     mass: Array
@@ -125,6 +136,7 @@ class Tug(eqx.Module):
     tow_point_z: Array
     hull_force_depth: Array
     rudder_depth: Array
+    sway_roll_added_mass: Array  # A_42 [kg m]: roll moment per sway acceleration (low frequency, the database's)
 
 
 class Barge(eqx.Module):
@@ -387,16 +399,22 @@ def vector_field(system: YoonKimTow, t: Array, y: YKState) -> YKState:
     u, vv, r = v[0], v[1], v[5]
     Mx, My, Iz = tug.mass + tug.added_mass_surge, tug.mass + tug.added_mass_sway, tug.inertia_z + tug.added_inertia_yaw
     u_dot = (force[0] + My * vv * r) / Mx
-    v_dot = (force[1] - Mx * u * r) / My
     r_dot = force[5] / Iz
-    # heave, roll, pitch: Cummins' equation with hydrostatics and the viscous roll damping
+    # sway, heave, roll, pitch: Cummins' equation with hydrostatics and the viscous roll damping, the
+    # sway and roll coupled by the added mass A_42 (the roll moment -A_42 v_dot of the water's reaction
+    # to the sway acceleration and its reciprocal -A_42 p_dot in sway; module docstring)
     eta = x[jnp.asarray(VERTICAL)]
     nu = v[jnp.asarray(VERTICAL)]
     c = tug.vertical_stiffness
     f_v = (force[jnp.asarray(VERTICAL)] + restoring_force(c, eta) - memory_force(system.radiation, y.tug_memory)
            - jnp.stack([0.0, tug.roll_damping * nu[1], 0.0]))  # fmt: skip
     # weight and buoyancy balance at rest (the database's reference state); the line's vertical pull is in f_v
-    acc_v = jnp.linalg.solve(tug.vertical_mass + system.radiation.added_mass_inf, f_v)
+    a42 = tug.sway_roll_added_mass
+    coupling = jnp.stack([0.0 * a42, a42, 0.0 * a42])
+    mass = jnp.block([[My[None, None], coupling[None, :]],
+                      [coupling[:, None], tug.vertical_mass + system.radiation.added_mass_inf]])  # fmt: skip
+    acc = jnp.linalg.solve(mass, jnp.concatenate([(force[1] - Mx * u * r)[None], f_v]))
+    v_dot, acc_v = acc[0], acc[1:]
     psi = x[5]
     # small heave, roll and pitch: their rates are w, p, q (module docstring)
     pos_dot = jnp.stack([
