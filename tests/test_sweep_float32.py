@@ -146,3 +146,14 @@ def test_the_sample_spreads_over_the_design_and_covers_every_group() -> None:
     assert check_sample(100, 4, ["a"] * 100) == [0, 33, 66, 99]
     assert check_sample(3, 10, ["a"] * 3) == [0, 1, 2]
     assert check_sample(6, 2, ["a", "a", "b", "b", "c", "c"]) == [0, 2, 5]
+
+
+def test_the_cli_refuses_with_exit_2_and_names_the_metric(tmp_path: Path, capsys) -> None:
+    from towjax.cli import main
+
+    path = tmp_path / "tight.toml"
+    path.write_text(SWEEP.replace("FORCE", "0.0").replace("RUN", FLOAT32 + "\nfloat32_rtol = 1e-9"))
+    assert main(["sweep", str(path), "-o", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert 'run.precision = "float32" refused' in err and "x_amplitude_m of case" in err
+    assert not (tmp_path / "out").exists()
