@@ -1,6 +1,7 @@
 """The docs are true to the code: the generated configuration reference is up to date, and every
 relative link of README.md and docs/*.md reaches a file (and, where it names one, a heading or an
-``<a id>`` anchor of a Markdown page). Fast: no system is built or compiled."""
+``<a id>`` anchor of a Markdown page). Fast: no system is built or compiled, except in the slow
+check that docs/stability.md's generated tables are what ``docs/make_stability_tables.py`` gives."""
 
 from __future__ import annotations
 
@@ -35,6 +36,20 @@ def test_cli_option_tables_are_current():
 
     page = (ROOT / "docs" / "cli.md").read_text(encoding="utf-8")
     assert page == replace_block(page), f"docs/cli.md's option tables differ from towjax --help: run {CLI_COMMAND}"
+
+
+@pytest.mark.slow
+def test_stability_page_is_current():
+    """Every generated block of docs/stability.md equals what its script computes from the current
+    code (eigenvalues, derivatives, stable shares, the nonlinear rates; a few minutes)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_stability_tables", ROOT / "docs" / "make_stability_tables.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    page = (ROOT / "docs" / "stability.md").read_text(encoding="utf-8")
+    assert len(mod._BLOCK.findall(page)) == len(mod.BLOCKS)
+    assert mod.stale_blocks(page) == [], f"docs/stability.md has stale generated blocks: run {mod.COMMAND}"
 
 
 def slug(heading: str) -> str:

@@ -296,7 +296,8 @@ def test_autodiff_eigenvalues_match_eq50_for_a_light_straight_line(engaged):
 def test_short_steering_lag_approaches_the_instantaneous_autopilot_of_eq50():
     """Eq. (50) assumes delta = -G1 psi1 - G2 r1 at once; with a steering time constant of 0.01 s
     the Jacobian's ship eigenvalues approach the 7 x 7 ones, to 2 % of |lambda| (an O(T_delta)
-    effect; the 1 s lag of the model moves them by up to ~25 %)."""
+    effect; the 1 s lag of the model moves the tug's fast yaw pair much more, by about 85 % of
+    |lambda| at today's 3.6 m/s: docs/stability.md's generated table)."""
     s = system("towline.nodes=2", *LIGHT_LINE)
     fast = eqx.tree_at(lambda t: t.rudder.time_constant, s, jnp.asarray(0.01, dtype=float))
     m = autodiff_modes(fast)
@@ -373,12 +374,12 @@ HULL_MODELS = ["mmg", pytest.param("crossflow", marks=pytest.mark.slow)]
 @pytest.mark.parametrize("hull_model", HULL_MODELS)
 @pytest.mark.parametrize("lB_prime", [1.2, 1.8])
 def test_small_perturbation_grows_or_decays_at_the_linear_rate(lB_prime, hull_model):
-    """2B with autopilot, l' = 2: l'B = 1.2 is unstable (margin +0.0055 1/s), 1.8 stable (-0.0029
-    1/s), on either side of the boundary at l'B ~ 1.55. A 1e-4 rad perturbation of straight
-    towing in the nonlinear simulation (light line, N = 2) over 600 s: the log of the psi2 envelope
-    rises at the margin of eq. (50) (with the steering machine) to 1e-4 1/s (2 % of the smaller
-    margin; observed ~3e-6: peak sampling and the amplitude's nonlinear terms), with Table 2's
-    polynomial and with the large-drift hull model alike."""
+    """2B with autopilot, l' = 2: l'B = 1.2 is unstable (margin +0.0071 1/s), 1.8 stable (-0.0040
+    1/s), on either side of the boundary. A 1e-4 rad perturbation of straight towing in the
+    nonlinear simulation (light line, N = 2) over 600 s: the log of the psi2 envelope rises at the
+    margin of eq. (50) (with the steering machine) to 1e-4 1/s (2.5 % of the smaller margin;
+    observed ~1e-5, docs/stability.md's generated table: peak sampling and the amplitude's
+    nonlinear terms), with Table 2's polynomial and with the large-drift hull model alike."""
     s = system("towline.nodes=2", "towline.mass_per_length=1.0", "towline.kF=0", "towline.CD=0",
                "towline.CF=0", f"tow_points.barge_over_L2={lB_prime}", f'barge.hull_model="{hull_model}"')  # fmt: skip
     margin, _ = eq50_margin(s, steering=True)
