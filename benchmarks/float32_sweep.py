@@ -45,6 +45,8 @@ ap.add_argument("--rtol", type=float, default=0.1,
                      "agreement; the table says whether the default (1e-3) would have refused")
 ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
 ap.add_argument("--stem", default="float32_sweep", help="name of the result files")
+ap.add_argument("--systems", action="store_true",
+                help="instead: the agreement check alone on each registered system's default case (20 s, one case)")
 args = ap.parse_args()
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -89,6 +91,30 @@ ranges = [
 chunk_size = {args.chunk}
 {run}
 """
+
+
+def systems() -> None:
+    """``--systems``: ``execute.float32_check`` on one 20 s default case of every registered system
+    (does it trace and run in float32, and how far are its metrics from float64)."""
+    from towjax.core import registry
+    from towjax.sweep.cases import build_table, plan_chunks
+    from towjax.sweep.execute import float32_check
+
+    record: dict = {"t_end_s": 20.0, "cpu_devices": n_devices, "systems": {}}
+    lines = ["The float32 agreement check on each registered system's default case (20 s, window from 1 s, one "
+             "case; `python benchmarks/float32_sweep.py --systems`)", "",
+             "| system | worst relative metric difference | check [s] (2 compiles) |", "|---|---|---|"]  # fmt: skip
+    for name in registry.names():
+        text = (f'system = "{name}"\n[base]\nsimulation.t_end_s = 20.0\nmetrics.window_start_s = 1.0\n[run]\n'
+                'precision = "float32"\nfloat32_check_cases = 1\nfloat32_rtol = 0.5\n')  # fmt: skip
+        spec = parse(text, source=f"{name}.toml")
+        table = build_table(spec)
+        rec = float32_check(spec, table, plan_chunks(table, spec.chunk_size))
+        worst = max(rec["max_relative_difference"].items(), key=lambda kv: kv[1])
+        record["systems"][name] = rec
+        lines.append(f"| {name} | {worst[1]:.2g} ({worst[0]}) | {rec['check_s']:.0f} |")
+        print(lines[-1], flush=True)
+    write_report(args.out, args.stem, record, lines)
 
 
 def main() -> None:
@@ -152,4 +178,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    systems() if args.systems else main()

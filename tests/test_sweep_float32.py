@@ -157,3 +157,23 @@ def test_the_cli_refuses_with_exit_2_and_names_the_metric(tmp_path: Path, capsys
     err = capsys.readouterr().err
     assert 'run.precision = "float32" refused' in err and "x_amplitude_m of case" in err
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("system", ["towed_barge_waves", "towfish_two_stage", "tug_towline_barge", "yoon_kim_2012"])
+def test_every_shipped_system_runs_in_float32(system: str) -> None:
+    """Each shipped system's default case (20 s) traces and runs in float32: the program's floating
+    outputs are float32, its status ok and its metrics numbers (its agreement with float64 is
+    ``benchmarks/float32_sweep.py --systems``'s table; about 20 s of compile each)."""
+    from towjax.sweep.cases import build_table, plan_chunks
+
+    spec = parse(f'system = "{system}"\n[base]\nsimulation.t_end_s = 20.0\nmetrics.window_start_s = 1.0\n'
+                 '[run]\nprecision = "float32"\n', source=f"{system}.toml")  # fmt: skip
+    table = build_table(spec)
+    (task,) = tasks_for(spec, table, plan_chunks(table, spec.chunk_size))
+    res = compute_chunk(prepare_chunk(task))
+    floats = {k: v for k, v in res.output_dtypes.items() if v.startswith("float")}
+    assert floats and set(floats.values()) == {"float32"}, floats
+    assert res.output.columns["status"].tolist() == ["ok"]
+    metrics = [c for c, v in res.output.columns.items() if np.asarray(v).dtype.kind == "f"]
+    assert sum(np.isfinite(res.output.columns[c]).all() for c in metrics) >= 3  # (a period may be NaN in 20 s)
