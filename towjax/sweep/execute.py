@@ -14,6 +14,13 @@ asks XLA for one device per core (``towjax.devices.use_cpu_devices``; ``TOWJAX_C
 off), which ran the default fixed-step sweep 1.8 times faster on 2 cores than one device with
 XLA's own threading (benchmarks/results/suite.md). Dask workers keep one device each.
 
+float32 sweeps (``[run] precision = "float32"``, issue 31): ``float32_check`` first runs a
+sample of the sweep's own cases in float64 and float32 in this process and raises
+``PrecisionError`` (before any file is written) where an output differs beyond
+``run.float32_rtol``; the chunks then run in float32 (``compute_chunk``: inputs cast by
+``single_precision``, the program traced, compiled and run with JAX's 64-bit mode off in that
+thread, its outputs checked to be float32), their columns built from the float64 inputs.
+
 Execution backends:
 
 - in-process (default, no Dask needed): chunks one after another; the next chunk's cases are
