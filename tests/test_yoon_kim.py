@@ -221,10 +221,10 @@ def test_the_barge_hull_model_reaches_the_coupled_vector_field(barge_models):
 
 
 def test_the_sway_roll_added_mass_couples_the_tugs_sway_and_roll(barge_models):
-    """Issue 26: the tug's sway and roll accelerations solve (m + m_y) v_dot + A_42 p_dot = Y - (m +
-    m_x) u r and A_42 v_dot + (I_xx + A_44) p_dot = K with the database's lowest-frequency A_42
-    (2.11e4 kg m; -A_42 / m_y = 0.82 m: the Wigley hull's sway pressure has its roll moment about the
-    waterline of a force 0.82 m above it, capytaine). At 2 m/s with the rudder 20 deg to port (its
+    """Issue 26: the tug's roll carries -A_42 v_dot, the roll moment of the water's reaction to the
+    sway acceleration, with the database's lowest-frequency A_42 (2.11e4 kg m; -A_42 / m_y = 0.82 m:
+    the Wigley hull's sway pressure has the roll moment about the waterline of a force 0.82 m above
+    it, capytaine); one way, the sway unchanged. At 2 m/s with the rudder 20 deg to port (its
     force pushes the stern to starboard: v_dot > 0), the coupling heels the tug further inward (roll
     acceleration more negative, to port) than the rudder's moment alone, and the starboard rudder
     mirrors it exactly."""
@@ -247,7 +247,7 @@ def test_the_sway_roll_added_mass_couples_the_tugs_sway_and_roll(barge_models):
         return float(d[1]), float(d[3])
 
     (v_c, p_c), (v_u, p_u) = rates(system, -20.0), rates(uncoupled, -20.0)
-    assert v_c > 0.0 and v_u > 0.0
+    assert v_c == v_u > 0.0
     assert p_c < p_u < 0.0
     assert rates(system, 20.0) == pytest.approx((-v_c, -p_c), rel=1e-9)
 

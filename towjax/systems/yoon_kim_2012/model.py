@@ -9,7 +9,7 @@ Tug (subscript 1), eq. (2) of the seed, split into the manoeuvring plane and a l
 seakeeping part (assumption: "unified" model, the heave/roll/pitch motions small):
 
     (m + m_x) u_dot - (m + m_y) v r = X_H + X_P + X_R + X_line + X_wave
-    (m + m_y) v_dot + A_42 p_dot + (m + m_x) u r = Y_H + Y_R + Y_line + Y_wave
+    (m + m_y) v_dot + (m + m_x) u r = Y_H + Y_R + Y_line + Y_wave
     (I_z + J_z) r_dot               = N_H + N_R + N_line + N_wave
     (M + A_inf) [w, p, q]_dot + [0, A_42 v_dot, 0] + mu + C [z, phi, theta] = f_wave + f_line + K_man + K_visc
 
@@ -24,10 +24,15 @@ the rudder heels the tug inward when a turn starts, the hull force outward in th
 K_visc a linear viscous roll damping (a ratio of critical, assumption). A_42 couples sway and roll
 through the added mass (issue 26): the water's reaction to the sway acceleration, -m_y v_dot, has
 the roll moment -A_42 v_dot about the origin (Son & Nomoto 1981's -m_y l_y v_dot, with m_y l_y =
--A_42), and its reciprocal -A_42 p_dot acts in sway; A_42 is the database's at its lowest frequency,
+-A_42); A_42 is the database's at its lowest frequency,
 as m_y (2.11e4 kg m for the tug: -A_42 / m_y = 0.82 m, the roll moment of a force 0.82 m above the
 waterline, which capytaine gives this broad, shallow Wigley hull: B/d 4.2; the sway-roll "lever" of
-a box of its size is 0.14 m above, of B/d 2 0.36 m below). The Munk part of the same added mass in
+a box of its size is 0.14 m above, of B/d 2 0.36 m below). The coupling is one way: its
+reciprocal in sway, -A_42 p_dot, is left out, as are the roll's other effects on the plane motion;
+it changes the course change's roll by less than 0.001 deg, and with it the fixed-step run is no
+longer smooth in its parameters (the autopilot gain's forward-mode derivative of the overshoot
+and a central difference differ by 1.7e-3 with it, 1e-10 without: the tug's effective lateral
+mass at the tow point falls, against the line's stiff end). The Munk part of the same added mass in
 roll (Son & Nomoto's m_x l_x u r) is left out: with m_x = 1.4 t it is below 0.1 kN m for any
 lever within the draught (the database's A_51 / A_11 = -25.6 m is the free surface's pitch moment
 of surge, not a centre of pressure). The line acts at the tow point (x_T, 0, -z_T) as force and
@@ -399,22 +404,18 @@ def vector_field(system: YoonKimTow, t: Array, y: YKState) -> YKState:
     u, vv, r = v[0], v[1], v[5]
     Mx, My, Iz = tug.mass + tug.added_mass_surge, tug.mass + tug.added_mass_sway, tug.inertia_z + tug.added_inertia_yaw
     u_dot = (force[0] + My * vv * r) / Mx
+    v_dot = (force[1] - Mx * u * r) / My
     r_dot = force[5] / Iz
-    # sway, heave, roll, pitch: Cummins' equation with hydrostatics and the viscous roll damping, the
-    # sway and roll coupled by the added mass A_42 (the roll moment -A_42 v_dot of the water's reaction
-    # to the sway acceleration and its reciprocal -A_42 p_dot in sway; module docstring)
+    # heave, roll, pitch: Cummins' equation with hydrostatics, the viscous roll damping and the roll
+    # moment -A_42 v_dot of the water's reaction to the sway acceleration (one way: module docstring)
     eta = x[jnp.asarray(VERTICAL)]
     nu = v[jnp.asarray(VERTICAL)]
     c = tug.vertical_stiffness
+    k_added = -tug.sway_roll_added_mass * v_dot
     f_v = (force[jnp.asarray(VERTICAL)] + restoring_force(c, eta) - memory_force(system.radiation, y.tug_memory)
-           - jnp.stack([0.0, tug.roll_damping * nu[1], 0.0]))  # fmt: skip
+           + jnp.stack([0.0 * k_added, k_added - tug.roll_damping * nu[1], 0.0 * k_added]))  # fmt: skip
     # weight and buoyancy balance at rest (the database's reference state); the line's vertical pull is in f_v
-    a42 = tug.sway_roll_added_mass
-    coupling = jnp.stack([0.0 * a42, a42, 0.0 * a42])
-    mass = jnp.block([[My[None, None], coupling[None, :]],
-                      [coupling[:, None], tug.vertical_mass + system.radiation.added_mass_inf]])  # fmt: skip
-    acc = jnp.linalg.solve(mass, jnp.concatenate([(force[1] - Mx * u * r)[None], f_v]))
-    v_dot, acc_v = acc[0], acc[1:]
+    acc_v = jnp.linalg.solve(tug.vertical_mass + system.radiation.added_mass_inf, f_v)
     psi = x[5]
     # small heave, roll and pitch: their rates are w, p, q (module docstring)
     pos_dot = jnp.stack([
