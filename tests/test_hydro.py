@@ -33,6 +33,7 @@ def fit(db) -> radiation.RadiationFit:
                                    np.asarray(db.added_mass_inf), DOFS, order=6, energetic=0.2)  # fmt: skip
 
 
+@pytest.mark.slow  # one of the default run's slowest (issue 29's --durations pass); CI runs it
 def test_capytaine_reproduces_hulme_hemisphere():
     """Heave added mass and damping of a floating hemisphere within 2 % of Hulme (1982) at ka = 0.5,
     1, 2. 1600 flat panels (40 x 80 on the sphere, lower half) and a waterplane lid: the flat-panel

@@ -308,6 +308,7 @@ def test_short_steering_lag_approaches_the_instantaneous_autopilot_of_eq50():
     assert np.max(nearest(lam7, np.asarray(lam7_1s)) / np.abs(lam7)) > 0.05
 
 
+@pytest.mark.slow  # one of the default run's slowest (issue 29's --durations pass); CI runs it
 def test_line_modes_of_the_real_towline_are_identified():
     """N = 30 nodes, 225 kg/m, CD = 1, kF = 1 (section 4.4): 2 N eigenvalues are the line's own
     modes (bending weight > 0.9, lightly damped, none unstable), the other 9 are the surge mode, the
@@ -597,6 +598,7 @@ def test_fig12d_2Bs_with_autopilot_stable_ahead_of_tug_neutral_point_unlike_2B(d
 # ---------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow  # one of the default run's slowest (issue 29's --durations pass); CI runs it
 def test_cli_stability_writes_parquet_and_png(tmp_path, capsys):
     import json
 

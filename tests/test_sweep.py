@@ -263,6 +263,7 @@ def _all_parquet_readable(root: Path) -> int:
     return n
 
 
+@pytest.mark.slow  # one of the default run's slowest (issue 29's --durations pass); CI runs it
 def test_sigkill_then_resume_equals_uninterrupted_run(quick_runs: dict[int, Path], tmp_path: Path) -> None:
     sweep = write_sweep(tmp_path, QUICK)
     out = tmp_path / "killed"

@@ -502,6 +502,7 @@ learning_rate = 0.2
 """
 
 
+@pytest.mark.slow  # one of the default run's slowest (issue 29's --durations pass); CI runs it
 def test_towjax_tune_objective_is_a_plain_runs_of_the_tuned_gains(tmp_path):
     """Issue 24: ``towjax tune`` (through the engine) of the pitch Kc, Ti at 1 m/s reports an
     objective_tuned that a plain run of a case built with the tuned gains gives, to 1e-9 relative

@@ -269,6 +269,7 @@ def test_same_key_same_components_bitwise_and_different_keys_differ():
         assert not np.any(np.asarray(getattr(a, field)) == np.asarray(getattr(c, field))), field
 
 
+@pytest.mark.slow  # one of the default run's slowest (issue 29's --durations pass); CI runs it
 def test_same_seed_same_sea_in_another_process():
     """The components of seed 2024 computed in a fresh Python process are bitwise those of this one."""
     code = (
