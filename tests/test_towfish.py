@@ -352,6 +352,18 @@ def test_bad_input_is_an_error_naming_the_field():
     assert build.check(_config()) == []
 
 
+def test_a_fish_too_heavy_for_its_prolate_hull_is_refused_naming_its_mass():
+    """The hull is a prolate spheroid of the preset's 2.032 m displacing m (1 + b) / rho: from
+    rho pi L^3 / (6 (1 + b)) = 4288 kg (b = 0.05, rho = 1025) it would be as wide as long. A heavier
+    fish was a bare math domain error in coefficients.hull_geometry (issue 30's fuzzing: 1e300)."""
+    heaviest = 1025.0 * math.pi * 2.032**3 / (6 * 1.05)
+    for mass in (4300.0, 1e300):
+        errors = build.check(_config(towfish={"mass_kg": mass}))
+        assert [p for p, _ in errors] == ["towfish.mass_kg"], errors
+        assert f"{heaviest:.4g}" in errors[0][1] and repr(mass) in errors[0][1]
+    assert build.check(_config(towfish={"mass_kg": 4280.0})) == []  # the rule only: the trim is another matter
+
+
 def test_presets_coefficients_are_the_documented_estimates():
     """The hull and fin coefficients in the presets file are what coefficients.estimate computes
     from its geometry (ITTC-1957 friction with Hoerner's form factor, slender-body base lift,

@@ -267,6 +267,25 @@ def _sampling_fits_the_steps(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     return errors
 
 
+def _hull_is_prolate(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """The hull is a prolate spheroid of the preset's length L whose volume is the fish's
+    displacement, m (1 + buoyancy_fraction) / rho (``coefficients.hull_geometry``): its diameter
+    d = sqrt(6 V / (pi L)) must stay below L, or the spheroid's added mass and wetted area (and
+    the slender-body coefficients) have no meaning; the heaviest fish is rho pi L^3 / (6 (1 + b)).
+    Before: a math domain error in ``hull_geometry`` (issue 30's fuzzing, e.g. mass_kg = 1e300)."""
+    from towjax.systems.towfish_two_stage.build import preset
+
+    p = preset()
+    tf = cfg["towfish"]
+    length, rho = float(p["towfish"]["hull_length_m"]), float(p["water"]["density_kg_per_m3"])
+    heaviest = rho * math.pi * length**3 / (6.0 * (1.0 + tf["buoyancy_fraction"]))
+    if not tf["mass_kg"] < heaviest:
+        return [("towfish.mass_kg", f"must be below {heaviest:.4g} kg at buoyancy_fraction = "
+                 f"{tf['buoyancy_fraction']:g}, where the hull (a prolate spheroid of length {length:g} m "
+                 f"displacing the fish's volume) would be as wide as it is long, got {tf['mass_kg']!r}")]  # fmt: skip
+    return []
+
+
 RULES: tuple[Rule, ...] = (
     Rule(("pigtail.mass_per_length_kg_per_m", "pigtail.submerged_weight_N_per_m"), _pigtail_displaces_water),
     Rule(("pigtail.normal_load_N_per_m", "pigtail.length_m", "pigtail.reference_tension_N", "pigtail.model",
@@ -274,6 +293,7 @@ RULES: tuple[Rule, ...] = (
          _pigtail_hangs_as_a_parabola),
     Rule(("controller.mode", "controller.sample_period_s", "simulation.save_dt_s", "simulation.dt0_s",
           "simulation.solver"), _sampling_fits_the_steps),
+    Rule(("towfish.mass_kg", "towfish.buoyancy_fraction"), _hull_is_prolate),
 )  # fmt: skip
 
 
