@@ -64,7 +64,7 @@ from towjax.systems.towfish_two_stage.model import (
     WorkingRange,
 )
 
-PRESET_FILE = "two_stage_towfish_2005.toml"
+PRESET_FILE = schema.PRESET_FILE
 GRAVITY = 9.80665
 ELASTIC_RELATIVE_SPEED = 5.0  # m/s, the largest pigtail speed through the water the drag's step limit allows for
 ELASTIC_KEYS = ("elements", "diameter_m", "mass_per_length_kg_per_m", "submerged_weight_N_per_m", "normal_drag",

@@ -18,6 +18,7 @@ from typing import Annotated, Any
 from pydantic import Field, PlainValidator
 from pydantic_core import PydanticCustomError
 
+from towjax import presets
 from towjax.analysis.config import MetricsSection, SimulationSection
 from towjax.core.config import (
     ConfigModel,
@@ -31,6 +32,8 @@ from towjax.core.config import (
 from towjax.environment.config import WavesSection
 from towjax.physics.wave_kinematics import GRAVITY
 
+# the system's presets file (the paper's tables and the documented estimates; ``build.preset``)
+PRESET_FILE = "two_stage_towfish_2005.toml"
 # a pigtail of the lumped-mass model has one interior node at least
 Elements = Annotated[int, Field(ge=2)]
 # the towfish's buoyancy over its weight minus one (the paper's: 0.05, "trimmed 5 % buoyant"): a
@@ -273,9 +276,7 @@ def _hull_is_prolate(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     d = sqrt(6 V / (pi L)) must stay below L, or the spheroid's added mass and wetted area (and
     the slender-body coefficients) have no meaning; the heaviest fish is rho pi L^3 / (6 (1 + b)).
     Before: a math domain error in ``hull_geometry`` (issue 30's fuzzing, e.g. mass_kg = 1e300)."""
-    from towjax.systems.towfish_two_stage.build import preset
-
-    p = preset()
+    p = presets.load(PRESET_FILE, __package__)
     tf = cfg["towfish"]
     length, rho = float(p["towfish"]["hull_length_m"]), float(p["water"]["density_kg_per_m3"])
     heaviest = rho * math.pi * length**3 / (6.0 * (1.0 + tf["buoyancy_fraction"]))
