@@ -4,7 +4,7 @@
     python docs/make_cli_options.py --check   # exit 1 if the committed block is stale
 
 The block is ``towjax.cli_reference.render()``: every argument and option of ``towjax`` and of
-each command, with the text its ``--help`` prints. ``tests/test_docs.py`` fails while the
+each command, with the text its ``--help`` prints. ``tests/repo/test_docs.py`` fails while the
 committed block differs from what this writes.
 """
 

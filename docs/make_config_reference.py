@@ -6,7 +6,7 @@
 The page is ``towjax.core.config_reference.render()``: every key of every section of every
 registered system, with its type, default, unit, range or choices and description, read from the
 pydantic declarations (a key's description is its docstring in the schema: improve it there, then
-rerun this). ``tests/test_docs.py`` fails while the committed page differs from what this writes.
+rerun this). ``tests/repo/test_docs.py`` fails while the committed page differs from what this writes.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@
   (frequency domain: [-w^2 (M + A(w)) + i w B(w) + C] xi = F(w, pi), mass rho V, pitch radius of
   gyration 0.25 L), and for the barge 1B the amplitudes that a time-domain run settles to
   (Cummins' equation with the fitted state-space radiation, RK4 at 0.05 s for 240 s, amplitude
-  over the last 80 s), the check of tests/test_hydro.py drawn at more frequencies.
+  over the last 80 s), the check of tests/hydro/test_hydro.py drawn at more frequencies.
 """
 
 from __future__ import annotations

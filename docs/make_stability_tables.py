@@ -17,10 +17,10 @@ l'B = 0.5, l'T = -0.44, autopilot G1 = 5, G2 = 10 s) unless the block says other
 - ``section6``: the stable shares on the tests' 40 x 40 grids that section 6's table quotes;
 - ``jacobian``: eq. (50)'s stable share of Fig. 11's plane against the real line's Jacobian, 16 x 16;
 - ``rates``: the light line's nonlinear growth and decay rates against eq. (50)'s on either side
-  of 2B's boundary (600 s runs, as ``tests/test_stability.py`` does them).
+  of 2B's boundary (600 s runs, as ``tests/systems/tug_towline_barge/test_stability.py`` does them).
 
 Numbers are rounded so that round-off of another CPU or BLAS does not change them; a stale block
-means that the code's answer changed. The slow test ``tests/test_docs.py::
+means that the code's answer changed. The slow test ``tests/repo/test_docs.py::
 test_stability_page_is_current`` runs ``--check``'s comparison.
 """
 
@@ -213,14 +213,16 @@ def block_jacobian() -> str:
 
 
 def block_rates() -> str:
-    sys.path.insert(0, str(PAGE.parents[1] / "tests"))
+    tests = PAGE.parents[1] / "tests"
+    sys.path[:0] = [str(tests), str(tests / "systems" / "tug_towline_barge")]
     from test_stability import _perturbed_along_least_stable_mode, _simulate_600s, envelope_rate
 
     rows = [
         "| l'B | eq. (50) + steering [1/s] | nonlinear, N = 2 line of 1 kg/m, fitted [1/s] |",
         "|---|---|---|",
     ]
-    for lB in (1.2, 1.8):  # as tests/test_stability.py::test_small_perturbation_grows_or_decays_at_the_linear_rate
+    # as tests/systems/tug_towline_barge/test_stability.py::test_small_perturbation_grows_or_decays_at_the_linear_rate
+    for lB in (1.2, 1.8):
         s = _system("towline.nodes=2", "towline.mass_per_length=1.0", "towline.kF=0", "towline.CD=0",
                     "towline.CF=0", f"tow_points.barge_over_L2={lB}")  # fmt: skip
         margin = float(_eq50(s)["steering"][0])

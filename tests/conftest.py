@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 # no persistent compilation cache in the tests (they would write into the user's cache folder);
-# tests/test_sweep.py checks the cache itself in a folder of its own
+# tests/sweep/test_sweep.py checks the cache itself in a folder of its own
 os.environ.setdefault("TOWJAX_COMPILATION_CACHE", "off")
 
 import jax  # noqa: E402

@@ -4,7 +4,7 @@
 text ``towjax <command> --help`` prints (Typer's help records), and for ``towjax stability`` the
 flags each registered system's diagram adds (``StabilityDiagram.options`` and its variant).
 ``python docs/make_cli_options.py`` writes it into docs/cli.md between the ``BEGIN``/``END``
-markers below; ``tests/test_docs.py`` fails while the committed block differs. Nothing here
+markers below; ``tests/repo/test_docs.py`` fails while the committed block differs. Nothing here
 writes a file.
 """
 

@@ -45,7 +45,8 @@ from towjax.analysis.simulate import simulate  # noqa: E402
 from towjax.systems.tug_towline_barge.model import initial_state, straight_towing_speed  # noqa: E402
 from towjax.systems.tug_towline_barge.scenario import build_case  # noqa: E402
 
-# the tests' tolerances (tests/test_paper.py TOL: period and mean speed 10 %, psi2 15 %, Y2/L2 20 %)
+# the tests' tolerances (tests/systems/tug_towline_barge/test_paper.py TOL: period and mean speed 10 %,
+# psi2 15 %, Y2/L2 20 %)
 TOL = {"period": 0.10, "psi2": 0.15, "u1_mean": 0.10, "Y2": 0.20}
 HULL_MODELS = {"mmg": [], "crossflow": ['barge.hull_model="crossflow"']}
 CASES = _ALL_CASES[:6]  # Table 5's three lengths and section 4.3's autopilot cases

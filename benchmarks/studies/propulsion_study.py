@@ -9,7 +9,7 @@
    the rudder's linear derivatives Y'delta, N'delta at straight towing (Table 2: -0.05, 0.025);
 2. per reading, one batch of 650 s runs (fixed-step RK4 at 1/7 s): Table 5 (l' = 1, 2, 3), the
    section 4.3 cases (2Bs without and with autopilot, 2B without), the gain study (G1 = 1, 10)
-   and the tug sizes SL = 0.5, 1.0 at l' = 2, with the checks of ``tests/test_paper.py``;
+   and the tug sizes SL = 0.5, 1.0 at l' = 2, with the checks of ``tests/systems/tug_towline_barge/test_paper.py``;
 3. for the chosen default reading at l' = 2: d(metric)/d(assumption) by forward-mode autodiff
    (``jax.jacfwd``) through calibration, equilibrium start and the whole 650 s run, for the wake
    fraction w_p, the thrust deduction t1, the pitch (which sets the K_T slope), the K_T slope
@@ -43,7 +43,7 @@ from towjax.systems.tug_towline_barge.presets import propeller_fields  # noqa: E
 from towjax.systems.tug_towline_barge.scenario import build_case  # noqa: E402
 
 RK4 = ["simulation.solver=rk4", "simulation.adaptive=false", f"simulation.dt0_s={1 / 7!r}"]
-# Table 5 of the paper (copied from seed 000, also in tests/test_paper.py)
+# Table 5 of the paper (copied from seed 000, also in tests/systems/tug_towline_barge/test_paper.py)
 TABLE_5 = {
     1.0: dict(u1_mean=2.51, psi1=1.68, psi2=46.24, Y1=0.35, Y2=0.52, delta1=8.45, period=225.0),
     2.0: dict(u1_mean=2.60, psi1=0.95, psi2=47.86, Y1=0.035, Y2=0.65, delta1=4.35, period=239.0),
@@ -106,7 +106,8 @@ def operating_points(overrides):
 
 
 def checks(m, traj):
-    """The checks of tests/test_paper.py (trends, section 4.3, gain study, wavelength) as booleans."""
+    """The checks of tests/systems/tug_towline_barge/test_paper.py (trends, section 4.3, gain study,
+    wavelength) as booleans."""
     Y1 = traj.channels["Y1"]
     psi1, psi2 = np.degrees(traj.channels["psi1"]), np.degrees(traj.channels["psi2"])
     ts = traj.ts[0]
@@ -283,7 +284,7 @@ def _md(results) -> str:
             )
     lines += [
         "",
-        "## Checks (tests/test_paper.py, sections 4.3, 5.1) and tug size",
+        "## Checks (tests/systems/tug_towline_barge/test_paper.py, sections 4.3, 5.1) and tug size",
         "",
         "| reading | " + " | ".join(k for k in next(iter(results["readings"].values()))["checks"]) + " |",
         "|---" * (1 + len(next(iter(results["readings"].values()))["checks"])) + "|",

@@ -9,8 +9,8 @@ change within 1 % counts as flat) and by how many of the 12 starts show it.
     python benchmarks/studies/seed003_ensemble.py          # about 2 min on 2 cores
     -> benchmarks/results/seed003_ensemble.md
 
-The cases are the tests' (tests/test_towed_barge.py: SEED003_BASE, run_batch), so the report and
-the ensemble tests measure the same runs.
+The cases are the tests' (tests/systems/towed_barge_waves/test_towed_barge.py: SEED003_BASE,
+run_batch), so the report and the ensemble tests measure the same runs.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "tests"))
+sys.path[:0] = [str(ROOT / "tests"), str(ROOT / "tests" / "systems" / "towed_barge_waves")]
 
 from test_towed_barge import SEED003_ENSEMBLE_STARTS, seed003_ensemble  # noqa: E402
 

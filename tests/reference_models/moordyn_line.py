@@ -1,5 +1,5 @@
 """The same elastic line in MoorDyn (MoorDyn-C v2, ``pip install moordyn``): the independent code
-that ``tests/test_towline_elastic.py`` and ``benchmarks/towline_elastic.py`` compare towjax with.
+that ``tests/physics/test_towline_elastic.py`` and ``benchmarks/towline_elastic.py`` compare towjax with.
 
 The line's two ends are MoorDyn "Coupled" points whose motion is prescribed at every coupling step
 (constant velocity within a step, MoorDyn's rule); the line's properties are written from an

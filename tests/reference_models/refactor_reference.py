@@ -6,10 +6,10 @@
   the fixed-step RK4 path (dt = 0.1 s);
 - eq. (50) margins on 12 x 12 grids of both planes, both barges, with and without autopilot;
 - the tuning objective at three gain pairs and the optimiser's history of 4 iterations on the
-  short fixed-step case of ``tests/test_tune.py``.
+  short fixed-step case of ``tests/analysis/test_tune.py``.
 
 It was run at commit 503b553 (before the refactor) to write ``tests/data/pre_refactor_reference.json``;
-``tests/test_refactor_regression.py`` recomputes the same numbers and compares them to 1e-9
+``tests/systems/tug_towline_barge/test_refactor_regression.py`` recomputes the same numbers and compares them to 1e-9
 relative. The script uses only APIs that exist before and after the refactor.
 """
 
@@ -41,7 +41,8 @@ def _stack(cases):
 
 
 # the propulsion the reference was computed with, before issue 15 changed the default reading
-# (``tests/test_refactor_regression.py`` passes it as ``base``; commit 503b553 knows none of these keys)
+# (``tests/systems/tug_towline_barge/test_refactor_regression.py`` passes it as ``base``; commit
+# 503b553 knows none of these keys)
 FIRST_PROPULSION = (
     'propeller.open_water="mmg_standard"', 'propeller.calibration="tug_alone_7kn"', "propeller.power_limit=false",
 )  # fmt: skip

@@ -15,7 +15,7 @@ reference cannot drift from what ``check`` accepts:
   ``Accepts`` marker's.
 
 ``render()`` returns the page's text; ``python docs/make_config_reference.py`` writes it and
-``tests/test_docs.py`` checks that the committed page equals it. Nothing here writes a file.
+``tests/repo/test_docs.py`` checks that the committed page equals it. Nothing here writes a file.
 """
 
 from __future__ import annotations
@@ -198,7 +198,7 @@ def render() -> str:
         "",
         "<!-- Generated from the systems' schemas by towjax.core.config_reference; do not edit by hand.",
         f"     Regenerate after changing a schema: {COMMAND}",
-        "     (tests/test_docs.py fails while this file differs from what that command writes.) -->",
+        "     (tests/repo/test_docs.py fails while this file differs from what that command writes.) -->",
         "",
         "Every key of every section of a scenario file, per system, as its schema declares it "
         f"(regenerate with `{COMMAND}`; a description is the key's docstring in its schema, so improve it "

@@ -37,7 +37,7 @@ with s(x) = v + x r the section's lateral velocity [m/s], x [m] forward of the C
   1.7 % of L aft of it).
 - The integrals by Simpson's rule on ``N_STRIPS`` strips: exact for the piecewise polynomials
   s|s| and x s|s| on every strip but the one where s changes sign (its kink); 32 strips are
-  within 2e-5 of the closed form (tests/test_hull_crossflow.py).
+  within 2e-5 of the closed form (tests/physics/test_hull_crossflow.py).
 """
 
 from __future__ import annotations

@@ -5,9 +5,10 @@ of Oosterveld & van Oossanen (1975), "Further computer-analyzed data of the Wage
 series", International Shipbuilding Progress 22(251), 251-262, Table 1 (Reynolds number 2e6,
 no Reynolds correction applied). The coefficients (C, s, t, u, v) were transcribed from two
 independent public implementations that cite that table and agree term by term (a Python
-naval-architecture package and a MATLAB open-water routine); ``tests/test_propulsion.py`` checks
-the sum of the coefficients, a few tabulated points and that B4-43 at P/D = 0.721 (the KVLCC2
-propeller: 4 blades, A_E/A_0 = 0.431) reproduces the MMG standard K_T curve of Yasukawa &
+naval-architecture package and a MATLAB open-water routine);
+``tests/systems/tug_towline_barge/test_propulsion.py`` checks the sum of the coefficients, a few
+tabulated points and that B4-43 at P/D = 0.721 (the KVLCC2 propeller: 4 blades, A_E/A_0 = 0.431)
+reproduces the MMG standard K_T curve of Yasukawa &
 Yoshimura (2015) within 0.014 for J <= 0.4. Valid for 2 <= Z <= 7, 0.30 <= A_E/A_0 <= 1.05,
 0.5 <= P/D <= 1.4 (the polynomials are smooth, so lower pitches extrapolate gracefully but
 outside the fitted range).

@@ -28,7 +28,7 @@ from towjax.hydro.database import HydroDatabase
 from towjax.physics.radiation import RadiationStateSpace, fit_radiation
 
 E = np.array([0.0, 0.0, 0.0, 1.0, 1.0, 1.0])  # length exponent of each DOF's unit
-FIT_ORDER = 6  # ERA order per DOF pair (tests/test_hydro.py: < 2 % on heave and pitch of 1B)
+FIT_ORDER = 6  # ERA order per DOF pair (tests/hydro/test_hydro.py: < 2 % on heave and pitch of 1B)
 FIT_ENERGETIC = 0.2  # the fit's error band: damping >= 20 % of its peak
 
 

@@ -12,7 +12,7 @@ autodiff of ``static_loads``), F the database's excitation (``physics.wave_excit
 phi_0 = -k (X_0 cos mu + Y_0 sin mu) + phi the wave's phase at the mean position of the reference
 point at t = 0. The steady response is eta(t) = eta_eq + Re(xi a exp(i w_e t)) (head or bow seas,
 w_e > 0). This is what the time-domain model must settle to in small regular waves
-(tests/test_towed_barge.py); the RAO plots over wavelength and heading use it too.
+(tests/systems/towed_barge_waves/test_towed_barge.py); the RAO plots over wavelength and heading use it too.
 """
 
 from __future__ import annotations

@@ -352,7 +352,7 @@ def eq50_coefficients(p: LinearTow, printed: bool = False) -> dict[str, Array]:
     lB Nv2 and (My2 - Mx2) U in E12 and of Nv2 in E15 differ from the derived forms, and they
     contradict the printed (43)-(44) and the printed E19, E22 (E12 must contain -lB E19 / l, E15
     must contain -lB E22 / l). The autodiff Jacobian of the nonlinear model agrees with the
-    derived forms (tests/test_stability.py). The other printed E's, where legible in our copy,
+    derived forms (tests/systems/tug_towline_barge/test_stability.py). The other printed E's, where legible in our copy,
     equal the derived ones (E20-E22 as extracted lack the factors U, U^2; see docs/stability.md).
     """
     U, l, lT, lB = p.U, p.l, p.lT, p.lB

@@ -265,7 +265,7 @@ def test_pigtail_model_sweep_file_is_valid():
 
     from towjax.sweep.spec import load
 
-    spec = load(Path(__file__).resolve().parents[1] / "sweeps" / "towfish_pigtail_model.toml")
+    spec = load(Path(__file__).resolve().parents[3] / "sweeps" / "towfish_pigtail_model.toml")
     assert spec.n_cases == 72 and "pigtail.model" in spec.axis_paths
 
 
@@ -276,8 +276,8 @@ def test_the_trimmed_tow_is_open_loop_stable_at_every_speed():
     trimmed tow (calm, spring pigtail, planes held: feedback off at the "planes" static solve),
     every mode decays at 1, 2 and 3 m/s (measured: least stable -0.0202, -0.0212, -0.0305 1/s,
     real: the depressor's pendulum surge). Before issue 24's pigtail drag the 1 m/s tow had a
-    growing swing, +0.028 +- 0.072i 1/s (tests/test_towfish_low_speed.py keeps it, with the drag
-    off). Eigenvalues of the Jacobian of the vector field by forward autodiff on the flattened
+    growing swing, +0.028 +- 0.072i 1/s (tests/systems/towfish_two_stage/test_towfish_low_speed.py keeps
+    it, with the drag off). Eigenvalues of the Jacobian of the vector field by forward autodiff on the flattened
     state (the controller's held states and the along-track positions have zero eigenvalues)."""
     import equinox as eqx
     import jax.numpy as jnp

@@ -17,8 +17,8 @@ from towjax.systems import tug_towline_barge as ttb
 from towjax.systems.tug_towline_barge.propulsion import FIRST_READING
 from towjax.systems.tug_towline_barge.scenario import build_case
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
-REFERENCE_MODELS = Path(__file__).resolve().parent / "reference_models"
+BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+REFERENCE_MODELS = Path(__file__).resolve().parents[1] / "reference_models"
 
 
 def _baseline():

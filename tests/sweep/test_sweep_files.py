@@ -17,7 +17,7 @@ from towjax import cli
 from towjax.sweep import SweepError, parse, read_cases, run_sweep
 from towjax.sweep.cases import build_table, plan_chunks
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 INT_OUTPUTS = ["num_steps", "num_accepted_steps", "num_rejected_steps"]
 
 

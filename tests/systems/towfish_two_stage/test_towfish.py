@@ -180,7 +180,7 @@ def test_the_ensembles_seeds_are_fresh():
 
     ours = set(E.FRESH_SEEDS) | {E.TUNING_SEED}
     assert len(E.FRESH_SEEDS) >= 10
-    files = sorted((Path(__file__).parents[1] / "sweeps").glob("*.toml"))
+    files = sorted((Path(__file__).resolve().parents[3] / "sweeps").glob("*.toml"))
     seen = 0
     for path in files:
         doc = tomllib.loads(path.read_text())

@@ -52,7 +52,8 @@ _GRAD = jax.jit(jax.grad(_J, argnums=(0, 1)))
 
 
 @pytest.mark.slow  # a reverse-mode compile through diffrax (1.5 min); by default the towfish PID gains' and the
-# elastic line's gradients are checked against finite differences (tests/test_towfish.py, test_towline_elastic.py)
+# elastic line's gradients are checked against finite differences
+# (tests/systems/towfish_two_stage/test_towfish.py, tests/physics/test_towline_elastic.py)
 @pytest.mark.parametrize(("G1", "G2", "lp"), [(5.0, 10.0, 2.0), (2.0, 8.0, 3.0)])
 def test_objective_gradient_matches_central_differences(G1, G2, lp):
     """dJ/dG1 and dJ/dG2 through diffrax (fixed steps, so both differentiate one discrete

@@ -324,7 +324,7 @@ def test_help_starts_without_jax_and_import_changes_no_settings():
         "assert jax.config.jax_enable_x64\n"
     )
     env = {k: v for k, v in os.environ.items() if k not in ("JAX_ENABLE_X64", "MPLBACKEND")}
-    repo = str(Path(__file__).resolve().parents[1])
+    repo = str(Path(__file__).resolve().parents[2])
     env["PYTHONPATH"] = repo + os.pathsep + env.get("PYTHONPATH", "")
     code = f"import towjax; assert towjax.__file__.startswith({repo!r}), towjax.__file__\n" + code
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)

@@ -36,7 +36,7 @@ from towjax.systems.tug_towline_barge import metrics as tug_metrics
 CHANNEL_COLUMNS = channel_columns(TowingSystem)
 METRIC_COLUMNS = TowingSystem.metric_columns
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 # 20 short cases: l' (5 values) x G1 (4 values), decimated time series every 10 s
 QUICK = """

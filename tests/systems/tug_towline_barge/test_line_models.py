@@ -23,7 +23,7 @@ from towjax.systems.tug_towline_barge import model_elastic as me
 from towjax.systems.tug_towline_barge.entry import build_case, build_parameters, check
 from towjax.systems.tug_towline_barge.metrics import display_metrics
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[3]
 LENGTHS = (1.0, 2.0, 3.0)
 SHORT = {"nodes": 6, "t_end_s": 80.0}
 # N: the "large" stiffness of the limit (strain 0.1 % at 100 kN; the full study finds 1e8 and 1e9 N

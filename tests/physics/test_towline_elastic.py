@@ -23,7 +23,7 @@ from towjax.physics import towline_elastic as te
 
 derivatives = eqx.filter_jit(te.line_derivatives)  # one compile per line structure, shared by the tests
 
-REFERENCE_MODELS = Path(__file__).resolve().parent / "reference_models"
+REFERENCE_MODELS = Path(__file__).resolve().parents[1] / "reference_models"
 ZERO = np.zeros(3)
 END_A = np.array([0.0, 0.0, 5.0])  # m, earth frame, Z down: 5 m deep
 END_B = np.array([-100.0, 0.0, 5.0])  # 100 m astern of end a, same depth (line 115 m: it sags)

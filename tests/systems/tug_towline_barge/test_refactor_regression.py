@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-HERE = Path(__file__).parent
+HERE = Path(__file__).resolve().parents[2]  # tests/
 REFERENCE = json.loads((HERE / "data" / "pre_refactor_reference.json").read_text())
 RTOL = 1e-9
 # The adaptive run after issue 15: the propeller now computes the B-series branch and the power

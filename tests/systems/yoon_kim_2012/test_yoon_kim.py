@@ -504,7 +504,7 @@ def test_sweep_cli_runs_the_quick_sweep(tmp_path):
 
     from towjax.cli import main
 
-    sweep = Path(__file__).resolve().parent.parent / "sweeps" / "yoon_kim_quick.toml"
+    sweep = Path(__file__).resolve().parents[3] / "sweeps" / "yoon_kim_quick.toml"
     assert main(["sweep", str(sweep), "-o", str(tmp_path / "out")]) == 0
     cases = pd.read_parquet(tmp_path / "out" / "cases")
     assert len(cases) == 4 and (cases["status"] == "ok").all()

@@ -104,7 +104,7 @@ def test_stability_and_tune_check_their_output_paths_before_any_work(tmp_path, c
     assert "not a directory" in capsys.readouterr().err
     assert cli.main(["stability", "--n", "3", "--results-dir", str(blocker), "-o", str(tmp_path / "s.parquet")]) == 2
     assert "--results-dir" in capsys.readouterr().err
-    spec = Path(__file__).resolve().parent.parent / "sweeps" / "tune_gain_study.toml"
+    spec = Path(__file__).resolve().parents[2] / "sweeps" / "tune_gain_study.toml"
     assert cli.main(["tune", str(spec), "-o", str(blocker)]) == 2
     assert "exists and is not a directory" in capsys.readouterr().err
     assert cli.main(["stability", "--n", "3", "--y-range", "0.2", "3.0", "-o", str(tmp_path / "s.parquet")]) == 2

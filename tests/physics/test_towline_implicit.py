@@ -3,7 +3,7 @@
 against MoorDyn-C (an independent code), its convergence order, its damping of the high modes by
 rho_inf, and its gradient against finite differences.
 
-The harmonic case is that of tests/test_towline_elastic.py's MoorDyn comparison: the seed 001
+The harmonic case is that of tests/physics/test_towline_elastic.py's MoorDyn comparison: the seed 001
 line (Yoon & Kim 2012, Table 2) with 20 elements and one 0.040 m diameter, end b moved 0.5 m
 along (-1, 0.3, 0.5) with a 6 s period from the static catenary, end a fixed, 24 s.
 """
@@ -21,7 +21,7 @@ import pytest
 from towjax.physics import towline_elastic as te
 from towjax.physics import towline_implicit as ti
 
-REFERENCE_MODELS = Path(__file__).resolve().parent / "reference_models"
+REFERENCE_MODELS = Path(__file__).resolve().parents[1] / "reference_models"
 END_A = np.array([0.0, 0.0, 5.0])
 END_B = np.array([-100.0, 0.0, 5.0])
 DIRECTION = np.array([-1.0, 0.3, 0.5]) / np.linalg.norm([-1.0, 0.3, 0.5])
@@ -82,7 +82,7 @@ def test_harmonic_tension_within_one_percent_of_rk4_at_13_times_the_step(line20,
 @pytest.mark.slow  # ~8 s: MoorDyn-C's run at dtM = 1 ms and the implicit run
 def test_harmonic_tension_within_one_percent_of_moordyn(line20, static20):
     """The same history from MoorDyn-C (RK4 at dtM = 1 ms, coupled every 0.01 s as in
-    tests/test_towline_elastic.py) against the implicit step at h = 0.05 s: within 1 % RMS (the
+    tests/physics/test_towline_elastic.py) against the implicit step at h = 0.05 s: within 1 % RMS (the
     issue's tolerance; RK4 towjax against MoorDyn is 0.4 %)."""
     pytest.importorskip("moordyn")
     spec = importlib.util.spec_from_file_location("moordyn_line", REFERENCE_MODELS / "moordyn_line.py")
