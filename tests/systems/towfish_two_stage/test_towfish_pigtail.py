@@ -51,7 +51,8 @@ def _nose_pull(system, y):
     return np.asarray(system.pigtail_forces(y, nose, nose_vel)[0])
 
 
-@pytest.mark.parametrize("free", ["attitude", pytest.param("planes", marks=pytest.mark.slow)])
+@pytest.mark.slow  # one of the default run's slowest (issue 29's --durations pass); CI runs it
+@pytest.mark.parametrize("free", ["attitude", "planes"])
 def test_elastic_pigtail_static_trim_is_the_spring_damper_trim(free):
     """Calm water, 2 m/s: the static solve with the elastic pigtail (4 elements, 9 + 9 unknowns)
     converges (largest residual acceleration < 1e-8) and gives the spring-damper model's trim: the

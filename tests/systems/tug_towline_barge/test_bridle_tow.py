@@ -37,6 +37,7 @@ def _case(*overrides: str) -> scenario.Case:
     return scenario.build_case(overrides=["towline.nodes=4", *overrides])
 
 
+@pytest.mark.slow  # one of the default run's slowest (issue 29's --durations pass); CI runs it
 @pytest.mark.parametrize(("tow_angle", "line_angle"), [(0.0, 5.0), (0.0, 30.0), (20.0, 5.0), (20.0, -30.0)])
 def test_newton_euler_equals_lagrange_with_a_bridle(tow_angle, line_angle):
     """The O(N) accelerations with the bridle's piecewise geometry and the chi coordinate equal the
@@ -53,6 +54,7 @@ def test_newton_euler_equals_lagrange_with_a_bridle(tow_angle, line_angle):
     assert np.max(np.abs(np.asarray(a) - np.asarray(b))) < 1e-12 * np.max(np.abs(np.asarray(b)))
 
 
+@pytest.mark.slow  # one of the default run's slowest (issue 29's --durations pass); CI runs it
 def test_energy_is_conserved_as_a_leg_goes_slack():
     """Ideal fluid (every hull, propeller, rudder and drag force off), a whipping line: the kinetic
     energy stays constant while the line swings out of the bridle's cone (a leg goes slack at

@@ -137,6 +137,7 @@ def _giant_tug(base, X0_ddot: float):
     return eqx.tree_at(lambda s: s.tug.Xuu, big, big.tug.Xuu + Mx * X0_ddot / (q1 * U * U)), U
 
 
+@pytest.mark.slow  # one of the default run's slowest (issue 29's --durations pass); CI runs it
 @pytest.mark.parametrize("X0_ddot", [0.0, 0.01])
 def test_towed_alone_quartic_against_autodiff_of_the_nonlinear_model(X0_ddot):
     """Section 3.1's quartic, surge acceleration included, against jax.jacfwd of the nonlinear model
