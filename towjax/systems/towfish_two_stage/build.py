@@ -197,7 +197,7 @@ def parameters(config: dict[str, Any], seed: int = 0) -> TowfishSystem:
               link_drag_area=f(float(tw["catenary_drag_area_m2"])), depressor_mass=f(dep_mass),
               depressor_wet_weight=f((tw["depressor_mass_kg"] - rho * tw["depressor_volume_m3"]) * GRAVITY),
               depressor_drag_area=f(float(tw["depressor_drag_area_m2"])), stiffness=f(k),
-              damping=f(2 * pg["damping_ratio"] * math.sqrt(k * m_surge)),
+              damping=f(2 * pg["damping_ratio"] * math.sqrt(k) * math.sqrt(m_surge)),  # sqrt(k m) without overflow
               rest_length=f(float(rest_length(pg["length_m"], pg["reference_tension_N"], pg["normal_load_N_per_m"],
                                               k))),
               pigtail_drag_area=f(0.5 * pg["normal_drag"] * pg["diameter_m"] * pg["length_m"]),
