@@ -787,15 +787,14 @@ def test_paper_course_change_roll_follows_the_rudder(paper_course_change):
 def test_the_sway_roll_added_mass_heels_the_tug_inward_with_the_rudder(paper_course_change):
     """Issue 26's roll (docs/yoon_kim_2012.md, "Roll"): with the tug's sway-roll added mass A_42
     (the database's, 2.11e4 kg m) the water's reaction to the rudder's sway kick heels the tug
-    inward with the rudder: the first roll peak is inward (port), within the rudder's first 15 s
-    and between 0.10 and 0.17 deg (measured 0.135 deg at 6 s: the band allows the line's
-    discretisation and the step, not a different mechanism), more than twice the uncoupled model's
-    (measured 0.053 deg); the roll over the first 60 s correlates with the rudder better than
-    without it (measured -0.05 against -0.27). The paper's 0.4-0.6 deg and 0.7 are the strict
-    xfails above."""
+    inward with the rudder: the first roll peak is inward (port), within the rudder's first 15 s,
+    above 0.10 deg (measured 0.135 deg at 6 s) and more than twice the uncoupled model's (measured
+    0.053 deg); the roll over the first 60 s correlates with the rudder better than without it
+    (measured -0.05 against -0.27). No upper bound: the paper's 0.4-0.6 deg and 0.7 are the strict
+    xfails above, and a pass must not assert the model's departure from them."""
     ts, ch, m = paper_course_change
     first, first_uncoupled = (math.degrees(float(m["roll_first_peak"][i])) for i in (0, 2))
-    assert 0.10 <= first <= 0.17
+    assert first > 0.10
     assert first > 2.0 * first_uncoupled > 0.0
     early = (ts >= 300.0) & (ts <= 315.0)
     # port: inward < 0; the metric's peak is the first extremum, the window's largest a ripple at most 0.005 deg more
