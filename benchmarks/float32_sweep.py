@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -69,28 +70,27 @@ SOLVER = {
 }
 
 
+# the design: the headline sweep's (scrambled Sobol points over l', l'B, l'T and G1), cut to --n
+# cases of --t-end seconds in chunks of --chunk, with the solver and the precision set
+HEADLINE = Path(__file__).resolve().parents[1] / "sweeps" / "random_10000.toml"
+
+
 def text(solver: str, precision: str) -> str:
     run = f'precision = "{precision}"' + (f"\nfloat32_check_cases = 4\nfloat32_rtol = {args.rtol!r}"
                                           if precision == "float32" else "")  # fmt: skip
-    return f"""
-name = "float32-bench-{solver}"
-[base]
-simulation.t_end_s = {args.t_end}
-{SOLVER[solver]}
-[[axes]]
-sample = "sobol"
-n = {args.n}
-seed = 20110101
-ranges = [
-  {{ path = "towline.length_over_L2", start = 1.0, stop = 3.0 }},
-  {{ path = "tow_points.barge_over_L2", start = 0.0, stop = 0.5 }},
-  {{ path = "tow_points.tug_over_L1", start = -0.5, stop = 0.0 }},
-  {{ path = "autopilot.G1", start = 1.0, stop = 10.0, scale = "log" }},
-]
-[run]
-chunk_size = {args.chunk}
-{run}
-"""
+    out = HEADLINE.read_text()
+    cuts = (
+        (r'(?m)^name = "random_10000"$', f'name = "float32-bench-{solver}"'),
+        (r'(?m)^simulation\.solver = "rk4"\nsimulation\.dt0_s = 0\.1$',
+         f"simulation.t_end_s = {args.t_end}\n{SOLVER[solver]}"),
+        (r"(?m)^n = 10000$", f"n = {args.n}"),
+        (r"(?m)^chunk_size = 1000$", f"chunk_size = {args.chunk}\n{run}"),
+    )  # fmt: skip
+    for pattern, value in cuts:
+        out, k = re.subn(pattern, value.replace("\\", "\\\\"), out)
+        if k != 1:
+            raise RuntimeError(f"{HEADLINE}: expected one match of {pattern!r}")
+    return out
 
 
 def systems() -> None:
