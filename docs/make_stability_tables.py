@@ -58,11 +58,8 @@ def _system(*overrides: str) -> ttb.TowingSystem:
 
 def _c(z: complex, digits: int = 4) -> str:
     """A complex eigenvalue (or a conjugate pair, upper half) as the page writes it."""
-    re_, im = round(z.real, digits), abs(round(z.imag, digits))
-    if im == 0.0:
-        return f"{re_:+.{digits}f}".replace("+", "") if re_ < 0 else f"+{re_:.{digits}f}"
-    sign = "" if re_ < 0 else "+"
-    return f"{sign}{re_:.{digits}f} +- {im:.{digits}f}i"
+    real, im = f"{round(z.real, digits):+.{digits}f}", abs(round(z.imag, digits))
+    return real if im == 0.0 else f"{real} +- {im:.{digits}f}i"
 
 
 def _ordered(lam: np.ndarray, digits: int = 4) -> str:
@@ -126,16 +123,16 @@ def block_eigenvalues() -> str:
     ml = _modes(light, ttb.straight_towing_speed(light))
     lam_l, w_l = np.asarray(ml["eigenvalues"]), np.asarray(ml["line_weight"])
     lam8_l = np.asarray(_eq50(light)["steering"][1])
-    gap = np.min(np.abs(lam8_l[:, None] - lam_l[None, :]), axis=1)
-    extra = lam_l[np.min(np.abs(lam_l[:, None] - lam8_l[None, :]), axis=1) > 1e-6]
+    dist = np.abs(lam8_l[:, None] - lam_l[None, :])  # eq. (50)'s eigenvalues against the Jacobian's
+    gap = dist.min(axis=1)
+    extra = lam_l[dist.min(axis=0) > 1e-6]
     surge_l = extra[np.abs(extra.imag) <= 10.0]
     line_l = extra[(np.abs(extra.imag) > 10.0) & (extra.imag > 0)]
     mr = _modes(s, ttb.straight_towing_speed(s))
     lam_r, w_r = np.asarray(mr["eigenvalues"]), np.asarray(mr["line_weight"])
     ships = lam_r[w_r <= 0.9]
     line_r = lam_r[(w_r > 0.9) & (lam_r.imag > 0)]
-    surge_r = ships[(np.abs(ships.imag) < 1e-12) & (np.abs(ships.real) < 0.05)]
-    surge_r = surge_r[np.argmin(np.abs(surge_r.real - surge_l[0].real))] if surge_r.size else np.nan
+    surge_r = ships[np.argmin(np.abs(ships - surge_l[0]))]  # the light line's surge mode, moved by the line
     ships_wo = ships[ships != surge_r]
     N = int(s.towline.n_nodes)
     rows = [
