@@ -210,10 +210,6 @@ def block_jacobian() -> str:
 
 
 def block_rates() -> str:
-    tests = PAGE.parents[1] / "tests"
-    sys.path[:0] = [str(tests), str(tests / "systems" / "tug_towline_barge")]
-    from test_stability import _perturbed_along_least_stable_mode, _simulate_600s, envelope_rate
-
     rows = [
         "| l'B | eq. (50) + steering [1/s] | nonlinear, N = 2 line of 1 kg/m, fitted [1/s] |",
         "|---|---|---|",
@@ -223,9 +219,7 @@ def block_rates() -> str:
         s = _system("towline.nodes=2", "towline.mass_per_length=1.0", "towline.kF=0", "towline.CD=0",
                     "towline.CF=0", f"tow_points.barge_over_L2={lB}")  # fmt: skip
         margin = float(_eq50(s)["steering"][0])
-        traj = _simulate_600s(s, _perturbed_along_least_stable_mode(s))
-        t, psi2 = np.asarray(traj.ts), np.asarray(traj.channels["psi2"])
-        rate, _ = envelope_rate(t[20:], psi2[20:])
+        rate = st.nonlinear_growth_rate(s)["rate"]
         rows.append(f"| {lB:g} | {margin:+.5f} | {rate:+.5f} |")
     return "\n".join(rows) + "\n"
 

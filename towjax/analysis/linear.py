@@ -17,6 +17,7 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import Array
 from jax.flatten_util import ravel_pytree
 
@@ -50,6 +51,22 @@ def linear_metrics(system: Any, exclude_neutral: float | None = 1e-9) -> dict[st
     lam = jnp.linalg.eigvals(A)
     m = margin(lam, exclude_neutral)
     return {"margin": m, "stable": m < 0, "n_unstable": jnp.sum(lam.real > 0), "eigenvalues": lam}
+
+
+def envelope_rate(t: np.ndarray, x: np.ndarray) -> tuple[float, int]:
+    """(s, n): the slope s [1/s] of log |x| through the local extrema of |x| (parabolic refinement
+    between samples), and the number n of extrema it fits. ``t`` (k,) [s] equally spaced, ``x``
+    (k,) a history of one oscillating mode. For x = C e^(s t) cos(w t + phi) the extrema are pi / w
+    apart and lie on |C| e^(s t), so s is the mode's growth rate (the real part of its eigenvalue),
+    to compare a nonlinear run with the linear margin. Plain numpy, not traceable."""
+    a = np.abs(np.asarray(x, dtype=float))
+    t = np.asarray(t, dtype=float)
+    i = np.where((a[1:-1] >= a[:-2]) & (a[1:-1] > a[2:]))[0] + 1
+    y0, y1, y2 = a[i - 1], a[i], a[i + 1]
+    d = 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2)
+    tk = t[i] + d * (t[1] - t[0])
+    ak = y1 - 0.25 * (y0 - y2) * d
+    return float(np.polyfit(tk, np.log(ak), 1)[0]), int(i.size)
 
 
 GENERIC_COLUMNS: dict[str, tuple[str, str]] = {  # metric -> (column, unit)

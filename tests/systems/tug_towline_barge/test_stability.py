@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 from conftest import case
 
-from towjax.analysis.simulate import simulate
 from towjax.systems import tug_towline_barge as ttb
 from towjax.systems.tug_towline_barge import linear as st
 
@@ -335,39 +334,6 @@ def test_line_modes_of_the_real_towline_are_identified():
 # ---------------------------------------------------------------------------------------------
 
 
-def _perturbed_along_least_stable_mode(s, amplitude: float = 1e-4):
-    """Straight towing plus amplitude x Re(eigenvector) of the least stable ship mode (psi2 part
-    = amplitude [rad]), so the run shows that mode alone."""
-    m = autodiff_modes(s)
-    U = m["speed"]
-    lam, vec, w = (np.asarray(m[k]) for k in ("eigenvalues", "eigenvectors", "line_weight"))
-    i = int(np.argmax(np.where(w < 0.9, lam.real, -np.inf)))
-    N = s.towline.n_nodes
-    v = np.real(vec[:, i] / vec[N + 2, i]) * amplitude  # reduced state: psi1, theta.., psi2, rates.., delta
-    y0 = ttb.initial_state(s, U, 0.0)
-    q = np.asarray(y0.q).copy()
-    q[2:] += v[: N + 3]
-    qd = np.asarray(y0.q_dot) + v[N + 3 : 2 * N + 8]
-    return ttb.TowState(q=jnp.asarray(q), q_dot=jnp.asarray(qd), rudder_angle=jnp.asarray(v[-1]))
-
-
-@jax.jit
-def _simulate_600s(s, y0):
-    return simulate(s, y0, t_end=600.0, save_dt=1.0, rtol=1e-9, atol=1e-12)
-
-
-def envelope_rate(t: np.ndarray, x: np.ndarray) -> tuple[float, int]:
-    """Slope [1/s] of log |x| through its local extrema (parabolic refinement between samples).
-    For one mode e^(s t) cos(w t + phi) the extrema are pi / w apart and lie on C e^(s t)."""
-    a = np.abs(x)
-    i = np.where((a[1:-1] >= a[:-2]) & (a[1:-1] > a[2:]))[0] + 1
-    y0, y1, y2 = a[i - 1], a[i], a[i + 1]
-    d = 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2)
-    tk = t[i] + d * (t[1] - t[0])
-    ak = y1 - 0.25 * (y0 - y2) * d
-    return float(np.polyfit(tk, np.log(ak), 1)[0]), int(i.size)
-
-
 # the barge's hull models: the large-drift one (issue 28) has Table 2's linear derivatives, so
 # the same linear rate must hold for it (its check behind the slow marker: one more compilation)
 HULL_MODELS = ["mmg", pytest.param("crossflow", marks=pytest.mark.slow)]
@@ -387,14 +353,11 @@ def test_small_perturbation_grows_or_decays_at_the_linear_rate(lB_prime, hull_mo
     margin, _ = eq50_margin(s, steering=True)
     margin = float(margin)
     assert (margin > 0) == (lB_prime < 1.5) and abs(margin) > 2e-3
-    y0 = _perturbed_along_least_stable_mode(s)
-    traj = _simulate_600s(s, y0)
-    assert int(traj.status) == 0
-    t, psi2 = np.asarray(traj.ts), np.asarray(traj.channels["psi2"])
-    rate, peaks = envelope_rate(t[20:], psi2[20:])
-    assert peaks >= 6
-    assert rate == pytest.approx(margin, abs=1e-4)
-    assert np.max(np.abs(psi2)) < 0.01  # stayed small: a linear test
+    run = st.nonlinear_growth_rate(s)
+    assert run["status"] == 0
+    assert run["peaks"] >= 6
+    assert run["rate"] == pytest.approx(margin, abs=1e-4)
+    assert run["max_abs_psi2"] < 0.01  # stayed small: a linear test
 
 
 @pytest.mark.slow
@@ -405,11 +368,10 @@ def test_small_perturbation_with_the_real_towline_decays_at_the_jacobian_rate(lB
     (at l'B = 1.8 the heavy line halves the decay rate)."""
     s = system(f"tow_points.barge_over_L2={lB_prime}")
     margin = float(autodiff_modes(s)["margin_ships"])
-    traj = _simulate_600s(s, _perturbed_along_least_stable_mode(s))
-    assert int(traj.status) == 0
-    rate, peaks = envelope_rate(np.asarray(traj.ts)[20:], np.asarray(traj.channels["psi2"])[20:])
-    assert peaks >= 6
-    assert rate == pytest.approx(margin, abs=1e-4)
+    run = st.nonlinear_growth_rate(s)
+    assert run["status"] == 0
+    assert run["peaks"] >= 6
+    assert run["rate"] == pytest.approx(margin, abs=1e-4)
 
 
 # ---------------------------------------------------------------------------------------------

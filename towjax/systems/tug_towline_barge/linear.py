@@ -75,6 +75,8 @@ import numpy as np
 from jax import Array
 
 import towjax.systems.tug_towline_barge.model as ttb
+from towjax.analysis.linear import envelope_rate
+from towjax.analysis.simulate import simulate
 from towjax.physics.rudder import rudder_forces
 from towjax.systems.tug_towline_barge.model import TowingSystem, effective_tow_point_barge
 from towjax.systems.tug_towline_barge.params import Hull
@@ -578,6 +580,44 @@ def autodiff_modes(system: TowingSystem, speed: Array | float | None = None) -> 
         "margin_ships": jnp.max(re),
         "speed": U,
     }
+
+
+def perturbed_along_least_stable_mode(system: TowingSystem, amplitude: float = 1e-4) -> ttb.TowState:
+    """Straight towing (``initial_state`` at the straight-towing speed) plus ``amplitude`` x the
+    real part of the least stable ship mode's eigenvector (``autodiff_modes``, line-mode weight
+    < 0.9), scaled so that its barge-heading part is ``amplitude`` [rad]: a start from which a
+    nonlinear run shows that mode alone. Not traceable (numpy on the eigenvectors)."""
+    m = autodiff_modes(system)
+    U = m["speed"]
+    lam, vec, w = (np.asarray(m[k]) for k in ("eigenvalues", "eigenvectors", "line_weight"))
+    i = int(np.argmax(np.where(w < 0.9, lam.real, -np.inf)))
+    N = system.towline.n_nodes
+    v = np.real(vec[:, i] / vec[N + 2, i]) * amplitude  # reduced state: psi1, theta.., psi2, rates.., delta
+    y0 = ttb.initial_state(system, U, 0.0)
+    q = np.asarray(y0.q).copy()
+    q[2:] += v[: N + 3]
+    qd = np.asarray(y0.q_dot) + v[N + 3 : 2 * N + 8]
+    return ttb.TowState(q=jnp.asarray(q), q_dot=jnp.asarray(qd), rudder_angle=jnp.asarray(v[-1]))
+
+
+@jax.jit
+def _perturbed_run(system: TowingSystem, y0: ttb.TowState) -> Any:
+    return simulate(system, y0, t_end=600.0, save_dt=1.0, rtol=1e-9, atol=1e-12)
+
+
+def nonlinear_growth_rate(system: TowingSystem, amplitude: float = 1e-4, skip_s: float = 20.0) -> dict[str, Any]:
+    """The least stable ship mode's growth rate in the nonlinear model, to set beside the linear
+    margins (``eq50_margin``, ``autodiff_modes``). The run starts from
+    ``perturbed_along_least_stable_mode`` and lasts 600 s (adaptive Tsit5, rtol 1e-9, atol 1e-12,
+    saved every 1 s); ``rate`` [1/s] is ``analysis.linear.envelope_rate`` of the barge heading
+    psi2 after ``skip_s`` [s] (the other modes' transient), with ``peaks`` (extrema fitted),
+    ``max_abs_psi2`` [rad] (the run stays linear when it is small) and ``status`` (0: ok).
+    docs/stability.md's nonlinear rates are this function's."""
+    traj = _perturbed_run(system, perturbed_along_least_stable_mode(system, amplitude))
+    t, psi2 = np.asarray(traj.ts), np.asarray(traj.channels["psi2"])
+    k = int(np.searchsorted(t, t[0] + skip_s))
+    rate, peaks = envelope_rate(t[k:], psi2[k:])
+    return {"rate": rate, "peaks": peaks, "max_abs_psi2": float(np.max(np.abs(psi2))), "status": int(traj.status)}
 
 
 # ---------------------------------------------------------------------------------------------
