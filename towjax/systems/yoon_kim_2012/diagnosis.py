@@ -19,8 +19,11 @@ tight and the barge slews"): measurements of the model as built, nothing here ch
   roll and rudder over the first 60 s and 300 s (the roll is linear in its moments and hardly
   feeds back on the plane motion, so the differences are each moment's share).
 - ``barge_hull_models``: the 45 deg port course change (800 s) and the default straight run with
-  ``barge.hull_model = "kijima"`` and ``"crossflow"`` (UFC 4-159-03's C_D, and C_D = 1 beside it):
-  barge overshoot, heading at the end, swing over the last 200 s, onset and steady distance.
+  ``barge.hull_model = "kijima"``, ``"crossflow"`` (UFC 4-159-03's C_D, and C_D = 1 beside it),
+  ``"captive_2Bs"`` and ``"captive_2B"`` (seed 000's captive-test derivatives): barge overshoot,
+  heading at the end, swing over the last 200 s, onset and steady distance, course-stability index.
+- ``barge_linear_derivatives``: the barge's Y'v, Y'r, N'v, N'r of the model the system carries and
+  its bare hull's course-stability index C.
 
 ``python benchmarks/studies/seed001_diagnosis.py`` (about 2 min on a 2-core CPU) prints every table of
 the docs' section from these functions (the printing lives there: nothing below ``sweep/`` and the
@@ -43,8 +46,8 @@ from towjax.physics.hull_kijima import KijimaHull, hull_forces
 from towjax.physics.propeller import propeller_surge_force
 from towjax.physics.rudder import rudder_forces, rudder_inflow
 
-__all__ = ["barge_hull_models", "barge_yaw_moment", "coupled", "free_tug_turn", "roll_sources", "rudder_budget",
-           "yaw_moment_curve"]
+__all__ = ["barge_hull_models", "barge_linear_derivatives", "barge_yaw_moment", "coupled", "free_tug_turn",
+           "roll_sources", "rudder_budget", "yaw_moment_curve"]  # fmt: skip
 
 
 def _case(**sections: dict[str, Any]) -> Any:
@@ -260,7 +263,31 @@ BARGE_HULL_VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("kijima", {"hull_model": "kijima"}),
     ("crossflow (UFC C_D)", {"hull_model": "crossflow"}),
     ("crossflow, C_D = 1", {"hull_model": "crossflow", "crossflow_cd": 1.0}),
+    ("captive_2Bs", {"hull_model": "captive_2Bs"}),
+    ("captive_2B", {"hull_model": "captive_2B"}),
 )
+
+
+def barge_linear_derivatives(system: Any) -> dict[str, float]:
+    """The barge's linear hull derivatives in the v-form (Y'v, Y'r, N'v, N'r; v' = v / U, r' = r L / U,
+    primed by (1/2) rho L d U^2 and (1/2) rho L^2 d U^2) of the model ``system`` carries
+    (``model.barge_hull_forces``, by forward-mode derivatives at straight running, 2 m/s), its m' =
+    2 V / (L^2 d) and m'_x (the database's surge added mass, primed), and the course-stability index
+    C = N'r / (Y'r - m' - m'_x) - N'v / Y'v of the bare hull (> 0 stable on course; Fitriadhy &
+    Yasukawa 2011, Table 2's form, ``hull_mmg.Hull.course_stability_index``)."""
+    from towjax.systems.yoon_kim_2012.model import barge_hull_forces
+
+    b, rho, U = system.barge, float(system.rho), 2.0
+    L, d = float(b.hull.length), float(b.hull.draft)
+    jac = np.asarray(jax.jacfwd(lambda vr: jnp.stack(barge_hull_forces(b, rho, U, vr[0], vr[1])))(jnp.zeros(2)))
+    q = 0.5 * rho * L * d * U
+    Yv, Yr = jac[1, 0] / q, jac[1, 1] / (q * L)
+    Nv, Nr = jac[2, 0] / (q * L), jac[2, 1] / (q * L * L)
+    m_prime = float(b.mass) / (0.5 * rho * L * L * d)
+    mx_prime = float(b.added_mass_surge) / (0.5 * rho * L * L * d)
+    c = Nr / (Yr - m_prime - mx_prime) - Nv / Yv
+    return {"Yv": float(Yv), "Yr": float(Yr), "Nv": float(Nv), "Nr": float(Nr), "m_prime": m_prime,
+            "mx_prime": mx_prime, "C": float(c)}  # fmt: skip
 
 
 def barge_hull_models(t_end: float = 800.0, start: float = 300.0, elements: int | None = None,
@@ -272,7 +299,8 @@ def barge_hull_models(t_end: float = 800.0, start: float = 300.0, elements: int 
     course ``barge_overshoot_deg``, its heading at ``t_end`` ``barge_heading_end_deg`` (to port
     positive), its swing over the last 200 s ``barge_swing_deg`` (peak to peak), the tug's heading at
     ``t_end`` ``tug_heading_end_deg``, the barge's largest |r'| and drift after the start, the
-    straight run's ``tension_onset_s`` and ``distance_steady_m``, and the C_D used (nan: Kijima)."""
+    straight run's ``tension_onset_s`` and ``distance_steady_m``, the C_D used (nan: none) and the
+    bare hull's course-stability index ``course_stability`` (``barge_linear_derivatives``)."""
     line = {} if elements is None else {"towline": {"elements": elements}}
     out = {}
     for name, barge in variants:
@@ -298,6 +326,7 @@ def barge_hull_models(t_end: float = 800.0, start: float = 300.0, elements: int 
             "tension_onset_s": ms["tension_onset_time"],
             "distance_steady_m": ms["distance_steady"],
             "cd": math.nan if cf is None else float(cf.cd),
+            "course_stability": barge_linear_derivatives(cc.system)["C"],
         }
     return out
 

@@ -18,7 +18,8 @@ the documented assumptions of ``towjax/systems/yoon_kim_2012/yoon_kim_2012.toml`
     elements = 11, damping_ratio = 0.5 (towjax.physics.towline_elastic documents each reading)
     [tug] / [barge]
     resistance_coefficient, tow_point_x_m, tow_point_z_m (and the tug's roll_damping_ratio)
-    barge: hull_model = "kijima" | "crossflow" (Kijima's linear derivatives + cross-flow drag), crossflow_cd
+    barge: hull_model = "kijima" | "crossflow" (Kijima's linear derivatives + cross-flow drag) |
+    "captive_2Bs" | "captive_2B" (seed 000's captive-test MMG derivatives), crossflow_cd
     [propeller]
     design_speed_mps = 2.0      # the pitch is set so that the tow runs at this speed
     [initial]
@@ -164,7 +165,10 @@ class TugSection(ConfigModel):
 # the barge's hull force models (issue 26): "kijima" Kijima et al.'s (1990) formulae (the paper's);
 # "crossflow" Kijima's linear derivatives with the sections' cross-flow drag for the nonlinear part
 # (``physics.hull_crossflow.kijima_hull_forces``: the barge's L / B = 3.2 is outside Kijima's 4-8);
-# C_D's bounds are seed 000's (``tug_towline_barge.schema.CrossflowCoefficient``: 0 < C_D <= 6)
+# C_D's bounds are seed 000's (``tug_towline_barge.schema.CrossflowCoefficient``: 0 < C_D <= 6);
+# "captive_2Bs" / "captive_2B" the MMG derivatives from captive model tests of Fitriadhy & Yasukawa's
+# (2011, Table 2) barge with skegs / bare (seed 000's presets, ``_barge_captive``)
+CAPTIVE_BARGES: dict[str, str] = {"captive_2Bs": "2Bs", "captive_2B": "2B"}  # hull_model -> seed 000's preset
 
 
 class BargeSection(ConfigModel):
@@ -174,9 +178,12 @@ class BargeSection(ConfigModel):
     """Tow point from the body origin (midship, waterline, centre line), forward positive."""
     tow_point_z_m: Finite | None = None
     """Height of the tow point above the waterline (up positive)."""
-    hull_model: Literal["kijima", "crossflow"] | None = None
+    hull_model: Literal["kijima", "crossflow", "captive_2Bs", "captive_2B"] | None = None
     """Hull force model: "kijima" (default) Kijima et al.'s (1990) formulae; "crossflow" Kijima's linear
-    derivatives with the sections' cross-flow drag for large drift and yaw rate (`physics.hull_crossflow`)."""
+    derivatives with the sections' cross-flow drag for large drift and yaw rate (`physics.hull_crossflow`);
+    "captive_2Bs" / "captive_2B" the MMG derivatives of a barge of similar form from captive model tests,
+    Fitriadhy & Yasukawa's (2011, Table 2) barge with skegs / bare (L/B 2.86, C_b 0.92; seed 000's presets),
+    on this barge's L, d and resistance coefficient (`physics.hull_mmg`)."""
     crossflow_cd: CrossflowCoefficient | None = None
     """Lateral drag coefficient C_D in pure sway of the cross-flow model; left out: UFC 4-159-03's deep-water value
     from the barge's dimensions (0.426) [-]."""
@@ -437,7 +444,7 @@ def build_system(config: dict[str, Any], seed: int = 0) -> Any:
         hull=barge_hull, mass=f(m2), inertia_z=f(m2 * (a["kzz_over_L"] * L2) ** 2),
         added_mass_surge=f(bd["a0"][0, 0]), added_mass_sway=f(bd["a0"][1, 1]), added_inertia_yaw=f(bd["a0"][5, 5]),
         tow_point_x=f(float(cb["tow_point_x_m"])), tow_point_z=f(float(cb["tow_point_z_m"])),
-        crossflow=_barge_crossflow(cb, bd, rho),
+        crossflow=_barge_crossflow(cb, bd, rho), captive=_barge_captive(cb, bd, rho, a["kzz_over_L"]),
     )  # fmt: skip
     rf = tug_presets.rudder_fields()  # seed 000's rudder (documented assumption of seed 001)
     rudder = Rudder(
@@ -503,6 +510,44 @@ def _barge_crossflow(section: dict[str, Any], dims: dict[str, float], rho: float
     if cd is None:
         cd = ufc_lateral_drag_coefficient(dims["L"], dims["B"], dims["d"], dims["mass"] / rho)
     return CrossflowDrag(cd=np.asarray(float(cd)))
+
+
+def _barge_captive(section: dict[str, Any], dims: dict[str, Any], rho: float, kzz_over_L: float) -> Any:
+    """The barge's MMG ``Hull`` where ``hull_model`` is "captive_2Bs" or "captive_2B" (None otherwise).
+
+    Source: the derivatives of Fitriadhy & Yasukawa (2011), "Course stability of a ship towing
+    system", Ship Technology Research 58(1), Table 2, from captive model tests of their barge with
+    skegs port and starboard aft ("2Bs": L 60.96 m, B 21.34 m, d 2.74 m, L/B 2.86, B/d 7.8, C_b 0.924,
+    course stable, C = 0.023) and bare ("2B", the same hull, course unstable, C = -0.251): seed
+    000's presets (``tug_towline_barge.presets.hull_fields("barge", ...)``, the package's
+    ``presets/fitriadhy_yasukawa_2011.toml``). Seed 001's barge (Table 1: L 48 m, B 15 m, d 1 m,
+    626.4 t: L/B 3.2, B/d 15, C_b 0.849) has no captive data; ASSUMPTION: the non-dimensional
+    derivatives of a barge of similar L/B and C_b transfer (both wall-sided pontoons; the B/d differ).
+
+    Conventions checked: Table 2 is in the v-form (Y'v, N'v, v' = v / U, r' = r L / U), forces by
+    (1/2) rho L d U^2, moments by (1/2) rho L^2 d U^2, of the MMG equations (m + m_y) v_dot +
+    (m + m_x) u r = Y_H and (I_z + J_z) r_dot = N_H (the Munk moment inside N'v), which are seed
+    001's barge equations (``model.vector_field``, x forward, y starboard): ``hull_mmg.hull_forces``
+    takes the set as it is, no sign or form change (Kijima's beta-form Y'_beta = -Y'v is not
+    involved). The force is dimensionalised on seed 001's L = 48 m and d = 1 m.
+
+    Surge: X'_uu is seed 001's resistance coefficient (``barge.resistance_coefficient``, the
+    straight run unchanged); X'_vv, X'_vr, X'_rr are the captive set's. The masses stay seed 001's
+    (its database's added masses, in the equations of motion): the ``Hull``'s m'_x, m'_y, J'_z and
+    k_zz / L are seed 001's, primed, recorded and not used by the forces."""
+    name = CAPTIVE_BARGES.get(section.get("hull_model") or "kijima")
+    if name is None:
+        return None
+    from towjax.physics.hull_mmg import DERIVATIVE_NAMES, Hull
+
+    fields = tug_presets.hull_fields("barge", name)
+    L, d, a0 = dims["L"], dims["d"], dims["a0"]
+    half = 0.5 * rho * L * L * d
+    values = {k: float(fields[k]) for k in DERIVATIVE_NAMES}
+    values.update(Xuu=float(section["resistance_coefficient"]), mx=float(a0[0, 0]) / half,
+                  my=float(a0[1, 1]) / half, Jz=float(a0[5, 5]) / (half * L * L))  # fmt: skip
+    dimensions = {"length": L, "breadth": dims["B"], "draft": d, "volume": dims["mass"] / rho, "kzz_over_L": kzz_over_L}
+    return Hull(**{k: np.asarray(float(v)) for k, v in {**dimensions, **values}.items()})
 
 
 def _make_bridle(bc: dict[str, Any], barge: dict[str, Any], breadth: float) -> Any:

@@ -40,7 +40,9 @@ moment r_T x F in all six DOFs.
 
 Barge (subscript 2), eq. (3): the same MMG equations in 3 DOF with Kijima's hull forces (or, with
 ``barge.hull_model = "crossflow"``, Kijima's linear derivatives and the cross-flow drag of
-``physics.hull_crossflow``: the barge lies outside the range of Kijima's nonlinear terms), current,
+``physics.hull_crossflow``: the barge lies outside the range of Kijima's nonlinear terms; with
+``"captive_2Bs"`` / ``"captive_2B"`` the MMG derivatives of seed 000's barge from captive model
+tests, ``physics.hull_mmg.hull_forces`` on this barge's dimensions), current,
 the line force at its tow point (x_B, 0, -z_B) (roll, pitch and heave left out; no waves, as in
 the seed).
 
@@ -72,6 +74,8 @@ from towjax.physics.bridle import Bridle, bridle_loads, rigid_apex, solve_apex
 from towjax.physics.current import Current, current_velocity, relative_velocity_ship
 from towjax.physics.hull_crossflow import CrossflowDrag, kijima_hull_forces
 from towjax.physics.hull_kijima import KijimaHull, hull_forces
+from towjax.physics.hull_mmg import Hull
+from towjax.physics.hull_mmg import hull_forces as mmg_hull_forces
 from towjax.physics.hydrostatics import restoring_force
 from towjax.physics.propeller import Propeller, precompute_open_water, propeller_surge_force
 from towjax.physics.radiation import RadiationStateSpace, memory_derivative, memory_force
@@ -148,7 +152,10 @@ class Barge(eqx.Module):
     """The barge's parameters (as ``Tug``, 3 DOF); ``crossflow`` None (Kijima's hull forces,
     ``barge.hull_model = "kijima"``) or the ``CrossflowDrag`` of ``barge.hull_model = "crossflow"``
     (Kijima's linear derivatives, the sections' cross-flow drag for the nonlinear part:
-    ``physics.hull_crossflow.kijima_hull_forces``)."""
+    ``physics.hull_crossflow.kijima_hull_forces``); ``captive`` None or, with ``barge.hull_model =
+    "captive_2Bs"`` / ``"captive_2B"``, the MMG ``Hull`` whose forces the barge then has
+    (``physics.hull_mmg.hull_forces``: seed 000's captive-test derivatives on this barge's L, d and
+    resistance; ``hull`` still carries the dimensions and X'_uu)."""
 
     hull: KijimaHull
     mass: Array
@@ -159,6 +166,7 @@ class Barge(eqx.Module):
     tow_point_x: Array
     tow_point_z: Array
     crossflow: CrossflowDrag | None = None
+    captive: Hull | None = None
 
 
 class YoonKimTow(System):
@@ -449,7 +457,10 @@ def vector_field(system: YoonKimTow, t: Array, y: YKState) -> YKState:
 
 def barge_hull_forces(barge: Barge, rho: Array, u: Array, v: Array, r: Array) -> tuple[Array, Array, Array]:
     """(X, Y, N) [N, N, N m] of the barge's hull at the velocity (``u``, ``v``) [m/s] through the
-    water and yaw rate ``r`` [rad/s]: Kijima's (``barge.crossflow`` None) or the cross-flow model's."""
+    water and yaw rate ``r`` [rad/s]: the captive-test MMG hull's (``barge.captive``), else Kijima's
+    (``barge.crossflow`` None) or the cross-flow model's."""
+    if barge.captive is not None:
+        return mmg_hull_forces(barge.captive, rho, u, v, r)
     if barge.crossflow is None:
         return hull_forces(barge.hull, rho, u, v, r)
     return kijima_hull_forces(barge.hull, barge.crossflow, rho, u, v, r)
