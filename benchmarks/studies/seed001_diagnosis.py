@@ -1,10 +1,11 @@
 """The tables of docs/yoon_kim_2012.md's diagnosis of seed 001's tight turn, slewing barge and
 small roll (issue 26), printed from ``towjax.systems.yoon_kim_2012.diagnosis``'s measurements:
 
-    python benchmarks/studies/seed001_diagnosis.py        # about 3 min on a 2-core CPU
+    python benchmarks/studies/seed001_diagnosis.py        # about 5 min on a 2-core CPU
 
-Angles in degrees, rates in deg/s. Nothing here changes a default (the barge's cross-flow hull
-model is the option ``barge.hull_model = "crossflow"``).
+Angles in degrees, rates in deg/s. Nothing here changes a default (the barge's cross-flow and
+captive-test hull models are the options ``barge.hull_model = "crossflow"``, ``"captive_2Bs"``,
+``"captive_2B"``).
 """
 
 from __future__ import annotations
@@ -124,9 +125,9 @@ def main() -> None:  # pragma: no cover - a report, run by hand
             f"{r['barge_heading_end_deg']:.1f}, swing 600-800 s {r['barge_swing_deg']:.1f}, tug at 800 s "
             f"{r['tug_heading_end_deg']:.1f}, |r'| <= {r['barge_r_prime_max']:.2f}, |beta| <= "
             f"{r['barge_drift_max_deg']:.1f} deg; straight: onset {r['tension_onset_s']:.0f} s, distance "
-            f"{r['distance_steady_m']:.2f} m"
+            f"{r['distance_steady_m']:.2f} m; course-stability index C {r['course_stability']:+.3f}"
         )
-    for name in ("kijima", "crossflow"):
+    for name in ("kijima", "crossflow", "captive_2Bs", "captive_2B"):
         sys_ = _case(barge={"hull_model": name}).system
         print(f"barge N'(r') at zero drift, {name}:", {k: round(v, 4) for k, v in barge_yaw_moment(sys_).items()})
     print("== roll (same course change) ==")
