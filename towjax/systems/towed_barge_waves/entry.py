@@ -10,6 +10,8 @@ Scenario keys (units in the names; defaults: seed 002 at model scale, symmetrica
     kzz_over_L = 0.3266            # yaw radius of gyration / L (assumed = kyy)
     kxx_over_B = 0.35              # roll radius of gyration / B (assumed)
     derivatives = "barge_2B"       # MMG derivatives of seed 000's Table 2 (towjax/presets/fitriadhy_yasukawa_2011.toml)
+    resistance = "constant"        # surge resistance: "constant" (-X'uu of derivatives, ~u^2) or "ittc1957"
+                                   # ((1 + k) C_F(Re) at the case's Reynolds number; physics.ship_resistance)
     initial_trim_deg = 5.0         # bow up at t = 0 (seed 002)
     initial_yaw_deg = 0.0          # bow to starboard at t = 0: the disturbance that starts slewing
     [tow]
@@ -57,8 +59,8 @@ NAME = "towed_barge_waves"
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "barge": {"preset": "1B", "scale": 50.0, "dofs": "surge,heave,pitch", "kyy_over_L": 0.3266,
-              "kzz_over_L": 0.3266, "kxx_over_B": 0.35, "derivatives": "barge_2B", "initial_trim_deg": 5.0,
-              "initial_yaw_deg": 0.0},
+              "kzz_over_L": 0.3266, "kxx_over_B": 0.35, "derivatives": "barge_2B", "resistance": "constant",
+              "initial_trim_deg": 5.0, "initial_yaw_deg": 0.0},
     "tow": {"speed_mps": 0.509, "towline_length_over_L": 1.0, "towline_stiffness_N_per_m": 7.347,
             "towline_damping_Ns_per_m": 0.0, "tow_point_x_over_L": 0.5, "tow_point_height_m": 0.0,
             "tug_point_height_m": 0.0},
@@ -138,8 +140,15 @@ def build_system(cfg: dict[str, Any]) -> TowedBargeWaves:
 
         apex = np.asarray(rigid_apex(bridle))
         attach_x, attach_y = float(apex[0]), float(apex[1])
-    # the steady tow: the line stretched by the calm-water resistance R = -X'uu (1/2) rho L d U^2
-    resistance = -float(derivs["Xuu"]) * 0.5 * rho * length * draft * t["speed_mps"] ** 2
+    curve = resistance_curve(cfg, length, breadth, draft)
+    # the steady tow: the line stretched by the calm-water resistance, the model's own (hull_loads):
+    # R = -X'uu (1/2) rho L d U^2, or the ITTC-1957 curve's R_V(U)
+    if curve is None:
+        resistance = -float(derivs["Xuu"]) * 0.5 * rho * length * draft * t["speed_mps"] ** 2
+    else:
+        from towjax.physics.ship_resistance import viscous_resistance
+
+        resistance = float(viscous_resistance(curve, jnp.asarray(rho), jnp.asarray(float(t["speed_mps"]))))
     stiffness = float(t["towline_stiffness_N_per_m"])
     stretch = resistance / stiffness if stiffness > 0 else 0.0
     tug0 = np.array([0.0, attach_y, -t["tug_point_height_m"]])
@@ -150,8 +159,30 @@ def build_system(cfg: dict[str, Any]) -> TowedBargeWaves:
     return TowedBargeWaves(
         db=db, radiation=fitted(hull_name, free, lam), waves=waves, hull=hull, mass=f(inertia),
         speed=f(float(t["speed_mps"])), main=main, tow_point=f(np.array([x_tp, 0.0, z_tp])), tug_point0=f(tug0),
-        origin_x=f(origin_x), ramp=f(float(w["ramp_s"])), bridle=bridle, free=free,
+        origin_x=f(origin_x), ramp=f(float(w["ramp_s"])), bridle=bridle, free=free, resistance=curve,
     )  # fmt: skip
+
+
+def resistance_curve(cfg: Mapping[str, Any], length: float, breadth: float, draft: float) -> Any:
+    """The ITTC-1957 viscous resistance of the case's hull (``physics.ship_resistance``), or None
+    for ``barge.resistance = "constant"`` (seed 000's X'uu in the MMG hull). Reynolds length L
+    and the box's wetted surface at the case's scale, sea water at 15 deg C (nu = 1.18831e-6 m^2/s,
+    the model's rho = 1025 kg/m^3 is sea water's); the form factor 1 + k1 of Holtrop & Mennen
+    (1982) from the preset's (seed's) dimensions, its Cb = V / (L B d) (0.93 for 1B, 0.92 for
+    2B) as the prismatic coefficient (midship coefficient 1: a barge's box section, assumed),
+    lcb = 0 (the model's centre of gravity amidships) and a normal stern (C_stern = 0): 1.65 for
+    1B, 2.06 for 2B, an extrapolation (the regression's ships end near C_P = 0.85; 2B's L/B =
+    2.86 and B/T = 7.8 lie outside it too)."""
+    if cfg["barge"]["resistance"] == "constant":
+        return None
+    from towjax.physics import ship_resistance as sr
+
+    hull = schema.hulls()[cfg["barge"]["preset"]]
+    cb = hull["volume_m3"] / (hull["L_m"] * hull["B_m"] * hull["d_m"])
+    form = sr.holtrop_mennen_form_factor(hull["L_m"], hull["B_m"], hull["d_m"], hull["volume_m3"], cb)
+    f = jnp.asarray
+    return sr.ViscousResistance(length=f(length), wetted_surface=f(sr.box_wetted_surface(length, breadth, draft)),
+                                form_factor=f(form), kinematic_viscosity=f(sr.SEA_WATER_VISCOSITY_15C))  # fmt: skip
 
 
 def options(cfg: Mapping[str, Any]) -> SimulationOptions:
@@ -203,7 +234,7 @@ def make_entry() -> SystemEntry:
             check=check,
             build_case=build_case,
             parameters=parameters,
-            static_paths=("barge.preset", "barge.dofs", "bridle.legs"),
+            static_paths=("barge.preset", "barge.dofs", "barge.resistance", "bridle.legs"),
             integer_paths=frozenset({"bridle.legs", "simulation.max_steps"}),
             presets=presets_listing,
             summary=summary,

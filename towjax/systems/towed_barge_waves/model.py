@@ -22,8 +22,9 @@ free DOFs f:
 - f_hull: the calm-water manoeuvring forces of the MMG hull (``physics.hull_mmg``, seed 000's
   derivatives) at the body velocities u_b = (U + x_dot) cos psi + y_dot sin psi,
   v_b = -(U + x_dot) sin psi + y_dot cos psi, r = psi_dot, turned into earth axes; in surge this is
-  the resistance X'uu that the mean towline tension balances, in sway and yaw the lift and Munk
-  moment that make a towed barge slew. The MMG sway equation (m + m_y) v_dot + (m + m_x) u r = Y_H,
+  the resistance X'uu that the mean towline tension balances (or, with ``resistance``, the
+  ITTC-1957 viscous resistance of ``physics.ship_resistance`` in its place), in sway and yaw the
+  lift and Munk moment that make a towed barge slew. The MMG sway equation (m + m_y) v_dot + (m + m_x) u r = Y_H,
   written in earth axes with the database's added mass, leaves (m_y - m_x) u_b r on the right;
 - f_line: the main towline as the seeds' spring (``physics.towline_spring``) from the tug's tow
   point to the barge's tow point, or to the apex of a bridle (``physics.bridle``) whose legs pull
@@ -53,6 +54,7 @@ from towjax.physics.hull_mmg import Hull, hull_forces
 from towjax.physics.hydrostatics import restoring_force
 from towjax.physics.radiation import RadiationStateSpace, memory_derivative, memory_force
 from towjax.physics.rigid_body_6dof import body_to_inertial
+from towjax.physics.ship_resistance import ViscousResistance, viscous_resistance
 from towjax.physics.towline_spring import SpringLine, spring_force
 from towjax.physics.wave_excitation import wave_excitation_force
 from towjax.physics.wave_kinematics import WaveComponents
@@ -84,6 +86,8 @@ class TowedBargeWaves(System):
     ramp: Array  # [s] wave ramp duration
     bridle: Bridle | None
     free: tuple[int, ...] = eqx.field(static=True)
+    # None: the MMG hull's constant X'uu; a curve: the ITTC-1957 viscous resistance in its place
+    resistance: ViscousResistance | None = None
 
     channels = {
         "surge": si("m", "surge_m", "surge x of the reference point from the frame moving at U"),
@@ -161,7 +165,11 @@ class TowedBargeWaves(System):
         xd = self.speed + nu[0]
         u_b, v_b, r = xd * c + nu[1] * s, -xd * s + nu[1] * c, nu[5]
         rho = self.db.water_density
-        x_h, y_h, n_h = hull_forces(self.hull, rho, u_b, v_b, r)
+        if self.resistance is None:
+            x_h, y_h, n_h = hull_forces(self.hull, rho, u_b, v_b, r)
+        else:  # the resistance curve replaces the X'uu u|u| term (the drift and yaw terms stay)
+            x_h, y_h, n_h = hull_forces(eqx.tree_at(lambda h: h.Xuu, self.hull, 0.0 * self.hull.Xuu), rho, u_b, v_b, r)
+            x_h = x_h - viscous_resistance(self.resistance, rho, u_b)
         mass_scale = 0.5 * rho * self.hull.length**2 * self.hull.draft
         y_h = y_h + (self.hull.my - self.hull.mx) * mass_scale * u_b * r
         z = jnp.zeros_like(x_h)

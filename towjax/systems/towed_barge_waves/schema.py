@@ -115,6 +115,12 @@ class BargeSection(ConfigModel):
     derivatives: choice_of(derivative_names, "MMG derivatives") = None  # type: ignore[valid-type]
     """MMG derivative set of seed 000's Table 2 for the manoeuvring forces
     (towjax/presets/fitriadhy_yasukawa_2011.toml)."""
+    resistance: Literal["constant", "ittc1957"] = None
+    """The calm-water resistance in surge: "constant" R = -X'uu (1/2) rho L d u|u| with seed 000's
+    X'uu of `derivatives` (grows exactly as u^2); "ittc1957" the viscous resistance
+    (1 + k) C_F(Re) (1/2) rho S u|u| of the ITTC-1957 line at the case's own Reynolds number
+    u L / nu (model scale at scale 50), the box's wetted surface and Holtrop & Mennen's (1982)
+    form factor from the preset's Cb (towjax.physics.ship_resistance); no wave-making part."""
     initial_trim_deg: SmallAngle = None
     """Trim at t = 0, bow up (seed 002)."""
     initial_yaw_deg: SmallAngle = None
