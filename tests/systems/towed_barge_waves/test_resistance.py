@@ -123,6 +123,9 @@ def test_the_option_is_wired_and_the_default_unchanged(single_line):
     nu = jnp.zeros(6).at[1].set(0.05)
     diff = np.asarray(system.hull_loads(jnp.zeros(6), nu) - default.hull_loads(jnp.zeros(6), nu))
     assert abs(diff[5]) < 1e-15 and abs(diff[1]) < 1e-15
+    # the X'uu that gives the same force at this speed (seed 000's normalisation)
+    xuu = sr.equivalent_xuu(curve, length, draft, u)
+    assert xuu * 0.5 * rho * length * draft * u**2 == pytest.approx(-expected, rel=1e-12)
     # the start: the line's tension at t = 0 is the curve's resistance (the stretch uses it)
     _, ch = system.line_loads(jnp.asarray(0.0), jnp.zeros(6), jnp.zeros(6))
     assert float(ch["tension"]) == pytest.approx(expected, rel=1e-12)
