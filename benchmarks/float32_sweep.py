@@ -13,7 +13,7 @@ compile time; the float32 agreement check's time (its own float64 and float32 ru
 compiles included) and its worst relative difference over the metrics; and the machine's load
 (``load_monitor``), and the mean solver steps per case. Writes ``<out>/<stem>.json`` and ``.md``.
 
-Sweeps (the tug-towline-barge system, its Sobol design of ``benchmarks/sweep_engine.py``):
+Sweeps (the tug-towline-barge system, the headline sweep's Sobol design, ``designs.headline_text``):
 
 - ``rk4``: the fixed-step RK4 path (``simulation.solver = "rk4"``, dt 0.1 s, 30 nodes), the
   sweeps' fastest path;
@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import shutil
 import sys
 import tempfile
@@ -58,6 +57,7 @@ n_devices = use_cpu_devices()
 import towjax
 
 towjax.enable_x64()
+from designs import headline_text
 from load_monitor import Monitor
 from report import write_report
 
@@ -70,27 +70,13 @@ SOLVER = {
 }
 
 
-# the design: the headline sweep's (scrambled Sobol points over l', l'B, l'T and G1), cut to --n
-# cases of --t-end seconds in chunks of --chunk, with the solver and the precision set
-HEADLINE = Path(__file__).resolve().parents[1] / "sweeps" / "random_10000.toml"
-
-
 def text(solver: str, precision: str) -> str:
+    """The headline sweep's design (``designs.headline_text``) cut to --n cases of --t-end seconds
+    in chunks of --chunk, with the solver and the precision set."""
     run = f'precision = "{precision}"' + (f"\nfloat32_check_cases = 4\nfloat32_rtol = {args.rtol!r}"
                                           if precision == "float32" else "")  # fmt: skip
-    out = HEADLINE.read_text()
-    cuts = (
-        (r'(?m)^name = "random_10000"$', f'name = "float32-bench-{solver}"'),
-        (r'(?m)^simulation\.solver = "rk4"\nsimulation\.dt0_s = 0\.1$',
-         f"simulation.t_end_s = {args.t_end}\n{SOLVER[solver]}"),
-        (r"(?m)^n = 10000$", f"n = {args.n}"),
-        (r"(?m)^chunk_size = 1000$", f"chunk_size = {args.chunk}\n{run}"),
-    )  # fmt: skip
-    for pattern, value in cuts:
-        out, k = re.subn(pattern, value.replace("\\", "\\\\"), out)
-        if k != 1:
-            raise RuntimeError(f"{HEADLINE}: expected one match of {pattern!r}")
-    return out
+    return headline_text(n=args.n, chunk=args.chunk, t_end_s=args.t_end, solver=SOLVER[solver],
+                         name=f"float32-bench-{solver}", run=run)  # fmt: skip
 
 
 def systems() -> None:

@@ -39,7 +39,6 @@ import glob
 import json
 import os
 import platform
-import re
 import shutil
 import subprocess
 import sys
@@ -49,12 +48,12 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from designs import headline_text
 from load_monitor import Monitor
 from report import write_report
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-SWEEP = ROOT / "sweeps" / "random_10000.toml"
 # towjax's first propulsion as [base] keys of a sweep file (tug_towline_barge.propulsion.FIRST_READING)
 FIRST_READING_BASE = 'propeller.open_water = "mmg_standard"\npropeller.calibration = "tug_alone_7kn"\n' + (
     "propeller.power_limit = false\n"
@@ -70,12 +69,7 @@ def git(*args: str, cwd: Path = ROOT) -> str:
 
 def cut_file(folder: Path, cases: int, first_reading: bool) -> Path:
     """The headline sweep file with ``n = cases`` (and the first reading in [base] if asked)."""
-    text = SWEEP.read_text()
-    text, k = re.subn(r"(?m)^n = 10000$", f"n = {cases}", text)
-    if k != 1:
-        raise RuntimeError(f"{SWEEP}: expected one line 'n = 10000'")
-    if first_reading:
-        text = text.replace("[base]\n", "[base]\n" + FIRST_READING_BASE, 1)
+    text = headline_text(n=cases, base=FIRST_READING_BASE if first_reading else "")
     path = folder / f"cut_{cases}{'_first' if first_reading else ''}.toml"
     path.write_text(text)
     return path

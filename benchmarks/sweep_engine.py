@@ -27,6 +27,7 @@ args = ap.parse_args()
 
 import jax
 import numpy as np
+from designs import headline_text
 
 from towjax.analysis.run import simulate_and_measure_batch
 from towjax.sweep import parse, run_sweep
@@ -35,23 +36,9 @@ from towjax.systems.tug_towline_barge.scenario import build_case
 
 jax.config.update("jax_enable_x64", True)  # towjax computes in float64; importing it sets nothing
 
-TEXT = f"""
-name = "bench"
-[base]
-simulation.t_end_s = {args.t_end}
-[[axes]]
-sample = "sobol"
-n = {args.n}
-seed = 20110101
-ranges = [
-  {{ path = "towline.length_over_L2", start = 1.0, stop = 3.0 }},
-  {{ path = "tow_points.barge_over_L2", start = 0.0, stop = 0.5 }},
-  {{ path = "tow_points.tug_over_L1", start = -0.5, stop = 0.0 }},
-  {{ path = "autopilot.G1", start = 1.0, stop = 10.0, scale = "log" }},
-]
-[run]
-chunk_size = {args.chunk}
-"""
+# the headline sweep's Sobol design (sweeps/random_10000.toml) cut to --n cases of --t-end s in
+# chunks of --chunk, on the system's default adaptive solver
+TEXT = headline_text(n=args.n, chunk=args.chunk, t_end_s=args.t_end, solver="", name="bench")
 
 
 def load():
