@@ -24,6 +24,7 @@ from pathlib import Path
 
 import jax
 import numpy as np
+from report import write_report
 
 import towjax
 from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch
@@ -134,10 +135,7 @@ def main() -> int:
     print(json.dumps(result, indent=2))
     if args.quick:
         return 0
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "core.json").write_text(json.dumps(result, indent=2) + "\n")
-    (out / "core.md").write_text(markdown(result) + "\n")
+    write_report(args.out, "core", result, markdown(result).splitlines(), echo=False)
     return 0
 
 

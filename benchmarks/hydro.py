@@ -16,7 +16,6 @@ both measured in the same process. Writes benchmarks/results/hydro.json and hydr
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -26,6 +25,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+from report import write_report
 
 import towjax
 from towjax.hydro import database
@@ -157,10 +157,7 @@ def main() -> int:
     print(markdown(result))
     if args.quick:
         return 0
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "hydro.json").write_text(json.dumps(result, indent=2) + "\n")
-    (out / "hydro.md").write_text(markdown(result) + "\n")
+    write_report(args.out, "hydro", result, markdown(result).splitlines(), echo=False)
     return 0
 
 

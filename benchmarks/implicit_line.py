@@ -23,7 +23,6 @@ Ratios are of times measured in this process. Writes benchmarks/results/implicit
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -41,6 +40,7 @@ jax.config.update("jax_enable_x64", True)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import towline_elastic as bench  # noqa: E402
+from report import write_report  # noqa: E402
 
 SAMPLE = 0.1  # s, the tension samples compared
 
@@ -174,8 +174,6 @@ def main() -> None:
         "seed001": system,
     }  # fmt: skip
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(result, indent=2))
     text = [
         "# Explicit RK4 against the implicit line (issue 31)",
         "",
@@ -223,8 +221,7 @@ def main() -> None:
         b = im["metrics"][k]
         if np.isfinite(a) and a != 0.0:
             text.append(f"| {k} | {a:.5g} | {b:.5g} | {100 * (b - a) / abs(a):+.2f} % |")
-    out.with_suffix(".md").write_text("\n".join(text) + "\n")
-    print("\n".join(text))
+    write_report(out.parent, out.stem, result, text)
 
 
 if __name__ == "__main__":

@@ -31,6 +31,7 @@ import time
 from pathlib import Path
 
 import jax
+from report import write_report
 
 jax.config.update("jax_enable_x64", True)
 
@@ -109,8 +110,6 @@ def main(argv: list[str] | None = None) -> None:
         "one_case": one_case(args.repeats),
         "sweep": sweep(n, min(args.chunk, n)),
     }
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "towed_barge.json").write_text(json.dumps(result, indent=1))
     c, s = result["one_case"], result["sweep"]
     md = [
         "# towed_barge_waves: wall time against the seeds' CFD (benchmarks/towed_barge.py)",
@@ -127,8 +126,7 @@ def main(argv: list[str] | None = None) -> None:
         f"{s['compile_s']:.1f} s and running {s['run_s']:.1f} s ({s['run_s_per_case'] * 1e3:.1f} ms a case); "
         f"{s['cases_per_s']:.2f} cases/s overall; status {s['status_counts']}.",
     ]  # fmt: skip
-    (args.out / "towed_barge.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_report(args.out, "towed_barge", result, md)
 
 
 if __name__ == "__main__":

@@ -25,7 +25,6 @@ Writes benchmarks/results/towfish.json and towfish.md.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -37,6 +36,8 @@ import jax.numpy as jnp
 import numpy as np
 
 jax.config.update("jax_enable_x64", True)  # towjax computes in float64; importing it sets nothing
+
+from report import write_report  # noqa: E402
 
 from towjax.analysis import tune  # noqa: E402
 from towjax.analysis.run import simulate_and_measure, simulate_and_measure_batch  # noqa: E402
@@ -154,8 +155,6 @@ def main(argv: list[str] | None = None) -> int:
                        "case_seconds_per_s": args.elastic_batch * T / elastic["run_b"]}},
     }  # fmt: skip
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(result, indent=2))
     md = [
         f"# towfish_two_stage benchmark ({T:g} s runs, RK4 dt = {opts.dt0} s, T_s = {result['sample_period_s']} s)",
         "",
@@ -185,8 +184,7 @@ def main(argv: list[str] | None = None) -> int:
         f"One tuning gradient ({len(paths)} tangents, forward mode) {run_grad:.3g} s against one forward run "
         f"{run_fwd:.3g} s: {run_grad / run_fwd:.3g}x.",
     ]  # fmt: skip
-    out.with_suffix(".md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_report(out.parent, out.stem, result, md)
     return 0
 
 

@@ -27,7 +27,6 @@ Writes benchmarks/results/towline_elastic.json and .md.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -46,6 +45,7 @@ jax.config.update("jax_enable_x64", True)
 # the MoorDyn side lives with the tests that compare with it (tests/reference_models/moordyn_line.py)
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "reference_models"))
 import moordyn_line  # noqa: E402
+from report import write_report  # noqa: E402
 
 END_A = np.array([0.0, 0.0, 5.0])
 END_B = np.array([-100.0, 0.0, 5.0])
@@ -204,8 +204,6 @@ def main() -> None:
         "rows": rows,
     }
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(result, indent=2))
     lines = [
         "# Elastic towline alone: towjax vs MoorDyn",
         "",
@@ -229,8 +227,7 @@ def main() -> None:
             f"Fairlead tension of the 0.5 m case against MoorDyn started from its static solve "
             f"(dtM = 1e-3 s): RMS difference {100 * agreement:.2f} % of MoorDyn's.",
         ]
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_report(out.parent, out.stem, result, lines)
 
 
 if __name__ == "__main__":

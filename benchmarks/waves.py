@@ -17,7 +17,6 @@ same process. Writes benchmarks/results/waves.json and waves.md.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -27,6 +26,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+from report import write_report
 
 import towjax
 from towjax.physics import wave_kinematics as wk
@@ -175,10 +175,7 @@ def main() -> int:
     print(markdown(result))
     if args.quick:
         return 0
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "waves.json").write_text(json.dumps(result, indent=2) + "\n")
-    (out / "waves.md").write_text(markdown(result) + "\n")
+    write_report(args.out, "waves", result, markdown(result).splitlines(), echo=False)
     return 0
 
 

@@ -23,7 +23,6 @@ Nothing is tuned: the study measures. About four minutes on two cores.
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -35,6 +34,9 @@ import jax.numpy as jnp
 import numpy as np
 
 jax.config.update("jax_enable_x64", True)
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: report.py
+import report  # noqa: E402
 
 # the runs, Table 5 and the section 4.3 cases are propulsion_study.py's (650 s, RK4 at 1/7 s)
 from propulsion_study import CASES as _ALL_CASES  # noqa: E402
@@ -208,9 +210,7 @@ def main() -> None:
     print("elasticities mmg", f"{time.perf_counter() - t0:.0f} s", flush=True)
     results["elasticities"]["crossflow"] = elasticities(HULL_MODELS["crossflow"], LEAVES_CROSSFLOW)
     results["seconds"] = time.perf_counter() - t0
-    (out_dir / "barge_swing_study.json").write_text(json.dumps(results, indent=1))
-    (out_dir / "barge_swing_study.md").write_text(_md(results))
-    print(_md(results))
+    report.write_report(out_dir, "barge_swing_study", results, _md(results).splitlines())
 
 
 if __name__ == "__main__":

@@ -21,7 +21,6 @@ About two minutes on two cores (most of it compiling).
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -33,6 +32,9 @@ import jax.numpy as jnp
 import numpy as np
 
 jax.config.update("jax_enable_x64", True)
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: report.py
+import report  # noqa: E402
 
 from towjax.analysis.run import simulate_and_measure_batch  # noqa: E402
 from towjax.analysis.simulate import simulate  # noqa: E402
@@ -330,9 +332,7 @@ def main() -> None:
         results["sensitivities"][name] = sensitivities(READINGS[name], cal, wag)
         print("sensitivities", name, f"{time.perf_counter() - t0:.0f} s", flush=True)
     results["seconds"] = time.perf_counter() - t0
-    (out_dir / "propulsion_study.json").write_text(json.dumps(results, indent=1))
-    (out_dir / "propulsion_study.md").write_text(_md(results))
-    print(_md(results))
+    report.write_report(out_dir, "propulsion_study", results, _md(results).splitlines())
 
 
 if __name__ == "__main__":

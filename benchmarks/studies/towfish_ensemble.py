@@ -16,7 +16,6 @@ Writes benchmarks/results/towfish_ensemble.md and .json.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import subprocess
@@ -27,6 +26,9 @@ from pathlib import Path
 import jax
 
 jax.config.update("jax_enable_x64", True)  # towjax computes in float64; importing it sets nothing
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: report.py
+import report  # noqa: E402
 
 from towjax.systems.towfish_two_stage import ensemble as E  # noqa: E402
 
@@ -100,8 +102,6 @@ def main(argv: list[str] | None = None) -> int:
     md += ["Status codes per condition (0 ok; the passive runs are out of the working range by their roll bias):", "",
            "    " + ", ".join(f"{k}: {sorted(set(v))}" for k, v in status.items()), ""]  # fmt: skip
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".md").write_text("\n".join(md) + "\n")
     result = {
         "commit": commit, "seeds": list(seeds), "t_end_s": ens.t_end, "window_start_s": ens.window_start,
         "wall_s": ens.wall_s, "tune_s": None if tuned is None else tune_s, "cases": cases,
@@ -110,8 +110,7 @@ def main(argv: list[str] | None = None) -> int:
                       "note": v.note} for v in verdicts],
         "status": status,
     }  # fmt: skip
-    out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
-    print("\n".join(md))
+    report.write_report(out.parent, out.stem, result, md)
     return 0
 
 

@@ -32,6 +32,9 @@ from towjax.systems.tug_towline_barge.scenario import build_case
 
 jax.config.update("jax_enable_x64", True)  # towjax computes in float64; importing it sets nothing
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: report.py
+import report  # noqa: E402
+
 
 def timed(f, *a):
     t0 = time.perf_counter()
@@ -115,10 +118,7 @@ def main() -> int:
     print(json.dumps(summary, indent=2))
     if args.quick:
         return 0
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "tune_study.json").write_text(json.dumps(res, indent=2) + "\n")
-    (out / "tune_study.md").write_text(markdown(res) + "\n")
+    report.write_report(args.out, "tune_study", res, markdown(res).splitlines(), echo=False)
     return 0
 
 
