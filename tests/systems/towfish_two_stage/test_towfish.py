@@ -364,6 +364,20 @@ def test_a_fish_too_heavy_for_its_prolate_hull_is_refused_naming_its_mass():
     assert build.check(_config(towfish={"mass_kg": 4280.0})) == []  # the rule only: the trim is another matter
 
 
+def test_a_reference_tension_that_would_break_the_pigtail_is_refused_naming_it():
+    """The linear law's reference tension stretches the umbilical by at most 10 % (H / EA; the
+    preset's EA = 1e6 N: at most 1e5 N). A huge one (1e300 N, as the fuzzing draws) gave a rest
+    length of -5e295 m and a NaN static residual, reported against pigtail.length_m."""
+    for tension in (1.0001e5, 1e300):
+        errors = build.check(_config(pigtail={"reference_tension_N": tension}))
+        assert [p for p, _ in errors] == ["pigtail.reference_tension_N"], errors
+        assert "1e+05 N" in errors[0][1] and repr(tension) in errors[0][1]
+    assert build.check(_config(pigtail={"reference_tension_N": 1e5})) == []
+    # the rule is the linear law's: the cable law and the elastic line do not read the tension
+    assert build.check(_config(pigtail={"reference_tension_N": 1e300, "law": "cable"})) == []
+    assert build.check(_config(pigtail={"reference_tension_N": 1e300, "model": "elastic"})) == []
+
+
 def test_presets_coefficients_are_the_documented_estimates():
     """The hull and fin coefficients in the presets file are what coefficients.estimate computes
     from its geometry (ITTC-1957 friction with Hoerner's form factor, slender-body base lift,

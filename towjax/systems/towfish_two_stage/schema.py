@@ -253,6 +253,29 @@ def _pigtail_hangs_as_a_parabola(cfg: Mapping[str, Any]) -> list[tuple[str, str]
     return []
 
 
+# the spring-damper's Irvine stiffness (physics.pigtail_spring_damper) is the small-strain theory
+# of an elastic cable (Irvine 1981, ch. 2: the stretch H l / EA a small correction to the chord);
+# at a strain H / EA of 10 % the umbilical's strength member has broken (steel wire 1-2 %, aramid
+# 2-4 %, polyester 10-15 % at break). The seed's: 115 N / 1e6 N = 1.2e-4
+MAX_REFERENCE_STRAIN = 0.1
+
+
+def _reference_tension_stretches_little(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """The linear law's reference tension H is a static pull: H / EA below ``MAX_REFERENCE_STRAIN``.
+    Before: a huge H (e.g. 1e300 N) gave the linear law a rest length of -5e295 m and a NaN static
+    residual, which the error blamed on ``pigtail.length_m``."""
+    pg = cfg["pigtail"]
+    if pg["model"] != "spring" or pg["law"] != "linear":  # only the linear law reads H
+        return []
+    tension, ea = pg["reference_tension_N"], pg["axial_stiffness_N"]
+    if not tension / ea <= MAX_REFERENCE_STRAIN:
+        return [("pigtail.reference_tension_N", f"must stretch the pigtail by at most {MAX_REFERENCE_STRAIN:g} "
+                 f"(H / EA, the small-strain cable the spring-damper's Irvine stiffness is taken from; an umbilical "
+                 f"breaks before): at axial_stiffness_N = {ea:g} at most {MAX_REFERENCE_STRAIN * ea:.4g} N, "
+                 f"got {tension!r}")]  # fmt: skip
+    return []
+
+
 def _sampling_fits_the_steps(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     """A digital controller samples at instants the run saves and steps on: its period and the
     save interval are multiples of one another, and RK4's step divides the period."""
@@ -292,6 +315,8 @@ RULES: tuple[Rule, ...] = (
     Rule(("pigtail.normal_load_N_per_m", "pigtail.length_m", "pigtail.reference_tension_N", "pigtail.model",
           "pigtail.law"),
          _pigtail_hangs_as_a_parabola),
+    Rule(("pigtail.reference_tension_N", "pigtail.axial_stiffness_N", "pigtail.model", "pigtail.law"),
+         _reference_tension_stretches_little),
     Rule(("controller.mode", "controller.sample_period_s", "simulation.save_dt_s", "simulation.dt0_s",
           "simulation.solver"), _sampling_fits_the_steps),
     Rule(("towfish.mass_kg", "towfish.buoyancy_fraction"), _hull_is_prolate),
