@@ -63,6 +63,7 @@ from typing import Any
 HERE = Path(__file__).resolve().parent
 # the independent NumPy model lives with the tests that check it (tests/reference_models/)
 sys.path[:0] = [str(HERE), str(HERE.parent / "tests" / "reference_models")]
+from report import write_report  # noqa: E402
 
 WORKER_ENV = "TOWJAX_SUITE_WORKER"
 SHARD_MAP_CONFIG = "sharded over {n} devices (shard_map, as the sweep engine runs a chunk)"
@@ -1485,10 +1486,8 @@ def main(argv: list[str] | None = None) -> int:
         R["meta"]["peak_rss_mib"] = rss_mb()
     R.pop("scan_rate", None)
     R.pop("ivp_sample", None)
-    (out_dir / "suite.json").write_text(json.dumps(R, indent=1, default=str) + "\n")
-    (out_dir / "suite.md").write_text(markdown(R))
+    write_report(out_dir, "suite", R, markdown(R).rstrip("\n").splitlines())
     partial.unlink(missing_ok=True)
-    print(markdown(R))
     return 0 if R["agreement"]["all_ok"] else 1
 
 

@@ -30,8 +30,12 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-BENCH = HERE.parent
+BENCH = HERE.parent  # benchmarks/: report.py
+sys.path.insert(0, str(BENCH))
 ROOT = BENCH.parent
+
+import report  # noqa: E402
+
 BATCH = 1000
 DTYPES = ("float64", "float32")
 
@@ -140,8 +144,6 @@ def main() -> int:
         "load_average_at_start": load0, "old": old_rev, "new": new_rev, "window_s": args.window,
         "rounds": args.rounds, "finished_at": time.time(),
     }  # fmt: skip
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "commit_compare.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
     lines = [
         f"Measured with `{meta['command']}` on {meta['machine']}, {meta['date']}, load average at start "
         f"{', '.join(f'{x:.1f}' for x in load0)}: {new_rev} against {old_rev}, B = {BATCH}, {args.window:g} s "
@@ -154,8 +156,7 @@ def main() -> int:
         lines.append(f"| fixed step, case axis last, {row['config']} | {row['dtype']} | "
                      f"{row['old_us_per_case_s']:.3g} | {row['new_us_per_case_s']:.3g} | "
                      f"{row['ratio_new_over_old']:.3f} | {'yes' if row['within_5_percent'] else 'NO'} |")  # fmt: skip
-    (args.out / "commit_compare.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    report.write_report(args.out, "commit_compare", {"meta": meta, "rows": rows}, lines)
     return 0 if all(r["within_5_percent"] for r in rows) else 1
 
 
