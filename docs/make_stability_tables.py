@@ -26,8 +26,6 @@ test_stability_page_is_current`` runs ``--check``'s comparison.
 
 from __future__ import annotations
 
-import argparse
-import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -44,12 +42,12 @@ from towjax import build_case  # noqa: E402
 from towjax.systems import tug_towline_barge as ttb  # noqa: E402
 from towjax.systems.tug_towline_barge import linear as st  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import doc_blocks  # noqa: E402
+from doc_blocks import BlockPage  # noqa: E402
+
 PAGE = Path(__file__).resolve().parent / "stability.md"
-COMMAND = "python docs/make_stability_tables.py"
 LIGHT_LINE = ("towline.mass_per_length=1e-3", "towline.kF=0", "towline.CD=0", "towline.CF=0")
-_BLOCK = re.compile(
-    r"(<!-- BEGIN make_stability_tables: (\w+) -->\n)(.*?)(<!-- END make_stability_tables: \2 -->)", re.S
-)
 
 
 def _system(*overrides: str) -> ttb.TowingSystem:
@@ -234,26 +232,9 @@ BLOCKS: dict[str, Callable[[], str]] = {
 }
 
 
-def render(page: str, names: set[str] | None = None) -> str:
-    """``page`` with each generated block (or those in ``names``) recomputed."""
-
-    def sub(m: re.Match[str]) -> str:
-        name = m.group(2)
-        if name not in BLOCKS:
-            raise KeyError(f"docs/stability.md: unknown block {name!r} (known: {', '.join(BLOCKS)})")
-        if names is not None and name not in names:
-            return m.group(0)
-        return m.group(1) + BLOCKS[name]() + m.group(4)
-
-    return _BLOCK.sub(sub, page)
-
-
-def stale_blocks(page: str) -> list[str]:
-    """The names of the page's blocks whose committed text differs from what the code gives."""
-    new = render(page)
-    old_blocks = {m.group(2): m.group(3) for m in _BLOCK.finditer(page)}
-    new_blocks = {m.group(2): m.group(3) for m in _BLOCK.finditer(new)}
-    return [k for k in old_blocks if old_blocks[k] != new_blocks[k]]
+PAGE_BLOCKS = BlockPage(PAGE, "make_stability_tables", BLOCKS)
+render, stale_blocks = PAGE_BLOCKS.render, PAGE_BLOCKS.stale_blocks
+COMMAND = PAGE_BLOCKS.command
 
 
 def figures() -> None:
@@ -270,28 +251,13 @@ def figures() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true", help="exit 1 if a generated block is stale; write nothing")
+    ap = doc_blocks.parser(PAGE_BLOCKS, __doc__.splitlines()[0])
     ap.add_argument("--figures", action="store_true", help="also redraw docs/stability/*.png")
-    ap.add_argument("--only", nargs="*", choices=sorted(BLOCKS), help="recompute these blocks only")
     args = ap.parse_args(argv)
-    page = PAGE.read_text(encoding="utf-8")
-    if args.check:
-        stale = stale_blocks(page)
-        if stale:
-            print(f"docs/stability.md: stale blocks {', '.join(stale)}: run {COMMAND}", file=sys.stderr)
-            return 1
-        print("docs/stability.md: every generated block is current")
-        return 0
-    new = render(page, set(args.only) if args.only else None)
-    if new != page:
-        tmp = PAGE.with_suffix(".md.tmp")
-        tmp.write_text(new, encoding="utf-8")
-        tmp.replace(PAGE)
-    if args.figures:
+    rc = doc_blocks.run(PAGE_BLOCKS, args)
+    if args.figures and not args.check:
         figures()
-    print(f"docs/stability.md: {'rewritten' if new != page else 'unchanged'}")
-    return 0
+    return rc
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """The docs are true to the code: the generated configuration reference is up to date, and every
 relative link of README.md and docs/*.md reaches a file (and, where it names one, a heading or an
 ``<a id>`` anchor of a Markdown page). Fast: no system is built or compiled, except in the slow
-check that docs/stability.md's generated tables are what ``docs/make_stability_tables.py`` gives."""
+check that docs/stability.md's generated tables are what ``docs/make_stability_tables.py`` gives
+(``docs/doc_blocks.py``)."""
 
 from __future__ import annotations
 
@@ -38,18 +39,51 @@ def test_cli_option_tables_are_current():
     assert page == replace_block(page), f"docs/cli.md's option tables differ from towjax --help: run {CLI_COMMAND}"
 
 
+# The docs/make_*_tables.py scripts (docs/doc_blocks.py) and the page whose marked blocks each writes.
+TABLE_SCRIPTS = {"make_stability_tables": "stability.md"}
+
+
+def _table_script(tool: str):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(tool, ROOT / "docs" / f"{tool}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _assert_page_current(tool: str) -> None:
+    mod = _table_script(tool)
+    page = (ROOT / "docs" / TABLE_SCRIPTS[tool]).read_text(encoding="utf-8")
+    stale = mod.PAGE_BLOCKS.stale_blocks(page)
+    assert stale == [], f"docs/{TABLE_SCRIPTS[tool]} has stale generated blocks {stale}: run {mod.PAGE_BLOCKS.command}"
+
+
+def test_every_generated_block_is_known():
+    """Every BEGIN/END marker pair in docs/*.md names a table script and one of its blocks, each
+    block once, and every script's blocks are all marked in its page (importing the scripts
+    computes nothing)."""
+    mods = {tool: _table_script(tool) for tool in TABLE_SCRIPTS}
+    any_block = next(iter(mods.values())).doc_blocks.ANY_BLOCK
+    for path in sorted((ROOT / "docs").glob("*.md")):
+        text = path.read_text(encoding="utf-8")
+        pairs = [(m.group(1), m.group(2)) for m in any_block.finditer(text)]
+        begins, ends = (len(re.findall(rf"<!-- {k} \w+: \w+ -->", text)) for k in ("BEGIN", "END"))
+        assert len(pairs) == begins == ends, f"{path.name}: an unpaired block marker"
+        for tool, name in pairs:
+            assert TABLE_SCRIPTS.get(tool) == path.name, f"{path.name}: block {tool}: {name} of no script for it"
+            assert name in mods[tool].BLOCKS, f"{path.name}: {tool} has no block {name!r}"
+        assert len(set(pairs)) == len(pairs), f"{path.name}: a block is marked twice"
+    for tool, page in TABLE_SCRIPTS.items():
+        marked = mods[tool].PAGE_BLOCKS.marked((ROOT / "docs" / page).read_text(encoding="utf-8"))
+        assert sorted(marked) == sorted(mods[tool].BLOCKS), f"docs/{page}: blocks of {tool} not marked"
+
+
 @pytest.mark.slow
 def test_stability_page_is_current():
     """Every generated block of docs/stability.md equals what its script computes from the current
     code (eigenvalues, derivatives, stable shares, the nonlinear rates; a few minutes)."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("make_stability_tables", ROOT / "docs" / "make_stability_tables.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    page = (ROOT / "docs" / "stability.md").read_text(encoding="utf-8")
-    assert len(mod._BLOCK.findall(page)) == len(mod.BLOCKS)
-    assert mod.stale_blocks(page) == [], f"docs/stability.md has stale generated blocks: run {mod.COMMAND}"
+    _assert_page_current("make_stability_tables")
 
 
 def slug(heading: str) -> str:
