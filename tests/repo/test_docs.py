@@ -1,8 +1,8 @@
 """The docs are true to the code: the generated configuration reference is up to date, and every
 relative link of README.md and docs/*.md reaches a file (and, where it names one, a heading or an
 ``<a id>`` anchor of a Markdown page). Fast: no system is built or compiled, except in the slow
-checks that the generated tables of docs/stability.md and docs/towed_barge_waves.md are what
-``docs/make_stability_tables.py`` and ``docs/make_towed_barge_tables.py`` give (``docs/doc_blocks.py``)."""
+checks that the generated tables of docs/stability.md, towed_barge_waves.md and towfish_low_speed.md
+are what their docs/make_*_tables.py scripts give (``docs/doc_blocks.py``)."""
 
 from __future__ import annotations
 
@@ -40,7 +40,11 @@ def test_cli_option_tables_are_current():
 
 
 # The docs/make_*_tables.py scripts (docs/doc_blocks.py) and the page whose marked blocks each writes.
-TABLE_SCRIPTS = {"make_stability_tables": "stability.md", "make_towed_barge_tables": "towed_barge_waves.md"}
+TABLE_SCRIPTS = {
+    "make_stability_tables": "stability.md",
+    "make_towed_barge_tables": "towed_barge_waves.md",
+    "make_towfish_tables": "towfish_low_speed.md",
+}
 
 
 def _table_script(tool: str):
@@ -91,6 +95,14 @@ def test_towed_barge_page_is_current():
     """Every generated block of docs/towed_barge_waves.md equals what its script computes from the
     current code (the resistance curve's tensions through the sweep engine: 104 cases, ~1.5 min)."""
     _assert_page_current("make_towed_barge_tables")
+
+
+@pytest.mark.slow
+def test_towfish_low_speed_page_is_current():
+    """Every generated block of docs/towfish_low_speed.md equals what its script computes from the
+    current code (the linearised tow's eigenvalues before and after the pigtail drag, 16
+    linearisations, ~1 min)."""
+    _assert_page_current("make_towfish_tables")
 
 
 def slug(heading: str) -> str:
