@@ -83,6 +83,23 @@ def test_elastic_pigtail_static_trim_is_the_spring_damper_trim(free):
     assert 0.0 < d_e[2] < 0.3 * d_e[0] and 0.0 < d_s[2] < 0.3 * d_s[0]
 
 
+@pytest.mark.slow  # about a minute: the 15-, 7- and 5-element solves and the line-searched rounds compile
+def test_fifteen_element_pigtail_trims_at_1_mps():
+    """The elastic pigtail's static solve at 1 m/s with 15 elements (coarse to fine from 7 and 5):
+    the plain Newton rounds ended at a residual of 8e5 (from the 7-element trim, and from a
+    14-element one), and the case was refused; the rounds with the line search converge. The trim
+    is the spring-damper's (attitude to 1e-6 deg, as at 2 m/s above). 25 and 30 elements at 1 m/s
+    and 15 at 2 m/s still fail (residuals 10-8000: closing note)."""
+    cfg = {"tow": {"speed_mps": 1.0}}
+    spring = build.parameters(_config(**cfg))
+    elastic = build.parameters(_config(pigtail={"model": "elastic", "elements": 15}, **cfg))
+    y_s, res_s = build.static_equilibrium(spring, "attitude")
+    y_e, res_e = build.static_equilibrium(elastic, "attitude")
+    assert res_s < 1e-8 and res_e < 1e-8
+    np.testing.assert_allclose(np.asarray(y_e["fish"]["euler"])[:2] * DEG, np.asarray(y_s["fish"]["euler"])[:2] * DEG,
+                               atol=1e-6)  # fmt: skip
+
+
 def test_elastic_pigtail_time_step_is_the_lines_stable_step():
     """The RK4 step with the elastic pigtail is dt0 / n, the largest such step under the line's
     stable step (towline_elastic.stable_time_step): 0.01 / 3 s for 5 elements of 10 m, 0.01 / 2 s

@@ -290,17 +290,30 @@ def _residual(z: jax.Array, system: TowfishSystem, free: str) -> jax.Array:
     return jnp.concatenate(r)
 
 
+LINE_SEARCH_HALVINGS = 8  # the line search's trial steps: the limited Newton step times 1, 1/2, ..., 2^-8
+
+
 @eqx.filter_jit
-def _newton(system: TowfishSystem, z0: jax.Array, free: str) -> tuple[jax.Array, jax.Array]:
+def _newton(system: TowfishSystem, z0: jax.Array, free: str, line_search: bool = False) -> tuple[jax.Array, jax.Array]:
+    """60 Newton steps on ``_residual`` from ``z0``, each limited to 0.1 rad in the attitude and
+    5 m in a position; with ``line_search`` each step is the trial of the limited step times
+    1, 1/2, ..., 2^-``LINE_SEARCH_HALVINGS`` with the smallest residual norm (a globalised Newton:
+    from a start near a slack pigtail segment, where the Jacobian is nearly singular, the full
+    step can throw the iteration far from the trim)."""
     system = calm(eqx.tree_at(lambda s: s.controller.feedback, system, jnp.zeros(())))
     limits = jnp.concatenate([jnp.array([0.1, 0.1, 0.1]), jnp.full(z0.size - 3, 5.0)])
+    trials = 0.5 ** jnp.arange(LINE_SEARCH_HALVINGS + 1.0)
 
     def step(z: jax.Array, _: Any) -> tuple[jax.Array, None]:
         r = _residual(z, system, free)
         J = jax.jacfwd(_residual)(z, system, free)
         dz = -jnp.linalg.solve(J + 1e-9 * jnp.eye(z0.size), r)
         scale = jnp.minimum(1.0, jnp.min(limits / (jnp.abs(dz) + 1e-300)))
-        return z + scale * dz, None
+        if not line_search:
+            return z + scale * dz, None
+        norms = jax.vmap(lambda a: jnp.sum(_residual(z + a * scale * dz, system, free) ** 2))(trials)
+        norms = jnp.where(jnp.isfinite(norms), norms, jnp.inf)
+        return z + trials[jnp.argmin(norms)] * scale * dz, None
 
     z, _ = jax.lax.scan(step, z0, None, length=60)
     return z, jnp.max(jnp.abs(_residual(z, system, free)))
@@ -312,12 +325,17 @@ COARSE_ELEMENTS = 5  # the elastic pigtail's static solve starts from its trim o
 
 def _newton_rounds(system: TowfishSystem, z0: jax.Array, free: str, rounds: int = 5) -> tuple[jax.Array, jax.Array]:
     """Up to ``rounds`` rounds of ``_newton`` (60 step-limited steps each: the elastic pigtail's
-    start may need more than one), stopping once the residual is below 1e-8."""
-    z, res = _newton(system, z0, free)
-    for _ in range(rounds - 1):
+    start may need more than one), stopping once the residual is below 1e-8; where they fail,
+    the same rounds again from ``z0`` with the line search (15 elements at 1 m/s: the plain
+    rounds end at a residual of 8e5 from the 7-element trim, and from a 14-element one)."""
+    for line_search in (False, True):
+        z, res = _newton(system, z0, free, line_search)
+        for _ in range(rounds - 1):
+            if float(res) < 1e-8:
+                break
+            z, res = _newton(system, z, free, line_search)
         if float(res) < 1e-8:
             break
-        z, res = _newton(system, z, free)
     return z, res
 
 
