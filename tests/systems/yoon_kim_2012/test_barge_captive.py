@@ -10,7 +10,6 @@ Reference numbers are copied here with their source.
 
 from __future__ import annotations
 
-import math
 from types import SimpleNamespace
 
 import jax
@@ -158,60 +157,5 @@ def test_the_schema_accepts_the_captive_models(model):
     assert entry().check(config(barge={"hull_model": model})) == []
 
 
-# ---- the 45 deg port course change (slow) -------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def course_change():
-    """``diagnosis.barge_hull_models`` for Kijima's barge and 2Bs's and 2B's derivatives (11 elements,
-    the 45 deg port course change from 300 s to 800 s, and the default straight run)."""
-    from towjax.systems.yoon_kim_2012.diagnosis import BARGE_HULL_VARIANTS, barge_hull_models
-
-    variants = tuple(v for v in BARGE_HULL_VARIANTS if v[0] in ("kijima", "captive_2Bs", "captive_2B"))
-    return barge_hull_models(variants=variants)
-
-
-@pytest.mark.slow
-def test_2bs_captive_derivatives_damp_the_barges_swing_more_than_kijimas(course_change):
-    """docs/yoon_kim_2012.md's table, model against model: with 2Bs's captive derivatives (N'r
-    -0.0742 against Kijima's -0.021) the barge overshoots less and swings less over 600-800 s than
-    with Kijima's formulae; the tug ends on its course; the straight run's onset and distance are
-    Kijima's exactly (X'_uu unchanged, no drift or yaw). Model-against-model bounds only."""
-    k, s = course_change["kijima"], course_change["captive_2Bs"]
-    assert s["barge_overshoot_deg"] < k["barge_overshoot_deg"]
-    assert s["barge_swing_deg"] < 0.5 * k["barge_swing_deg"]
-    assert s["barge_r_prime_max"] < k["barge_r_prime_max"]
-    for r in course_change.values():
-        assert r["tug_heading_end_deg"] == pytest.approx(45.0, abs=2.0)
-        assert r["tension_onset_s"] == k["tension_onset_s"]
-        assert r["distance_steady_m"] == pytest.approx(k["distance_steady_m"], rel=1e-9)
-    assert course_change["captive_2Bs"]["course_stability"] > 0.0 > course_change["captive_2B"]["course_stability"]
-    assert not math.isnan(s["barge_heading_end_deg"])
-
-
-# the paper's numbers (Yoon & Kim 2012), as tests/systems/yoon_kim_2012/test_yoon_kim.py's PAPER has them
-PAPER_BARGE_OVERSHOOT_DEG = (0.0, 15.0)  # Fig. 7(b): the barge within 15 deg of the new course
-PAPER_BARGE_HEADING_AT_800_S_DEG = (40.0, 50.0)  # Figs. 6(a), 7(b): the tow on the new course
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="paper Fig. 7(b): barge overshoot within 15 deg; model with barge.hull_model = 'captive_2Bs' "
-    "(seed 000's captive-test derivatives of the barge with skegs): 15.6 deg (Kijima's 30.8); the derivatives "
-    "are another barge's (B/d 7.8 against 15), not fitted to this one",
-)
-def test_paper_course_change_barge_overshoot_with_the_captive_2bs_barge(course_change):
-    low, high = PAPER_BARGE_OVERSHOOT_DEG
-    overshoot = course_change["captive_2Bs"]["barge_overshoot_deg"]
-    assert low <= overshoot <= high, overshoot
-
-
-@pytest.mark.slow
-def test_paper_course_change_barge_heading_at_800_s_with_the_captive_2bs_barge(course_change):
-    """Figs. 6(a)/7(b): the barge on the new course at 800 s (40-50 deg); with "captive_2Bs" 49.0 deg,
-    a point on a swing still 12 deg peak to peak (it settles within 1.5 deg by 1300-1500 s, docs)."""
-    low, high = PAPER_BARGE_HEADING_AT_800_S_DEG
-    heading = course_change["captive_2Bs"]["barge_heading_end_deg"]
-    assert low <= heading <= high, heading
+# the 45 deg port course change with the captive barges (slow) is in test_yoon_kim.py, beside the
+# cross-flow barge's, on one fixture (Kijima's row computed once)

@@ -254,12 +254,16 @@ def test_the_sway_roll_added_mass_couples_the_tugs_sway_and_roll(barge_models):
 
 @pytest.fixture(scope="module")
 def barge_hull_course_change():
-    """``diagnosis.barge_hull_models`` for Kijima's and the cross-flow barge (11 elements, the 45 deg
-    port course change from 300 s to 800 s; about 1 min here): {"kijima": ..., "crossflow": ...}."""
+    """``diagnosis.barge_hull_models`` for Kijima's barge, the cross-flow barge and the captive-test
+    derivatives of seed 000's barges 2Bs and 2B (issue 26; 11 elements, the 45 deg port course
+    change from 300 s to 800 s, and the default straight run; about 2 min here):
+    {"kijima", "crossflow", "captive_2Bs", "captive_2B": ...}."""
     from towjax.systems.yoon_kim_2012.diagnosis import BARGE_HULL_VARIANTS, barge_hull_models
 
-    res = barge_hull_models(variants=BARGE_HULL_VARIANTS[:2])
-    return {"kijima": res["kijima"], "crossflow": res["crossflow (UFC C_D)"]}
+    names = {"kijima": "kijima", "crossflow (UFC C_D)": "crossflow", "captive_2Bs": "captive_2Bs",
+             "captive_2B": "captive_2B"}  # fmt: skip
+    res = barge_hull_models(variants=tuple(v for v in BARGE_HULL_VARIANTS if v[0] in names))
+    return {names[k]: v for k, v in res.items()}
 
 
 @pytest.mark.slow
@@ -289,6 +293,46 @@ def test_the_crossflow_barge_overshoots_less_and_leaves_the_straight_run_unchang
 def test_paper_course_change_barge_overshoot_with_the_crossflow_barge(barge_hull_course_change):
     overshoot = barge_hull_course_change["crossflow"]["barge_overshoot_deg"]
     assert _within(overshoot, "course_change_barge_overshoot"), overshoot
+
+
+@pytest.mark.slow
+def test_2bs_captive_derivatives_damp_the_barges_swing_more_than_kijimas(barge_hull_course_change):
+    """docs/yoon_kim_2012.md's table, model against model: with 2Bs's captive derivatives (N'r
+    -0.0742 against Kijima's -0.021) the barge overshoots less and swings less over 600-800 s than
+    with Kijima's formulae; the tug ends on its course; the straight run's onset and distance are
+    Kijima's exactly (X'_uu unchanged, no drift or yaw). Model-against-model bounds only."""
+    runs = barge_hull_course_change
+    k, s = runs["kijima"], runs["captive_2Bs"]
+    assert s["barge_overshoot_deg"] < k["barge_overshoot_deg"]
+    assert s["barge_swing_deg"] < 0.5 * k["barge_swing_deg"]
+    assert s["barge_r_prime_max"] < k["barge_r_prime_max"]
+    for r in runs.values():
+        assert r["tug_heading_end_deg"] == pytest.approx(45.0, abs=2.0)
+        assert r["tension_onset_s"] == k["tension_onset_s"]
+        assert r["distance_steady_m"] == pytest.approx(k["distance_steady_m"], rel=1e-9)
+    assert runs["captive_2Bs"]["course_stability"] > 0.0 > runs["captive_2B"]["course_stability"]
+    assert not math.isnan(s["barge_heading_end_deg"])
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="paper Fig. 7(b): barge overshoot within 15 deg; model with barge.hull_model = 'captive_2Bs' "
+    "(seed 000's captive-test derivatives of the barge with skegs): 15.6 deg (Kijima's 30.8); the derivatives "
+    "are another barge's (B/d 7.8 against 15), not fitted to this one",
+)
+def test_paper_course_change_barge_overshoot_with_the_captive_2bs_barge(barge_hull_course_change):
+    overshoot = barge_hull_course_change["captive_2Bs"]["barge_overshoot_deg"]
+    assert _within(overshoot, "course_change_barge_overshoot"), overshoot
+
+
+@pytest.mark.slow
+def test_paper_course_change_barge_heading_at_800_s_with_the_captive_2bs_barge(barge_hull_course_change):
+    """Figs. 6(a)/7(b): the barge on the new course at 800 s (40-50 deg); with "captive_2Bs" 49.0 deg,
+    a point on a swing still 12 deg peak to peak (it settles within 1.5 deg by 1300-1500 s, docs)."""
+    heading = barge_hull_course_change["captive_2Bs"]["barge_heading_end_deg"]
+    assert _within(heading, "course_change_barge_heading_at_800_s"), heading
 
 
 # ---- step size ---------------------------------------------------------------------------------------
