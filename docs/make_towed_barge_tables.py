@@ -10,15 +10,26 @@ markers in the page (``docs/doc_blocks.py``); the prose around them is hand-writ
   calm-water resistances (constant X'uu, ITTC-1957), run through the sweep engine from the sweep
   files the page names (``sweeps/seed002_speed_resistance.toml``, 8 cases;
   ``sweeps/seed003_speed_resistance_ensemble.toml``, 96 cases: seed 003's 12 starts, mean [min,
-  max] over them; about 2.5 min on 2 cores together).
+  max] over them);
+- ``cfd_trends``: the model's side of the seeds' CFD trends: seed 002's towline length
+  (``sweeps/seed002_towline_length.toml``) and speed (the constant-resistance half of the sweep
+  above, which is ``sweeps/seed002_speed.toml``), seed 003's tow angle and single line on the
+  ensemble of 12 starts (``sweeps/seed003_tow_angle_ensemble.toml``, 60 cases, the cases of
+  ``benchmarks/studies/seed003_ensemble.py``) and its 25 deg speed trends (the constant half of the
+  ensemble sweep above): ensemble means, [min, max] over the starts, and how many starts show a
+  change (paired by start). The CFD column and the verdicts are the page's, written here.
 
-Numbers are rounded (tensions to 1 mN, changes to 0.1 %, yaw to 0.1 deg) so that round-off of
-another CPU or BLAS does not change them; a stale block means that the code's answer changed. The
-slow test ``tests/repo/test_docs.py::test_towed_barge_page_is_current`` runs ``--check``'s comparison.
+The sweeps run once per process (about 1.5 min on 2 cores for both blocks).
+
+Numbers are rounded (tensions to 1 mN, sway to 1 mm, changes to 0.1 % or 1 %, yaw to 0.1 deg
+or 1 mrad) so that round-off of another CPU or BLAS does not change them; a stale block means
+that the code's answer changed. The slow test
+``tests/repo/test_docs.py::test_towed_barge_page_is_current`` runs ``--check``'s comparison.
 """
 
 from __future__ import annotations
 
+import functools
 import sys
 import tempfile
 from collections.abc import Callable
@@ -43,6 +54,7 @@ SPEEDS = (0.509, 0.582, 0.655, 0.728)
 RESISTANCES = ("constant", "ittc1957")
 
 
+@functools.cache
 def _cases(sweep_file: str) -> pd.DataFrame:
     """The cases table of ``sweeps/<sweep_file>`` run by the sweep engine into a temporary directory."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -102,8 +114,93 @@ def block_resistance() -> str:
     return "\n".join(rows) + "\n"
 
 
+def _starts(df: pd.DataFrame, **where: float) -> pd.DataFrame:
+    """The rows of ``df`` where each column equals its value, ordered by start (yaw, wave phase)."""
+    sel = np.ones(len(df), dtype=bool)
+    for col, v in where.items():
+        sel &= (df[col] == v).to_numpy() if isinstance(v, str) else np.isclose(df[col], v)
+    out = df[sel].sort_values(["barge_initial_yaw_deg", "waves_phase_deg"], kind="stable")
+    if len(out) == 0:
+        raise RuntimeError(f"no case at {where}")
+    return out
+
+
+def _pct(a: float, b: float) -> float:
+    return 100.0 * (b / a - 1.0)
+
+
+def block_cfd_trends() -> str:
+    length = _cases("seed002_towline_length.toml")
+    speed2 = _cases("seed002_speed_resistance.toml")
+    angle = _cases("seed003_tow_angle_ensemble.toml")
+    speed3 = _cases("seed003_speed_resistance_ensemble.toml")
+
+    def at(df: pd.DataFrame, col: str, **where: float) -> float:
+        return float(_starts(df, **where)[col].mean())
+
+    def l2(col: str, a: float, b: float) -> str:
+        va, vb = (at(length, col, tow_towline_length_over_L=x) for x in (a, b))
+        return f"{_pct(va, vb):+.1f} %"
+
+    def u2(col: str) -> str:
+        kw = {"barge_resistance": "constant"}
+        v0, v1 = at(speed2, col, tow_speed_mps=0.509, **kw), at(speed2, col, tow_speed_mps=0.728, **kw)
+        return f"{_pct(v0, v1):+.1f} %"
+
+    ang = {a: _starts(angle, bridle_legs=2, bridle_tow_angle_deg=a) for a in (5.0, 15.0, 25.0, 35.0)}
+    single = _starts(angle, bridle_legs=0)
+    spd = {u: _starts(speed3, barge_resistance="constant", tow_speed_mps=u) for u in (0.509, 0.582, 0.655, 0.728)}
+
+    def v(rows: pd.DataFrame, col: str) -> np.ndarray:
+        return rows[col].to_numpy(dtype=float)
+
+    def trend(a: pd.DataFrame, b: pd.DataFrame, col: str, sign: int) -> tuple[float, int]:
+        """The ensemble means' change a -> b [%] and the starts whose b / a - 1 has ``sign``."""
+        return _pct(v(a, col).mean(), v(b, col).mean()), int(np.sum(np.sign(v(b, col) / v(a, col) - 1.0) == sign))
+
+    n = len(single)
+    sway = ", ".join(_spread(v(ang[a], "sway_amplitude_m")) for a in ang)
+    sway_chg, sway_up = trend(ang[5.0], ang[35.0], "sway_amplitude_m", 1)
+    bs_chg, bs_less = trend(single, ang[25.0], "sway_amplitude_m", -1)
+    _, yaw_less = trend(single, ang[25.0], "yaw_amplitude_deg", -1)
+    yaw_less_text = "every start" if yaw_less == n else f"{yaw_less} of {n} starts"
+    yaw_b, yaw_s = (np.deg2rad(v(r, "yaw_amplitude_deg").mean()) for r in (ang[25.0], single))
+    p_chg, p_up = trend(ang[25.0], ang[35.0], "pitch_amplitude_deg", 1)
+    t_chg, t_up = trend(spd[0.509], spd[0.582], "tension_mean_N", 1)
+    h_chg, h_down = trend(spd[0.655], spd[0.728], "heave_amplitude_m", -1)
+    q_chg, q_down = trend(spd[0.655], spd[0.728], "pitch_amplitude_deg", -1)
+    rows = [
+        "| seed, change | CFD | model | agrees? |",
+        "|---|---|---|---|",
+        f"| 002, heave, l' = 1 -> 3 L | +17.7 % | {l2('heave_amplitude_m', 1.0, 3.0)} | **no** |",
+        f"| 002, pitch, l' = 1 -> 3 L | -7.4 % | {l2('pitch_amplitude_deg', 1.0, 3.0)} | **no** |",
+        f"| 002, max tension, l' = 1 -> 2 L | +8.5 % (\"insignificant\") | {l2('tension_max_N', 1.0, 2.0)} | "
+        "yes (insignificant) |",
+        f"| 002, heave, 0.509 -> 0.728 m/s | +40.46 % | {u2('heave_amplitude_m')} | **no** |",
+        f"| 002, pitch, 0.509 -> 0.728 m/s | -35.94 % | {u2('pitch_amplitude_deg')} | direction yes, twice the size |",
+        f"| 002, tension, 0.509 -> 0.728 m/s | +24 % | {u2('tension_max_N')} (max) | "
+        "direction yes, four times the size |",
+        f"| 003, sway against tow angle 5 -> 35 deg (ensemble) | falls (0.31 m at 5 deg) | {sway} m at 5, 15, 25, "
+        f"35 deg: {sway_chg:+.0f} %, rising in {sway_up} of {n} starts | **no** |",
+        "| 003, 25 deg bridle vs single line (ensemble) | sways far less | sway "
+        f"{_spread(v(ang[25.0], 'sway_amplitude_m'))} vs {_spread(v(single, 'sway_amplitude_m'))} m "
+        f"({bs_chg:+.0f} %; less in {bs_less} of {n} starts); yaw amplitude {yaw_b:.3f} vs {yaw_s:.3f} rad, "
+        f"smaller in {yaw_less_text} | **no** for sway (yaw: yes) |",
+        f"| 003, pitch, 25 -> 35 deg (ensemble) | +12.1 % | {p_chg:+.0f} % ({p_up} of {n} starts) | "
+        "direction yes, five times the size |",
+        f"| 003, tension, 0.509 -> 0.582 m/s (25 deg, ensemble) | +19.54 % | {t_chg:+.1f} % (mean tension "
+        f"{_spread(v(spd[0.509], 'tension_mean_N'))} -> {_spread(v(spd[0.582], 'tension_mean_N'))} N; {t_up} of {n} "
+        "starts) | direction yes, just beyond twice the size |",
+        f"| 003, heave, 0.655 -> 0.728 m/s (ensemble) | -2.26 % | {h_chg:+.1f} % ({h_down} of {n} starts) | "
+        "direction yes, 9 times the size |",
+        f"| 003, pitch, 0.655 -> 0.728 m/s (ensemble) | -10.2 % | {q_chg:+.1f} % ({q_down} of {n} starts) | yes |",
+    ]
+    return "\n".join(rows) + "\n"
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
     "resistance": block_resistance,
+    "cfd_trends": block_cfd_trends,
 }
 PAGE_BLOCKS = BlockPage(PAGE, "make_towed_barge_tables", BLOCKS)
 

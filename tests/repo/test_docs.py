@@ -93,7 +93,8 @@ def test_stability_page_is_current():
 @pytest.mark.slow
 def test_towed_barge_page_is_current():
     """Every generated block of docs/towed_barge_waves.md equals what its script computes from the
-    current code (the resistance curve's tensions through the sweep engine: 104 cases, ~1.5 min)."""
+    current code (the resistance curve's tensions and the CFD trends' model column through the
+sweep engine: 167 cases, ~1.5 min)."""
     _assert_page_current("make_towed_barge_tables")
 
 
