@@ -180,11 +180,13 @@ def seed002_ittc() -> list[dict[str, float]]:
 
 @pytest.mark.slow
 def test_seed002_tension_rises_less_steeply_under_the_curve(seed002_ittc):
-    """The curve's max tension rises with speed (as the CFD's), by +86 % (measured; the constant
-    X'uu: +102 %): the friction line falls with the Reynolds number, so R grows as U^1.77 here."""
+    """The curve's max tension rises with speed (the CFD's direction), and less than as U^2 (+104.6 %,
+    the constant X'uu's law: +102 % measured): the friction line falls with the Reynolds number, so R
+    grows as U^1.77 here (+86 % measured). The size against the CFD's +24 % is the strict xfail below;
+    no bound here sits on the model's side of it."""
     lo, hi = (m["tension_max"] for m in seed002_ittc)
     change = 100.0 * (hi / lo - 1.0)
-    assert 70.0 < change < 100.0, change
+    assert 0.0 < change < 100.0 * ((0.728 / 0.509) ** 2 - 1.0), change
 
 
 @pytest.mark.slow
