@@ -83,14 +83,16 @@ def test_elastic_pigtail_static_trim_is_the_spring_damper_trim(free):
     assert 0.0 < d_e[2] < 0.3 * d_e[0] and 0.0 < d_s[2] < 0.3 * d_s[0]
 
 
-@pytest.mark.slow  # about a minute: the 15-, 7- and 5-element solves and the line-searched rounds compile
-def test_fifteen_element_pigtail_trims_at_1_mps():
-    """The elastic pigtail's static solve at 1 m/s with 15 elements (coarse to fine from 7 and 5):
-    the plain Newton rounds ended at a residual of 8e5 (from the 7-element trim, and from a
-    14-element one), and the case was refused; the rounds with the line search converge. The trim
-    is the spring-damper's (attitude to 1e-6 deg, as at 2 m/s above). 25 and 30 elements at 1 m/s
-    and 15 at 2 m/s still fail (residuals 10-8000: closing note)."""
-    cfg = {"tow": {"speed_mps": 1.0}}
+@pytest.mark.slow  # about a minute each: the 15-, 7- and 5-element solves and the line-searched rounds compile
+@pytest.mark.parametrize("speed", [1.0, 2.0])
+def test_fifteen_element_pigtail_trims(speed):
+    """The elastic pigtail's static solve with 15 elements, which refused both speeds: at 1 m/s the
+    plain Newton rounds from the 7-element trim ended at a residual of 8e5 (the rounds with the
+    line search converge); at 2 m/s the 7-element trim itself fails (residual 24), and the
+    15-element solve converges from the 5-element trim. The trim is the spring-damper's (attitude to
+    1e-6 deg, as at 2 m/s with 4 elements above). Still without a trim: 7 and 14 elements at 2 m/s,
+    25 and 30 at 1 m/s (residuals 24-69)."""
+    cfg = {"tow": {"speed_mps": speed}}
     spring = build.parameters(_config(**cfg))
     elastic = build.parameters(_config(pigtail={"model": "elastic", "elements": 15}, **cfg))
     y_s, res_s = build.static_equilibrium(spring, "attitude")

@@ -327,7 +327,8 @@ def _newton_rounds(system: TowfishSystem, z0: jax.Array, free: str, rounds: int 
     """Up to ``rounds`` rounds of ``_newton`` (60 step-limited steps each: the elastic pigtail's
     start may need more than one), stopping once the residual is below 1e-8; where they fail,
     the same rounds again from ``z0`` with the line search (15 elements at 1 m/s: the plain
-    rounds end at a residual of 8e5 from the 7-element trim, and from a 14-element one)."""
+    rounds end at a residual of 8e5 from the 7-element trim, and from a 14-element one; with the
+    line search they converge)."""
     for line_search in (False, True):
         z, res = _newton(system, z0, free, line_search)
         for _ in range(rounds - 1):
@@ -359,6 +360,20 @@ def _guess(system: TowfishSystem) -> np.ndarray:
     return np.concatenate([np.zeros(3), fish, dep])
 
 
+def _refined_start(system: TowfishSystem, yc: Any, free: str) -> np.ndarray:
+    """The static solve's unknowns for ``system``'s elastic pigtail from a trim ``yc`` on fewer
+    elements: its attitude and ends, and its pigtail profile (depressor, nodes, the towfish's
+    nose) interpolated along the arc to the line's nodes."""
+    nose = yc["fish"]["position"] + body_to_inertial(yc["fish"]["euler"]) @ system.hull.tow_point
+    poly = np.concatenate([np.asarray(yc["depressor"]["position"])[None], np.asarray(yc["pigtail"]["position"]),
+                           np.asarray(nose)[None]])  # fmt: skip
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))])
+    n = system.pigtail_line.n_elements
+    at = arc[-1] * np.arange(1, n) / n
+    nodes = np.stack([np.interp(at, arc, poly[:, i]) for i in range(3)], axis=1)
+    return np.concatenate([np.asarray(_unknowns(yc, free)), nodes.reshape(-1)])
+
+
 def static_equilibrium(system: TowfishSystem, free: str = "attitude") -> tuple[Any, float]:
     """(steady state at t = 0 in calm water, largest residual acceleration) of the tow at its speed:
     ``free = "attitude"`` the passive trim (planes at the static commands, feedback off; the
@@ -371,20 +386,20 @@ def static_equilibrium(system: TowfishSystem, free: str = "attitude") -> tuple[A
     if system.pigtail_model == "elastic" and system.pigtail_line.n_elements > COARSE_ELEMENTS:
         # coarse to fine: the trim with half the elements (down to COARSE_ELEMENTS), its profile
         # interpolated along the arc to the line's nodes (from the straight start Newton failed
-        # at 1 m/s from 10 elements on, silently before the residual check of issue 24)
-        n_coarse = max(COARSE_ELEMENTS, system.pigtail_line.n_elements // 2)  # halving: 40 -> 20 -> 10 -> 5
-        coarse = dataclasses.replace(system, pigtail_line=dataclasses.replace(system.pigtail_line,
-                                                                              n_elements=n_coarse))
-        yc, _ = static_equilibrium(coarse, free)
-        nose = yc["fish"]["position"] + body_to_inertial(yc["fish"]["euler"]) @ system.hull.tow_point
-        poly = np.concatenate([np.asarray(yc["depressor"]["position"])[None], np.asarray(yc["pigtail"]["position"]),
-                               np.asarray(nose)[None]])  # fmt: skip
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))])
+        # at 1 m/s from 10 elements on, silently before the residual check of issue 24); where
+        # that fails, from the COARSE_ELEMENTS trim directly (Newton's basin depends on the start:
+        # at 2 m/s 7 and 14 elements have no converged trim from their chains, and 15 elements
+        # converge from the 5- and 16-element trims, not from the 7-, 10- or 14-element ones)
         n = system.pigtail_line.n_elements
-        at = arc[-1] * np.arange(1, n) / n
-        nodes = np.stack([np.interp(at, arc, poly[:, i]) for i in range(3)], axis=1)
-        z0 = np.concatenate([np.asarray(_unknowns(yc, free)), nodes.reshape(-1)])
-        z, res = _newton_rounds(system, jnp.asarray(z0), free)
+        for n_coarse in dict.fromkeys((max(COARSE_ELEMENTS, n // 2), COARSE_ELEMENTS)):  # 40 -> 20 -> 10 -> 5
+            coarse = dataclasses.replace(system, pigtail_line=dataclasses.replace(system.pigtail_line,
+                                                                                  n_elements=n_coarse))
+            yc, res_c = static_equilibrium(coarse, free)
+            if not res_c <= STATIC_TOLERANCE and n_coarse != COARSE_ELEMENTS:
+                continue
+            z, res = _newton_rounds(system, jnp.asarray(_refined_start(system, yc, free)), free)
+            if float(res) < 1e-8:
+                break
     elif system.pigtail_model == "elastic":
         line = system.pigtail_line
         L = float(line.unstretched_length)
