@@ -1,8 +1,8 @@
 """The docs are true to the code: the generated configuration reference is up to date, and every
 relative link of README.md and docs/*.md reaches a file (and, where it names one, a heading or an
 ``<a id>`` anchor of a Markdown page). Fast: no system is built or compiled, except in the slow
-checks that the generated tables of docs/stability.md, towed_barge_waves.md and towfish_low_speed.md
-are what their docs/make_*_tables.py scripts give (``docs/doc_blocks.py``)."""
+checks that the generated tables of docs/stability.md, towed_barge_waves.md, towfish_low_speed.md
+and towfish_two_stage.md are what their docs/make_*_tables.py scripts give (``docs/doc_blocks.py``)."""
 
 from __future__ import annotations
 
@@ -44,6 +44,7 @@ TABLE_SCRIPTS = {
     "make_stability_tables": "stability.md",
     "make_towed_barge_tables": "towed_barge_waves.md",
     "make_towfish_tables": "towfish_low_speed.md",
+    "make_towfish_two_stage_tables": "towfish_two_stage.md",
 }
 
 
@@ -104,6 +105,13 @@ def test_towfish_low_speed_page_is_current():
     current code (the linearised tow's eigenvalues before and after the pigtail drag, 16
     linearisations, ~1 min)."""
     _assert_page_current("make_towfish_tables")
+
+
+@pytest.mark.slow
+def test_towfish_two_stage_page_is_current():
+    """Every generated block of docs/towfish_two_stage.md equals what its script computes from the
+    current code (the Fig. 14 and pigtail-length sweeps through the sweep engine: 330 cases, ~3 min)."""
+    _assert_page_current("make_towfish_two_stage_tables")
 
 
 def slug(heading: str) -> str:
