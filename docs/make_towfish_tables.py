@@ -11,11 +11,14 @@ the linearised steady tow at 1, 1.5, 2 and 3 m/s, trimmed (planes held) and pass
 - ``before``: without the pigtail's lumped normal drag (``pigtail.normal_drag = 0``, the model
   before issue 24's fix): the two least stable eigenvalues (an unstable one in bold), the chord
   to the depressor and the pull on the nose;
-- ``after``: the default model (the lumped pigtail drag): the three least stable eigenvalues.
+- ``after``: the default model (the lumped pigtail drag): the three least stable eigenvalues;
+- ``shares``: before the fix, the 1 m/s least stable mode's energy flow (each force's power into
+  it over twice its kinetic energy) and eigenvalue shares, trimmed and passive.
 
-Not generated: the page's force shares, power and coefficient-sensitivity tables (the study's
-full run, about 4 min). Numbers are rounded (eigenvalues to 1e-4 1/s, the chord to 0.1 m, the pull
-to 0.1 N) so that round-off of another CPU or BLAS does not change them. The slow test
+Not generated: the page's coefficient-sensitivity table (central differences with the trim solved
+again for each of 12 coefficients: most of the study's 4 min). Numbers are rounded (eigenvalues
+to 1e-4 1/s, powers and shares to 1e-3 1/s, the chord to 0.1 m, the pull to 0.1 N) so that
+round-off of another CPU or BLAS does not change them. The slow test
 ``tests/repo/test_docs.py::test_towfish_low_speed_page_is_current`` runs ``--check``'s comparison.
 """
 
@@ -77,9 +80,57 @@ def block_after() -> str:
     return _table({}, 3)
 
 
+# the page's rows of the energy flow and shares table: label -> diagnosis components summed
+FORCES = {
+    "hull drag": ("hull_drag",), "hull lift (CLa)": ("hull_lift",), "hull moment (Cma)": ("hull_moment",),
+    "starboard plane": ("fin_starboard",), "port plane": ("fin_port",), "upper fin": ("fin_upper",),
+    "lower fin": ("fin_lower",), "net buoyancy (the force)": ("net_buoyancy",), "CG offset's moment": ("cg_moment",),
+    "Munk moment (P x v)": ("munk",), "inertial terms (P x omega, Pi x omega)": ("inertial",),
+    "pigtail spring": ("pigtail_spring",), "pigtail damper": ("pigtail_damper",),
+    "depressor weight and drag, catenary drag": ("depressor_weight", "depressor_drag", "catenary_drag"),
+}  # fmt: skip
+
+
+def _f3(x: float) -> str:
+    """To 1e-3 with its sign (-0.000: a small loss); 0 where the term is zero to round-off (the net
+    buoyancy, a constant force, does no work on the mode)."""
+    return "0" if abs(x) < 1e-12 else f"{x:+.3f}"
+
+
+def block_shares() -> str:
+    """The 1 m/s least stable mode before the fix: each force's power into it and its share of the
+    eigenvalue (real parts), trimmed and passive."""
+    cols = []
+    for free in TOWS.values():
+        cfg = build.merged({"tow": {"speed_mps": 1.0}, "controller": {"feedback": free == "planes"},
+                            "pigtail": {"normal_drag": 0.0}})  # fmt: skip
+        system = build.parameters(cfg)
+        lin = dg.linearise(system, free)
+        shares = {k: complex(v).real for k, v in dg.eigenvalue_shares(lin, 0).items()}
+        power = {k: float(v) for k, v in dg.energy_flow(dg.steady_tow(system, free)[1], lin, 0).items()}
+        cols.append((power, shares, complex(lin.eigenvalues[0]).real))
+    rows = ["| force | trimmed: power | trimmed: share | passive: power | passive: share |", "|---|---|---|---|---|"]
+    for label, keys in FORCES.items():
+        cells = []
+        for power, shares, _ in cols:
+            pw = _f3(sum(power[k] for k in keys))
+            cells += [f"**{pw}**" if label == "hull drag" else pw, _f3(sum(shares[k] for k in keys))]
+        rows.append(f"| {label} | " + " | ".join(cells) + " |")
+    cells = []
+    for power, shares, _ in cols:
+        cells += [_f3(power["inertia (residual)"]), _f3(shares["kinematics and link"])]
+    rows.append("| inertia (residual) / kinematics and link | " + " | ".join(cells) + " |")
+    cells = []
+    for power, _, sigma in cols:
+        cells += [f"**{power['growth rate']:+.4f}**", f"**{sigma:+.4f}**"]
+    rows.append("| **sum = growth rate** | " + " | ".join(cells) + " |")
+    return "\n".join(rows) + "\n"
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
     "before": block_before,
     "after": block_after,
+    "shares": block_shares,
 }
 PAGE_BLOCKS = BlockPage(PAGE, "make_towfish_tables", BLOCKS)
 

@@ -103,7 +103,7 @@ sweep engine: 167 cases, ~1.5 min)."""
 def test_towfish_low_speed_page_is_current():
     """Every generated block of docs/towfish_low_speed.md equals what its script computes from the
     current code (the linearised tow's eigenvalues before and after the pigtail drag, 16
-    linearisations, ~1 min)."""
+    linearisations, and the 1 m/s mode's energy flow and shares; ~1.5 min)."""
     _assert_page_current("make_towfish_tables")
 
 
