@@ -325,6 +325,9 @@ def test_bridle_loads_differentiate_like_finite_differences():
         ({"tow": {"towline_damping_Ns_per_m": 50.0}}, "tow.towline_damping_Ns_per_m"),
         # and legs that cannot reach an apex name both legs, not the port one only
         ({"bridle": {"leg_length_port_m": 0.05, "leg_length_starboard_m": 0.06}}, "bridle.leg_length_starboard_m"),
+        # legs longer than the main line (the configuration fuzzing: 1e300 m built a non-finite tow)
+        ({"bridle": {"leg_length_port_m": 1e300, "leg_length_starboard_m": 1e300}}, "bridle.leg_length_port_m"),
+        ({"bridle": {"leg_length_port_m": 1e300, "leg_length_starboard_m": 1e300}}, "bridle.leg_length_starboard_m"),
     ],
 )
 def test_bad_input_is_rejected_naming_the_field(override, path):

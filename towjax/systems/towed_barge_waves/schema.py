@@ -242,6 +242,13 @@ def _legs_reach_an_apex(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     legs = (br["leg_length_port_m"], br["leg_length_starboard_m"])
     if br["legs"] != 2 or legs[0] == 0.0 or legs[1] == 0.0:
         return []  # no bridle, or no lengths given (or only one: ``_both_legs_or_neither``)
+    line = cfg["tow"]["towline_length_over_L"] * dimensions(cfg["barge"])[0]
+    if not max(legs) < line:
+        # the apex lies between the bow and the tug, as _apex_between_bow_and_tug asks of a computed
+        # one (the configuration fuzzing: legs of 1e300 m built a non-finite tow)
+        why = (f"legs {legs} m: each must be shorter than the towline's length {line:.6g} m (the apex lies between "
+               "the bow and the tug)")
+        return [("bridle.leg_length_port_m", why), ("bridle.leg_length_starboard_m", why)]
     why = apex_error(br["bow_spread_over_B"] * dimensions(cfg["barge"])[1], legs)
     # both legs make the apex: each is named (issue 25: the error named the port leg only)
     return [("bridle.leg_length_port_m", why), ("bridle.leg_length_starboard_m", why)] if why else []
@@ -301,7 +308,7 @@ def _encounter_in_database(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
 RULES: tuple[Rule, ...] = (
     Rule(("bridle.leg_length_port_m", "bridle.leg_length_starboard_m"), _both_legs_or_neither),
     Rule(("barge.preset", "barge.scale", "bridle.legs", "bridle.bow_spread_over_B", "bridle.leg_length_port_m",
-          "bridle.leg_length_starboard_m"), _legs_reach_an_apex),
+          "bridle.leg_length_starboard_m", "tow.towline_length_over_L"), _legs_reach_an_apex),
     Rule(("tow.towline_damping_Ns_per_m", "bridle.legs"), _damping_on_the_single_line),
     Rule(("barge.preset", "barge.scale", "tow.towline_length_over_L", "tow.tug_point_height_m",
           "tow.tow_point_height_m"), _heights_within_the_line),
