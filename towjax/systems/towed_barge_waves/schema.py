@@ -82,6 +82,7 @@ RadiusOfGyration = Annotated[float, Field(gt=0, le=0.5)]
 # the main line's length in barge lengths: ocean tows run at 1 to about 10 L (the seeds: 1 to 3);
 # 100 L leaves a wide margin (1e300 overflowed the tug's start position; issue 30's fuzzing)
 TowlineLength = Annotated[float, Field(gt=0, le=100)]
+MAX_LEG_OVER_L = 100.0  # a given bridle leg, in barge lengths: the main line's bound
 # a tow point on the hull, from midship to the bow, in barge lengths (l'_b)
 ForeBody = Annotated[float, Field(ge=0, le=0.5)]
 # the bridle's apex ahead of the bow: at +-90 deg it would lie on the line through the bow points
@@ -242,12 +243,12 @@ def _legs_reach_an_apex(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     legs = (br["leg_length_port_m"], br["leg_length_starboard_m"])
     if br["legs"] != 2 or legs[0] == 0.0 or legs[1] == 0.0:
         return []  # no bridle, or no lengths given (or only one: ``_both_legs_or_neither``)
-    line = cfg["tow"]["towline_length_over_L"] * dimensions(cfg["barge"])[0]
-    if not max(legs) < line:
-        # the apex lies between the bow and the tug, as _apex_between_bow_and_tug asks of a computed
-        # one (the configuration fuzzing: legs of 1e300 m built a non-finite tow)
-        why = (f"legs {legs} m: each must be shorter than the towline's length {line:.6g} m (the apex lies between "
-               "the bow and the tug)")
+    longest = MAX_LEG_OVER_L * dimensions(cfg["barge"])[0]
+    if not max(legs) <= longest:
+        # the bound of the main line's own length (towline_length_over_L <= 100); the configuration
+        # fuzzing's legs of 1e300 m were accepted and built a non-finite tow
+        why = (f"legs {legs} m: each at most {MAX_LEG_OVER_L:g} barge lengths ({longest:.6g} m), the bound of the "
+               "main line's length")
         return [("bridle.leg_length_port_m", why), ("bridle.leg_length_starboard_m", why)]
     why = apex_error(br["bow_spread_over_B"] * dimensions(cfg["barge"])[1], legs)
     # both legs make the apex: each is named (issue 25: the error named the port leg only)
@@ -308,7 +309,7 @@ def _encounter_in_database(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
 RULES: tuple[Rule, ...] = (
     Rule(("bridle.leg_length_port_m", "bridle.leg_length_starboard_m"), _both_legs_or_neither),
     Rule(("barge.preset", "barge.scale", "bridle.legs", "bridle.bow_spread_over_B", "bridle.leg_length_port_m",
-          "bridle.leg_length_starboard_m", "tow.towline_length_over_L"), _legs_reach_an_apex),
+          "bridle.leg_length_starboard_m"), _legs_reach_an_apex),
     Rule(("tow.towline_damping_Ns_per_m", "bridle.legs"), _damping_on_the_single_line),
     Rule(("barge.preset", "barge.scale", "tow.towline_length_over_L", "tow.tug_point_height_m",
           "tow.tow_point_height_m"), _heights_within_the_line),
