@@ -47,7 +47,7 @@ import doc_blocks  # noqa: E402
 from doc_blocks import BlockPage  # noqa: E402
 
 PAGE = Path(__file__).resolve().parent / "stability.md"
-LIGHT_LINE = ("towline.mass_per_length=1e-3", "towline.kF=0", "towline.CD=0", "towline.CF=0")
+LIGHT_LINE = st.LIGHT_LINE  # the paper's light line (towjax.systems.tug_towline_barge.linear)
 
 
 def _system(*overrides: str) -> ttb.TowingSystem:

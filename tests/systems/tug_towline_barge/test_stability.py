@@ -22,7 +22,7 @@ from towjax.systems.tug_towline_barge import linear as st
 
 NV_OVER_YV = {"2B": 0.1160 / 0.4027, "2Bs": 0.0491 / 0.4373}  # 0.2881, 0.1123 (Table 2)
 TUG_NV_OVER_YV = 0.0698 / 0.3579  # 0.1950 (Table 2)
-LIGHT_LINE = ("towline.mass_per_length=1e-3", "towline.kF=0", "towline.CD=0", "towline.CF=0")
+LIGHT_LINE = st.LIGHT_LINE  # the paper's light line (towjax.systems.tug_towline_barge.linear)
 N_GRID = 40
 
 _autodiff_modes = eqx.filter_jit(st.autodiff_modes)

@@ -88,6 +88,19 @@ TABLE2_TUG_NDELTA = 0.025
 
 RudderDerivatives = Literal["model", "table2"]
 
+LIGHT_LINE: tuple[str, ...] = (
+    "towline.mass_per_length=1e-3",  # kg/m
+    "towline.kF=0",  # added-mass coefficient normal to the line [-]
+    "towline.CD=0",  # normal drag coefficient [-]
+    "towline.CF=0",  # axial (friction) drag coefficient [-]
+)
+"""Scenario overrides that make the towline the paper's line of section 3 in the lumped-mass
+model. Eqs. (28)-(29) and (50) take the line straight, inextensible and weightless, with no drag
+and no added mass, so the Jacobian of the nonlinear model (``linearise``) meets eq. (50) only for
+a line made light: 1e-3 kg/m (not zero: the schema's ``towline.mass_per_length`` is positive),
+k_F = 0 and C_D = C_F = 0. The checks against eq. (50) add ``towline.nodes=2``; used by
+tests/systems/tug_towline_barge/test_stability.py and docs/make_stability_tables.py."""
+
 # Newton from 3 m/s reaches the straight-towing speed to rounding in < 8 iterations for every
 # preset and l' from 0.1 to 10 (checked); 12 instead of the default 40 halves a diagram's cost.
 _SPEED_ITERATIONS = 12
