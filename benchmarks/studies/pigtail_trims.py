@@ -5,20 +5,26 @@ and the elastic lumped-mass line (10 elements; 50 and 100 m): the chord nose - d
 its elevation above the horizontal [deg] and, for the elastic line, the last element's; a case
 whose static solve does not converge (``build.STATIC_TOLERANCE``) reads "no trim" with its residual.
 
-    python benchmarks/studies/pigtail_trims.py     # about 30 s on 2 cores
+    python benchmarks/studies/pigtail_trims.py [--out DIR]    # about 30 s on 2 cores
     -> benchmarks/results/pigtail_trims.md (docs/towfish_two_stage.md, "The pigtail's cable law")
+       and pigtail_trims.json (each row's cells), through benchmarks/report.py
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 import subprocess
+import sys
 from pathlib import Path
 
 import jax
 import numpy as np
 
 jax.config.update("jax_enable_x64", True)
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: report.py
+import report  # noqa: E402
 
 from towjax.physics.rigid_body_6dof import body_to_inertial  # noqa: E402
 from towjax.systems.towfish_two_stage import build  # noqa: E402
@@ -47,8 +53,11 @@ def trim(length: float, law: str, model: str, speed: float) -> str:
     return text + ")"
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     root = Path(__file__).resolve().parents[2]
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(root / "benchmarks" / "results"), help="folder of pigtail_trims.{md,json}")
+    args = ap.parse_args(argv)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                             cwd=root).stdout.strip()  # fmt: skip
     lines = ["# Towfish static trims on the pigtail's laws", "",
@@ -56,12 +65,15 @@ def main() -> int:
              "chord nose - depressor (its elevation above the horizontal; the elastic line's last element).", "",
              "| pigtail | law | " + " | ".join(f"{U:g} m/s" for U in SPEEDS) + " |",
              "|---|---|" + "---|" * len(SPEEDS)]  # fmt: skip
+    rows = []
     for length, law, model in ROWS:
         name = "elastic line, 10 elements" if model == "elastic" else law
-        lines.append(f"| {length:g} m | {name} | " + " | ".join(trim(length, law, model, U) for U in SPEEDS) + " |")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    (root / "benchmarks" / "results" / "pigtail_trims.md").write_text(text)
+        cells = [trim(length, law, model, U) for U in SPEEDS]
+        rows.append({"pigtail_length_m": length, "law": law, "model": model,
+                     "cells": {f"{U:g} m/s": c for U, c in zip(SPEEDS, cells, strict=True)}})  # fmt: skip
+        lines.append(f"| {length:g} m | {name} | " + " | ".join(cells) + " |")
+    record = {"commit": commit, "catenary_length_m": 250.0, "speeds_mps": list(SPEEDS), "rows": rows}
+    report.write_report(args.out, "pigtail_trims", record, lines)
     return 0
 
 

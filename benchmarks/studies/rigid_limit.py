@@ -6,13 +6,15 @@ configuration path (``build_case``), one vmapped batch of the three towline leng
     PYTHONPATH=$PWD python benchmarks/studies/rigid_limit.py --nodes 10 --t-end 300 --stiffness 1e7 1e9
 
 Writes ``benchmarks/results/rigid_limit.json``: per model and length the Table 5 metrics (display
-units), the relative difference of each to the rigid chain's, the fixed step and the run time.
+units), the relative difference of each to the rigid chain's, the fixed step and the run time;
+and ``rigid_limit.md``, the same as tables, through ``benchmarks/report.py`` (``--out`` names the
+folder and stem, e.g. ``--out /tmp/rl/rigid_limit``).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 import time
 from pathlib import Path
 
@@ -20,6 +22,9 @@ import jax
 import numpy as np
 
 jax.config.update("jax_enable_x64", True)
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: report.py
+import report  # noqa: E402
 
 from towjax.analysis.run import simulate_and_measure_batch  # noqa: E402
 from towjax.systems.tug_towline_barge.entry import build_case  # noqa: E402
@@ -66,13 +71,31 @@ def run_table5(nodes: int, t_end: float, stiffness: float | None) -> tuple[list[
     return out, cases[0].options.dt0, wall
 
 
-def main() -> None:
+def markdown(result: dict, command: str) -> list[str]:
+    """The report's lines: per model, Table 5's metrics at each length (the elastic lines with
+    each metric's relative difference to the rigid chain's, in %)."""
+    lines = ["# The rigid-line limit: Table 5 with the rigid chain and the elastic line", "",
+             f"`{command}`: N = {result['nodes']}, {result['t_end_s']:g} s, l' = "
+             + ", ".join(f"{lp:g}" for lp in result["lengths_over_L2"]) + ".", ""]  # fmt: skip
+    for name, model in result["models"].items():
+        lines += [f"## {name}: step {model['dt_s']:g} s, {model['wall_s']:.1f} s wall", "",
+                  "| l' | " + " | ".join(METRICS) + " |", "|---|" + "---|" * len(METRICS)]  # fmt: skip
+        diffs = model.get("relative_difference")
+        for i, (lp, m) in enumerate(zip(result["lengths_over_L2"], model["metrics"], strict=True)):
+            cells = [f"{m[k]:.4g}" + (f" ({100 * diffs[i][k]:+.3f} %)" if diffs else "") for k in METRICS]
+            lines.append(f"| {lp:g} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
+
+
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--nodes", type=int, default=30)
     ap.add_argument("--t-end", type=float, default=650.0)
     ap.add_argument("--stiffness", type=float, nargs="+", default=[1e7, 1e8, 1e9])
-    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "results" / "rigid_limit.json"))
-    args = ap.parse_args()
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "results" / "rigid_limit"),
+                    help="folder and stem of the .json and .md (a .json suffix is dropped)")  # fmt: skip
+    args = ap.parse_args(argv)
     result = {"nodes": args.nodes, "t_end_s": args.t_end, "lengths_over_L2": list(LENGTHS), "models": {}}
     rigid, dt, wall = run_table5(args.nodes, args.t_end, None)
     result["models"]["rigid"] = {"metrics": rigid, "dt_s": dt, "wall_s": wall}
@@ -84,9 +107,12 @@ def main() -> None:
                                                "dt_s": dt, "wall_s": wall}  # fmt: skip
         worst = max(abs(v) for d in diff for v in d.values())
         print(f"elastic EA = {ea:g} N: dt {dt:g} s, {wall:.1f} s, largest |difference| {worst:.3%}", flush=True)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(result, indent=1), encoding="utf-8")
-    print(f"wrote {args.out}")
+    out = Path(args.out)
+    out = out.with_suffix("") if out.suffix == ".json" else out
+    args_given = argv if argv is not None else sys.argv[1:]
+    command = " ".join(["python", "benchmarks/studies/rigid_limit.py", *args_given])
+    report.write_report(out.parent, out.name, result, markdown(result, command), echo=False)
+    print(f"wrote {out}.json and {out}.md")
 
 
 if __name__ == "__main__":

@@ -6,8 +6,9 @@ Reports per condition the mean and the range over the starts of the sway, yaw, h
 amplitudes and the mean tension, and each CFD trend judged on the ensemble means (direction; a
 change within 1 % counts as flat) and by how many of the 12 starts show it.
 
-    python benchmarks/studies/seed003_ensemble.py          # about 2 min on 2 cores
-    -> benchmarks/results/seed003_ensemble.md
+    python benchmarks/studies/seed003_ensemble.py [--out DIR]    # about 2 min on 2 cores
+    -> benchmarks/results/seed003_ensemble.md and .json (every start's metrics), through
+       benchmarks/report.py
 
 The cases are the tests' (tests/systems/towed_barge_waves/test_towed_barge.py: SEED003_BASE,
 run_batch), so the report and the ensemble tests measure the same runs.
@@ -15,6 +16,7 @@ run_batch), so the report and the ensemble tests measure the same runs.
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from pathlib import Path
@@ -24,14 +26,18 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 ROOT = Path(__file__).resolve().parents[2]
-sys.path[:0] = [str(ROOT / "tests"), str(ROOT / "tests" / "systems" / "towed_barge_waves")]
+sys.path[:0] = [str(ROOT / "benchmarks"), str(ROOT / "tests"), str(ROOT / "tests" / "systems" / "towed_barge_waves")]
 
+import report  # noqa: E402  (benchmarks/report.py)
 from test_towed_barge import SEED003_ENSEMBLE_STARTS, seed003_ensemble  # noqa: E402
 
 METRICS = ("sway_amplitude", "yaw_amplitude", "heave_amplitude", "pitch_amplitude", "tension_mean")
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results"), help="folder of seed003_ensemble.{md,json}")
+    args = ap.parse_args(argv)
     t0 = time.perf_counter()
     ens = seed003_ensemble()
     wall = time.perf_counter() - t0
@@ -47,6 +53,7 @@ def main() -> None:
             v = np.array([r[m] for r in runs])
             cells.append(f"{v.mean():.4g} [{v.min():.4g}, {v.max():.4g}]")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    trends = []
     lines += ["", "## Trends on the ensemble", "",
               "| trend | CFD | ensemble mean change | starts showing the CFD's direction |", "|---|---|---|---|"]
     for label, cfd, a, b, m, sign in TRENDS:
@@ -54,9 +61,15 @@ def main() -> None:
         change = vb.mean() / va.mean() - 1.0
         agree = int(np.sum(np.sign(vb / va - 1.0) == sign))
         lines.append(f"| {label} | {cfd} | {100 * change:+.1f} % | {agree} of {len(va)} |")
-    out = ROOT / "benchmarks" / "results" / "seed003_ensemble.md"
-    out.write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+        trends.append({"trend": label, "cfd": cfd, "from": a, "to": b, "metric": m, "cfd_sign": sign,
+                       "mean_change": float(change), "starts_agreeing": agree, "starts": len(va)})  # fmt: skip
+    record = {
+        "wall_s": wall,
+        "starts": [{"initial_yaw_deg": yaw, "wave_phase_deg": phase} for yaw, phase in SEED003_ENSEMBLE_STARTS],
+        "conditions": {name: [{m: float(r[m]) for m in METRICS} for r in runs] for name, runs in ens.items()},
+        "trends": trends,
+    }
+    report.write_report(args.out, "seed003_ensemble", record, lines)
 
 
 # (label, CFD figure, condition a, condition b, metric, the CFD's sign of b/a - 1)
