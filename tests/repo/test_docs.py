@@ -1,8 +1,9 @@
 """The docs are true to the code: the generated configuration reference is up to date, and every
 relative link of README.md and docs/*.md reaches a file (and, where it names one, a heading or an
 ``<a id>`` anchor of a Markdown page). Fast: no system is built or compiled, except in the slow
-checks that the generated tables of docs/stability.md, towed_barge_waves.md, towfish_low_speed.md
-and towfish_two_stage.md are what their docs/make_*_tables.py scripts give (``docs/doc_blocks.py``)."""
+checks that the generated tables of docs/stability.md, towed_barge_waves.md, towfish_low_speed.md,
+towfish_two_stage.md and yoon_kim_2012.md are what their docs/make_*_tables.py scripts give
+(``docs/doc_blocks.py``)."""
 
 from __future__ import annotations
 
@@ -45,6 +46,7 @@ TABLE_SCRIPTS = {
     "make_towed_barge_tables": "towed_barge_waves.md",
     "make_towfish_tables": "towfish_low_speed.md",
     "make_towfish_two_stage_tables": "towfish_two_stage.md",
+    "make_yoon_kim_tables": "yoon_kim_2012.md",
 }
 
 
@@ -112,6 +114,14 @@ def test_towfish_two_stage_page_is_current():
     """Every generated block of docs/towfish_two_stage.md equals what its script computes from the
     current code (the Fig. 14 and pigtail-length sweeps through the sweep engine: 330 cases, ~3 min)."""
     _assert_page_current("make_towfish_two_stage_tables")
+
+
+@pytest.mark.slow
+def test_yoon_kim_page_is_current():
+    """Every generated block of docs/yoon_kim_2012.md equals what its script computes from the
+    current code (Table 3's scenarios on the 11-element defaults and the barge hull models' course
+    changes: 17 runs in 12 compilations, ~2.5 min)."""
+    _assert_page_current("make_yoon_kim_tables")
 
 
 def slug(heading: str) -> str:
