@@ -107,6 +107,8 @@ def test_sweep_cli_runs_the_test_system_with_seeds(tmp_path):
     assert a.equals(b)
 
 
+# behind slow (37 s, a local cluster's start): the default run keeps test_sweep.py's cluster test
+@pytest.mark.slow
 def test_seeds_on_dask_workers_give_bitwise_the_in_process_results(tmp_path):
     """The same seeds on a local Dask cluster (other processes, which learn the test system from
     the module each chunk names): bitwise the in-process table; two seeds, two phases."""

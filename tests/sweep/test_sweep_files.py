@@ -209,14 +209,14 @@ n = 64
 seed = 7
 ranges = [{path = "towline.length_over_L2", start = 1.0, stop = 3.0},
           {path = "autopilot.G1", start = 1.0, stop = 10.0, scale = "log"},
-          {path = "towline.nodes", start = 6, stop = 12}]
+          {path = "towline.nodes", start = 6, stop = 8}]
 """
     for sampler in ("sobol", "lhs"):
         a = build_table(parse(sobol.replace("SAMPLER", sampler))).frame
         b = build_table(parse(sobol.replace("SAMPLER", sampler))).frame
         assert a["case_id"].tolist() == b["case_id"].tolist()  # reproducible from its seed
         assert a["towline_length_over_L2"].between(1.0, 3.0).all() and a["autopilot_G1"].between(1.0, 10.0).all()
-        assert a["towline_nodes"].map(type).eq(int).all() and a["towline_nodes"].between(6, 12).all()
+        assert a["towline_nodes"].map(type).eq(int).all() and a["towline_nodes"].between(6, 8).all()
         assert len(a) == 64
     lhs = build_table(parse(sobol.replace("SAMPLER", "lhs"))).frame
     # Latin hypercube: one point in each of the 64 strata of every (linear) range

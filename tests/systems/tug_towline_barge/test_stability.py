@@ -339,6 +339,8 @@ def test_line_modes_of_the_real_towline_are_identified():
 HULL_MODELS = ["mmg", pytest.param("crossflow", marks=pytest.mark.slow)]
 
 
+# behind slow (50 s, an 1,800 s run compiled): the default run keeps the eigenvalue checks
+@pytest.mark.slow
 @pytest.mark.parametrize("hull_model", HULL_MODELS)
 @pytest.mark.parametrize("lB_prime", [1.2, 1.8])
 def test_small_perturbation_grows_or_decays_at_the_linear_rate(lB_prime, hull_model):
@@ -379,6 +381,7 @@ def test_small_perturbation_with_the_real_towline_decays_at_the_jacobian_rate(lB
 # ---------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow  # 31 s; the batched-equals-single property stays in the sweep tests' default run
 def test_stability_metrics_vmap_equals_loop():
     """The vmapped batch of a 40 x 40 plane (as the diagrams) equals the case-by-case functions."""
     batch, co = st.plane_grid(system(), "lprime-lB", N_GRID)
