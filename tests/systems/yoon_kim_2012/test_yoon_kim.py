@@ -801,7 +801,7 @@ def test_paper_beam_sea_tug_heading_stays_within_fig13(paper_course_change):
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
-    reason="paper Fig. 6(c): first roll peak 0.4-0.6 deg inward; model 0.135 deg (0.053 without the "
+    reason="paper Fig. 6(c): first roll peak 0.4-0.6 deg inward; model 0.136 deg (0.053 without the "
     "sway-roll added mass): the rudder's heel moment (Y_R 0.6 m below the waterline) is nearly "
     "cancelled by the hull's lateral force at half draught once the tug yaws, and the line's pull at "
     "1 m up heels it outward early and inward only 55 s later (docs: Roll)",
@@ -832,7 +832,7 @@ def test_the_sway_roll_added_mass_heels_the_tug_inward_with_the_rudder(paper_cou
     """Issue 26's roll (docs/yoon_kim_2012.md, "Roll"): with the tug's sway-roll added mass A_42
     (the database's, 2.11e4 kg m) the water's reaction to the rudder's sway kick heels the tug
     inward with the rudder: the first roll peak is inward (port), within the rudder's first 15 s,
-    above 0.10 deg (measured 0.135 deg at 6 s) and more than twice the uncoupled model's (measured
+    above 0.10 deg (measured 0.136 deg at 6 s) and more than twice the uncoupled model's (measured
     0.053 deg); the roll over the first 60 s correlates with the rudder better than without it
     (measured -0.05 against -0.27). No upper bound: the paper's 0.4-0.6 deg and 0.7 are the strict
     xfails above, and a pass must not assert the model's departure from them."""
