@@ -119,6 +119,16 @@ def _course_change() -> str:
     i_big = int(np.argmax(np.where(after, np.abs(phi), -np.inf)))
     side = "inward" if phi[i_big] < 0.0 else "outward"
     late = ts >= ts[-1] - 200.0
+    before = (ts >= ts[-1] - 400.0) & ~late
+    swing, swing_before = np.ptp(psi2[late]), np.ptp(psi2[before])
+    heading_change = float(registry.get("yoon_kim_2012").configuration.defaults["manoeuvre"]["heading_change_deg"])
+    if abs(psi2[-1] - heading_change) <= 5.0 and swing < swing_before:  # Figs. 6(a)/7(b)'s 40-50 deg
+        barge = (f"comes onto the new course in a decaying swing ({swing:.0f} deg peak to peak over "
+                 f"{ts[-1] - 200.0:.0f}-{ts[-1]:.0f} s, {swing_before:.0f} deg over the 200 s before; at "
+                 f"{psi2[-1]:.0f} deg at {ts[-1]:.0f} s), as the seed's barge takes the new course")  # fmt: skip
+    else:
+        barge = (f"slews about the new course ({swing:.0f} deg peak to peak over {ts[-1] - 200.0:.0f}-{ts[-1]:.0f} s, "
+                 f"at {psi2[-1]:.0f} deg at {ts[-1]:.0f} s), unlike the seed's barge")  # fmt: skip
     return (
         f"tug on the new course: overshoot {deg(m['overshoot1']):.1f} deg, settled within 1 deg after "
         f"{m['settling_time']:.0f} s; first roll peak {deg(m['roll_first_peak']):.3f} deg inward within 15 s of the "
@@ -126,9 +136,7 @@ def _course_change() -> str:
         f"issue 26), then outward {phi[i_out]:.3f} deg {ts[i_out] - START:.0f} s after the start while the rudder "
         f"is still over, largest roll {abs(phi[i_big]):.2f} deg {side} {ts[i_big] - START:.0f} s after the start "
         f"(the line's pull); rudder up to {np.abs(delta[after]).max():.0f} deg; the barge overshoots by "
-        f"{deg(m['barge_overshoot1']):.0f} deg and slews about the new course ({np.ptp(psi2[late]):.0f} deg peak "
-        f"to peak over {ts[-1] - 200.0:.0f}-{ts[-1]:.0f} s, at {psi2[-1]:.0f} deg at {ts[-1]:.0f} s), unlike the "
-        "seed's barge"
+        f"{deg(m['barge_overshoot1']):.0f} deg and {barge}"
     )
 
 
@@ -207,6 +215,15 @@ def _barge_hull_models() -> dict[str, dict[str, float]]:
     return barge_hull_models()
 
 
+def _role(model: str) -> str:
+    """The row label's note: which model is the system's default, and which the paper's."""
+    from towjax.systems.yoon_kim_2012.entry import DEFAULT_BARGE_HULL_MODEL
+
+    flags = (("the default", model == DEFAULT_BARGE_HULL_MODEL), ("the paper's", model == "kijima"))
+    roles = [r for r, yes in flags if yes]
+    return f"({', '.join(roles)})" if roles else ""
+
+
 def _hull_cells(r: dict[str, float]) -> list[str]:
     return [
         f"{r['barge_overshoot_deg']:.1f}",
@@ -225,7 +242,7 @@ def block_barge_hull_crossflow() -> str:
         "peak to peak] | tug heading at 800 s [deg] | barge max |r'|, |beta| | straight: onset [s], distance [m] |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for key, label, cd in (("kijima", '"kijima" (default)', "-"),
+    for key, label, cd in (("kijima", f'"kijima" {_role("kijima")}', "-"),
                            ("crossflow (UFC C_D)", '"crossflow"', f"{res['crossflow (UFC C_D)']['cd']:.3f} (UFC)"),
                            ("crossflow, C_D = 1", '"crossflow", `crossflow_cd = 1.0` (sensitivity)',
                             f"{res['crossflow, C_D = 1']['cd']:.1f}")):  # fmt: skip
@@ -240,10 +257,10 @@ def block_barge_hull_captive() -> str:
         "peak] | tug heading at 800 s [deg] | barge max \\|r'\\|, \\|beta\\| | straight: onset [s], distance [m] | C |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for key, label in (("kijima", '"kijima" (default)'),
+    for key, label in (("kijima", f'"kijima" {_role("kijima")}'),
                        ("crossflow (UFC C_D)", f'"crossflow" (C_D {res["crossflow (UFC C_D)"]["cd"]:.3f})'),
                        ("crossflow, C_D = 1", '"crossflow", C_D = 1'),
-                       ("captive_2Bs", '**"captive_2Bs"**'),
+                       ("captive_2Bs", f'**"captive_2Bs"** {_role("captive_2Bs")}'),
                        ("captive_2B", '"captive_2B" (bare)')):  # fmt: skip
         cells = _hull_cells(res[key]) + [f"{res[key]['course_stability']:+.3f}"]
         if key == "captive_2Bs":  # the candidate: its overshoot, heading and swing in bold

@@ -6,8 +6,9 @@ small roll (issue 26), printed from ``towjax.systems.yoon_kim_2012.diagnosis``'s
 ``measure`` runs the diagnosis (its numbers, a JSON-able record), ``markdown`` writes the report's
 lines from the record; both go, through ``benchmarks/report.py``, to
 ``benchmarks/results/seed001_diagnosis.{json,md}``. Angles in degrees, rates in deg/s. Nothing
-here changes a default (the barge's cross-flow and captive-test hull models are the options
-``barge.hull_model = "crossflow"``, ``"captive_2Bs"``, ``"captive_2B"``).
+here changes a default. The runs carry the paper's Kijima barge (``diagnosis.DIAGNOSIS_BARGE``,
+the model the diagnosis was made on) unless a row names another ``barge.hull_model``; the
+system's default barge is "captive_2Bs" since issue 26 (the hull models' rows compare them).
 """
 
 from __future__ import annotations

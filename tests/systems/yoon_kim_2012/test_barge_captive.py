@@ -80,6 +80,18 @@ def test_the_captive_option_carries_seed_000s_derivatives_on_seed_001s_barge(mod
     assert _captive("kijima", dims) is None and _captive("crossflow", dims) is None
 
 
+def test_the_default_barge_is_2bs_and_an_unset_model_means_the_default(dims):
+    """Issue 26's model choice: the system's default barge carries 2Bs's captive derivatives (the
+    registry's defaults, and a [barge] table that leaves hull_model out); "kijima", the paper's
+    formulae, stays selectable and builds no captive hull."""
+    from towjax.systems.yoon_kim_2012.entry import DEFAULT_BARGE_HULL_MODEL, _barge_captive
+
+    assert DEFAULT_BARGE_HULL_MODEL == "captive_2Bs" == entry().defaults["barge"]["hull_model"]
+    unset = _barge_captive({"resistance_coefficient": XUU2}, dims, RHO, KZZ2)
+    assert float(unset.Nr) == seed000.hull_fields("barge", "2Bs")["Nr"] == float(_captive("captive_2Bs", dims).Nr)
+    assert entry().check(config(barge={"hull_model": "kijima"})) == []
+
+
 def test_table2s_values_of_2bs_as_copied():
     """Spot values of Fitriadhy & Yasukawa (2011), Table 2, barge 2Bs, copied here from the paper's
     table: the presets the option reads are that table."""

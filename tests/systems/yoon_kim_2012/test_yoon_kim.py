@@ -318,20 +318,25 @@ def test_2bs_captive_derivatives_damp_the_barges_swing_more_than_kijimas(barge_h
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
-    reason="paper Fig. 7(b): barge overshoot within 15 deg; model with barge.hull_model = 'captive_2Bs' "
-    "(seed 000's captive-test derivatives of the barge with skegs): 15.6 deg (Kijima's 30.8); the derivatives "
-    "are another barge's (B/d 7.8 against 15), not fitted to this one",
+    reason="paper Fig. 7(b): barge overshoot within 15 deg; model with the paper's barge.hull_model = 'kijima': "
+    "30.8 deg: the box barge's Kijima yaw damping vanishes at r' = 0.49 (N'rr = +0.043, L/B 3.2 outside the "
+    "formulae's 4-8); the default captive_2Bs barge's 15.6 is the strict xfail on the paper's fixture",
 )
-def test_paper_course_change_barge_overshoot_with_the_captive_2bs_barge(barge_hull_course_change):
-    overshoot = barge_hull_course_change["captive_2Bs"]["barge_overshoot_deg"]
+def test_paper_course_change_barge_overshoot_with_the_kijima_barge(barge_hull_course_change):
+    overshoot = barge_hull_course_change["kijima"]["barge_overshoot_deg"]
     assert _within(overshoot, "course_change_barge_overshoot"), overshoot
 
 
 @pytest.mark.slow
-def test_paper_course_change_barge_heading_at_800_s_with_the_captive_2bs_barge(barge_hull_course_change):
-    """Figs. 6(a)/7(b): the barge on the new course at 800 s (40-50 deg); with "captive_2Bs" 49.0 deg,
-    a point on a swing still 12 deg peak to peak (it settles within 1.5 deg by 1300-1500 s, docs)."""
-    heading = barge_hull_course_change["captive_2Bs"]["barge_heading_end_deg"]
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="paper Figs. 6(a), 7(b): barge on the 45 deg course at 800 s (40-50 deg); model with the paper's "
+    "barge.hull_model = 'kijima': 68.9 deg, slewing 62 deg peak to peak over 600-800 s (Kijima's weak linear "
+    "N'r = -0.021, docs: diagnosis); the default captive_2Bs barge passes (49.0 deg)",
+)
+def test_paper_course_change_barge_heading_at_800_s_with_the_kijima_barge(barge_hull_course_change):
+    heading = barge_hull_course_change["kijima"]["barge_heading_end_deg"]
     assert _within(heading, "course_change_barge_heading_at_800_s"), heading
 
 
@@ -864,8 +869,9 @@ def test_paper_course_change_rudder_stays_within_fig6(paper_course_change):
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
-    reason="paper Fig. 7(b): barge overshoot within 15 deg; model 31 deg: the box "
-    "barge's Kijima yaw damping vanishes at r' = 0.49 (N'rr = +0.043 outside the formulae's range)",
+    reason="paper Fig. 7(b): barge overshoot within 15 deg; model 15.6 deg with the default barge "
+    "(barge.hull_model = 'captive_2Bs', seed 000's captive-test derivatives of the barge with skegs; the "
+    "paper's Kijima barge 30.8): the derivatives are another barge's (B/d 7.8 against 15), not fitted to this one",
 )
 def test_paper_course_change_barge_overshoot(paper_course_change):
     _, _, m = paper_course_change
@@ -873,13 +879,11 @@ def test_paper_course_change_barge_overshoot(paper_course_change):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="paper Figs. 6(a), 7(b): barge on the 45 deg course at 800 s (+-5 deg); model "
-    "69 deg, slewing +-30 deg (docs: diagnosis)",
-)
 def test_paper_course_change_barge_settles(paper_course_change):
+    """Figs. 6(a), 7(b): the barge on the 45 deg course at 800 s (+-5 deg). With the default barge
+    (captive_2Bs, issue 26) 49.0 deg, a point on a swing still 12 deg peak to peak over 600-800 s
+    that decays (within 1.5 deg by 1300-1500 s, docs); the paper's Kijima barge slews to 68.9 deg
+    (the strict xfail ``test_paper_course_change_barge_heading_at_800_s_with_the_kijima_barge``)."""
     _, ch, _ = paper_course_change
     assert _within(float(np.degrees(-ch["psi2"][0][-1])), "course_change_barge_heading_at_800_s")
 
@@ -889,7 +893,8 @@ def test_paper_course_change_barge_settles(paper_course_change):
     strict=True,
     raises=AssertionError,
     reason="paper Fig. 13(b): the barge's heading within 50 deg in the beam-sea course "
-    "change; model beyond it: the barge slews as in calm water",
+    "change; model 60.6 deg with the default barge (captive_2Bs): its overshoot peak, as in calm water (15.6 deg "
+    "past the 45 deg course)",
 )
 def test_paper_beam_sea_barge_heading_stays_within_fig13(paper_course_change):
     _, ch, _ = paper_course_change
@@ -962,7 +967,8 @@ def test_paper_turn_tug_rate(paper_run):
     strict=True,
     raises=AssertionError,
     reason="paper Fig. 11(c), section 3.5: surge 1.84-2.00 m/s varying within 0.1 kn; "
-    "model 2.03 m/s steady (the line slack) with snatches to 4.7 m/s",
+    "model 2.031-2.035 m/s over 1050-1800 s, above the band: the tug circles on its own with the line slack "
+    "(with the paper's Kijima barge the line also snatches, the tug to 4.7 m/s)",
 )
 def test_paper_turn_speed(paper_run):
     ts, ch, _ = paper_run["turning"]
@@ -973,13 +979,9 @@ def test_paper_turn_speed(paper_run):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="paper Fig. 8(b): the barge's heading within 15 deg in the zig-zag; model 31.6 deg: the barge slews "
-    "about the track as after the course change (docs: diagnosis)",
-)
 def test_paper_zigzag_barge_heading(paper_run):
+    """Fig. 8(b): the barge's heading within 15 deg in the zig-zag. With the default barge
+    (captive_2Bs, issue 26) about 2 deg (the paper's Kijima barge swings to 31.6 deg)."""
     ts, ch, _ = paper_run["zigzag"]
     assert _within(float(np.degrees(np.abs(ch["psi2"][ts >= 300.0])).max()), "zigzag_heading_max")
 

@@ -1,5 +1,8 @@
 """Numerical experiments behind the diagnosis of issue 26 (docs/yoon_kim_2012.md, "Why the turn is
 tight and the barge slews"): measurements of the model as built, nothing here changes a default.
+Every run carries the paper's Kijima barge (``barge.hull_model = "kijima"``, ``DIAGNOSIS_BARGE``)
+unless its [barge] table names another: the model the diagnosis was made on, where the system's
+default barge is the captive-test "captive_2Bs" since issue 26.
 
 - ``free_tug_turn``: the tug alone (no line, no barge) in the manoeuvring plane (surge, sway, yaw:
   the same Kijima hull, propeller and rudders as the coupled model, ``model.tug_forces`` without
@@ -50,12 +53,22 @@ __all__ = ["barge_hull_models", "barge_linear_derivatives", "barge_yaw_moment", 
            "roll_sources", "rudder_budget", "yaw_moment_curve"]  # fmt: skip
 
 
+# the barge every diagnosis run carries unless a [barge] table says otherwise: the paper's Kijima
+# formulae, the model the diagnosis measured (docs/yoon_kim_2012.md); the system's default is since
+# issue 26 the captive-test 2Bs barge (``entry.DEFAULT_BARGE_HULL_MODEL``), one of the variants of
+# ``barge_hull_models``. The Kijima-term sensitivities (``_zero_nonlinear_barge_yaw``, N'_r x 2)
+# act on Kijima's derivatives, which a captive barge does not use.
+DIAGNOSIS_BARGE: dict[str, Any] = {"hull_model": "kijima"}
+
+
 def _case(**sections: dict[str, Any]) -> Any:
-    """The ``Case`` of the defaults with ``sections`` merged in (the registry's configuration)."""
+    """The ``Case`` of the defaults with the paper's Kijima barge (``DIAGNOSIS_BARGE``) and
+    ``sections`` merged in (the registry's configuration)."""
     from towjax.core import registry
 
     conf = registry.get("yoon_kim_2012").configuration
     cfg = {k: dict(v) if isinstance(v, dict) else v for k, v in conf.defaults.items()}
+    cfg["barge"] = {**cfg["barge"], **DIAGNOSIS_BARGE}
     for name, table in sections.items():
         cfg[name] = {**cfg.get(name, {}), **table}
     return conf.build_case(cfg, 0)

@@ -18,8 +18,9 @@ the documented assumptions of ``towjax/systems/yoon_kim_2012/yoon_kim_2012.toml`
     elements = 11, damping_ratio = 0.5 (towjax.physics.towline_elastic documents each reading)
     [tug] / [barge]
     resistance_coefficient, tow_point_x_m, tow_point_z_m (and the tug's roll_damping_ratio)
-    barge: hull_model = "kijima" | "crossflow" (Kijima's linear derivatives + cross-flow drag) |
-    "captive_2Bs" | "captive_2B" (seed 000's captive-test MMG derivatives), crossflow_cd
+    barge: hull_model = "captive_2Bs" (default: seed 000's captive-test MMG derivatives of the
+    barge with skegs) | "captive_2B" (the same barge bare) | "kijima" (the paper's formulae) |
+    "crossflow" (Kijima's linear derivatives + cross-flow drag), crossflow_cd
     [propeller]
     design_speed_mps = 2.0      # the pitch is set so that the tow runs at this speed
     [initial]
@@ -89,7 +90,7 @@ def default_config() -> dict[str, Any]:
                 "roll_damping_ratio": a["roll_damping_ratio"]},
         "barge": {"resistance_coefficient": a["barge_resistance_coefficient"],
                   "tow_point_x_m": p["barge"]["tow_point_x_m"], "tow_point_z_m": p["barge"]["tow_point_z_m"],
-                  "hull_model": "kijima"},
+                  "hull_model": DEFAULT_BARGE_HULL_MODEL},
         "bridle": {"legs": 0, "apex_distance_over_B": 1.0, "bow_spread_over_B": 1.0, "tow_angle_deg": 0.0,
                    "leg_axial_stiffness_N": a["axial_stiffness_N"]},
         "propeller": {"design_speed_mps": a["design_speed_mps"]},
@@ -169,6 +170,14 @@ class TugSection(ConfigModel):
 # "captive_2Bs" / "captive_2B" the MMG derivatives from captive model tests of Fitriadhy & Yasukawa's
 # (2011, Table 2) barge with skegs / bare (seed 000's presets, ``_barge_captive``)
 CAPTIVE_BARGES: dict[str, str] = {"captive_2Bs": "2Bs", "captive_2B": "2B"}  # hull_model -> seed 000's preset
+# the default (issue 26): the captive-test derivatives of the barge with skegs. MODEL CHOICE: the
+# paper's Kijima formulae are regressions on conventional ships of L/B 4-8; seed 001's barge (L/B
+# 3.2) is outside, and there they give N'rr = 0.5 C_b B / L - 0.09 = +0.043, a yaw damping that
+# vanishes at r' = 0.49 (docs/yoon_kim_2012.md, the barge's hull models); the captive derivatives were
+# measured on a barge of similar L/B (2.86) and C_b (0.924), with skegs, as towed barges carry.
+# ASSUMPTIONS left open: seed 001 states no skegs, and the two barges' B/d differ (15 and 7.8).
+# "kijima" stays selectable as the paper's model.
+DEFAULT_BARGE_HULL_MODEL = "captive_2Bs"
 
 
 class BargeSection(ConfigModel):
@@ -179,11 +188,12 @@ class BargeSection(ConfigModel):
     tow_point_z_m: Finite | None = None
     """Height of the tow point above the waterline (up positive)."""
     hull_model: Literal["kijima", "crossflow", "captive_2Bs", "captive_2B"] | None = None
-    """Hull force model: "kijima" (default) Kijima et al.'s (1990) formulae; "crossflow" Kijima's linear
-    derivatives with the sections' cross-flow drag for large drift and yaw rate (`physics.hull_crossflow`);
-    "captive_2Bs" / "captive_2B" the MMG derivatives of a barge of similar form from captive model tests,
-    Fitriadhy & Yasukawa's (2011, Table 2) barge with skegs / bare (L/B 2.86, C_b 0.92; seed 000's presets),
-    on this barge's L, d and resistance coefficient (`physics.hull_mmg`)."""
+    """Hull force model: "captive_2Bs" (default) / "captive_2B" the MMG derivatives of a barge of similar
+    form from captive model tests, Fitriadhy & Yasukawa's (2011, Table 2) barge with skegs / bare (L/B 2.86,
+    C_b 0.92; seed 000's presets), on this barge's L, d and resistance coefficient (`physics.hull_mmg`);
+    "kijima" Kijima et al.'s (1990) formulae (the paper's; outside their L/B range, 4-8, on this barge);
+    "crossflow" Kijima's linear derivatives with the sections' cross-flow drag for large drift and yaw rate
+    (`physics.hull_crossflow`)."""
     crossflow_cd: CrossflowCoefficient | None = None
     """Lateral drag coefficient C_D in pure sway of the cross-flow model; left out: UFC 4-159-03's deep-water value
     from the barge's dimensions (0.426) [-]."""
@@ -502,7 +512,7 @@ def _barge_crossflow(section: dict[str, Any], dims: dict[str, float], rho: float
     ``crossflow_cd``, or UFC 4-159-03's deep-water C_D = 0.22 sqrt(L C_m / (B C_b)) of the barge's
     Table 1 dimensions (``physics.hull_crossflow.ufc_lateral_drag_coefficient``: C_b 0.849, C_m
     0.996 by Kerlen's relation, C_D 0.426), as seed 000's cross-flow hulls."""
-    if (section.get("hull_model") or "kijima") != "crossflow":
+    if (section.get("hull_model") or DEFAULT_BARGE_HULL_MODEL) != "crossflow":
         return None
     from towjax.physics.hull_crossflow import CrossflowDrag, ufc_lateral_drag_coefficient
 
@@ -535,7 +545,7 @@ def _barge_captive(section: dict[str, Any], dims: dict[str, Any], rho: float, kz
     straight run unchanged); X'_vv, X'_vr, X'_rr are the captive set's. The masses stay seed 001's
     (its database's added masses, in the equations of motion): the ``Hull``'s m'_x, m'_y, J'_z and
     k_zz / L are seed 001's, primed, recorded and not used by the forces."""
-    name = CAPTIVE_BARGES.get(section.get("hull_model") or "kijima")
+    name = CAPTIVE_BARGES.get(section.get("hull_model") or DEFAULT_BARGE_HULL_MODEL)
     if name is None:
         return None
     from towjax.physics.hull_mmg import DERIVATIVE_NAMES, Hull
