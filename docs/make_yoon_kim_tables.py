@@ -45,6 +45,7 @@ import numpy as np  # noqa: E402
 
 from towjax.analysis.run import simulate_and_measure  # noqa: E402
 from towjax.core import registry  # noqa: E402
+from towjax.systems.yoon_kim_2012.entry import DEFAULT_BARGE_HULL_MODEL  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import doc_blocks  # noqa: E402
@@ -217,8 +218,6 @@ def _barge_hull_models() -> dict[str, dict[str, float]]:
 
 def _role(model: str) -> str:
     """The row label's note: which model is the system's default, and which the paper's."""
-    from towjax.systems.yoon_kim_2012.entry import DEFAULT_BARGE_HULL_MODEL
-
     flags = (("the default", model == DEFAULT_BARGE_HULL_MODEL), ("the paper's", model == "kijima"))
     roles = [r for r, yes in flags if yes]
     return f"({', '.join(roles)})" if roles else ""
@@ -263,7 +262,7 @@ def block_barge_hull_captive() -> str:
                        ("captive_2Bs", f'**"captive_2Bs"** {_role("captive_2Bs")}'),
                        ("captive_2B", '"captive_2B" (bare)')):  # fmt: skip
         cells = _hull_cells(res[key]) + [f"{res[key]['course_stability']:+.3f}"]
-        if key == "captive_2Bs":  # the candidate: its overshoot, heading and swing in bold
+        if key == DEFAULT_BARGE_HULL_MODEL:  # the default: its overshoot, heading and swing in bold
             cells[:3] = [f"**{c}**" for c in cells[:3]]
         rows.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(rows) + "\n"

@@ -507,12 +507,17 @@ def build_system(config: dict[str, Any], seed: int = 0) -> Any:
     return system
 
 
+def _hull_model(section: dict[str, Any]) -> str:
+    """The [barge] table's ``hull_model``, the default where it is left out or None."""
+    return section.get("hull_model") or DEFAULT_BARGE_HULL_MODEL
+
+
 def _barge_crossflow(section: dict[str, Any], dims: dict[str, float], rho: float) -> Any:
     """The barge's ``CrossflowDrag`` where ``hull_model = "crossflow"`` (None for Kijima's formulae):
     ``crossflow_cd``, or UFC 4-159-03's deep-water C_D = 0.22 sqrt(L C_m / (B C_b)) of the barge's
     Table 1 dimensions (``physics.hull_crossflow.ufc_lateral_drag_coefficient``: C_b 0.849, C_m
     0.996 by Kerlen's relation, C_D 0.426), as seed 000's cross-flow hulls."""
-    if (section.get("hull_model") or DEFAULT_BARGE_HULL_MODEL) != "crossflow":
+    if _hull_model(section) != "crossflow":
         return None
     from towjax.physics.hull_crossflow import CrossflowDrag, ufc_lateral_drag_coefficient
 
@@ -545,7 +550,7 @@ def _barge_captive(section: dict[str, Any], dims: dict[str, Any], rho: float, kz
     straight run unchanged); X'_vv, X'_vr, X'_rr are the captive set's. The masses stay seed 001's
     (its database's added masses, in the equations of motion): the ``Hull``'s m'_x, m'_y, J'_z and
     k_zz / L are seed 001's, primed, recorded and not used by the forces."""
-    name = CAPTIVE_BARGES.get(section.get("hull_model") or DEFAULT_BARGE_HULL_MODEL)
+    name = CAPTIVE_BARGES.get(_hull_model(section))
     if name is None:
         return None
     from towjax.physics.hull_mmg import DERIVATIVE_NAMES, Hull
