@@ -18,6 +18,10 @@ markers in the page (``docs/doc_blocks.py``); the prose around them is hand-writ
   ``benchmarks/studies/seed003_ensemble.py``) and its 25 deg speed trends (the constant half of the
   ensemble sweep above): ensemble means, [min, max] over the starts, and how many starts show a
   change (paired by start). The CFD column and the verdicts are the page's, written here.
+- ``hull_form``: seed 002's speed study on the box and on the raked hull
+  (``sweeps/seed002_hull_form.toml``, 8 cases);
+- ``catenary``: seed 002's towline length on a single line, the massless spring against the line
+  given a weight and hung as an elastic catenary (``sweeps/seed002_catenary.toml``, 24 cases).
 
 The sweeps run once per process (about 1.5 min on 2 cores for both blocks).
 
@@ -236,10 +240,32 @@ def block_hull_form() -> str:
     return "\n".join(rows) + "\n"
 
 
+def block_catenary() -> str:
+    """Seed 002's length study on a single line, the massless spring against weighted catenaries
+    (``sweeps/seed002_catenary.toml``): heave and pitch amplitudes at 1 and 3 L and their change,
+    the max tension's change 1 -> 2 L, against the CFD's."""
+    df = _cases("seed002_catenary.toml")
+    rows = ["| line (w_s [N/m]), bow point height | heave at 1 L [mm] | heave 1 -> 3 L | pitch at 1 L [deg] | "
+            "pitch 1 -> 3 L | max tension at 1 L [N] | max tension 1 -> 2 L |",
+            "|---|---|---|---|---|---|---|",
+            "| CFD (seed 002, bridle) | | +17.7 % | | -7.4 % | | +8.5 % |"]  # fmt: skip
+    for (line, weight), _ in df.groupby(["tow_towline", "tow_towline_weight_N_per_m"], sort=False):
+        for height in sorted(set(df["tow_tow_point_height_m"])):
+            at = {n: _starts(df, tow_towline_weight_N_per_m=weight, tow_tow_point_height_m=height,
+                             tow_towline_length_over_L=n) for n in (1.0, 2.0, 3.0)}  # fmt: skip
+            h, p, t = ([float(at[n][c].mean()) for n in (1.0, 2.0, 3.0)]
+                       for c in ("heave_amplitude_m", "pitch_amplitude_deg", "tension_max_N"))  # fmt: skip
+            name = "spring" if line == "spring" else f"catenary ({weight:g})"
+            rows.append(f"| {name}, {height:g} m | {1e3 * h[0]:.3f} | {_pct(h[0], h[2]):+.2f} % | {p[0]:.3f} | "
+                        f"{_pct(p[0], p[2]):+.2f} % | {t[0]:.3f} | {_pct(t[0], t[1]):+.2f} % |")  # fmt: skip
+    return "\n".join(rows) + "\n"
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
     "resistance": block_resistance,
     "cfd_trends": block_cfd_trends,
     "hull_form": block_hull_form,
+    "catenary": block_catenary,
 }
 PAGE_BLOCKS = BlockPage(PAGE, "make_towed_barge_tables", BLOCKS)
 

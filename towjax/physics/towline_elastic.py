@@ -89,6 +89,9 @@ __all__ = [
     "line_derivatives",
     "initial_nodes",
     "static_nodes",
+    "catenary_guess",
+    "catenary_tensions",
+    "catenary_xz",
     "elastic_catenary",
     "discrete_catenary",
     "stable_time_step",
@@ -386,13 +389,51 @@ def submerged_weight_per_length(line: ElasticLine) -> Array:
     return (line.mass_per_length - line.water_density * jnp.pi / 4.0 * line.volume_diameter**2) * line.gravity
 
 
-def _catenary_xz(H: Array, V0: Array, s: Array, ws: Array, EA: Array) -> tuple[Array, Array]:
+def catenary_xz(H: Array, V0: Array, s: Array, ws: Array, EA: Array) -> tuple[Array, Array]:
     """Horizontal and upward coordinates (x, h) at arc length s of an elastic catenary hanging
     from end a with horizontal tension H and upward tension component V0 at a (Irvine 1981)."""
     Vs = V0 + ws * s
     x = H * s / EA + H / ws * (jnp.arcsinh(Vs / H) - jnp.arcsinh(V0 / H))
     h = (V0 * s + 0.5 * ws * s * s) / EA + H / ws * (jnp.sqrt(1.0 + (Vs / H) ** 2) - jnp.sqrt(1.0 + (V0 / H) ** 2))
     return x, h
+
+
+def catenary_guess(span: Array, rise: Array, length: Array, weight: Array) -> Array:
+    """The starting (log H, V0) of the catenary Newton (FAST's and MoorPy's guess, Jonkman 2007):
+    ``span`` X and ``rise`` (end b above end a) [m], unstretched ``length`` L [m], submerged
+    ``weight`` per length w_s [N/m]."""
+    chord2 = span**2 + rise**2
+    lam = jnp.where(
+        length**2 > chord2,
+        jnp.sqrt(jnp.maximum(3.0 * ((length**2 - rise**2) / jnp.maximum(span, 1e-9) ** 2 - 1.0), 1e-6)),
+        0.2,
+    )
+    H0 = jnp.maximum(jnp.abs(weight * span / (2.0 * lam)), 1e-3 * jnp.abs(weight) * length + 1e-6)
+    Vb0 = 0.5 * weight * (rise / jnp.tanh(lam) + length)
+    return jnp.stack([jnp.log(H0), Vb0 - weight * length])
+
+
+def catenary_tensions(
+    length: Array, axial_stiffness: Array, weight: Array, span: Array, rise: Array, start: Array,
+    iterations: int = 60,
+) -> Array:  # fmt: skip
+    """(H, V0) [N] of the elastic catenary (Irvine 1981; no seabed, one medium, no current) of
+    unstretched ``length`` L [m], ``axial_stiffness`` EA [N] and submerged ``weight`` w_s [N/m]
+    from end a to end b ``span`` X [m] away horizontally and ``rise`` [m] above it: H the
+    horizontal tension, V0 the upward component of the tension at end a (the line's upward pull on
+    end b is -(V0 + w_s L)). Newton on (log H, V0) from ``start`` ((log H, V0), e.g.
+    ``catenary_guess``): ``iterations`` steps without derivatives, then one that carries them (its
+    derivative is the implicit-function one, -J^-1 dr/dtheta at the root)."""
+
+    def residual(p: Array) -> Array:
+        x, h = catenary_xz(jnp.exp(p[0]), p[1], length, weight, axial_stiffness)
+        return jnp.stack([x - span, h - rise])
+
+    def step(_: int, p: Array) -> Array:
+        return _newton_2x2(residual, p)
+
+    p = step(0, jax.lax.stop_gradient(jax.lax.fori_loop(0, iterations, step, jax.lax.stop_gradient(start))))
+    return jnp.stack([jnp.exp(p[0]), p[1]])
 
 
 @eqx.filter_jit
@@ -402,7 +443,7 @@ def elastic_catenary(
     """The continuous elastic catenary through both ends (no seabed, fully submerged, no current).
 
     Solves x(L) = X, h(L) = H_ab for the horizontal tension H and the vertical component V0 at end
-    a (Newton on (log H, V0), the FAST/MoorPy starting guess). Returns (positions of the N + 1 nodes
+    a (``catenary_tensions`` from ``catenary_guess``). Returns (positions of the N + 1 nodes
     at arc lengths j l along the unstretched line (N + 1, 3), tension magnitude at each node (N + 1,),
     (H, V0)). Needs a non-zero submerged weight.
     """
@@ -412,27 +453,9 @@ def elastic_catenary(
     Zup = -d[2]
     L, EA = line.unstretched_length, line.axial_stiffness
     ws = submerged_weight_per_length(line)
-    chord2 = X**2 + Zup**2
-    lam = jnp.where(
-        L**2 > chord2, jnp.sqrt(jnp.maximum(3.0 * ((L**2 - Zup**2) / jnp.maximum(X, 1e-9) ** 2 - 1.0), 1e-6)), 0.2
-    )
-    H0 = jnp.maximum(jnp.abs(ws * X / (2.0 * lam)), 1e-3 * jnp.abs(ws) * L + 1e-6)
-    Vb0 = 0.5 * ws * (Zup / jnp.tanh(lam) + L)
-    p0 = jnp.stack([jnp.log(H0), Vb0 - ws * L])
-
-    def residual(p: Array) -> Array:
-        x, h = _catenary_xz(jnp.exp(p[0]), p[1], L, ws, EA)
-        return jnp.stack([x - X, h - Zup])
-
-    def step(_: int, p: Array) -> Array:
-        return _newton_2x2(residual, p)
-
-    # converge without derivatives, then one Newton step that carries them: its derivative is the
-    # implicit-function one, -J^-1 dr/dtheta (r = 0 at the solution), at a fraction of the compile cost
-    p = step(0, jax.lax.stop_gradient(jax.lax.fori_loop(0, iterations, step, jax.lax.stop_gradient(p0))))
-    H, V0 = jnp.exp(p[0]), p[1]
+    H, V0 = catenary_tensions(L, EA, ws, X, Zup, catenary_guess(X, Zup, L, ws), iterations)
     s = jnp.arange(line.n_elements + 1) * line.element_length
-    x, h = _catenary_xz(H, V0, s, ws, EA)
+    x, h = catenary_xz(H, V0, s, ws, EA)
     e = jnp.where(X > 0, jnp.stack([d[0], d[1]]) / jnp.maximum(X, 1e-300), jnp.array([1.0, 0.0]))
     pos = a + jnp.stack([x * e[0], x * e[1], -h], axis=-1)
     tension = jnp.sqrt(H**2 + (V0 + ws * s) ** 2)

@@ -20,6 +20,8 @@ Scenario keys (units in the names; defaults: seed 002 at model scale, symmetrica
     towline_length_over_L = 1.0    # unstretched main line / L (tug to apex, or to the tow point)
     towline_stiffness_N_per_m = 7.347
     towline_damping_Ns_per_m = 0.0 # single line only
+    towline = "spring"             # "spring" (the seeds' massless spring) or "catenary" (weighted, single line)
+    towline_weight_N_per_m = 0.0   # submerged weight per length, for "catenary"
     tow_point_x_over_L = 0.5       # l'_b: bow points / tow point ahead of midship
     tow_point_height_m = 0.0       # above the waterline (barge side), and the tug's:
     tug_point_height_m = 0.0
@@ -63,8 +65,8 @@ DEFAULT_CONFIG: dict[str, Any] = {
               "kyy_over_L": 0.3266, "kzz_over_L": 0.3266, "kxx_over_B": 0.35, "derivatives": "barge_2B",
               "resistance": "constant", "initial_trim_deg": 5.0, "initial_yaw_deg": 0.0},
     "tow": {"speed_mps": 0.509, "towline_length_over_L": 1.0, "towline_stiffness_N_per_m": 7.347,
-            "towline_damping_Ns_per_m": 0.0, "tow_point_x_over_L": 0.5, "tow_point_height_m": 0.0,
-            "tug_point_height_m": 0.0},
+            "towline_damping_Ns_per_m": 0.0, "towline": "spring", "towline_weight_N_per_m": 0.0,
+            "tow_point_x_over_L": 0.5, "tow_point_height_m": 0.0, "tug_point_height_m": 0.0},
     "bridle": {"legs": 2, "tow_angle_deg": 0.0, "apex_distance_over_B": 1.0, "bow_spread_over_B": 1.0,
                "leg_length_port_m": 0.0, "leg_length_starboard_m": 0.0, "leg_stiffness_over_towline": 1000.0},
     "waves": {"wavelength_over_L": 1.0, "height_m": 0.03, "heading_deg": 180.0, "ramp_s": 5.0, "phase_deg": 0.0},
@@ -157,10 +159,19 @@ def build_system(cfg: dict[str, Any]) -> TowedBargeWaves:
                  + attach_x)  # fmt: skip
     if stiffness == 0.0:
         origin_x = -(float(main.length) + attach_x)
+    line_weight = None
+    if t["towline"] == "catenary":  # the steady tow's span: the catenary carrying H = R
+        from towjax.physics.towline_spring import catenary_span
+
+        line_weight = f(float(t["towline_weight_N_per_m"]))
+        pull = max(resistance, 1e-6 * float(line_weight) * float(main.length))  # at U = 0 the line hangs
+        span = float(catenary_span(main, line_weight, pull, t["tow_point_height_m"] - t["tug_point_height_m"]))
+        origin_x = -(span + attach_x)
     return TowedBargeWaves(
         db=db, radiation=fitted(hull_name, free, lam), waves=waves, hull=hull, mass=f(inertia),
         speed=f(float(t["speed_mps"])), main=main, tow_point=f(np.array([x_tp, 0.0, z_tp])), tug_point0=f(tug0),
         origin_x=f(origin_x), ramp=f(float(w["ramp_s"])), bridle=bridle, free=free, resistance=curve,
+        line_weight=line_weight,
     )  # fmt: skip
 
 
@@ -240,7 +251,8 @@ def make_entry() -> SystemEntry:
             check=check,
             build_case=build_case,
             parameters=parameters,
-            static_paths=("barge.preset", "barge.hull_form", "barge.dofs", "barge.resistance", "bridle.legs"),
+            static_paths=("barge.preset", "barge.hull_form", "barge.dofs", "barge.resistance", "bridle.legs",
+                          "tow.towline"),
             integer_paths=frozenset({"bridle.legs", "simulation.max_steps"}),
             presets=presets_listing,
             summary=summary,

@@ -29,6 +29,9 @@ free DOFs f:
 - f_line: the main towline as the seeds' spring (``physics.towline_spring``) from the tug's tow
   point to the barge's tow point, or to the apex of a bridle (``physics.bridle``) whose legs pull
   on two bow points; forces at body points r + R p give moments (R p) x F about the reference.
+  With ``line_weight`` w_s [N/m] a single line hangs as a quasi-static elastic catenary
+  (``towline_spring.catenary_force``, EA = k l_0): its sag pulls the bow down and tilts the pull,
+  by amounts that change with the line's length and the tow points' heights.
 
 The database and the MMG hull are scaled together (Froude, ``hydro``): a model-scale case runs
 in model units end to end. Forward speed enters the wave loads through the encounter frequency
@@ -55,7 +58,7 @@ from towjax.physics.hydrostatics import restoring_force
 from towjax.physics.radiation import RadiationStateSpace, memory_derivative, memory_force
 from towjax.physics.rigid_body_6dof import body_to_inertial
 from towjax.physics.ship_resistance import ViscousResistance, viscous_resistance
-from towjax.physics.towline_spring import SpringLine, spring_force
+from towjax.physics.towline_spring import SpringLine, catenary_force, spring_force
 from towjax.physics.wave_excitation import wave_excitation_force
 from towjax.physics.wave_kinematics import WaveComponents
 
@@ -88,6 +91,8 @@ class TowedBargeWaves(System):
     free: tuple[int, ...] = eqx.field(static=True)
     # None: the MMG hull's constant X'uu; a curve: the ITTC-1957 viscous resistance in its place
     resistance: ViscousResistance | None = None
+    # None: the seeds' massless spring; w_s [N/m]: the single line hung as an elastic catenary
+    line_weight: Array | None = None
 
     channels = {
         "surge": si("m", "surge_m", "surge x of the reference point from the frame moving at U"),
@@ -96,7 +101,7 @@ class TowedBargeWaves(System):
         "roll": angle("roll_deg", "roll phi, starboard down"),
         "pitch": angle("pitch_deg", "pitch theta, bow up"),
         "yaw": angle("yaw_deg", "yaw psi, bow to starboard"),
-        "tension": si("N", "tension_N", "main towline tension"),
+        "tension": si("N", "tension_N", "main towline tension (at the barge's end)"),
         "leg_tension_port": si("N", "leg_tension_port_N", "port bridle leg tension (0 for a single line)"),
         "leg_tension_starboard": si("N", "leg_tension_starboard_N", "starboard bridle leg tension (0 single line)"),
         "apex_offset": si("m", "apex_offset_m", "distance of the bridle apex from its rigid body-fixed position"),
@@ -142,7 +147,11 @@ class TowedBargeWaves(System):
         if self.bridle is None:
             arm = rot @ self.tow_point
             v_att = jnp.stack([self.speed + nu[0], nu[1], nu[2]]) + jnp.cross(omega, arm)
-            force, tension = spring_force(self.main, tug, r + arm, jnp.stack([self.speed, 0.0, 0.0]), v_att)
+            v_tug = jnp.stack([self.speed, 0.0, 0.0])
+            if self.line_weight is None:
+                force, tension = spring_force(self.main, tug, r + arm, v_tug, v_att)
+            else:
+                force, tension = catenary_force(self.main, self.line_weight, tug, r + arm, v_tug, v_att)
             gen = jnp.concatenate([force, jnp.cross(arm, force)])
             zero = jnp.zeros_like(tension)
             return gen, {"tension": tension, "leg_tension_port": zero, "leg_tension_starboard": zero,

@@ -145,6 +145,15 @@ class TowSection(ConfigModel):
     """Stiffness of the main line, a linear spring."""
     towline_damping_Ns_per_m: NonNegative = None
     """Damping of the main line (a single line only; refused with a bridle)."""
+    towline: Literal["spring", "catenary"] = None
+    """The main line's model: "spring" the seeds' massless straight spring; "catenary" the same
+    line (EA = stiffness x unstretched length) given `towline_weight_N_per_m` and hung as a
+    quasi-static elastic catenary, so that its sag pulls the bow down and the pull's angle changes
+    with the line's length and the tow points' heights (a single line only, bridle.legs = 0;
+    towjax.physics.towline_spring.catenary_force)."""
+    towline_weight_N_per_m: NonNegative = None
+    """Submerged weight per unit length of the main line at the case's scale, for towline = "catenary"
+    (refused with "spring", which has no weight)."""
     tow_point_x_over_L: ForeBody = None
     """l'_b: the bow points (or the tow point) ahead of midship, over L."""
     tow_point_height_m: Finite = None
@@ -283,6 +292,30 @@ def _damping_on_the_single_line(cfg: Mapping[str, Any]) -> list[tuple[str, str]]
     return []
 
 
+def _catenary_line(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """The catenary towline hangs a single weighted, elastic line: it needs a weight and a
+    stiffness (its EA), and a single line (the bridle's apex solve has a massless main line); a
+    weight given to the massless spring would be ignored."""
+    t = cfg["tow"]
+    weight, legs = t["towline_weight_N_per_m"], cfg["bridle"]["legs"]
+    if t["towline"] == "spring":
+        if weight != 0.0:
+            return [("tow.towline_weight_N_per_m", "the spring towline has no weight (it would be ignored); set "
+                     f'tow.towline = "catenary" to hang a weighted line, got {weight!r}')]  # fmt: skip
+        return []
+    out = []
+    if not weight > 0.0:
+        out.append(("tow.towline_weight_N_per_m", f'must be > 0 for tow.towline = "catenary" (a catenary needs a '
+                    f'weight; "spring" is the weightless line), got {weight!r}'))  # fmt: skip
+    if not t["towline_stiffness_N_per_m"] > 0.0:
+        out.append(("tow.towline_stiffness_N_per_m", 'must be > 0 for tow.towline = "catenary" (its EA is '
+                    f"stiffness x length), got {t['towline_stiffness_N_per_m']!r}"))  # fmt: skip
+    if legs != 0:
+        out.append(("tow.towline", f'"catenary" pulls a single line (bridle.legs = 0); the bridle\'s apex is solved '
+                    f"with a massless main line, got bridle.legs = {legs!r}"))  # fmt: skip
+    return out
+
+
 def _heights_within_the_line(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     """The tug's and the tow point's heights differ by less than the towline's length (the line
     cannot span more height than it is long; issue 30's fuzzing found 1e300 m overflowing)."""
@@ -328,6 +361,8 @@ RULES: tuple[Rule, ...] = (
     Rule(("barge.preset", "barge.scale", "bridle.legs", "bridle.bow_spread_over_B", "bridle.leg_length_port_m",
           "bridle.leg_length_starboard_m"), _legs_reach_an_apex),
     Rule(("tow.towline_damping_Ns_per_m", "bridle.legs"), _damping_on_the_single_line),
+    Rule(("tow.towline", "tow.towline_weight_N_per_m", "tow.towline_stiffness_N_per_m", "bridle.legs"),
+         _catenary_line),
     Rule(("barge.preset", "barge.scale", "tow.towline_length_over_L", "tow.tug_point_height_m",
           "tow.tow_point_height_m"), _heights_within_the_line),
     Rule(("barge.preset", "barge.scale", "bridle.legs", "bridle.apex_distance_over_B", "tow.towline_length_over_L"),
