@@ -15,6 +15,12 @@
   = 7.25 ms) and ``"implicit"`` (``--seed001-dt``, default the system's 0.025 s); each metric's
   relative difference; the seed 001 runs also at twice that step.
 
+- Seed 000's ships on the elastic line (``towline.model = "elastic"``, EA = 1e8 N, ``--seed000-nodes``
+  nodes, Table 5's 650 s): a batch of ``--seed000-batch`` cases with towline lengths spread over
+  l' = 1-3, RK4 at the shortest line's stable step against ``simulation.integrator = "implicit"``
+  at 0.05 s (the default) and 0.1 s, through ``simulate_and_measure_batch``; compile timed apart,
+  the run the best of the rounds; each Table 5 metric's largest relative difference over the cases.
+
 Ratios are of times measured in this process. Writes benchmarks/results/implicit_line.json and .md.
 
     python benchmarks/implicit_line.py [--t-end 10] [--batch 1 1000] [--implicit-dt 0.05] [--quick]
@@ -114,6 +120,54 @@ def seed001(implicit_dts: list[float], t_end: float, start: float, repeats: int)
     return {k: {kk: vv for kk, vv in r.items() if kk not in ("fn", "args")} for k, r in runs.items()}
 
 
+SEED000_METRICS = ("u1_mean_mps", "tension_tug_mean_kN", "tension_tug_peak_kN", "tension_barge_mean_kN",
+                   "tension_barge_peak_kN", "psi2_amplitude_deg", "Y2_over_L2", "psi1_amplitude_deg",
+                   "delta1_amplitude_deg")  # fmt: skip
+
+
+def seed000(implicit_dts: list[float], t_end: float, nodes: int, batch: int, repeats: int) -> dict:
+    """Seed 000's elastic-line tow, RK4 against the implicit steps (module docstring): each
+    compiled once, then run ``repeats`` rounds one after the other (the best of each kept)."""
+    from towjax.analysis.run import simulate_and_measure_batch
+    from towjax.systems.tug_towline_barge.entry import build_case
+    from towjax.systems.tug_towline_barge.metrics import display_metrics
+
+    lengths = np.linspace(1.0, 3.0, batch)
+
+    def config(lp: float, sim: dict) -> dict:
+        return {"towline": {"length_over_L2": float(lp), "nodes": nodes, "model": "elastic", "axial_stiffness_N": 1e8},
+                "simulation": {"t_end_s": t_end, **sim}}  # fmt: skip
+
+    dt = min(build_case(config(lp, {})).options.dt0 for lp in lengths)
+    variants = [("rk4", {"solver": "rk4", "adaptive": False, "dt0_s": dt})]
+    variants += [(f"implicit_{h:g}", {"integrator": "implicit", "implicit_dt_s": h}) for h in implicit_dts]
+    runs = {}
+    for name, sim in variants:
+        cases = [build_case(config(lp, sim)) for lp in lengths]
+        systems = jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *[c.system for c in cases])
+        y0s = jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *[c.initial_state for c in cases])
+        fn = jax.jit(lambda s, y, o=cases[0].options, w=cases[0].window_start: simulate_and_measure_batch(s, y, w, o))
+        t0 = time.perf_counter()
+        compiled = fn.lower(systems, y0s).compile()
+        runs[name] = {"dt_s": cases[0].options.dt0, "compile_s": time.perf_counter() - t0, "run_s": np.inf,
+                      "fn": compiled, "args": (systems, y0s), "dims": (float(cases[0].system.tug.length),
+                                                                      float(cases[0].system.barge.length))}  # fmt: skip
+    for _ in range(repeats):
+        for r in runs.values():
+            t0 = time.perf_counter()
+            traj, metrics = jax.block_until_ready(r["fn"](*r["args"]))
+            r["run_s"] = min(r["run_s"], time.perf_counter() - t0)
+            r["status"] = [int(v) for v in np.asarray(traj.status)]
+            r["metrics"] = [display_metrics({k: np.asarray(v)[i] for k, v in metrics.items()}, *r["dims"])
+                            for i in range(batch)]  # fmt: skip
+    ref = runs["rk4"]["metrics"]
+    for r in runs.values():
+        r["worst"] = {k: max(abs(m[k] / a[k] - 1.0) for m, a in zip(r["metrics"], ref, strict=True))
+                      for k in SEED000_METRICS}  # fmt: skip
+        r["metrics"] = [{k: float(m[k]) for k in SEED000_METRICS} for m in r["metrics"]]
+    return {k: {kk: vv for kk, vv in r.items() if kk not in ("fn", "args", "dims")} for k, r in runs.items()}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--elements", type=int, default=20)
@@ -125,11 +179,16 @@ def main() -> None:
     parser.add_argument("--chunk", type=int, default=50)
     parser.add_argument("--seed001-t-end", type=float, default=600.0)
     parser.add_argument("--seed001-dt", type=float, default=None, help="default: the system's implicit_dt_s")
-    parser.add_argument("--quick", action="store_true", help="t-end 2 s, batches 1 and 50, seed 001 for 100 s")
+    parser.add_argument("--seed000-nodes", type=int, default=30)
+    parser.add_argument("--seed000-batch", type=int, default=8)
+    parser.add_argument("--seed000-t-end", type=float, default=650.0)
+    parser.add_argument("--quick", action="store_true",
+                        help="t-end 2 s, batches 1 and 50, seed 001 for 100 s, seed 000 for 100 s at N = 6")
     parser.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "implicit_line"))
     args = parser.parse_args()
     if args.quick:
         args.t_end, args.batch, args.moordyn_cases, args.repeats, args.seed001_t_end = 2.0, [1, 50], 1, 1, 100.0
+        args.seed000_nodes, args.seed000_batch, args.seed000_t_end = 6, 3, 100.0
 
     line = bench.the_line(args.elements)
     dt_stable = float(te.stable_time_step(line))
@@ -163,6 +222,10 @@ def main() -> None:
 
     dts = sorted({args.seed001_dt or IMPLICIT_DT, 2 * (args.seed001_dt or IMPLICIT_DT)})
     system = seed001(dts, args.seed001_t_end, min(300.0, args.seed001_t_end / 2), max(args.repeats, 3))
+    from towjax.systems.tug_towline_barge.model_elastic import IMPLICIT_DT as SEED000_DT
+
+    ships = seed000([SEED000_DT, 2 * SEED000_DT], args.seed000_t_end, args.seed000_nodes, args.seed000_batch,
+                    max(args.repeats, 2))  # fmt: skip
 
     result = {
         "benchmark": "implicit_line",
@@ -171,7 +234,7 @@ def main() -> None:
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "load_average": os.getloadavg()},
         "elements": args.elements, "t_end_s": args.t_end, "rk4_dt_s": dt_rk4, "stable_dt_s": dt_stable,
         "implicit_dt_s": h, "step_ratio": h / dt_rk4, "moordyn_line_s_per_s": md_line_s, "rows": rows,
-        "seed001": system,
+        "seed001": system, "seed000": ships,
     }  # fmt: skip
     out = Path(args.out)
     text = [
@@ -221,6 +284,22 @@ def main() -> None:
         b = im["metrics"][k]
         if np.isfinite(a) and a != 0.0:
             text.append(f"| {k} | {a:.5g} | {b:.5g} | {100 * (b - a) / abs(a):+.2f} % |")
+    rk = ships["rk4"]
+    text += [
+        "",
+        f"Seed 000's ships on the elastic line (EA = 1e8 N, {args.seed000_nodes} nodes, {args.seed000_t_end:g} s, "
+        f"{args.seed000_batch} cases at l' = 1-3 in one batch), best of {max(args.repeats, 2)} rounds: RK4 at the "
+        f"shortest line's stable step {rk['dt_s'] * 1e3:.2f} ms {rk['run_s']:.2f} s ({rk['compile_s']:.0f} s compile).",
+        "",
+        "| implicit step | run [s] | compile [s] | speed-up | largest Table 5 metric difference over the cases |",
+        "|---:|---:|---:|---:|---:|",
+    ]
+    for name, im in ships.items():
+        if name == "rk4":
+            continue
+        worst = max(im["worst"], key=im["worst"].get)
+        text.append(f"| {im['dt_s'] * 1e3:.0f} ms | {im['run_s']:.2f} | {im['compile_s']:.0f} | "
+                    f"{rk['run_s'] / im['run_s']:.2f} | {100 * im['worst'][worst]:.2f} % ({worst}) |")  # fmt: skip
     write_report(out.parent, out.stem, result, text)
 
 

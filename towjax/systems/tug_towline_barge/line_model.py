@@ -13,6 +13,9 @@
   ``simulation.save_dt_s`` not above ``simulation.step_fraction`` (default 1) times the stable
   step. A sweep whose elastic cases differ in their line (length, stiffness, nodes) names "rk4"
   and one ``dt0_s`` for all (the engine runs a chunk's cases with one set of options).
+  With ``simulation.integrator = "implicit"`` (issue 31) the line runs by generalised-alpha and
+  the ships by RK4 at ``simulation.implicit_dt_s`` (``model_elastic.IMPLICIT_DT`` when left out,
+  a divisor of ``save_dt_s``), whatever ``solver`` says (``model_elastic.implicit_step``).
 """
 
 from __future__ import annotations
@@ -61,7 +64,12 @@ def elastic_case(case: Case) -> Case:
     y0 = jax.tree.map(np.asarray, _from_rigid_state_jit(case.system, system, case.initial_state))
     sim = case.config["simulation"]
     save_dt = float(sim["save_dt_s"])
-    if sim["solver"] == "rk4":
+    if sim.get("integrator") == "implicit":  # the implicit line's step: save_dt / n (checked by ``check``)
+        dt = save_dt / max(1, round(save_dt / float(sim.get("implicit_dt_s") or me.IMPLICIT_DT)))
+        system = dataclasses.replace(system, elastic=dataclasses.replace(system.elastic, integrator="implicit"))
+        # generalised-alpha starts from the true acceleration of the line's initial state
+        y0 = dataclasses.replace(y0, node_acceleration=np.asarray(me.line_rates(system, y0).node_velocity_dot))
+    elif sim["solver"] == "rk4":
         dt = float(sim["dt0_s"])
         stable = me.stable_step(system)
         if dt > stable:
@@ -81,11 +89,37 @@ def check(config: dict[str, Any]) -> list[tuple[str, str]]:
     if isinstance(sim, dict) and sim.get("step_fraction") is not None and line_model(config) != "elastic":
         return [("simulation.step_fraction", f'only the elastic line takes it (towline.model = "elastic"), got '
                                              f"{sim['step_fraction']!r}")]  # fmt: skip
+    errors = _implicit_errors(config, sim) if isinstance(sim, dict) else []
+    if errors:
+        return errors
     bridle = config.get("bridle")
     if isinstance(bridle, dict) and bridle.get("legs") == 2 and line_model(config) == "elastic":
         return [("bridle.legs", 'a bridle is modelled on the rigid chain here (towline.model = "rigid") and on '
                                 "the elastic line of the yoon_kim_2012 system, not on this system's elastic line, "
                                 "got 2")]  # fmt: skip
+    return []
+
+
+def _implicit_errors(config: dict[str, Any], sim: dict[str, Any]) -> list[tuple[str, str]]:
+    """``simulation.integrator = "implicit"`` only on the elastic line; ``implicit_dt_s`` only with
+    it, and a divisor of ``save_dt_s`` (the saved samples fall on its steps)."""
+    integrator, step = sim.get("integrator"), sim.get("implicit_dt_s")
+    if integrator == "implicit" and line_model(config) != "elastic":
+        return [("simulation.integrator", 'the implicit integrator steps the elastic line (towline.model = "elastic"); '
+                 'the rigid chain runs the solver it is given, got "implicit"')]  # fmt: skip
+    if step is None:
+        return []
+    if integrator != "implicit":
+        return [("simulation.implicit_dt_s", f'only the implicit integrator takes it (simulation.integrator = '
+                 f'"implicit"), got {step!r}')]  # fmt: skip
+    from towjax.systems.tug_towline_barge.scenario import DEFAULT_SCENARIO
+
+    save_dt = sim.get("save_dt_s", DEFAULT_SCENARIO["simulation"]["save_dt_s"])
+    if isinstance(save_dt, (int, float)) and isinstance(step, (int, float)) and step > 0:
+        k = save_dt / step
+        if round(k) < 1 or abs(k - round(k)) > 1e-9 * max(k, 1.0):
+            return [("simulation.implicit_dt_s", f"must divide simulation.save_dt_s = {save_dt!r} s (the saved samples "
+                     f"fall on its steps), got {step!r}")]  # fmt: skip
     return []
 
 

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
+from typing import Any
 
 import equinox as eqx
 import jax
@@ -197,6 +198,14 @@ class TowingSystem(TowingOutputs, System):
         if self.elastic is not None:
             return model_elastic.vector_field(t, y, self)
         return vector_field(t, y, self)
+
+    @property
+    def fixed_step_method(self) -> Any:
+        """None (the engine's RK4 of ``vector_field``) but for the elastic line with
+        ``integrator = "implicit"``: ``model_elastic.implicit_step`` (issue 31)."""
+        if self.elastic is None or self.elastic.integrator != "implicit":
+            return None
+        return lambda t, y, dt: model_elastic.implicit_step(self, t, y, dt)
 
     def outputs(self, t: Array, y: TowState | ElasticTowState) -> dict[str, Array]:
         """The channels of ``tables.CHANNELS`` (``outputs`` below, or ``model_elastic.outputs``)."""

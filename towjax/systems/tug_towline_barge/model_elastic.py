@@ -53,7 +53,10 @@ starts at the chain's tension and the limit EA -> infinity starts from the chain
 
 Step size: the line is stiff; ``time_step`` picks the fixed RK4 step from
 ``towline_elastic.stable_time_step`` (the linearised line's fastest axial mode) as the seed 001
-system does, and the entry runs elastic cases with the fixed-step "rk4" only.
+system does, and the entry runs elastic cases with the fixed-step "rk4" only, unless
+``simulation.integrator = "implicit"`` (issue 31): then ``implicit_step`` takes steps of
+``simulation.implicit_dt_s`` (``IMPLICIT_DT`` when left out) with the line by generalised-alpha
+(``physics.towline_implicit``) and the ships by RK4, staggered as the seed 001 system does.
 """
 
 from __future__ import annotations
@@ -75,6 +78,13 @@ from towjax.systems.tug_towline_barge.ship_forces import barge_hydrodynamic_forc
 LINE_DEPTH = 1.0  # m, depth of the (planar) line below the surface: fully submerged (d = 0.075 m)
 GRAVITY = 9.80665  # m/s^2
 RELATIVE_SPEED = 5.0  # m/s, the line's largest speed through the water the drag's step limit allows for
+# the implicit integrator (issue 31): generalised-alpha's spectral radius at infinity and Newton
+# iterations as the seed 001 system takes them, and the default step [s] (a divisor of the 1 s
+# save interval): the ships' fastest modes (the tug's yaw under the autopilot, periods of 10 s and
+# more) take 0.05 s steps of RK4 well; the agreement with the explicit reference is the tests'
+IMPLICIT_RHO_INF = 0.5
+IMPLICIT_NEWTON_ITERATIONS = 2
+IMPLICIT_DT = 0.05
 
 
 class ElasticTowState(eqx.Module):
@@ -82,7 +92,9 @@ class ElasticTowState(eqx.Module):
 
     ``tug``, ``barge`` (6,): X, Y [m], psi [rad], u, v [m/s] (ship frame), r [rad/s];
     ``node_position``, ``node_velocity`` (N, 3): the N = ``towline.n_nodes`` interior line nodes
-    [m, m/s] (node 1 next to the tug); ``rudder_angle`` () the tug's delta1 [rad].
+    [m, m/s] (node 1 next to the tug); ``rudder_angle`` () the tug's delta1 [rad];
+    ``node_acceleration`` (N, 3) [m/s^2] the line's algorithmic acceleration, only with the
+    implicit integrator (None, no leaf, with RK4).
     """
 
     tug: Array
@@ -90,6 +102,7 @@ class ElasticTowState(eqx.Module):
     node_position: Array
     node_velocity: Array
     rudder_angle: Array
+    node_acceleration: Array | None = None  # (N, 3): generalised-alpha's, integrator "implicit" only
 
     def tug_surge_speed(self) -> Array:
         """u1 [m/s], the tug's surge speed (leading batch axes kept): ``TowState``'s call too."""
@@ -100,11 +113,14 @@ class ElasticLink(eqx.Module):
     """The elastic line's own parameters, a component of ``model.TowingSystem`` (its ``elastic``
     field; None for the rigid chain): ``axial_stiffness`` EA [N], ``damping_ratio`` zeta [-]
     (axial material damping) and ``line_depth`` [m] (the plane of the line, Z down). The rigid
-    line's ``towline`` parameters define the rest of the line (``elastic_line``)."""
+    line's ``towline`` parameters define the rest of the line (``elastic_line``). ``integrator``
+    (static): "rk4" the engine's RK4 of ``vector_field`` (the reference) or "implicit"
+    (``implicit_step``)."""
 
     axial_stiffness: Array
     damping_ratio: Array
     line_depth: Array
+    integrator: str = eqx.field(static=True, default="rk4")
 
 
 def elastic_line(system: Any) -> towline_elastic.ElasticLine:
@@ -182,6 +198,68 @@ def vector_field(t: Array, state: ElasticTowState, system: Any) -> ElasticTowSta
         tug=tug_dot, barge=barge_dot, node_position=lr.node_position_dot, node_velocity=lr.node_velocity_dot,
         rudder_angle=steering_rate(system.rudder, state.rudder_angle, command),
     )  # fmt: skip
+
+
+def line_ends(system: Any, state: ElasticTowState) -> Any:
+    """The tow points (``towline_implicit.EndStates``: tug end a, barge end b) of ``state``."""
+    from towjax.physics.towline_implicit import EndStates
+
+    ra, va = _tow_point(state.tug, system.tow_point_tug, system.elastic.line_depth)
+    rb, vb = _tow_point(state.barge, system.tow_point_barge, system.elastic.line_depth)
+    return EndStates(ra, va, rb, vb)
+
+
+def _rk4(field: Any, t: Array, y: ElasticTowState, h: Array | float) -> ElasticTowState:
+    """One classical RK4 step of ``field(t, y)`` (the ships' states; the nodes' rates as given)."""
+
+    def add(u: ElasticTowState, k: ElasticTowState, c: Array | float) -> ElasticTowState:
+        return jax.tree.map(lambda a, b: a + c * b, u, k)
+
+    k1 = field(t, y)
+    k2 = field(t + h / 2, add(y, k1, h / 2))
+    k3 = field(t + h / 2, add(y, k2, h / 2))
+    k4 = field(t + h, add(y, k3, h))
+    return jax.tree.map(lambda a, b1, b2, b3, b4: a + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4), y, k1, k2, k3, k4)
+
+
+def implicit_step(system: Any, t: Array, y: ElasticTowState, h: Array | float) -> ElasticTowState:
+    """One step of size ``h`` [s] with the line implicit (``towline_implicit.implicit_line_step``,
+    generalised-alpha with a block-tridiagonal Newton solve) and the ships explicit (RK4),
+    staggered as the seed 001 system's ``implicit_step``:
+
+    1. predictor: the ships by RK4 over the step with the interior nodes held at x_n, v_n (the end
+       elements still stretch with the tow points' motion, so the line's pull follows them);
+    2. the line by one generalised-alpha step, its ends prescribed: the tow points of y_n and of
+       the predicted ships;
+    3. corrector: the ships again by RK4 from y_n, the nodes now moving linearly from (x_n, v_n)
+       to the line step's (x_{n+1}, v_{n+1}), so the tow points feel the line's new state.
+
+    Per step: 8 right-hand sides of the coupled field and one implicit line step. The ships'
+    modes are slow (below 1 rad/s), so RK4 at the implicit step follows them; the line's fast
+    axial modes are the implicit part."""
+    from towjax.physics.towline_implicit import implicit_line_step
+
+    base = ElasticTowState(tug=y.tug, barge=y.barge, node_position=y.node_position, node_velocity=y.node_velocity,
+                           rudder_angle=y.rudder_angle)  # fmt: skip
+    zero = jnp.zeros_like(y.node_position)
+
+    def held(s: Array, u: ElasticTowState) -> ElasticTowState:  # the nodes coast at v_n
+        return eqx.tree_at(lambda k: (k.node_position, k.node_velocity), vector_field(s, u, system),
+                           (y.node_velocity, zero))  # fmt: skip
+
+    predicted = _rk4(held, t, base, h)
+    x1, v1, a1 = implicit_line_step(
+        elastic_line(system), y.node_position, y.node_velocity, y.node_acceleration, line_ends(system, y),
+        line_ends(system, predicted), h, rho_inf=IMPLICIT_RHO_INF, newton_iterations=IMPLICIT_NEWTON_ITERATIONS,
+    )  # fmt: skip
+    dx, dv = (x1 - y.node_position) / h, (v1 - y.node_velocity) / h
+
+    def moving(s: Array, u: ElasticTowState) -> ElasticTowState:
+        return eqx.tree_at(lambda k: (k.node_position, k.node_velocity), vector_field(s, u, system), (dx, dv))
+
+    corrected = _rk4(moving, t, base, h)
+    return ElasticTowState(tug=corrected.tug, barge=corrected.barge, node_position=x1, node_velocity=v1,
+                           rudder_angle=corrected.rudder_angle, node_acceleration=a1)  # fmt: skip
 
 
 def outputs(system: Any, state: ElasticTowState) -> dict[str, Array]:

@@ -359,6 +359,12 @@ class Simulation(SimulationSection):
 
     step_fraction: Annotated[float, Field(gt=0, le=1)] = None
     """The elastic line's fixed RK4 step as a fraction of its stable step [-]."""
+    integrator: Literal["rk4", "implicit"] = None
+    """The elastic line's integrator: "rk4" (when left out) explicit RK4 at the line's stable step
+    (the reference); "implicit" the line by generalised-alpha and the ships by RK4 at
+    `implicit_dt_s` (only with towline.model = "elastic"; towjax.physics.towline_implicit)."""
+    implicit_dt_s: Positive = None
+    """The implicit integrator's step (0.05 s when left out); it must divide `save_dt_s`."""
 
 
 # [metrics]: the metrics window starts at ``window_start_s`` (< simulation.t_end_s, ``Scenario``'s rule)
