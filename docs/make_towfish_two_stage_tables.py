@@ -15,6 +15,10 @@ each run through the sweep engine from the sweep file the page names:
   ``pigtail.length_m = 50``, 15 cases): mean pitch std / mean excursions per 100 s / the largest
   |pitch| over the 5 seeds.
 
+- ``pigtail_trims``: the static trims on the pigtail's laws, the chord nose - depressor and its
+  elevation (``benchmarks/studies/pigtail_trims.py``'s cells, loaded by path: the same function
+  writes ``benchmarks/results/pigtail_trims.md``; 24 static solves, about 30 s).
+
 Not generated: the towfish ensemble's tables (``benchmarks/studies/towfish_ensemble.py``, about
 9 min with its tuning) and the benchmarks' timings. Numbers are rounded (2 significant digits for
 rates below 10, angles to 0.01 or 0.001 deg) so that round-off of another CPU or BLAS does not
@@ -118,9 +122,28 @@ def block_pigtail_length() -> str:
     return "\n".join(rows) + "\n"
 
 
+def block_pigtail_trims() -> str:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "pigtail_trims", doc_blocks.ROOT / "benchmarks" / "studies" / "pigtail_trims.py")
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    rows = ["| pigtail | law | " + " | ".join(f"{u:g} m/s" for u in study.SPEEDS) + " |",
+            "|---|---|" + "---|" * len(study.SPEEDS)]  # fmt: skip
+    for length, law, model in study.ROWS:
+        name = "elastic line, 10 elements" if model == "elastic" else law
+        # a failed solve's residual (in the study's cell) is not a converged number: another CPU may move it
+        cells = [study.trim(length, law, model, u) for u in study.SPEEDS]
+        cells = ["no trim" if c.startswith("no trim") else c for c in cells]
+        rows.append(f"| {length:g} m | {name} | " + " | ".join(cells) + " |")
+    return "\n".join(rows) + "\n"
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
     "fig14": block_fig14,
     "pigtail_length": block_pigtail_length,
+    "pigtail_trims": block_pigtail_trims,
 }
 PAGE_BLOCKS = BlockPage(PAGE, "make_towfish_two_stage_tables", BLOCKS)
 

@@ -469,8 +469,22 @@ def build_case(config: dict[str, Any], seed: int = 0) -> Case:
     system = parameters(config, seed)
     y0 = initial_state(system, config["initial"]["start"])
     s = config["simulation"]
-    dt = elastic_time_step(system, float(s["dt0_s"]))
-    options = SimulationOptions(t_end=float(s["t_end_s"]), save_dt=float(s["save_dt_s"]), solver=s["solver"],
-                                adaptive=bool(s["adaptive"]), dt0=dt, rtol=float(s["rtol"]),
+    solver, adaptive = s["solver"], bool(s["adaptive"])
+    if s.get("integrator") == "implicit":  # the elastic pigtail's implicit step (issue 31; checked by the schema)
+        from towjax.physics.towline_elastic import line_derivatives
+        from towjax.systems.towfish_two_stage.model import IMPLICIT_DT
+
+        dt, solver, adaptive = float(s.get("implicit_dt_s") or IMPLICIT_DT), "rk4", False
+        system = dataclasses.replace(system, integrator="implicit")
+        nose, nose_vel = system.nose(y0)
+        dep, pig = y0["depressor"], y0["pigtail"]
+        # generalised-alpha starts from the true acceleration of the pigtail's initial state
+        a0 = line_derivatives(system.pigtail_line, pig["position"], pig["velocity"], dep["position"], dep["velocity"],
+                              nose, nose_vel, 0.0).node_velocity_dot  # fmt: skip
+        y0 = {**y0, "pigtail": {**pig, "acceleration": np.asarray(a0)}}
+    else:
+        dt = elastic_time_step(system, float(s["dt0_s"]))
+    options = SimulationOptions(t_end=float(s["t_end_s"]), save_dt=float(s["save_dt_s"]), solver=solver,
+                                adaptive=adaptive, dt0=dt, rtol=float(s["rtol"]),
                                 atol=float(s["atol"]), max_steps=int(s["max_steps"]))  # fmt: skip
     return Case(system, y0, options, float(config["metrics"]["window_start_s"]), config)

@@ -173,6 +173,46 @@ class WorkingRange(eqx.Module):
     pitch: Array
 
 
+IMPLICIT_RHO_INF = 0.5  # generalised-alpha's spectral radius at infinity (towline_implicit), as seed 001's
+IMPLICIT_NEWTON_ITERATIONS = 2
+IMPLICIT_DT = 0.02  # s, the default implicit step: the angle metrics within 0.02 deg of RK4 (docs/towline_elastic.md)
+
+
+def implicit_step(system: TowfishSystem, t: Array, y: Any, h: Array | float) -> Any:
+    """One step of size ``h`` [s] with the elastic pigtail implicit (``towline_implicit``,
+    generalised-alpha with a block-tridiagonal Newton solve) and the towfish, depressor, planes and
+    PID explicit (RK4), staggered as the tug-towline-barge system's ``model_elastic.implicit_step``:
+    (1) predictor, the bodies by RK4 over the step with the pigtail's interior nodes coasting at
+    their velocity; (2) one generalised-alpha step of the pigtail with its ends (the depressor and
+    the nose) at y_n and at the predicted bodies; (3) corrector, the bodies again by RK4 from y_n with
+    the nodes moving linearly to the line step's result. The state's ``pigtail`` carries
+    ``acceleration`` (N - 1, 3) [m/s^2], the algorithmic one."""
+    from towjax.analysis.fixed_step import rk4_step
+    from towjax.physics.towline_implicit import EndStates, implicit_line_step
+
+    pig = y["pigtail"]
+    base = {**y, "pigtail": {"position": pig["position"], "velocity": pig["velocity"]}}
+    zero = jnp.zeros_like(pig["position"])
+
+    def ends(u: Any) -> EndStates:
+        nose, nose_vel = system.nose(u)
+        return EndStates(u["depressor"]["position"], u["depressor"]["velocity"], nose, nose_vel)
+
+    def field(rates: tuple[Array, Array]) -> Any:
+        def f(s: Array, u: Any, _: Any) -> Any:
+            return {**system.vector_field(s, u), "pigtail": {"position": rates[0], "velocity": rates[1]}}
+
+        return f
+
+    predicted = rk4_step(field((pig["velocity"], zero)), None, t, base, h)
+    x1, v1, a1 = implicit_line_step(
+        system.pigtail_line, pig["position"], pig["velocity"], pig["acceleration"], ends(y), ends(predicted), h,
+        rho_inf=IMPLICIT_RHO_INF, newton_iterations=IMPLICIT_NEWTON_ITERATIONS,
+    )  # fmt: skip
+    corrected = rk4_step(field(((x1 - pig["position"]) / h, (v1 - pig["velocity"]) / h)), None, t, base, h)
+    return {**corrected, "pigtail": {"position": x1, "velocity": v1, "acceleration": a1}}
+
+
 def _mix(system: TowfishSystem, u_pitch: Array, u_roll: Array) -> Array:
     c = system.controller
     de = c.static_elevator - c.feedback * u_pitch
@@ -187,7 +227,8 @@ class TowfishSystem(System):
     "elastic"), ``pigtail_law`` (the spring pigtail's: "linear" the paper's spring-damper, "cable"
     the elastic parabolic cable's chord-tension relation under its own normal drag,
     ``towjax.physics.pigtail_spring_damper``); ``pigtail_line`` the elastic pigtail's
-    ``ElasticLine`` (None with the spring)."""
+    ``ElasticLine`` (None with the spring); ``integrator`` "rk4" (the engine's RK4 of
+    ``vector_field``) or, with the elastic pigtail, "implicit" (``implicit_step``, issue 31)."""
 
     hull: Hull
     fins: Fins
@@ -204,6 +245,7 @@ class TowfishSystem(System):
     nonlinearity: str = eqx.field(static=True, default="exact")
     pigtail_model: str = eqx.field(static=True, default="spring")
     pigtail_law: str = eqx.field(static=True, default="linear")
+    integrator: str = eqx.field(static=True, default="rk4")
 
     channels = {
         "roll": angle("roll_deg", "towfish roll phi, starboard down positive"),
@@ -289,8 +331,7 @@ class TowfishSystem(System):
         force = force + jnp.sum(fin_forces, axis=0)
         moment = moment + jnp.sum(jnp.cross(f.position, fin_forces), axis=0)
         fg, mg = gravity_wrench(fish["euler"], h.weight, h.buoyancy, h.r_cg)
-        nose = fish["position"] + R @ h.tow_point
-        nose_vel = R @ (v + jnp.cross(w, h.tow_point))
+        nose, nose_vel = self.nose(y)
         pull, on_depressor, tension, rates = self.pigtail_forces(y, nose, nose_vel)
         pull_body = R.T @ pull
         return (force + fg + pull_body, moment + mg + jnp.cross(h.tow_point, pull_body), on_depressor, tension, rates)
@@ -349,6 +390,20 @@ class TowfishSystem(System):
     @property
     def sample_period(self) -> float | None:
         return self.period if self.mode == "digital" else None
+
+    @property
+    def fixed_step_method(self) -> Any:
+        """None (the engine's RK4) but for ``integrator = "implicit"``: ``implicit_step``."""
+        if self.integrator != "implicit":
+            return None
+        return lambda t, y, dt: implicit_step(self, t, y, dt)
+
+    def nose(self, y: Any) -> tuple[Array, Array]:
+        """(position, velocity) (3,) NED of the towfish's nose, the pigtail's end b."""
+        fish = y["fish"]
+        R = body_to_inertial(fish["euler"])
+        point = self.hull.tow_point
+        return fish["position"] + R @ point, R @ (fish["velocity"] + jnp.cross(fish["omega"], point))
 
     def discrete_update(self, t: Array, y: Any) -> Any:
         """One controller sample (module docstring of ``towjax.physics.pid_digital``)."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, PlainValidator
 from pydantic_core import PydanticCustomError
@@ -210,6 +210,18 @@ class InitialSection(ConfigModel):
     without: the passive equilibrium); "level": level at the passive equilibrium's positions."""
 
 
+class TowfishSimulation(SimulationSection):
+    """[simulation]: the shared section and the elastic pigtail's implicit integrator (issue 31)."""
+
+    integrator: Literal["rk4", "implicit"] = None
+    """"rk4" (when left out): the engine's RK4 at the line's stable step (the reference); "implicit"
+    the elastic pigtail by generalised-alpha and the bodies by RK4 at `implicit_dt_s` (only with
+    pigtail.model = "elastic"; towjax.physics.towline_implicit)."""
+    implicit_dt_s: Positive = None
+    """The implicit integrator's step (0.02 s when left out); it must
+    divide `save_dt_s` and the controller's sample period."""
+
+
 class TowfishConfig(ConfigModel):
     """The whole configuration (every section; ``system`` names the system)."""
 
@@ -222,8 +234,35 @@ class TowfishConfig(ConfigModel):
     controller: ControllerSection = None
     waves: WavesSection = None
     initial: InitialSection = None
-    simulation: SimulationSection = None
+    simulation: TowfishSimulation = None
     metrics: MetricsSection = None
+
+
+def _implicit_steps_the_elastic_pigtail(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """``simulation.integrator = "implicit"`` steps the elastic pigtail (the spring pigtail has no
+    line to step)."""
+    if cfg["simulation"]["integrator"] == "implicit" and cfg["pigtail"]["model"] != "elastic":
+        return [("simulation.integrator", 'the implicit integrator steps the elastic pigtail (pigtail.model = '
+                 f'"elastic"), got "implicit" with pigtail.model = {cfg["pigtail"]["model"]!r}')]  # fmt: skip
+    return []
+
+
+def _implicit_step_fits(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """``simulation.implicit_dt_s`` only with the implicit integrator, and a divisor of the save
+    interval and (digital control) of the sample period, on whose instants the run saves and samples."""
+    sim, ctrl = cfg["simulation"], cfg["controller"]
+    step = sim["implicit_dt_s"]
+    if sim.get("integrator") != "implicit":
+        return [("simulation.implicit_dt_s", f'only the implicit integrator takes it (simulation.integrator = '
+                 f'"implicit"), got {step!r}')]  # fmt: skip
+    periods = [("simulation.save_dt_s", sim["save_dt_s"])]
+    if ctrl["mode"] == "digital":
+        periods.append(("controller.sample_period_s", ctrl["sample_period_s"]))
+    for name, period in periods:
+        k = period / step
+        if round(k) < 1 or abs(k - round(k)) > 1e-9 * max(k, 1.0):
+            return [("simulation.implicit_dt_s", f"must divide {name} = {period:g} s, got {step!r}")]
+    return []
 
 
 def _pigtail_displaces_water(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
@@ -320,6 +359,9 @@ RULES: tuple[Rule, ...] = (
     Rule(("controller.mode", "controller.sample_period_s", "simulation.save_dt_s", "simulation.dt0_s",
           "simulation.solver"), _sampling_fits_the_steps),
     Rule(("towfish.mass_kg", "towfish.buoyancy_fraction"), _hull_is_prolate),
+    Rule(("simulation.integrator", "pigtail.model"), _implicit_steps_the_elastic_pigtail),
+    Rule(("simulation.implicit_dt_s", "simulation.save_dt_s", "controller.mode", "controller.sample_period_s"),
+         _implicit_step_fits),
 )  # fmt: skip
 
 

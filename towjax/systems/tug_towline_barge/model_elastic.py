@@ -209,19 +209,6 @@ def line_ends(system: Any, state: ElasticTowState) -> Any:
     return EndStates(ra, va, rb, vb)
 
 
-def _rk4(field: Any, t: Array, y: ElasticTowState, h: Array | float) -> ElasticTowState:
-    """One classical RK4 step of ``field(t, y)`` (the ships' states; the nodes' rates as given)."""
-
-    def add(u: ElasticTowState, k: ElasticTowState, c: Array | float) -> ElasticTowState:
-        return jax.tree.map(lambda a, b: a + c * b, u, k)
-
-    k1 = field(t, y)
-    k2 = field(t + h / 2, add(y, k1, h / 2))
-    k3 = field(t + h / 2, add(y, k2, h / 2))
-    k4 = field(t + h, add(y, k3, h))
-    return jax.tree.map(lambda a, b1, b2, b3, b4: a + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4), y, k1, k2, k3, k4)
-
-
 def implicit_step(system: Any, t: Array, y: ElasticTowState, h: Array | float) -> ElasticTowState:
     """One step of size ``h`` [s] with the line implicit (``towline_implicit.implicit_line_step``,
     generalised-alpha with a block-tridiagonal Newton solve) and the ships explicit (RK4),
@@ -237,6 +224,7 @@ def implicit_step(system: Any, t: Array, y: ElasticTowState, h: Array | float) -
     Per step: 8 right-hand sides of the coupled field and one implicit line step. The ships'
     modes are slow (below 1 rad/s), so RK4 at the implicit step follows them; the line's fast
     axial modes are the implicit part."""
+    from towjax.analysis.fixed_step import rk4_step
     from towjax.physics.towline_implicit import implicit_line_step
 
     base = ElasticTowState(tug=y.tug, barge=y.barge, node_position=y.node_position, node_velocity=y.node_velocity,
@@ -247,7 +235,7 @@ def implicit_step(system: Any, t: Array, y: ElasticTowState, h: Array | float) -
         return eqx.tree_at(lambda k: (k.node_position, k.node_velocity), vector_field(s, u, system),
                            (y.node_velocity, zero))  # fmt: skip
 
-    predicted = _rk4(held, t, base, h)
+    predicted = rk4_step(lambda s, u, _: held(s, u), None, t, base, h)
     x1, v1, a1 = implicit_line_step(
         elastic_line(system), y.node_position, y.node_velocity, y.node_acceleration, line_ends(system, y),
         line_ends(system, predicted), h, rho_inf=IMPLICIT_RHO_INF, newton_iterations=IMPLICIT_NEWTON_ITERATIONS,
@@ -257,7 +245,7 @@ def implicit_step(system: Any, t: Array, y: ElasticTowState, h: Array | float) -
     def moving(s: Array, u: ElasticTowState) -> ElasticTowState:
         return eqx.tree_at(lambda k: (k.node_position, k.node_velocity), vector_field(s, u, system), (dx, dv))
 
-    corrected = _rk4(moving, t, base, h)
+    corrected = rk4_step(lambda s, u, _: moving(s, u), None, t, base, h)
     return ElasticTowState(tug=corrected.tug, barge=corrected.barge, node_position=x1, node_velocity=v1,
                            rudder_angle=corrected.rudder_angle, node_acceleration=a1)  # fmt: skip
 
