@@ -74,6 +74,52 @@ def rk4_step(vector_field: Callable[[Array, Any, Any], Any], system: Any, t: Arr
     return jax.tree.map(lambda u, a: u + a, y, acc)
 
 
+def staggered_line_step(
+    field: Callable[[Array, Any], Any],
+    with_node_rates: Callable[[Any, Array, Array], Any],
+    ends: Callable[[Any], Any],
+    line: Any,
+    nodes: tuple[Array, Array, Array],
+    t: Array | float,
+    y: Any,
+    h: Array | float,
+    *,
+    rho_inf: float = 0.5,
+    newton_iterations: int = 2,
+    current_velocity: Any = 0.0,
+) -> tuple[Any, Array, Array, Array]:
+    """One step of size ``h`` [s] of a system of bodies on an elastic line, the line implicit
+    (``physics.towline_implicit.implicit_line_step``: generalised-alpha with a block-tridiagonal
+    Newton solve) and the bodies explicit (RK4), staggered (issue 31):
+
+    1. predictor: the bodies by RK4 over the step with the line's interior nodes coasting at
+       their velocity v_n (so that a stiff end element does not see the bodies' motion as stretch);
+    2. the line by one generalised-alpha step, its ends prescribed at ``ends`` of y_n and of the
+       predicted bodies (interpolated to t_{n+1-alpha_f} as the method does);
+    3. corrector: the bodies again by RK4 from y_n, the nodes moving linearly from (x_n, v_n) to
+       the line step's (x_{n+1}, v_{n+1}), so the tow points feel the line's new state.
+
+    ``field(t, y)`` is the coupled system's dy/dt (``y`` without the line's algorithmic
+    acceleration); ``with_node_rates(rates, x_dot, v_dot)`` returns ``rates`` with the interior
+    nodes' rates replaced; ``ends(y)`` the ``towline_implicit.EndStates`` of a state; ``nodes``
+    (x_n, v_n, a_n) (N - 1, 3) at the step's start. Returns (the corrected state, whose node
+    entries are to be replaced, x_{n+1}, v_{n+1}, a_{n+1}). 8 evaluations of ``field`` and one
+    implicit line step per step."""
+    from towjax.physics.towline_implicit import implicit_line_step
+
+    x, v, a = nodes
+    zero = jnp.zeros_like(x)
+
+    def rates(x_dot: Array, v_dot: Array) -> Callable[[Array, Any, Any], Any]:
+        return lambda s, u, _: with_node_rates(field(s, u), x_dot, v_dot)
+
+    predicted = rk4_step(rates(v, zero), None, t, y, h)
+    x1, v1, a1 = implicit_line_step(line, x, v, a, ends(y), ends(predicted), h, current_velocity=current_velocity,
+                                    rho_inf=rho_inf, newton_iterations=newton_iterations)  # fmt: skip
+    corrected = rk4_step(rates((x1 - x) / h, (v1 - v) / h), None, t, y, h)
+    return corrected, x1, v1, a1
+
+
 def _system_field(t: Array, y: Any, system: Any) -> Any:
     return system.vector_field(t, y)
 

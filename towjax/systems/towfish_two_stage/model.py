@@ -181,35 +181,27 @@ IMPLICIT_DT = 0.02  # s, the default implicit step: the angle metrics within 0.0
 def implicit_step(system: TowfishSystem, t: Array, y: Any, h: Array | float) -> Any:
     """One step of size ``h`` [s] with the elastic pigtail implicit (``towline_implicit``,
     generalised-alpha with a block-tridiagonal Newton solve) and the towfish, depressor, planes and
-    PID explicit (RK4), staggered as the tug-towline-barge system's ``model_elastic.implicit_step``:
+    PID explicit (RK4), staggered (``analysis.fixed_step.staggered_line_step``):
     (1) predictor, the bodies by RK4 over the step with the pigtail's interior nodes coasting at
     their velocity; (2) one generalised-alpha step of the pigtail with its ends (the depressor and
     the nose) at y_n and at the predicted bodies; (3) corrector, the bodies again by RK4 from y_n with
     the nodes moving linearly to the line step's result. The state's ``pigtail`` carries
     ``acceleration`` (N - 1, 3) [m/s^2], the algorithmic one."""
-    from towjax.analysis.fixed_step import rk4_step
-    from towjax.physics.towline_implicit import EndStates, implicit_line_step
+    from towjax.analysis.fixed_step import staggered_line_step
+    from towjax.physics.towline_implicit import EndStates
 
     pig = y["pigtail"]
     base = {**y, "pigtail": {"position": pig["position"], "velocity": pig["velocity"]}}
-    zero = jnp.zeros_like(pig["position"])
 
     def ends(u: Any) -> EndStates:
         nose, nose_vel = system.nose(u)
         return EndStates(u["depressor"]["position"], u["depressor"]["velocity"], nose, nose_vel)
 
-    def field(rates: tuple[Array, Array]) -> Any:
-        def f(s: Array, u: Any, _: Any) -> Any:
-            return {**system.vector_field(s, u), "pigtail": {"position": rates[0], "velocity": rates[1]}}
-
-        return f
-
-    predicted = rk4_step(field((pig["velocity"], zero)), None, t, base, h)
-    x1, v1, a1 = implicit_line_step(
-        system.pigtail_line, pig["position"], pig["velocity"], pig["acceleration"], ends(y), ends(predicted), h,
+    corrected, x1, v1, a1 = staggered_line_step(
+        system.vector_field, lambda k, xd, vd: {**k, "pigtail": {"position": xd, "velocity": vd}}, ends,
+        system.pigtail_line, (pig["position"], pig["velocity"], pig["acceleration"]), t, base, h,
         rho_inf=IMPLICIT_RHO_INF, newton_iterations=IMPLICIT_NEWTON_ITERATIONS,
     )  # fmt: skip
-    corrected = rk4_step(field(((x1 - pig["position"]) / h, (v1 - pig["velocity"]) / h)), None, t, base, h)
     return {**corrected, "pigtail": {"position": x1, "velocity": v1, "acceleration": a1}}
 
 

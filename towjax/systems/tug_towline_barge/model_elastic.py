@@ -212,10 +212,10 @@ def line_ends(system: Any, state: ElasticTowState) -> Any:
 def implicit_step(system: Any, t: Array, y: ElasticTowState, h: Array | float) -> ElasticTowState:
     """One step of size ``h`` [s] with the line implicit (``towline_implicit.implicit_line_step``,
     generalised-alpha with a block-tridiagonal Newton solve) and the ships explicit (RK4),
-    staggered as the seed 001 system's ``implicit_step``:
+    staggered (``analysis.fixed_step.staggered_line_step``):
 
-    1. predictor: the ships by RK4 over the step with the interior nodes held at x_n, v_n (the end
-       elements still stretch with the tow points' motion, so the line's pull follows them);
+    1. predictor: the ships by RK4 over the step with the interior nodes coasting at v_n (seed
+       001's step holds them; with this stiff line a held node is spurious end-element stretch);
     2. the line by one generalised-alpha step, its ends prescribed: the tow points of y_n and of
        the predicted ships;
     3. corrector: the ships again by RK4 from y_n, the nodes now moving linearly from (x_n, v_n)
@@ -224,28 +224,19 @@ def implicit_step(system: Any, t: Array, y: ElasticTowState, h: Array | float) -
     Per step: 8 right-hand sides of the coupled field and one implicit line step. The ships'
     modes are slow (below 1 rad/s), so RK4 at the implicit step follows them; the line's fast
     axial modes are the implicit part."""
-    from towjax.analysis.fixed_step import rk4_step
-    from towjax.physics.towline_implicit import implicit_line_step
+    from towjax.analysis.fixed_step import staggered_line_step
 
     base = ElasticTowState(tug=y.tug, barge=y.barge, node_position=y.node_position, node_velocity=y.node_velocity,
                            rudder_angle=y.rudder_angle)  # fmt: skip
-    zero = jnp.zeros_like(y.node_position)
 
-    def held(s: Array, u: ElasticTowState) -> ElasticTowState:  # the nodes coast at v_n
-        return eqx.tree_at(lambda k: (k.node_position, k.node_velocity), vector_field(s, u, system),
-                           (y.node_velocity, zero))  # fmt: skip
+    def with_node_rates(k: ElasticTowState, x_dot: Array, v_dot: Array) -> ElasticTowState:
+        return eqx.tree_at(lambda r: (r.node_position, r.node_velocity), k, (x_dot, v_dot))
 
-    predicted = rk4_step(lambda s, u, _: held(s, u), None, t, base, h)
-    x1, v1, a1 = implicit_line_step(
-        elastic_line(system), y.node_position, y.node_velocity, y.node_acceleration, line_ends(system, y),
-        line_ends(system, predicted), h, rho_inf=IMPLICIT_RHO_INF, newton_iterations=IMPLICIT_NEWTON_ITERATIONS,
+    corrected, x1, v1, a1 = staggered_line_step(
+        lambda s, u: vector_field(s, u, system), with_node_rates, lambda u: line_ends(system, u), elastic_line(system),
+        (y.node_position, y.node_velocity, y.node_acceleration), t, base, h, rho_inf=IMPLICIT_RHO_INF,
+        newton_iterations=IMPLICIT_NEWTON_ITERATIONS,
     )  # fmt: skip
-    dx, dv = (x1 - y.node_position) / h, (v1 - y.node_velocity) / h
-
-    def moving(s: Array, u: ElasticTowState) -> ElasticTowState:
-        return eqx.tree_at(lambda k: (k.node_position, k.node_velocity), vector_field(s, u, system), (dx, dv))
-
-    corrected = rk4_step(lambda s, u, _: moving(s, u), None, t, base, h)
     return ElasticTowState(tug=corrected.tug, barge=corrected.barge, node_position=x1, node_velocity=v1,
                            rudder_angle=corrected.rudder_angle, node_acceleration=a1)  # fmt: skip
 
