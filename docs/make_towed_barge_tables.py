@@ -20,8 +20,9 @@ markers in the page (``docs/doc_blocks.py``); the prose around them is hand-writ
   change (paired by start). The CFD column and the verdicts are the page's, written here.
 - ``hull_form``: seed 002's speed study on the box and on the raked hull
   (``sweeps/seed002_hull_form.toml``, 8 cases);
-- ``catenary``: seed 002's towline length on a single line, the massless spring against the line
-  given a weight and hung as an elastic catenary (``sweeps/seed002_catenary.toml``, 24 cases).
+- ``catenary``: seed 002's towline length on a single line and on the bridle, the massless spring
+  against the line given a weight and hung as an elastic catenary (``sweeps/seed002_catenary.toml``,
+  48 cases).
 
 The sweeps run once per process (about 1.5 min on 2 cores for both blocks).
 
@@ -34,6 +35,7 @@ that the code's answer changed. The slow test
 from __future__ import annotations
 
 import functools
+import itertools
 import sys
 import tempfile
 from collections.abc import Callable
@@ -241,21 +243,23 @@ def block_hull_form() -> str:
 
 
 def block_catenary() -> str:
-    """Seed 002's length study on a single line, the massless spring against weighted catenaries
-    (``sweeps/seed002_catenary.toml``): heave and pitch amplitudes at 1 and 3 L and their change,
-    the max tension's change 1 -> 2 L, against the CFD's."""
+    """Seed 002's length study on a single line and on the bridle, the massless spring against
+    weighted catenaries (``sweeps/seed002_catenary.toml``): heave and pitch amplitudes at 1 L and
+    their change to 3 L, the max tension's change 1 -> 2 L, against the CFD's."""
     df = _cases("seed002_catenary.toml")
-    rows = ["| line (w_s [N/m]), bow point height | heave at 1 L [mm] | heave 1 -> 3 L | pitch at 1 L [deg] | "
+    rows = ["| tow, line (w_s [N/m]), bow point height | heave at 1 L [mm] | heave 1 -> 3 L | pitch at 1 L [deg] | "
             "pitch 1 -> 3 L | max tension at 1 L [N] | max tension 1 -> 2 L |",
             "|---|---|---|---|---|---|---|",
             "| CFD (seed 002, bridle) | | +17.7 % | | -7.4 % | | +8.5 % |"]  # fmt: skip
-    for (line, weight), _ in df.groupby(["tow_towline", "tow_towline_weight_N_per_m"], sort=False):
+    lines = df[["tow_towline", "tow_towline_weight_N_per_m"]].drop_duplicates().itertuples(index=False)
+    for legs, (line, weight) in itertools.product((0, 2), list(lines)):
         for height in sorted(set(df["tow_tow_point_height_m"])):
-            at = {n: _starts(df, tow_towline_weight_N_per_m=weight, tow_tow_point_height_m=height,
+            at = {n: _starts(df, bridle_legs=legs, tow_towline_weight_N_per_m=weight, tow_tow_point_height_m=height,
                              tow_towline_length_over_L=n) for n in (1.0, 2.0, 3.0)}  # fmt: skip
             h, p, t = ([float(at[n][c].mean()) for n in (1.0, 2.0, 3.0)]
                        for c in ("heave_amplitude_m", "pitch_amplitude_deg", "tension_max_N"))  # fmt: skip
-            name = "spring" if line == "spring" else f"catenary ({weight:g})"
+            name = ("bridle" if legs == 2 else "single line") + ", " + (
+                "spring" if line == "spring" else f"catenary ({weight:g})")
             rows.append(f"| {name}, {height:g} m | {1e3 * h[0]:.3f} | {_pct(h[0], h[2]):+.2f} % | {p[0]:.3f} | "
                         f"{_pct(p[0], p[2]):+.2f} % | {t[0]:.3f} | {_pct(t[0], t[1]):+.2f} % |")  # fmt: skip
     return "\n".join(rows) + "\n"

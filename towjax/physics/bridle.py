@@ -136,12 +136,31 @@ def _pull_and_stiffness(stiffness: Array, length: Array, anchor: Array, apex: Ar
     return t[..., None] * u, t, jac
 
 
-def solve_apex(bridle: Bridle, main: SpringLine, tug_point: ArrayLike, bow_earth: ArrayLike, guess: ArrayLike) -> Array:
+def _main_pull(main: SpringLine, tug_point: Array, apex: Array,
+               main_weight: Array | None) -> tuple[Array, Array, Array]:  # fmt: skip
+    """The main line's (force on the apex (3,), tension [N], d force / d apex (3, 3)): the massless
+    spring's (``_pull_and_stiffness``), or with ``main_weight`` w_s [N/m] the weighted line hung as
+    an elastic catenary (``towline_spring.catenary_force``; its tension at the apex, its Jacobian
+    by forward-mode differentiation through the catenary's solve)."""
+    if main_weight is None:
+        return _pull_and_stiffness(main.stiffness, main.length, tug_point, apex)
+    from towjax.physics.towline_spring import catenary_force
+
+    def pull(p: Array) -> tuple[Array, Array]:
+        return catenary_force(main, main_weight, tug_point, p)
+
+    (force, tension), jac = pull(apex), jax.jacfwd(lambda p: pull(p)[0])(apex)
+    return force, tension, jac
+
+
+def solve_apex(bridle: Bridle, main: SpringLine, tug_point: ArrayLike, bow_earth: ArrayLike, guess: ArrayLike,
+               main_weight: Array | None = None) -> Array:  # fmt: skip
     """The apex p (3,) [m] earth-fixed where the main line (``main``, from ``tug_point`` (3,)) and the
     legs (to ``bow_earth`` (2, 3), the bow points in earth axes) balance, by ``bridle.iterations``
     Newton steps from ``guess`` (3,) (the rigid apex in earth axes; module docstring), with the
     lines' tangent stiffness written out. Where every line is slack the residual is flat and the
-    apex stays at the guess."""
+    apex stays at the guess. ``main_weight`` w_s [N/m]: the main line hangs as a weighted elastic
+    catenary (``_main_pull``); None, the massless spring."""
     tug_point, bow_earth = jnp.asarray(tug_point), jnp.asarray(bow_earth)
     guess = jnp.asarray(guess, dtype=float)
     k_reg = REGULARISATION * (main.stiffness + jnp.sum(bridle.leg_stiffness))
@@ -150,7 +169,7 @@ def solve_apex(bridle: Bridle, main: SpringLine, tug_point: ArrayLike, bow_earth
 
     def newton(_: int, p: Array) -> Array:
         f_legs, _, j_legs = _pull_and_stiffness(bridle.leg_stiffness, bridle.leg_lengths, bow_earth, p)
-        f_main, _, j_main = _pull_and_stiffness(main.stiffness, main.length, tug_point, p)
+        f_main, _, j_main = _main_pull(main, tug_point, p, main_weight)
         r = f_main + jnp.sum(f_legs, axis=0) + k_reg * (guess - p)
         jac = j_main + jnp.sum(j_legs, axis=0) - k_reg * eye
         step = -jnp.linalg.solve(jac, r)
@@ -161,13 +180,13 @@ def solve_apex(bridle: Bridle, main: SpringLine, tug_point: ArrayLike, bow_earth
 
 
 def bridle_loads(bridle: Bridle, main: SpringLine, tug_point: ArrayLike, bow_earth: ArrayLike,
-                 guess: ArrayLike) -> BridleLoads:  # fmt: skip
+                 guess: ArrayLike, main_weight: Array | None = None) -> BridleLoads:  # fmt: skip
     """The loads of the bridle on the ship (``BridleLoads``): the apex from ``solve_apex``, then each
     leg's pull on its bow point and the tensions. Arguments as ``solve_apex``."""
     tug_point, bow_earth = jnp.asarray(tug_point), jnp.asarray(bow_earth)
-    apex = solve_apex(bridle, main, tug_point, bow_earth, guess)
+    apex = solve_apex(bridle, main, tug_point, bow_earth, guess, main_weight)
     on_apex, tensions, _ = _pull_and_stiffness(bridle.leg_stiffness, bridle.leg_lengths, bow_earth, apex)
-    pull, main_tension, _ = _pull_and_stiffness(main.stiffness, main.length, tug_point, apex)
+    pull, main_tension, _ = _main_pull(main, tug_point, apex, main_weight)
     residual = jnp.sqrt(jnp.sum((pull + jnp.sum(on_apex, axis=0)) ** 2))
     return BridleLoads(leg_forces=-on_apex, leg_tensions=tensions, main_tension=main_tension, apex=apex,
                        residual=residual)  # fmt: skip

@@ -9,6 +9,8 @@ page's table (``sweeps/seed002_catenary.toml``) and the strict xfails' reasons i
 
 from __future__ import annotations
 
+import itertools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -64,29 +66,53 @@ def test_default_is_the_seeds_spring_and_the_model_is_static():
     assert float(cfg.parameters(catenary_config(0.02)).line_weight) == 0.02
 
 
+def test_bridle_apex_balances_the_weighted_main_line():
+    """Seed 002's symmetrical bridle with the chain-weight main line, at the calm-water
+    equilibrium: the apex Newton (``bridle.solve_apex`` with the catenary's pull and its
+    forward-mode Jacobian) balances the legs against the main line but for the solve's own
+    regularisation k_reg (guess - apex) (k_reg = 1e-7 of the lines' stiffness; observed: the
+    residual 5.5e-5 N is that term to 1 %, where the level spring's apex stays at the guess and
+    leaves 7e-8 N), and the main line pulls the apex, so the bow, down (its weight)."""
+    from towjax.physics.bridle import REGULARISATION, bridle_loads, rigid_apex
+
+    system = registry.get(NAME).configuration.parameters({"tow": {"towline": "catenary",
+                                                                  "towline_weight_N_per_m": CHAIN}})  # fmt: skip
+    eq = system.equilibrium()
+    eta = eq["eta"]
+    rot = rotation(*eta[3:])
+    r = system.reference_position(jnp.asarray(0.0), eta)
+    arms = system.bridle.bow_points @ rot.T
+    guess = r + rot @ rigid_apex(system.bridle)
+    loads = bridle_loads(system.bridle, system.main, system.tug_position(jnp.asarray(0.0)), r + arms, guess,
+                         system.line_weight)  # fmt: skip
+    k_reg = REGULARISATION * float(system.main.stiffness + jnp.sum(system.bridle.leg_stiffness))
+    regularisation = k_reg * float(jnp.linalg.norm(guess - loads.apex))
+    assert float(loads.residual) == pytest.approx(regularisation, rel=0.01, abs=1e-9 * float(loads.main_tension))
+    assert float(jnp.sum(loads.leg_forces[:, 2])) > 0.0  # the legs pull the bow down (NED z down)
+
+
 @pytest.mark.slow
 def test_weightless_catenary_runs_as_the_spring():
-    """Seed 002's default case on a single line, 40 s: the catenary of 1e-6 N/m (its weight 1e-6 N
+    """Seed 002's default case on a single line and on its bridle, 40 s: the catenary of 1e-6 N/m (its weight 1e-6 N
     against a 0.56 N pull) gives the spring's metrics to 1e-4 relative (the sag's effect is ~1e-6:
     the tolerance leaves room for the two codes' round-off over 4,000 steps)."""
     cfg = registry.get(NAME).configuration
-    base = {"bridle": {"legs": 0}, "simulation": {"t_end_s": 40.0}, "metrics": {"window_start_s": 20.0}}
     out = []
-    for tow in ({}, {"towline": "catenary", "towline_weight_N_per_m": 1e-6}):
+    for legs, tow in itertools.product((0, 2), ({}, {"towline": "catenary", "towline_weight_N_per_m": 1e-6})):
+        base = {"bridle": {"legs": legs}, "simulation": {"t_end_s": 40.0}, "metrics": {"window_start_s": 20.0}}
         case = cfg.build_case({**base, "tow": tow})
         opts = case.options.kwargs()
         traj = jax.jit(lambda s, y, o=opts: simulate(s, y, **o))(case.system, case.initial_state)
         assert int(traj.status) == 0
         out.append({k: float(v) for k, v in case.system.metrics(traj.ts, traj.channels, case.window_start).items()})
-    spring, catenary = out
-    for key in ("heave_amplitude", "pitch_amplitude", "surge_amplitude", "tension_max", "tension_mean"):
-        assert catenary[key] == pytest.approx(spring[key], rel=1e-4), key
+    for spring, catenary in (out[:2], out[2:]):  # the single line, then the bridle
+        for key in ("heave_amplitude", "pitch_amplitude", "surge_amplitude", "tension_max", "tension_mean"):
+            assert catenary[key] == pytest.approx(spring[key], rel=1e-4), key
 
 
 @pytest.mark.parametrize(
     ("config", "field", "words"),
     [
-        ({"tow": {"towline": "catenary", "towline_weight_N_per_m": 0.1}}, "tow.towline", "bridle.legs = 2"),
         (catenary_config(0.0), "tow.towline_weight_N_per_m", "must be > 0"),
         ({"bridle": {"legs": 0}, "tow": {"towline_weight_N_per_m": 0.1}}, "tow.towline_weight_N_per_m", "no weight"),
         (catenary_config(0.1, towline_stiffness_N_per_m=0.0), "tow.towline_stiffness_N_per_m", "EA"),
@@ -95,7 +121,7 @@ def test_weightless_catenary_runs_as_the_spring():
     ],
 )
 def test_bad_towline_is_refused_naming_the_field(config, field, words):
-    """Before anything is built: the catenary on a bridle, without a weight or a stiffness, a
-    weight on the weightless spring, an unknown model and a negative weight."""
+    """Before anything is built: the catenary without a weight or a stiffness, a weight on the
+    weightless spring, an unknown model and a negative weight."""
     errors = registry.get(NAME).configuration.check(config)
     assert any(path == field and words in msg for path, msg in errors), errors

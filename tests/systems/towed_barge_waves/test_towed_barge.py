@@ -140,8 +140,8 @@ def test_seed002_towline_length(seed002):
 # a change within 1 % counts as flat (issue 25's reading of the trends): a direction needs more
 @pytest.mark.xfail(strict=True, reason=(
     f"seed 002 sec. 4.1: heave {SEED002_HEAVE_L1_TO_L3:+.1f} % from l' = 1 to 3; model: -0.1 % (flat: the "
-    "horizontal spring line cannot reach heave; the line hung as a catenary of up to 0.19 N/m, a chain at 1:50, "
-    "gives -0.18 %: its vertical stiffness ~T / l ~ 0.5 N/m is 2e-4 of the heave stiffness; sweeps/"
+    "horizontal spring line cannot reach heave; the main line hung as a catenary of up to 0.19 N/m, a chain at "
+    "1:50, gives +0.14 % on the bridle: its vertical stiffness ~T / l ~ 0.5 N/m is 2e-4 of the heave stiffness; sweeps/"
     "seed002_catenary.toml, docs 'Can the towline's length reach heave and pitch?')"))  # fmt: skip
 def test_seed002_heave_rises_with_the_towline_length(seed002):
     m1, m3 = (seed002[k]["metrics"] for k in ("l1", "l3"))
@@ -150,7 +150,7 @@ def test_seed002_heave_rises_with_the_towline_length(seed002):
 
 @pytest.mark.xfail(strict=True, reason=(
     f"seed 002 sec. 4.1: pitch {SEED002_PITCH_L1_TO_L3:+.1f} % from l' = 1 to 3; model: -0.1 % (flat, as heave; "
-    "the 0.19 N/m catenary: -0.16 %)"))
+    "the 0.19 N/m catenary on the bridle: +0.25 %)"))
 def test_seed002_pitch_falls_with_the_towline_length(seed002):
     m1, m3 = (seed002[k]["metrics"] for k in ("l1", "l3"))
     assert pct(m1["pitch_amplitude"], m3["pitch_amplitude"]) < -1.0

@@ -20,7 +20,7 @@ Scenario keys (units in the names; defaults: seed 002 at model scale, symmetrica
     towline_length_over_L = 1.0    # unstretched main line / L (tug to apex, or to the tow point)
     towline_stiffness_N_per_m = 7.347
     towline_damping_Ns_per_m = 0.0 # single line only
-    towline = "spring"             # "spring" (the seeds' massless spring) or "catenary" (weighted, single line)
+    towline = "spring"             # "spring" (the seeds' massless spring) or "catenary" (weighted, sagging)
     towline_weight_N_per_m = 0.0   # submerged weight per length, for "catenary"
     tow_point_x_over_L = 0.5       # l'_b: bow points / tow point ahead of midship
     tow_point_height_m = 0.0       # above the waterline (barge side), and the tug's:

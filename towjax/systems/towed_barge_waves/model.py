@@ -29,9 +29,10 @@ free DOFs f:
 - f_line: the main towline as the seeds' spring (``physics.towline_spring``) from the tug's tow
   point to the barge's tow point, or to the apex of a bridle (``physics.bridle``) whose legs pull
   on two bow points; forces at body points r + R p give moments (R p) x F about the reference.
-  With ``line_weight`` w_s [N/m] a single line hangs as a quasi-static elastic catenary
-  (``towline_spring.catenary_force``, EA = k l_0): its sag pulls the bow down and tilts the pull,
-  by amounts that change with the line's length and the tow points' heights.
+  With ``line_weight`` w_s [N/m] the main line (single, or to the bridle's apex) hangs as a
+  quasi-static elastic catenary (``towline_spring.catenary_force``, EA = k l_0): its sag pulls
+  the bow down and tilts the pull, by amounts that change with the line's length and the tow
+  points' heights.
 
 The database and the MMG hull are scaled together (Froude, ``hydro``): a model-scale case runs
 in model units end to end. Forward speed enters the wave loads through the encounter frequency
@@ -158,7 +159,7 @@ class TowedBargeWaves(System):
                          "apex_offset": zero}  # fmt: skip
         arms = self.bridle.bow_points @ rot.T  # (2, 3)
         guess = r + rot @ rigid_apex(self.bridle)
-        loads = bridle_loads(self.bridle, self.main, tug, r + arms, guess)
+        loads = bridle_loads(self.bridle, self.main, tug, r + arms, guess, self.line_weight)
         force = jnp.sum(loads.leg_forces, axis=0)
         moment = jnp.sum(jnp.cross(arms, loads.leg_forces), axis=0)
         offset = jnp.sqrt(jnp.sum((loads.apex - guess) ** 2))

@@ -149,8 +149,8 @@ class TowSection(ConfigModel):
     """The main line's model: "spring" the seeds' massless straight spring; "catenary" the same
     line (EA = stiffness x unstretched length) given `towline_weight_N_per_m` and hung as a
     quasi-static elastic catenary, so that its sag pulls the bow down and the pull's angle changes
-    with the line's length and the tow points' heights (a single line only, bridle.legs = 0;
-    towjax.physics.towline_spring.catenary_force)."""
+    with the line's length and the tow points' heights (a single line, or the main line to the
+    bridle's apex; towjax.physics.towline_spring.catenary_force)."""
     towline_weight_N_per_m: NonNegative = None
     """Submerged weight per unit length of the main line at the case's scale, for towline = "catenary"
     (refused with "spring", which has no weight)."""
@@ -293,11 +293,10 @@ def _damping_on_the_single_line(cfg: Mapping[str, Any]) -> list[tuple[str, str]]
 
 
 def _catenary_line(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
-    """The catenary towline hangs a single weighted, elastic line: it needs a weight and a
-    stiffness (its EA), and a single line (the bridle's apex solve has a massless main line); a
-    weight given to the massless spring would be ignored."""
+    """The catenary towline hangs a weighted, elastic main line: it needs a weight and a stiffness
+    (its EA); a weight given to the massless spring would be ignored."""
     t = cfg["tow"]
-    weight, legs = t["towline_weight_N_per_m"], cfg["bridle"]["legs"]
+    weight = t["towline_weight_N_per_m"]
     if t["towline"] == "spring":
         if weight != 0.0:
             return [("tow.towline_weight_N_per_m", "the spring towline has no weight (it would be ignored); set "
@@ -310,9 +309,6 @@ def _catenary_line(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     if not t["towline_stiffness_N_per_m"] > 0.0:
         out.append(("tow.towline_stiffness_N_per_m", 'must be > 0 for tow.towline = "catenary" (its EA is '
                     f"stiffness x length), got {t['towline_stiffness_N_per_m']!r}"))  # fmt: skip
-    if legs != 0:
-        out.append(("tow.towline", f'"catenary" pulls a single line (bridle.legs = 0); the bridle\'s apex is solved '
-                    f"with a massless main line, got bridle.legs = {legs!r}"))  # fmt: skip
     return out
 
 
@@ -361,8 +357,7 @@ RULES: tuple[Rule, ...] = (
     Rule(("barge.preset", "barge.scale", "bridle.legs", "bridle.bow_spread_over_B", "bridle.leg_length_port_m",
           "bridle.leg_length_starboard_m"), _legs_reach_an_apex),
     Rule(("tow.towline_damping_Ns_per_m", "bridle.legs"), _damping_on_the_single_line),
-    Rule(("tow.towline", "tow.towline_weight_N_per_m", "tow.towline_stiffness_N_per_m", "bridle.legs"),
-         _catenary_line),
+    Rule(("tow.towline", "tow.towline_weight_N_per_m", "tow.towline_stiffness_N_per_m"), _catenary_line),
     Rule(("barge.preset", "barge.scale", "tow.towline_length_over_L", "tow.tug_point_height_m",
           "tow.tow_point_height_m"), _heights_within_the_line),
     Rule(("barge.preset", "barge.scale", "bridle.legs", "bridle.apex_distance_over_B", "tow.towline_length_over_L"),
