@@ -110,14 +110,22 @@ def seed001(implicit_dts: list[float], t_end: float, start: float, repeats: int)
         compiled = fn.lower(case.system, case.initial_state).compile()
         runs[name] = {"dt_s": case.options.dt0, "compile_s": time.perf_counter() - t0, "run_s": np.inf,
                       "fn": compiled, "args": (case.system, case.initial_state)}  # fmt: skip
-    for _ in range(repeats):
-        for r in runs.values():
-            t0 = time.perf_counter()
-            traj, metrics = jax.block_until_ready(r["fn"](*r["args"]))
-            r["run_s"] = min(r["run_s"], time.perf_counter() - t0)
-            r["status"] = int(traj.status)
-            r["metrics"] = {k: float(v) for k, v in metrics.items()}
+    for r, (traj, metrics) in _best_of_rounds(runs, repeats):
+        r["status"] = int(traj.status)
+        r["metrics"] = {k: float(v) for k, v in metrics.items()}
     return {k: {kk: vv for kk, vv in r.items() if kk not in ("fn", "args")} for k, r in runs.items()}
+
+
+def _best_of_rounds(runs: dict, repeats: int) -> list:
+    """Run each compiled ``runs[name]["fn"](*runs[name]["args"])`` ``repeats`` rounds, one after
+    the other, keeping each one's best time in ``run_s``; returns (run, its last output) pairs."""
+    last = {}
+    for _ in range(repeats):
+        for name, r in runs.items():
+            t0 = time.perf_counter()
+            last[name] = jax.block_until_ready(r["fn"](*r["args"]))
+            r["run_s"] = min(r["run_s"], time.perf_counter() - t0)
+    return [(runs[name], out) for name, out in last.items()]
 
 
 SEED000_METRICS = ("u1_mean_mps", "tension_tug_mean_kN", "tension_tug_peak_kN", "tension_barge_mean_kN",
@@ -152,14 +160,10 @@ def seed000(implicit_dts: list[float], t_end: float, nodes: int, batch: int, rep
         runs[name] = {"dt_s": cases[0].options.dt0, "compile_s": time.perf_counter() - t0, "run_s": np.inf,
                       "fn": compiled, "args": (systems, y0s), "dims": (float(cases[0].system.tug.length),
                                                                       float(cases[0].system.barge.length))}  # fmt: skip
-    for _ in range(repeats):
-        for r in runs.values():
-            t0 = time.perf_counter()
-            traj, metrics = jax.block_until_ready(r["fn"](*r["args"]))
-            r["run_s"] = min(r["run_s"], time.perf_counter() - t0)
-            r["status"] = [int(v) for v in np.asarray(traj.status)]
-            r["metrics"] = [display_metrics({k: np.asarray(v)[i] for k, v in metrics.items()}, *r["dims"])
-                            for i in range(batch)]  # fmt: skip
+    for r, (traj, metrics) in _best_of_rounds(runs, repeats):
+        r["status"] = [int(v) for v in np.asarray(traj.status)]
+        r["metrics"] = [display_metrics({k: np.asarray(v)[i] for k, v in metrics.items()}, *r["dims"])
+                        for i in range(batch)]  # fmt: skip
     ref = runs["rk4"]["metrics"]
     for r in runs.values():
         r["worst"] = {k: max(abs(m[k] / a[k] - 1.0) for m, a in zip(r["metrics"], ref, strict=True))

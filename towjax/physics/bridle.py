@@ -146,10 +146,11 @@ def _main_pull(main: SpringLine, tug_point: Array, apex: Array,
         return _pull_and_stiffness(main.stiffness, main.length, tug_point, apex)
     from towjax.physics.towline_spring import catenary_force
 
-    def pull(p: Array) -> tuple[Array, Array]:
-        return catenary_force(main, main_weight, tug_point, p)
+    def pull(p: Array) -> tuple[Array, tuple[Array, Array]]:
+        force, tension = catenary_force(main, main_weight, tug_point, p)
+        return force, (force, tension)
 
-    (force, tension), jac = pull(apex), jax.jacfwd(lambda p: pull(p)[0])(apex)
+    jac, (force, tension) = jax.jacfwd(pull, has_aux=True)(apex)  # one catenary solve for both
     return force, tension, jac
 
 
@@ -186,7 +187,12 @@ def bridle_loads(bridle: Bridle, main: SpringLine, tug_point: ArrayLike, bow_ear
     tug_point, bow_earth = jnp.asarray(tug_point), jnp.asarray(bow_earth)
     apex = solve_apex(bridle, main, tug_point, bow_earth, guess, main_weight)
     on_apex, tensions, _ = _pull_and_stiffness(bridle.leg_stiffness, bridle.leg_lengths, bow_earth, apex)
-    pull, main_tension, _ = _main_pull(main, tug_point, apex, main_weight)
+    if main_weight is None:
+        pull, main_tension, _ = _pull_and_stiffness(main.stiffness, main.length, tug_point, apex)
+    else:  # the force alone: no Jacobian after the solve
+        from towjax.physics.towline_spring import catenary_force
+
+        pull, main_tension = catenary_force(main, main_weight, tug_point, apex)
     residual = jnp.sqrt(jnp.sum((pull + jnp.sum(on_apex, axis=0)) ** 2))
     return BridleLoads(leg_forces=-on_apex, leg_tensions=tensions, main_tension=main_tension, apex=apex,
                        residual=residual)  # fmt: skip

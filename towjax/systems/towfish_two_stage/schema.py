@@ -19,7 +19,7 @@ from pydantic import Field, PlainValidator
 from pydantic_core import PydanticCustomError
 
 from towjax import presets
-from towjax.analysis.config import MetricsSection, SimulationSection
+from towjax.analysis.config import MetricsSection, SimulationSection, divides
 from towjax.core.config import (
     ConfigModel,
     Finite,
@@ -259,8 +259,7 @@ def _implicit_step_fits(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     if ctrl["mode"] == "digital":
         periods.append(("controller.sample_period_s", ctrl["sample_period_s"]))
     for name, period in periods:
-        k = period / step
-        if round(k) < 1 or abs(k - round(k)) > 1e-9 * max(k, 1.0):
+        if not divides(period, step):
             return [("simulation.implicit_dt_s", f"must divide {name} = {period:g} s, got {step!r}")]
     return []
 

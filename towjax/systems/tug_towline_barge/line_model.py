@@ -112,12 +112,12 @@ def _implicit_errors(config: dict[str, Any], sim: dict[str, Any]) -> list[tuple[
     if integrator != "implicit":
         return [("simulation.implicit_dt_s", f'only the implicit integrator takes it (simulation.integrator = '
                  f'"implicit"), got {step!r}')]  # fmt: skip
+    from towjax.analysis.config import divides
     from towjax.systems.tug_towline_barge.scenario import DEFAULT_SCENARIO
 
     save_dt = sim.get("save_dt_s", DEFAULT_SCENARIO["simulation"]["save_dt_s"])
     if isinstance(save_dt, (int, float)) and isinstance(step, (int, float)) and step > 0:
-        k = save_dt / step
-        if round(k) < 1 or abs(k - round(k)) > 1e-9 * max(k, 1.0):
+        if not divides(save_dt, step):
             return [("simulation.implicit_dt_s", f"must divide simulation.save_dt_s = {save_dt!r} s (the saved samples "
                      f"fall on its steps), got {step!r}")]  # fmt: skip
     return []

@@ -73,6 +73,7 @@ from jax import Array
 from towjax.physics import towline_elastic
 from towjax.physics.controllers import autopilot_command, steering_rate
 from towjax.physics.propeller import propeller_power
+from towjax.physics.towline_implicit import EndStates
 from towjax.systems.tug_towline_barge.ship_forces import barge_hydrodynamic_forces, tug_hydrodynamic_forces
 
 LINE_DEPTH = 1.0  # m, depth of the (planar) line below the surface: fully submerged (d = 0.075 m)
@@ -174,11 +175,10 @@ def _ship_rates(masses: tuple[Array, Array, Array], forces: Array, ship: Array, 
 
 
 def line_rates(system: Any, state: ElasticTowState) -> towline_elastic.LineRates:
-    """``towline_elastic.line_derivatives`` between the tug's (end a) and the barge's (end b) tow points."""
-    ra, va = _tow_point(state.tug, system.tow_point_tug, system.elastic.line_depth)
-    rb, vb = _tow_point(state.barge, system.tow_point_barge, system.elastic.line_depth)
+    """``towline_elastic.line_derivatives`` between the tug's (end a) and the barge's (end b) tow
+    points (``line_ends``)."""
     return towline_elastic.line_derivatives(
-        elastic_line(system), state.node_position, state.node_velocity, ra, va, rb, vb
+        elastic_line(system), state.node_position, state.node_velocity, *line_ends(system, state)
     )
 
 
@@ -200,10 +200,8 @@ def vector_field(t: Array, state: ElasticTowState, system: Any) -> ElasticTowSta
     )  # fmt: skip
 
 
-def line_ends(system: Any, state: ElasticTowState) -> Any:
+def line_ends(system: Any, state: ElasticTowState) -> EndStates:
     """The tow points (``towline_implicit.EndStates``: tug end a, barge end b) of ``state``."""
-    from towjax.physics.towline_implicit import EndStates
-
     ra, va = _tow_point(state.tug, system.tow_point_tug, system.elastic.line_depth)
     rb, vb = _tow_point(state.barge, system.tow_point_barge, system.elastic.line_depth)
     return EndStates(ra, va, rb, vb)
