@@ -22,9 +22,13 @@ markers in the page (``docs/doc_blocks.py``); the prose around them is hand-writ
   (``sweeps/seed002_hull_form.toml``, 8 cases);
 - ``catenary``: seed 002's towline length on a single line and on the bridle, the massless spring
   against the line given a weight and hung as an elastic catenary (``sweeps/seed002_catenary.toml``,
-  48 cases).
+  48 cases);
+- ``forward_speed``: the speed studies with and without the STF forward-speed terms of the
+  heave-pitch radiation (``barge.forward_speed``): seed 002 on both hulls
+  (``sweeps/seed002_forward_speed.toml``, 24 cases) and seed 003 on the ensemble of 12 starts
+  (``sweeps/seed003_forward_speed_ensemble.toml``, 144 cases).
 
-The sweeps run once per process (about 1.5 min on 2 cores for both blocks).
+The sweeps run once per process (about 2.5 min on 2 cores for all the blocks).
 
 Numbers are rounded (tensions to 1 mN, sway to 1 mm, changes to 0.1 % or 1 %, yaw to 0.1 deg
 or 1 mrad) so that round-off of another CPU or BLAS does not change them; a stale block means
@@ -58,6 +62,7 @@ PAGE = Path(__file__).resolve().parent / "towed_barge_waves.md"
 SWEEPS = doc_blocks.ROOT / "sweeps"
 SPEEDS = (0.509, 0.582, 0.655, 0.728)
 RESISTANCES = ("constant", "ittc1957")
+FORWARD_SPEED = ("encounter", "stf_radiation", "stf")  # barge.forward_speed
 
 
 @functools.cache
@@ -265,11 +270,45 @@ def block_catenary() -> str:
     return "\n".join(rows) + "\n"
 
 
+def block_forward_speed() -> str:
+    """The speed studies with and without STF's forward-speed radiation terms: seed 002's heave,
+    pitch and max tension at each speed on both hulls (``sweeps/seed002_forward_speed.toml``) and
+    seed 003's ensemble means over 12 starts with the changes the CFD gives and how many starts
+    show the CFD's direction (``sweeps/seed003_forward_speed_ensemble.toml``)."""
+    s002 = _cases("seed002_forward_speed.toml")
+    label = {"heave_amplitude_m": "heave amplitude [mm]", "pitch_amplitude_deg": "pitch amplitude [deg]",
+             "tension_max_N": "max tension [N]", "tension_mean_N": "mean tension [N]"}  # fmt: skip
+    scale = {"heave_amplitude_m": 1e3, "pitch_amplitude_deg": 1.0, "tension_max_N": 1.0, "tension_mean_N": 1.0}
+    cfd002 = {"heave_amplitude_m": 40.46, "pitch_amplitude_deg": -35.94, "tension_max_N": 24.0}
+    rows = ["| seed, quantity, hull, radiation | 0.509 m/s | 0.582 m/s | 0.655 m/s | 0.728 m/s | change | CFD |",
+            "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for col, form, fs in itertools.product(cfd002, ("raked", "box"), FORWARD_SPEED):
+        vals = [float(_starts(s002, barge_hull_form=form, barge_forward_speed=fs, tow_speed_mps=u)[col].mean())
+                for u in SPEEDS]  # fmt: skip
+        cells = " | ".join(f"{scale[col] * x:.3f}" for x in vals)
+        rows.append(f"| 002, {label[col]}, {form}, {fs} | {cells} | 0.509 -> 0.728: {_pct(vals[0], vals[-1]):+.1f} % "
+                    f"| {cfd002[col]:+g} % |")  # fmt: skip
+    s003 = _cases("seed003_forward_speed_ensemble.toml")
+    cfd003 = {"heave_amplitude_m": (-2.26, 2, 3), "pitch_amplitude_deg": (-10.2, 2, 3),
+              "tension_mean_N": (19.54, 0, 1)}  # fmt: skip
+    for col, fs in itertools.product(cfd003, FORWARD_SPEED):
+        cfd, a, b = cfd003[col]
+        runs = [_starts(s003, barge_forward_speed=fs, tow_speed_mps=u)[col].to_numpy(dtype=float) for u in SPEEDS]
+        means = [float(v.mean()) for v in runs]
+        showing = int(np.sum(np.sign(runs[b] - runs[a]) == np.sign(cfd)))
+        cells = " | ".join(f"{scale[col] * x:.3f}" for x in means)
+        change = f"{SPEEDS[a]:.3f} -> {SPEEDS[b]:.3f}: {_pct(means[a], means[b]):+.1f} %"
+        rows.append(f"| 003 (12 starts), {label[col]}, raked, {fs} | {cells} | {change} ({showing} of "
+                    f"{len(runs[a])} starts) | {cfd:+g} % |")  # fmt: skip
+    return "\n".join(rows) + "\n"
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
     "resistance": block_resistance,
     "cfd_trends": block_cfd_trends,
     "hull_form": block_hull_form,
     "catenary": block_catenary,
+    "forward_speed": block_forward_speed,
 }
 PAGE_BLOCKS = BlockPage(PAGE, "make_towed_barge_tables", BLOCKS)
 

@@ -17,6 +17,9 @@ computed by ``towjax.hydro.make_db`` (capytaine), already in towjax's frames:
 - ``excitation`` F_i(w, beta) (Nw, Nh, 6) complex [N/m, N m/m] per unit wave amplitude (Froude-Krylov +
   diffraction): force(t) = Re(F a exp(i(w t + phi))) for the wave eta = a cos(w t + phi) at the
   reference point;
+- ``froude_krylov`` F_FK,i(w, beta) (Nw, Nh, 6) complex, the barges' only: the Froude-Krylov part of
+  ``excitation`` (the incident wave's pressure over the wetted mesh); ``excitation - froude_krylov``
+  is the diffraction force;
 - ``hydrostatic_stiffness`` C_ij (6, 6) [N/m, N/rad, N m/rad] about the reference point with the
   centre of gravity there (meta);
 - ``meta``: mesh parameters, water density, gravity, depth, capytaine version, hull dimensions.
@@ -72,6 +75,8 @@ class HydroDatabase(eqx.Module):
     displaced_volume: Array  # () m^3
     hull: str = eqx.field(static=True)
     dimensions: tuple[tuple[str, float], ...] = eqx.field(static=True)  # (("length_m", L), ...)
+    froude_krylov_re: Array | None = None  # (Nw, Nh, 6) real part of F_FK, where the database has it
+    froude_krylov_im: Array | None = None  # (Nw, Nh, 6) imaginary part of F_FK
 
     @property
     def excitation(self) -> Array:
@@ -106,6 +111,10 @@ def _check_tables(name: str, raw: dict[str, Any]) -> None:
             raise ValueError(f"{name}.{key}: shape {raw[key].shape}, expected {shape}")
         if not np.all(np.isfinite(raw[key])):
             raise ValueError(f"{name}.{key}: non-finite values")
+    if "froude_krylov" in raw and (raw["froude_krylov"].shape != (nw, nh, 6)
+                                   or not np.all(np.isfinite(raw["froude_krylov"]))):  # fmt: skip
+        raise ValueError(f"{name}.froude_krylov: shape {raw['froude_krylov'].shape} or values; expected finite "
+                         f"{(nw, nh, 6)}")  # fmt: skip
     if nw < 2 or np.any(np.diff(w) <= 0) or w[0] <= 0:
         raise ValueError(f"{name}.frequency: must be positive and strictly increasing")
     if np.any(np.diff(beta) <= 0) or abs(beta[0]) > 1e-9 or abs(beta[-1] - np.pi) > 1e-9:
@@ -126,6 +135,8 @@ def load(name: str = "barge_1B") -> HydroDatabase:
         hydrostatic_stiffness=f(raw["hydrostatic_stiffness"]), water_density=f(float(meta["water_density_kg_m3"])),
         gravity=f(float(meta["gravity_m_s2"])), displaced_volume=f(float(meta["displaced_volume_m3"])),
         hull=name, dimensions=tuple((k, float(meta[k])) for k in _HULL_KEYS),
+        froude_krylov_re=f(raw["froude_krylov"].real) if "froude_krylov" in raw else None,
+        froude_krylov_im=f(raw["froude_krylov"].imag) if "froude_krylov" in raw else None,
     )  # fmt: skip
 
 

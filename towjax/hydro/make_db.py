@@ -1,6 +1,6 @@
 """Regenerate the hydrodynamic databases with capytaine (linear potential-flow BEM).
 
-    python -m towjax.hydro.make_db [--hull barge_1B] [--out towjax/presets/hydro]
+    python -m towjax.hydro.make_db [--hull barge_1B] [--out towjax/presets/hydro] [--froude-krylov-only]
 
 Needs the optional extra ``bem`` (``pip install '.[bem]'``, capytaine >= 2); the package itself
 only reads the result (``towjax.hydro.database``). For each hull: a documented panel mesh of the
@@ -243,16 +243,60 @@ GENERATORS = {"box": "capytaine.mesh_parallelepiped(...).immersed_part()", "wigl
               "raked": "towjax.hydro.make_db.raked_mesh"}  # fmt: skip
 
 
+def hull_mesh(name: str):
+    """(wetted hull mesh, waterplane lid, resolution) of hull ``name`` (``HULLS``), capytaine axes."""
+    spec = HULLS[name]
+    dims = (spec["length_m"], spec["breadth_m"], spec["draft_m"], spec["panel_target_m"])
+    if spec["shape"] == "raked":
+        return raked_mesh(*dims, volume=spec["volume_m3"])
+    return {"box": box_mesh, "wigley": wigley_mesh}[spec["shape"]](*dims)
+
+
+def froude_krylov(name: str, omega: np.ndarray, headings: np.ndarray) -> np.ndarray:
+    """The Froude-Krylov part of the excitation, F_FK (Nw, Nh, 6) complex [N/m, N m/m], of hull ``name``
+    at ``omega`` (Nw,) [rad/s] and towjax headings ``headings`` (Nh,) [rad]: the incident wave's
+    pressure integrated over the wetted mesh (capytaine's ``airy_waves.froude_krylov_force``, no BEM
+    solve), in towjax's frames and conventions as the excitation (module docstring). The rest of the
+    excitation, F - F_FK, is the diffraction force, which carries STF's forward-speed term
+    (``towjax.physics.wave_excitation.diffraction_transfer``)."""
+    import capytaine as cpt
+    from capytaine.bem.airy_waves import froude_krylov_force
+
+    spec = HULLS[name]
+    hull, _, _ = hull_mesh(name)
+    body = cpt.FloatingBody(mesh=hull, dofs=cpt.rigid_body_dofs(rotation_center=(0, 0, 0)), center_of_mass=(0, 0, 0))
+    out = np.empty((len(omega), len(headings), 6), dtype=complex)
+    for i, w in enumerate(omega):
+        for j, h in enumerate(headings):
+            pb = cpt.DiffractionProblem(body=body, wave_direction=-float(h), omega=float(w), rho=RHO, g=G,
+                                        water_depth=spec["depth_m"])  # fmt: skip
+            force = froude_krylov_force(pb)
+            out[i, j] = np.conj(np.array([force[d] for d in DOFS])) * FLIP
+    return out
+
+
+def add_froude_krylov(name: str, out: Path) -> Path:
+    """Add the Froude-Krylov table (``froude_krylov``) to hull ``name``'s database in ``out``, on its
+    own frequencies and headings; every other array is written back unchanged (bitwise)."""
+    path = out / f"{name}.npz"
+    with np.load(path) as data:
+        arrays = {k: np.asarray(data[k]) for k in data.files}
+    meta = json.loads(str(arrays.pop("meta")))
+    arrays["froude_krylov"] = froude_krylov(name, arrays["frequency"], arrays["heading"])
+    import capytaine as cpt
+
+    meta["froude_krylov"] = (f"incident-wave pressure over the wetted mesh, capytaine {cpt.__version__} "
+                             "airy_waves.froude_krylov_force (python -m towjax.hydro.make_db --froude-krylov-only)")
+    np.savez_compressed(path, meta=np.asarray(json.dumps(meta, sort_keys=True)), **arrays)
+    return path
+
+
 def compute(name: str) -> dict:
     """Run capytaine for hull ``name``; return the arrays and metadata of the database (towjax frames)."""
     import capytaine as cpt
 
     spec = HULLS[name]
-    dims = (spec["length_m"], spec["breadth_m"], spec["draft_m"], spec["panel_target_m"])
-    if spec["shape"] == "raked":
-        hull, lid, resolution = raked_mesh(*dims, volume=spec["volume_m3"])
-    else:
-        hull, lid, resolution = {"box": box_mesh, "wigley": wigley_mesh}[spec["shape"]](*dims)
+    hull, lid, resolution = hull_mesh(name)
     body = cpt.FloatingBody(mesh=hull, lid_mesh=lid, dofs=cpt.rigid_body_dofs(rotation_center=(0, 0, 0)),
                             center_of_mass=(0, 0, 0), name=name)  # fmt: skip
     omega = np.linspace(*spec["frequencies_rad_s"][:2], int(spec["frequencies_rad_s"][2]))
@@ -287,6 +331,7 @@ def compute(name: str) -> dict:
     exc_dirs = -np.asarray(exc["wave_direction"].values)  # towjax heading = -beta
     order = np.argsort(exc_dirs)
     excitation = np.conj(np.asarray(exc.values)[:, order, :]) * FLIP  # (omega, heading, dof)
+    fk = froude_krylov(name, omega, exc_dirs[order])
     stiffness = np.asarray(body.compute_hydrostatic_stiffness(rho=RHO, g=G).sel(influenced_dof=list(DOFS),
                            radiating_dof=list(DOFS)).values, dtype=float) * FLIP[:, None] * FLIP[None, :]  # fmt: skip
     hydro = body.compute_hydrostatics(rho=RHO, g=G)
@@ -316,6 +361,8 @@ def compute(name: str) -> dict:
         "solver": "capytaine.BEMSolver() defaults (Delhommeau Green function), lid for irregular frequencies",
         "compute_seconds": round(elapsed, 1),
         "generated_by": "python -m towjax.hydro.make_db",
+        "froude_krylov": f"incident-wave pressure over the wetted mesh, capytaine {cpt.__version__} "
+                         "airy_waves.froude_krylov_force",
     }  # fmt: skip
     return {
         "frequency": omega,
@@ -324,6 +371,7 @@ def compute(name: str) -> dict:
         "damping": damping,
         "added_mass_inf": added_mass_inf,
         "excitation": excitation,
+        "froude_krylov": fk,
         "hydrostatic_stiffness": stiffness,
         "meta": meta,
     }
@@ -342,8 +390,13 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--hull", action="append", choices=sorted(HULLS), help="hull(s) to compute (default all)")
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent.parent / "presets" / "hydro")
+    parser.add_argument("--froude-krylov-only", action="store_true",
+                        help="add the Froude-Krylov table to the existing databases (no BEM solve)")
     args = parser.parse_args(argv)
     for name in args.hull or sorted(HULLS):
+        if args.froude_krylov_only:
+            print(f"{name}: {add_froude_krylov(name, args.out)} (Froude-Krylov added)")
+            continue
         db = compute(name)
         path = write(db, args.out)
         print(f"{name}: {path} ({db['meta']['compute_seconds']} s, {db['meta']['mesh']['panels_hull']} panels)")

@@ -30,7 +30,7 @@ from jax.typing import ArrayLike
 from towjax.hydro.database import HydroDatabase
 from towjax.physics.wave_kinematics import WaveComponents
 
-__all__ = ["MIRROR", "excitation_transfer", "wave_excitation_force"]
+__all__ = ["MIRROR", "diffraction_speed_moment", "diffraction_transfer", "excitation_transfer", "wave_excitation_force"]
 
 MIRROR = (1.0, -1.0, 1.0, -1.0, 1.0, -1.0)  # F_i(w, -beta) = MIRROR_i F_i(w, beta)
 
@@ -48,6 +48,19 @@ def excitation_transfer(db: HydroDatabase, omega: ArrayLike, beta: ArrayLike) ->
     """F(w, beta) (..., 6) complex [N/m, N m/m]: the database's excitation at frequencies ``omega``
     (...) [rad/s] (|omega| with the conjugate for omega < 0) and relative headings ``beta`` (...)
     [rad] (any angle; wrapped, mirrored for beta < 0), bilinear in (w, beta) (module docstring)."""
+    return _transfer(db, db.excitation_re, db.excitation_im, omega, beta)
+
+
+def diffraction_transfer(db: HydroDatabase, omega: ArrayLike, beta: ArrayLike) -> Array:
+    """F_D = F - F_FK (..., 6) complex [N/m, N m/m]: the diffraction part of the excitation (the
+    database's ``froude_krylov`` table removed), interpolated as ``excitation_transfer``."""
+    if db.froude_krylov_re is None or db.froude_krylov_im is None:
+        raise ValueError(f"hull: the database {db.hull!r} has no froude_krylov table (python -m "
+                         "towjax.hydro.make_db --froude-krylov-only adds it)")  # fmt: skip
+    return _transfer(db, db.excitation_re - db.froude_krylov_re, db.excitation_im - db.froude_krylov_im, omega, beta)
+
+
+def _transfer(db: HydroDatabase, table_re: Array, table_im: Array, omega: ArrayLike, beta: ArrayLike) -> Array:
     omega, beta = jnp.broadcast_arrays(jnp.asarray(omega, dtype=float), jnp.asarray(beta, dtype=float))
     wrapped = jnp.angle(jnp.exp(1j * beta))  # (-pi, pi]
     i0, tw = _bracket(db.frequency, jnp.abs(omega))
@@ -59,9 +72,22 @@ def excitation_transfer(db: HydroDatabase, omega: ArrayLike, beta: ArrayLike) ->
                 + (1 - tw) * tb * table[i0, j0 + 1] + tw * tb * table[i0 + 1, j0 + 1])  # fmt: skip
 
     sign = jnp.where(wrapped[..., None] < 0, jnp.asarray(MIRROR), 1.0)
-    re = corners(db.excitation_re) * sign
-    im = corners(db.excitation_im) * sign * jnp.where(omega[..., None] < 0, -1.0, 1.0)
+    re = corners(table_re) * sign
+    im = corners(table_im) * sign * jnp.where(omega[..., None] < 0, -1.0, 1.0)
     return re + 1j * im
+
+
+def _phases(
+    waves: WaveComponents, t: ArrayLike, x: ArrayLike, y: ArrayLike, heading: ArrayLike, vn: ArrayLike, ve: ArrayLike
+) -> tuple[Array, Array, Array]:
+    """(theta_j, w_e,j, beta_j) (..., N) of the module docstring for a body at (x, y) with heading
+    ``heading`` moving at (vn, ve), the body arguments (...) broadcast against the components (N,)."""
+    t, x, y, psi, vn, ve = (jnp.asarray(v, dtype=float)[..., None] for v in (t, x, y, heading, vn, ve))
+    cos_mu, sin_mu = jnp.cos(waves.direction), jnp.sin(waves.direction)
+    k = waves.wavenumber
+    theta = waves.frequency * t - k * (x * cos_mu + y * sin_mu) + waves.phase
+    omega_e = waves.frequency - k * (vn * cos_mu + ve * sin_mu)
+    return theta, omega_e, waves.direction - psi
 
 
 def wave_excitation_force(
@@ -78,12 +104,35 @@ def wave_excitation_force(
     docstring) at time ``t`` [s] for a body at north ``x``, east ``y`` [m], ``heading`` psi [rad],
     moving at (``velocity_north``, ``velocity_east``) [m/s]; body arguments (...) broadcast with
     the components' leading axes, components on the last axis (N,)."""
-    t, x, y, psi, vn, ve = (jnp.asarray(v, dtype=float)[..., None] for v in (t, x, y, heading, velocity_north,
-                                                                             velocity_east))  # fmt: skip
-    cos_mu, sin_mu = jnp.cos(waves.direction), jnp.sin(waves.direction)
-    k = waves.wavenumber
-    theta = waves.frequency * t - k * (x * cos_mu + y * sin_mu) + waves.phase
-    omega_e = waves.frequency - k * (vn * cos_mu + ve * sin_mu)
-    transfer = excitation_transfer(db, omega_e, waves.direction - psi)  # (..., N, 6)
+    theta, omega_e, beta = _phases(waves, t, x, y, heading, velocity_north, velocity_east)
+    transfer = excitation_transfer(db, omega_e, beta)  # (..., N, 6)
     phasor = waves.amplitude * jnp.exp(1j * theta)  # (..., N)
     return jnp.real(jnp.sum(transfer * phasor[..., None], axis=-2))
+
+
+def diffraction_speed_moment(
+    db: HydroDatabase,
+    waves: WaveComponents,
+    t: ArrayLike,
+    speed: ArrayLike,
+    x: ArrayLike = 0.0,
+    y: ArrayLike = 0.0,
+    heading: ArrayLike = 0.0,
+    velocity_north: ArrayLike = 0.0,
+    velocity_east: ArrayLike = 0.0,
+) -> Array:
+    """The forward-speed term of the diffraction pitch moment (..., 6) [N m] (Salvesen, Tuck &
+    Faltinsen 1970, without end terms; heave down, pitch bow up): a strip's diffraction force is
+    that of the water's motion relative to it, -(d/dt - U d/dx)[m w_wave], whose moment about the
+    reference point gains -U times the time integral of the heave diffraction force,
+
+        f_5 = -U sum_j a_j Re( F_D,3(w_e,j, beta_j) exp(i theta_j) / (i w_e,j) )
+
+    (theta_j, w_e,j, beta_j as ``wave_excitation_force``; F_D = ``diffraction_transfer``), at the
+    forward speed ``speed`` [m/s]; the other five entries are zero."""
+    theta, omega_e, beta = _phases(waves, t, x, y, heading, velocity_north, velocity_east)
+    heave = diffraction_transfer(db, omega_e, beta)[..., 2]  # (..., N)
+    moment = -jnp.asarray(speed) * jnp.real(jnp.sum(waves.amplitude * heave * jnp.exp(1j * theta) / (1j * omega_e),
+                                                    axis=-1))  # fmt: skip
+    zero = jnp.zeros_like(moment)
+    return jnp.stack([zero, zero, zero, zero, moment, zero], axis=-1)

@@ -111,19 +111,25 @@ def test_time_domain_settles_to_the_frequency_domain_rao_with_towline_and_speed(
       (A15 -0.702 against the table's -0.690, B15 -3.98 against -4.06 near 9.9 rad/s) is 9.2 % of it
       (the box: 0.5 %)."""
     for name in ("rao_a", "rao_b"):
-        r = seed002[name]
-        system = r["case"].system
-        xi, w_e = response(system)
-        xf, _ = response(system, fitted=True)
-        ts = r["ts"]
-        keep = ts >= WINDOW
-        basis = np.stack([np.ones(keep.sum()), np.cos(w_e * ts[keep]), -np.sin(w_e * ts[keep])], axis=1)
-        for j, dof in enumerate(system.free):
-            coef, *_ = np.linalg.lstsq(basis, r["channels"][DOF_NAMES[dof]][keep], rcond=None)
-            z = coef[1] + 1j * coef[2]
-            assert abs(z - xf[j]) < 0.02 * abs(xf[j]), (name, DOF_NAMES[dof], "fitted", z, xf[j])
-            tol = 0.12 if dof == 0 else 0.02
-            assert abs(z - xi[j]) < tol * abs(xi[j]), (name, DOF_NAMES[dof], "table", z, xi[j])
+        assert_settles_to_the_rao(name, seed002[name])
+
+
+def assert_settles_to_the_rao(name: str, run: dict) -> None:
+    """The run's free DOFs, fitted at w_e over the window, against ``linear.response``: every DOF
+    within 2 % complex of the fitted radiation model's RAO; heave and pitch within 2 % of the
+    table's, surge within 12 % (the tolerances' reasons: the tests that call this)."""
+    system = run["case"].system
+    xi, w_e = response(system)
+    xf, _ = response(system, fitted=True)
+    ts = run["ts"]
+    keep = ts >= WINDOW
+    basis = np.stack([np.ones(keep.sum()), np.cos(w_e * ts[keep]), -np.sin(w_e * ts[keep])], axis=1)
+    for j, dof in enumerate(system.free):
+        coef, *_ = np.linalg.lstsq(basis, run["channels"][DOF_NAMES[dof]][keep], rcond=None)
+        z = coef[1] + 1j * coef[2]
+        assert abs(z - xf[j]) < 0.02 * abs(xf[j]), (name, DOF_NAMES[dof], "fitted", z, xf[j])
+        tol = 0.12 if dof == 0 else 0.02
+        assert abs(z - xi[j]) < tol * abs(xi[j]), (name, DOF_NAMES[dof], "table", z, xi[j])
 
 
 def test_seed002_towline_length(seed002):
@@ -174,7 +180,8 @@ def test_seed002_towing_speed(seed002):
 @pytest.mark.xfail(strict=True, reason=(
     f"seed 002 sec. 4.2: heave {SEED002_HEAVE_SPEED:+.2f} % from 0.509 to 0.728 m/s; model (raked hull): -28.3 % "
     "(the box: -29.5 %; at lambda = L the heave excitation nearly cancels along the hull and falls further as w_e "
-    "grows; sinkage and the trim transient of the CFD's heave are not in a linear model; docs)"))  # fmt: skip
+    "grows; with STF's forward-speed radiation terms -34 % (test_forward_speed.py); sinkage and the trim transient "
+    "of the CFD's heave are not in a linear model; docs)"))  # fmt: skip
 def test_seed002_heave_rises_with_speed(seed002):
     m0, m1 = (seed002[k]["metrics"] for k in ("l1", "u0728"))
     assert pct(m0["heave_amplitude"], m1["heave_amplitude"]) > 1.0

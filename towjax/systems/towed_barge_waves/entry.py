@@ -13,6 +13,9 @@ Scenario keys (units in the names; defaults: seed 002 at model scale, symmetrica
     derivatives = "barge_2B"       # MMG derivatives of seed 000's Table 2 (towjax/presets/fitriadhy_yasukawa_2011.toml)
     resistance = "constant"        # surge resistance: "constant" (-X'uu of derivatives, ~u^2) or "ittc1957"
                                    # ((1 + k) C_F(Re) at the case's Reynolds number; physics.ship_resistance)
+    forward_speed = "encounter"    # "encounter" (zero-speed coefficients at w_e), "stf" (+ the heave-pitch
+                                   # forward-speed terms of Salvesen, Tuck & Faltinsen 1970 in the radiation
+                                   # and the diffraction) or "stf_radiation" (the radiation's alone)
     initial_trim_deg = 5.0         # bow up at t = 0 (seed 002)
     initial_yaw_deg = 0.0          # bow to starboard at t = 0: the disturbance that starts slewing
     [tow]
@@ -63,7 +66,7 @@ NAME = "towed_barge_waves"
 DEFAULT_CONFIG: dict[str, Any] = {
     "barge": {"preset": "1B", "hull_form": schema.DEFAULT_HULL_FORM, "scale": 50.0, "dofs": "surge,heave,pitch",
               "kyy_over_L": 0.3266, "kzz_over_L": 0.3266, "kxx_over_B": 0.35, "derivatives": "barge_2B",
-              "resistance": "constant", "initial_trim_deg": 5.0, "initial_yaw_deg": 0.0},
+              "resistance": "constant", "forward_speed": "encounter", "initial_trim_deg": 5.0, "initial_yaw_deg": 0.0},
     "tow": {"speed_mps": 0.509, "towline_length_over_L": 1.0, "towline_stiffness_N_per_m": 7.347,
             "towline_damping_Ns_per_m": 0.0, "towline": "spring", "towline_weight_N_per_m": 0.0,
             "tow_point_x_over_L": 0.5, "tow_point_height_m": 0.0, "tug_point_height_m": 0.0},
@@ -167,11 +170,16 @@ def build_system(cfg: dict[str, Any]) -> TowedBargeWaves:
         pull = max(resistance, 1e-6 * float(line_weight) * float(main.length))  # at U = 0 the line hangs
         span = float(catenary_span(main, line_weight, pull, t["tow_point_height_m"] - t["tug_point_height_m"]))
         origin_x = -(span + attach_x)
+    radiation = fitted(hull_name, free, lam)
+    speed_memory = None
+    if b["forward_speed"] != "encounter":  # C_r A_r^-1: the memory's part of the fluid momentum (model docstring)
+        a_r, c_r = np.asarray(radiation.a), np.asarray(radiation.c)
+        speed_memory = f(np.linalg.solve(a_r.T, c_r.T).T)
     return TowedBargeWaves(
-        db=db, radiation=fitted(hull_name, free, lam), waves=waves, hull=hull, mass=f(inertia),
+        db=db, radiation=radiation, waves=waves, hull=hull, mass=f(inertia),
         speed=f(float(t["speed_mps"])), main=main, tow_point=f(np.array([x_tp, 0.0, z_tp])), tug_point0=f(tug0),
         origin_x=f(origin_x), ramp=f(float(w["ramp_s"])), bridle=bridle, free=free, resistance=curve,
-        line_weight=line_weight,
+        line_weight=line_weight, speed_memory=speed_memory, speed_diffraction=b["forward_speed"] == "stf",
     )  # fmt: skip
 
 
@@ -251,8 +259,8 @@ def make_entry() -> SystemEntry:
             check=check,
             build_case=build_case,
             parameters=parameters,
-            static_paths=("barge.preset", "barge.hull_form", "barge.dofs", "barge.resistance", "bridle.legs",
-                          "tow.towline"),
+            static_paths=("barge.preset", "barge.hull_form", "barge.dofs", "barge.resistance", "barge.forward_speed",
+                          "bridle.legs", "tow.towline"),
             integer_paths=frozenset({"bridle.legs", "simulation.max_steps"}),
             presets=presets_listing,
             summary=summary,

@@ -8,7 +8,7 @@ e_i = 0 for a translation and 1 for a rotation (surge..yaw = 0, 0, 0, 1, 1, 1):
     A_ij, A_ij(inf)  [kg m^(e_i + e_j)]           / lambda^(3 + e_i + e_j)
     B_ij             [kg/s m^(e_i + e_j)]         / lambda^(2.5 + e_i + e_j)
     C_ij             [N/m m^(e_i + e_j)]          / lambda^(2 + e_i + e_j)
-    F_i per unit wave amplitude [N/m, N m/m]      / lambda^(2 + e_i)
+    F_i, F_FK,i per unit wave amplitude [N/m, N m/m]  / lambda^(2 + e_i)
     K_ij(t) retardation                            K_ij,m(t) = K_ij,f(sqrt(lambda) t) / lambda^(2 + e_i + e_j)
 
 so the state-space memory x_dot = a x + b nu, mu = c x scales as a x sqrt(lambda), the rows of c
@@ -49,6 +49,8 @@ def scale_database(db: HydroDatabase, lam: float) -> HydroDatabase:
         hydrostatic_stiffness=f(np.asarray(db.hydrostatic_stiffness) / lam ** (2.0 + pair)),
         water_density=db.water_density, gravity=db.gravity, displaced_volume=f(float(db.displaced_volume) / lam**3),
         hull=db.hull, dimensions=dims,
+        froude_krylov_re=None if db.froude_krylov_re is None else f(np.asarray(db.froude_krylov_re) / lam ** (2.0 + E)),
+        froude_krylov_im=None if db.froude_krylov_im is None else f(np.asarray(db.froude_krylov_im) / lam ** (2.0 + E)),
     )  # fmt: skip
 
 

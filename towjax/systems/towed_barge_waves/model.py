@@ -36,8 +36,29 @@ free DOFs f:
 
 The database and the MMG hull are scaled together (Froude, ``hydro``): a model-scale case runs
 in model units end to end. Forward speed enters the wave loads through the encounter frequency
-only (the zero-speed radiation and diffraction coefficients at w_e: the usual low-speed
-approximation, no U-dependent radiation terms); see docs/towed_barge_waves.md for every
+(the zero-speed radiation and diffraction coefficients at w_e: the usual low-speed approximation)
+and, with ``speed_memory`` (``barge.forward_speed = "stf"``), through the forward-speed terms of
+the vertical-plane radiation of Salvesen, Tuck & Faltinsen (1970, "Ship motions and sea loads",
+SNAME Trans. 78; strip theory without the transom terms). A section at x (forward) of a hull
+moving at U with heave z (down) and pitch theta (bow up) moves through the water, which passes
+it at -U, with the vertical velocity w = z_dot - x theta_dot + U theta, and feels
+-(d/dt - U d/dx)[m(x) w] with m the section's complex added mass. Integrated over the length
+(the ends' terms dropped), in the time domain and with the 3-D database in place of the strips:
+
+    heave-column input of the memory:  nu_eff = nu + U theta e_heave
+    radiation force:                   -A_inf nu_eff_dot - C_r x,   x_dot = A_r x + B_r nu_eff
+    pitch moment, in addition:         + U P_heave,   P = A_inf nu_eff + C_r A_r^-1 x
+
+P is the heave row of the fluid's momentum m nu_eff (K(s) / s has the realisation C_r A_r^-1
+because every block's static gain is removed, ``radiation.fit_radiation(zero_dc=True)``). In the
+frequency domain this is STF's A35 - U B33 / w^2, B35 + U A33, A53 + U B33 / w^2, B53 - U A33,
+A55 + U^2 A33 / w^2, B55 + U^2 B33 / w^2 (``linear.speed_corrected``). Sway, roll and yaw keep
+their zero-speed radiation: their speed terms (the Munk moment, the sway-yaw lift) are the MMG
+hull's, measured at speed, and would count twice. With ``speed_diffraction`` (``"stf"``; not
+``"stf_radiation"``) the excitation gets STF's speed term too: the diffraction pitch moment gains
+-U / (i w_e) F_D,3, -U times the time integral of the heave diffraction force
+(``physics.wave_excitation.diffraction_speed_moment``; F_D = F - F_FK from the database's
+Froude-Krylov table); the Froude-Krylov part has none. See docs/towed_barge_waves.md for every
 assumption.
 """
 
@@ -60,7 +81,7 @@ from towjax.physics.radiation import RadiationStateSpace, memory_derivative, mem
 from towjax.physics.rigid_body_6dof import body_to_inertial
 from towjax.physics.ship_resistance import ViscousResistance, viscous_resistance
 from towjax.physics.towline_spring import SpringLine, catenary_force, spring_force
-from towjax.physics.wave_excitation import wave_excitation_force
+from towjax.physics.wave_excitation import diffraction_speed_moment, wave_excitation_force
 from towjax.physics.wave_kinematics import WaveComponents
 
 DOF_NAMES: tuple[str, ...] = ("surge", "sway", "heave", "roll", "pitch", "yaw")
@@ -94,6 +115,10 @@ class TowedBargeWaves(System):
     resistance: ViscousResistance | None = None
     # None: the seeds' massless spring; w_s [N/m]: the single line hung as an elastic catenary
     line_weight: Array | None = None
+    # None: zero-speed radiation at w_e; C_r A_r^-1 (m, n): the STF forward-speed terms (docstring)
+    speed_memory: Array | None = None
+    # True: STF's forward-speed term of the diffraction pitch moment too (needs speed_memory's DOFs)
+    speed_diffraction: bool = eqx.field(static=True, default=False)
 
     channels = {
         "surge": si("m", "surge_m", "surge x of the reference point from the frame moving at U"),
@@ -190,6 +215,9 @@ class TowedBargeWaves(System):
         r = self.reference_position(t, eta)
         f = wave_excitation_force(self.db, self.waves, t, x=r[0], y=r[1], heading=eta[5],
                                   velocity_north=self.speed, velocity_east=0.0)  # fmt: skip
+        if self.speed_diffraction:
+            f = f + diffraction_speed_moment(self.db, self.waves, t, self.speed, x=r[0], y=r[1], heading=eta[5],
+                                             velocity_north=self.speed, velocity_east=0.0)  # fmt: skip
         ramp = jnp.where(t < self.ramp, 0.5 * (1.0 - jnp.cos(jnp.pi * t / jnp.maximum(self.ramp, 1e-9))), 1.0)
         return ramp * f
 
@@ -200,13 +228,29 @@ class TowedBargeWaves(System):
 
     # ---- the System interface ---------------------------------------------------------------------
 
+    def radiation_speed_terms(self, eta: Array, nu: Array, x: Array) -> tuple[Array, Array]:
+        """(nu_eff (m,), the speed terms' force (m,)) over the free DOFs: the memory's input and the
+        forward-speed part of the radiation force, -U A_inf[:, heave] theta_dot + U P_heave e_pitch
+        (module docstring); without ``speed_memory``, (nu_f, 0)."""
+        f = jnp.asarray(self.free)
+        nu_f = nu[f]
+        if self.speed_memory is None:
+            return nu_f, jnp.zeros_like(nu_f)
+        h, p = self.free.index(2), self.free.index(4)
+        u = self.speed
+        a_inf = self.radiation.added_mass_inf
+        nu_eff = nu_f.at[h].add(u * eta[4])
+        momentum = a_inf[h] @ nu_eff + self.speed_memory[h] @ x
+        return nu_eff, (-u * nu[4]) * a_inf[:, h] + jnp.zeros_like(nu_f).at[p].set(u * momentum)
+
     def vector_field(self, t, y):
         eta, nu, x = y["eta"], y["nu"], y["x"]
         f = jnp.asarray(self.free)
         force = self.static_loads(t, eta, nu) + self.wave_loads(t, eta)
         inertia = self.mass[f][:, f] + self.radiation.added_mass_inf
-        acc = jnp.linalg.solve(inertia, force[f] - memory_force(self.radiation, x))
-        return {"eta": nu, "nu": jnp.zeros(6).at[f].set(acc), "x": memory_derivative(self.radiation, x, nu[f])}
+        nu_eff, speed_force = self.radiation_speed_terms(eta, nu, x)
+        acc = jnp.linalg.solve(inertia, force[f] - memory_force(self.radiation, x) + speed_force)
+        return {"eta": nu, "nu": jnp.zeros(6).at[f].set(acc), "x": memory_derivative(self.radiation, x, nu_eff)}
 
     def outputs(self, t, y):
         eta = y["eta"]

@@ -128,6 +128,13 @@ class BargeSection(ConfigModel):
     (1 + k) C_F(Re) (1/2) rho S u|u| of the ITTC-1957 line at the case's own Reynolds number
     u L / nu (model scale at scale 50), the box's wetted surface and Holtrop & Mennen's (1982)
     form factor from the preset's Cb (towjax.physics.ship_resistance); no wave-making part."""
+    forward_speed: Literal["encounter", "stf", "stf_radiation"] = None
+    """How the forward speed enters the hydrodynamics: "encounter" the zero-speed coefficients at
+    the encounter frequency only; "stf" with Salvesen, Tuck & Faltinsen's (1970) forward-speed
+    terms of the heave-pitch radiation (B35 + U A33, A55 + U^2 A33 / w^2, ...) and of the
+    diffraction pitch moment (-U / (i w_e) F_D,3); "stf_radiation" the radiation's terms alone.
+    Needs heave and pitch free; sway and yaw keep the MMG hull's speed terms (the model's
+    docstring)."""
     initial_trim_deg: SmallAngle = None
     """Trim at t = 0, bow up (seed 002)."""
     initial_yaw_deg: SmallAngle = None
@@ -312,6 +319,15 @@ def _catenary_line(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     return out
 
 
+def _stf_needs_heave_and_pitch(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """STF's forward-speed terms couple heave and pitch: both must be free."""
+    b = cfg["barge"]
+    if b["forward_speed"] != "encounter" and not {2, 4} <= set(parse_dofs(b["dofs"])):
+        return [("barge.forward_speed", f"{b['forward_speed']!r} couples heave and pitch, so both must be in "
+                 f"barge.dofs, got dofs {b['dofs']!r}")]  # fmt: skip
+    return []
+
+
 def _heights_within_the_line(cfg: Mapping[str, Any]) -> list[tuple[str, str]]:
     """The tug's and the tow point's heights differ by less than the towline's length (the line
     cannot span more height than it is long; issue 30's fuzzing found 1e300 m overflowing)."""
@@ -358,6 +374,7 @@ RULES: tuple[Rule, ...] = (
           "bridle.leg_length_starboard_m"), _legs_reach_an_apex),
     Rule(("tow.towline_damping_Ns_per_m", "bridle.legs"), _damping_on_the_single_line),
     Rule(("tow.towline", "tow.towline_weight_N_per_m", "tow.towline_stiffness_N_per_m"), _catenary_line),
+    Rule(("barge.forward_speed", "barge.dofs"), _stf_needs_heave_and_pitch),
     Rule(("barge.preset", "barge.scale", "tow.towline_length_over_L", "tow.tug_point_height_m",
           "tow.tow_point_height_m"), _heights_within_the_line),
     Rule(("barge.preset", "barge.scale", "bridle.legs", "bridle.apex_distance_over_B", "tow.towline_length_over_L"),
