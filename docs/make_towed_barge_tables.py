@@ -26,7 +26,9 @@ markers in the page (``docs/doc_blocks.py``); the prose around them is hand-writ
 - ``forward_speed``: the speed studies with and without the STF forward-speed terms of the
   heave-pitch radiation (``barge.forward_speed``): seed 002 on both hulls
   (``sweeps/seed002_forward_speed.toml``, 24 cases) and seed 003 on the ensemble of 12 starts
-  (``sweeps/seed003_forward_speed_ensemble.toml``, 144 cases).
+  (``sweeps/seed003_forward_speed_ensemble.toml``, 144 cases);
+- ``trim_release``: seed 002's speed study in the first 5 s (the 5 deg trim's release) and in the
+  20-40 s window, with and without the STF terms (``sweeps/seed002_trim_release.toml``, 16 cases).
 
 The sweeps run once per process (about 2.5 min on 2 cores for all the blocks).
 
@@ -303,12 +305,30 @@ def block_forward_speed() -> str:
     return "\n".join(rows) + "\n"
 
 
+def block_trim_release() -> str:
+    """Seed 002's heave and pitch amplitudes at each speed in the trim's release (0-5 s) and in the
+    steady window (20-40 s), with and without STF's terms (``sweeps/seed002_trim_release.toml``)."""
+    df = _cases("seed002_trim_release.toml")
+    rows = ["| window, radiation | quantity | 0.509 m/s | 0.582 m/s | 0.655 m/s | 0.728 m/s | 0.509 -> 0.728 | CFD |",
+            "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for t_end, label in ((5.0, "0-5 s"), (40.0, "20-40 s")):
+        for fs in ("encounter", "stf"):
+            for col, name, scale, cfd in (("heave_amplitude_m", "heave [mm]", 1e3, "+40.46 %"),
+                                          ("pitch_amplitude_deg", "pitch [deg]", 1.0, "-35.94 %")):  # fmt: skip
+                at = {"simulation_t_end_s": t_end, "barge_forward_speed": fs}
+                vals = [float(_starts(df, **at, tow_speed_mps=u)[col].mean()) for u in SPEEDS]
+                cells = " | ".join(f"{scale * x:.3f}" for x in vals)
+                rows.append(f"| {label}, {fs} | {name} | {cells} | {_pct(vals[0], vals[-1]):+.1f} % | {cfd} |")
+    return "\n".join(rows) + "\n"
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
     "resistance": block_resistance,
     "cfd_trends": block_cfd_trends,
     "hull_form": block_hull_form,
     "catenary": block_catenary,
     "forward_speed": block_forward_speed,
+    "trim_release": block_trim_release,
 }
 PAGE_BLOCKS = BlockPage(PAGE, "make_towed_barge_tables", BLOCKS)
 

@@ -28,6 +28,7 @@ STF_RADIATION = {"barge": {"forward_speed": "stf_radiation"}}
 CASES = {
     "u0509": {}, "u0728": {"tow": {"speed_mps": 0.728}},
     "rao_a": {"barge": {"initial_trim_deg": 0.0}},
+    "level_u0728": {"barge": {"initial_trim_deg": 0.0}, "tow": {"speed_mps": 0.728}},
     "rao_b": {"barge": {"initial_trim_deg": 0.0}, "waves": {"wavelength_over_L": 2.0, "heading_deg": 150.0},
               "tow": {"speed_mps": 0.6}},
 }  # fmt: skip
@@ -178,3 +179,24 @@ def test_seed002_pitch_falls_with_speed_under_stf(stf_runs):
 def test_seed002_heave_rises_with_speed_under_stf(stf_runs):
     m0, m1 = (stf_runs[k]["metrics"] for k in ("u0509", "u0728"))
     assert pct(m0["heave_amplitude"], m1["heave_amplitude"]) > 1.0
+
+
+def _release_heave(run: dict) -> float:
+    """Half the peak-to-peak heave [m] in the first 5 s (the trim's release)."""
+    keep = run["ts"] <= 5.0
+    heave = run["channels"]["heave"][keep]
+    return 0.5 * float(heave.max() - heave.min())
+
+
+def test_the_trim_release_heaves_more_at_speed_through_the_radiation_terms(stf_runs):
+    """docs, "The trim's release": in the first 5 s after the seed's 5 deg trim is let go, the STF
+    model's heave rises with speed (observed +35.6 % from 0.509 to 0.728 m/s; the CFD's heave
+    +40.46 %, window unknown); with the radiation's terms alone the same to 1e-3 (observed to 1 um:
+    the diffraction's term plays no part); released level (0 deg trim) it falls (observed -21 %):
+    the decaying trim through the radiation's speed coupling is the cause."""
+    stf = [_release_heave(stf_runs[k]) for k in ("u0509", "u0728")]
+    radiation = [_release_heave(stf_runs[f"radiation {k}"]) for k in ("u0509", "u0728")]
+    level = [_release_heave(stf_runs[k]) for k in ("rao_a", "level_u0728")]
+    assert pct(*stf) > 20.0, stf
+    np.testing.assert_allclose(radiation, stf, rtol=1e-3)
+    assert pct(*level) < -1.0, level
