@@ -248,8 +248,13 @@ class TowedBargeWaves(System):
         f = jnp.asarray(self.free)
         force = self.static_loads(t, eta, nu) + self.wave_loads(t, eta)
         inertia = self.mass[f][:, f] + self.radiation.added_mass_inf
-        nu_eff, speed_force = self.radiation_speed_terms(eta, nu, x)
-        acc = jnp.linalg.solve(inertia, force[f] - memory_force(self.radiation, x) + speed_force)
+        rhs = force[f] - memory_force(self.radiation, x)
+        if self.speed_memory is None:  # the zero-speed radiation: nothing added (the default's program)
+            nu_eff = nu[f]
+        else:
+            nu_eff, speed_force = self.radiation_speed_terms(eta, nu, x)
+            rhs = rhs + speed_force
+        acc = jnp.linalg.solve(inertia, rhs)
         return {"eta": nu, "nu": jnp.zeros(6).at[f].set(acc), "x": memory_derivative(self.radiation, x, nu_eff)}
 
     def outputs(self, t, y):
