@@ -176,8 +176,8 @@ def wigley_mesh(length: float, breadth: float, draft: float, panel: float):
                     faces.append(ids + [ids[-1]] if len(set(ids)) == 3 else ids)
     mesh = cpt.Mesh(vertices=np.asarray(vertex.points), faces=np.asarray(faces), name="wigley")
     if np.mean(mesh.faces_normals[:, 1] * np.sign(mesh.faces_centers[:, 1] + 1e-12)) < 0:
-        mesh = mesh.copy()
-        mesh.flip_normals()
+        # inward: reverse every panel's vertex order (capytaine 3's Mesh has no flip_normals)
+        mesh = cpt.Mesh(vertices=np.asarray(vertex.points), faces=np.asarray(faces)[:, ::-1], name="wigley")
     lid = mesh.generate_lid(z=-0.01 * draft)
     return mesh, lid, (nx, 0, nz)
 
