@@ -148,14 +148,16 @@ def test_state_space_fit_reproduces_damping_added_mass_and_impulse_response(fit)
     assert np.max(np.abs(k_ss[:, 1, 1] - k_ref[:, 1, 1])) < 0.02 * np.max(np.abs(k_ref[:, 1, 1]))
 
 
-@pytest.mark.parametrize("hull", ["barge_1B", "barge_yoon_kim", "tug_yoon_kim"])
+@pytest.mark.parametrize("hull", database.HULLS)
 def test_state_space_fit_of_every_shipped_hull_within_5_percent(hull):
     """Order-6 ERA fits of heave and pitch of every shipped database: B and A within 5 % pointwise
     over the energetic band (B >= 20 % of its peak) and K(t) within 5 % of its peak; all poles
     stable. Observed: barge_1B B 0.7, 1.1 %, A 1.1, 1.1 %, K 0.4, 0.5 %; barge_yoon_kim B 1.3, 1.1 %,
     A 0.2, 0.2 %, K 0.6, 0.7 %; tug_yoon_kim (order 5 in heave, where order 6 gives an unstable pole)
     B 1.9, 3.2 %, A 3.2, 1.8 %, K 1.8, 3.9 % -- its band reaches the table's last frequency, 4 rad/s,
-    so K(t) leans on the extrapolated damping tail. On the tug's first, coarser mesh (0.7 m panels)
+    so K(t) leans on the extrapolated damping tail; barge_2B B 1.2, 1.7 %, A 0.7, 0.6 %, K 0.3, 0.4 %;
+    barge_1B_raked B 4.3, 2.1 %, A 4.6, 3.8 %, K 1.0, 1.0 % (the closest to the bound);
+    barge_2B_raked B 1.0, 1.9 %, A 1.6, 1.0 %, K 0.7, 1.3 %. On the tug's first, coarser mesh (0.7 m panels)
     the added mass at the band's top was 14 % off: the table itself, not the fit (0.7 m and 0.35 m
     panels differ there by 15 %, 0.35 m and 0.25 m by 0.7 %)."""
     db = database.load(hull)

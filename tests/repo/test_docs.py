@@ -42,6 +42,7 @@ def test_cli_option_tables_are_current():
 
 # The docs/make_*_tables.py scripts (docs/doc_blocks.py) and the page whose marked blocks each writes.
 TABLE_SCRIPTS = {
+    "make_environment_tables": "environment.md",
     "make_stability_tables": "stability.md",
     "make_towed_barge_tables": "towed_barge_waves.md",
     "make_towfish_tables": "towfish_low_speed.md",
@@ -84,6 +85,12 @@ def test_every_generated_block_is_known():
     for tool, page in TABLE_SCRIPTS.items():
         marked = mods[tool].PAGE_BLOCKS.marked((ROOT / "docs" / page).read_text(encoding="utf-8"))
         assert sorted(marked) == sorted(mods[tool].BLOCKS), f"docs/{page}: blocks of {tool} not marked"
+
+
+def test_environment_page_is_current():
+    """The databases' table of docs/environment.md equals what its script reads from the shipped
+    databases' metadata (no computation; the table had said "three hulls" with six shipped)."""
+    _assert_page_current("make_environment_tables")
 
 
 @pytest.mark.slow
