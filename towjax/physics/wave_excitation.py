@@ -48,19 +48,20 @@ def excitation_transfer(db: HydroDatabase, omega: ArrayLike, beta: ArrayLike) ->
     """F(w, beta) (..., 6) complex [N/m, N m/m]: the database's excitation at frequencies ``omega``
     (...) [rad/s] (|omega| with the conjugate for omega < 0) and relative headings ``beta`` (...)
     [rad] (any angle; wrapped, mirrored for beta < 0), bilinear in (w, beta) (module docstring)."""
-    return _transfer(db, db.excitation_re, db.excitation_im, omega, beta)
+    return _transfer(db, omega, beta, diffraction=False)
 
 
 def diffraction_transfer(db: HydroDatabase, omega: ArrayLike, beta: ArrayLike) -> Array:
     """F_D = F - F_FK (..., 6) complex [N/m, N m/m]: the diffraction part of the excitation (the
-    database's ``froude_krylov`` table removed), interpolated as ``excitation_transfer``."""
+    database's ``froude_krylov`` table removed), interpolated as ``excitation_transfer`` (bilinear, so
+    the difference of the two interpolations: four corners of each table, not the tables' difference)."""
     if db.froude_krylov_re is None or db.froude_krylov_im is None:
         raise ValueError(f"hull: the database {db.hull!r} has no froude_krylov table (python -m "
                          "towjax.hydro.make_db --froude-krylov-only adds it)")  # fmt: skip
-    return _transfer(db, db.excitation_re - db.froude_krylov_re, db.excitation_im - db.froude_krylov_im, omega, beta)
+    return _transfer(db, omega, beta, diffraction=True)
 
 
-def _transfer(db: HydroDatabase, table_re: Array, table_im: Array, omega: ArrayLike, beta: ArrayLike) -> Array:
+def _transfer(db: HydroDatabase, omega: ArrayLike, beta: ArrayLike, *, diffraction: bool) -> Array:
     omega, beta = jnp.broadcast_arrays(jnp.asarray(omega, dtype=float), jnp.asarray(beta, dtype=float))
     wrapped = jnp.angle(jnp.exp(1j * beta))  # (-pi, pi]
     i0, tw = _bracket(db.frequency, jnp.abs(omega))
@@ -71,10 +72,11 @@ def _transfer(db: HydroDatabase, table_re: Array, table_im: Array, omega: ArrayL
         return ((1 - tw) * (1 - tb) * table[i0, j0] + tw * (1 - tb) * table[i0 + 1, j0]
                 + (1 - tw) * tb * table[i0, j0 + 1] + tw * tb * table[i0 + 1, j0 + 1])  # fmt: skip
 
+    re, im = corners(db.excitation_re), corners(db.excitation_im)
+    if diffraction:
+        re, im = re - corners(db.froude_krylov_re), im - corners(db.froude_krylov_im)
     sign = jnp.where(wrapped[..., None] < 0, jnp.asarray(MIRROR), 1.0)
-    re = corners(table_re) * sign
-    im = corners(table_im) * sign * jnp.where(omega[..., None] < 0, -1.0, 1.0)
-    return re + 1j * im
+    return re * sign + 1j * (im * sign * jnp.where(omega[..., None] < 0, -1.0, 1.0))
 
 
 def _phases(

@@ -111,7 +111,7 @@ def build_system(cfg: dict[str, Any]) -> TowedBargeWaves:
     hull_name = schema.database_name(b)
     lam = float(b["scale"])
     free = parse_dofs(b["dofs"])
-    db = scale_database(database.load(hull_name), lam)
+    db = scale_database(database.load(hull_name), lam, froude_krylov=b["forward_speed"] == "stf")
     length, breadth, draft = schema.dimensions(b)
     rho = float(db.water_density)
     mass = rho * float(db.displaced_volume)

@@ -18,7 +18,9 @@ is K_m(t) exactly. The fit itself is done once per (hull, DOFs) at full scale (`
 
 from __future__ import annotations
 
+import dataclasses
 from functools import cache
+from typing import Any
 
 import jax.numpy as jnp
 import numpy as np
@@ -32,25 +34,31 @@ FIT_ORDER = 6  # ERA order per DOF pair (tests/hydro/test_hydro.py: < 2 % on hea
 FIT_ENERGETIC = 0.2  # the fit's error band: damping >= 20 % of its peak
 
 
-def scale_database(db: HydroDatabase, lam: float) -> HydroDatabase:
-    """``db`` (full scale) at scale 1 : ``lam`` (module docstring); ``lam`` = 1 returns it unchanged."""
+def scale_database(db: HydroDatabase, lam: float, *, froude_krylov: bool = True) -> HydroDatabase:
+    """``db`` (full scale) at scale 1 : ``lam`` (module docstring); ``lam`` = 1 leaves the tables as
+    they are. ``froude_krylov`` False drops the Froude-Krylov table (only STF's diffraction term reads
+    it), so that a case that does not need it does not carry it through a sweep's batch."""
+    if not froude_krylov and db.froude_krylov_re is not None:
+        db = dataclasses.replace(db, froude_krylov_re=None, froude_krylov_im=None)
     if lam == 1.0:
         return db
     pair = E[:, None] + E[None, :]
     f = jnp.asarray
+
+    def per_amplitude(table: Any) -> Any:  # F_i, F_FK,i per unit wave amplitude: / lambda^(2 + e_i)
+        return None if table is None else f(np.asarray(table) / lam ** (2.0 + E))
+
     dims = tuple((k, v / lam) for k, v in db.dimensions)
     return HydroDatabase(
         frequency=f(np.asarray(db.frequency) * np.sqrt(lam)), heading=db.heading,
         added_mass=f(np.asarray(db.added_mass) / lam ** (3.0 + pair)),
         damping=f(np.asarray(db.damping) / lam ** (2.5 + pair)),
         added_mass_inf=f(np.asarray(db.added_mass_inf) / lam ** (3.0 + pair)),
-        excitation_re=f(np.asarray(db.excitation_re) / lam ** (2.0 + E)),
-        excitation_im=f(np.asarray(db.excitation_im) / lam ** (2.0 + E)),
+        excitation_re=per_amplitude(db.excitation_re), excitation_im=per_amplitude(db.excitation_im),
         hydrostatic_stiffness=f(np.asarray(db.hydrostatic_stiffness) / lam ** (2.0 + pair)),
         water_density=db.water_density, gravity=db.gravity, displaced_volume=f(float(db.displaced_volume) / lam**3),
         hull=db.hull, dimensions=dims,
-        froude_krylov_re=None if db.froude_krylov_re is None else f(np.asarray(db.froude_krylov_re) / lam ** (2.0 + E)),
-        froude_krylov_im=None if db.froude_krylov_im is None else f(np.asarray(db.froude_krylov_im) / lam ** (2.0 + E)),
+        froude_krylov_re=per_amplitude(db.froude_krylov_re), froude_krylov_im=per_amplitude(db.froude_krylov_im),
     )  # fmt: skip
 
 

@@ -94,7 +94,6 @@ def response(system: TowedBargeWaves, eq: Any | None = None, *, fitted: bool = F
     y0 = eta[1]
     force = np.asarray(excitation_transfer(db, w_e, mu - eta[5]))[f]
     if system.speed_diffraction:  # STF's diffraction pitch moment -U / (i w_e) F_D,3 (model docstring)
-        force = force.astype(complex)
         heave_diffraction = complex(np.asarray(diffraction_transfer(db, w_e, mu - eta[5]))[2])
         force[system.free.index(4)] += -u * heave_diffraction / (1j * w_e)
     phase0 = -k * (x0 * np.cos(mu) + y0 * np.sin(mu)) + phi

@@ -231,11 +231,8 @@ class TowedBargeWaves(System):
     def radiation_speed_terms(self, eta: Array, nu: Array, x: Array) -> tuple[Array, Array]:
         """(nu_eff (m,), the speed terms' force (m,)) over the free DOFs: the memory's input and the
         forward-speed part of the radiation force, -U A_inf[:, heave] theta_dot + U P_heave e_pitch
-        (module docstring); without ``speed_memory``, (nu_f, 0)."""
-        f = jnp.asarray(self.free)
-        nu_f = nu[f]
-        if self.speed_memory is None:
-            return nu_f, jnp.zeros_like(nu_f)
+        (module docstring). Needs ``speed_memory``; ``vector_field`` calls it only then."""
+        nu_f = nu[jnp.asarray(self.free)]
         h, p = self.free.index(2), self.free.index(4)
         u = self.speed
         a_inf = self.radiation.added_mass_inf
